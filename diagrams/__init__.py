@@ -1,0 +1,1 @@
+"""Scenario files (YAML), shipped as package data ``drake_energy_ctrl.scenarios``."""
