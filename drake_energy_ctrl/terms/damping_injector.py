@@ -1,0 +1,89 @@
+"""Damping injection beta (eqs. 13-15).
+
+With the scaled spring torque tau_motion and the initial damping B::
+
+    P_motion = tau_motion^T v - v^T B v                              (eq. 13)
+    beta = 1                                      if P_motion <= P_max
+         = (tau_motion^T v - P_max) / (v^T B v)   otherwise (beta > 1)  (eq. 15)
+    tau_damping = beta B v                                           (eq. 14)
+
+so the power the spring injects, net of damping, never exceeds P_max.  The
+term enters eq. (2) with a minus sign (``tau_control = tau_motion -
+tau_damping``, eq. 3).  When ``v^T B v`` is below a tiny threshold the robot is
+at rest and beta stays 1.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+
+from drake_energy_ctrl.validation import check_positive, check_positive_definite
+
+#: Below this v^T B v (W) the robot is considered at rest: beta stays 1.
+MIN_DAMPING_POWER = 1e-12
+
+
+def damping_scale(tau_motion: np.ndarray, v: np.ndarray, B: np.ndarray, P_max: float):
+    """(beta, P_motion) of eqs. (13) and (15)."""
+    P_spring = float(tau_motion @ v)
+    P_damp = float(v @ B @ v)
+    P_motion = P_spring - P_damp
+    if P_motion <= P_max or P_damp < MIN_DAMPING_POWER:
+        return 1.0, P_motion
+    return (P_spring - P_max) / P_damp, P_motion
+
+
+class DampingInjector(LeafSystem):
+    """The damping term beta B v of eq. (14).
+
+    .. pydrake_system::
+
+        name: DampingInjector
+        input_ports:
+        - kinematics
+        - tau_motion
+        output_ports:
+        - torque
+        - beta
+        - P_motion
+
+    ``tau_motion`` (n): the scaled spring torque, N m.  ``torque`` (n):
+    tau_damping = beta B v, N m (subtracted in eq. 2); ``beta`` (1);
+    ``P_motion`` (1): eq. (13), W.
+
+    Args:
+        B: initial damping, n x n symmetric positive definite, N m s/rad.
+        P_max: power threshold, W (> 0).
+    """
+
+    def __init__(self, B, P_max: float):
+        super().__init__()
+        B = np.asarray(B, dtype=float)
+        n = B.shape[0] if B.ndim == 2 else 0
+        self._B = check_positive_definite("controller.B", B, size=n)
+        self._P_max = check_positive("controller.P_max", P_max)
+        self._kin = self.DeclareAbstractInputPort("kinematics", AbstractValue.Make(object()))
+        self._tau = self.DeclareVectorInputPort("tau_motion", n)
+        inputs = {self._kin.ticket(), self._tau.ticket()}
+        self.DeclareVectorOutputPort("torque", n, self._calc_torque, prerequisites_of_calc=inputs)
+        self.DeclareVectorOutputPort("beta", 1, self._calc_beta, prerequisites_of_calc=inputs)
+        self.DeclareVectorOutputPort("P_motion", 1, self._calc_power, prerequisites_of_calc=inputs)
+
+    def _scale(self, context):
+        v = self._kin.Eval(context).v
+        return damping_scale(self._tau.Eval(context), v, self._B, self._P_max), v
+
+    def _calc_torque(self, context, output):
+        (beta, _), v = self._scale(context)
+        output.SetFromVector(beta * (self._B @ v))
+
+    def _calc_beta(self, context, output):
+        (beta, _), _ = self._scale(context)
+        output.SetAtIndex(0, beta)
+
+    def _calc_power(self, context, output):
+        (_, P), _ = self._scale(context)
+        output.SetAtIndex(0, P)

@@ -1,0 +1,169 @@
+"""Motion-generating spatial spring: the impedance term of eq. (2) (eqs. 4-9, U of eq. 11).
+
+The spring pulls the end-effector frame E towards the desired frame D.  With
+``R = R_DE`` and ``p = p_DoEo_D`` (pose of E in D) and the co-stiffnesses
+``G = 0.5 tr(K) I - K`` (eq. 7), the wrench on E in E coordinates is
+(controller.md section 1)::
+
+    hat(m) = -2 as(Gr R) - as(Gt R^T hat(p) hat(p) R) - 2 as(Gc hat(p) R)    (eq. 6)
+    hat(f) = -R^T as(Gt hat(p)) R - as(Gt R^T hat(p) R) - 2 as(Gc R)         (eq. 5)
+
+and its potential energy, zero at the desired pose, is::
+
+    U = tr(Gr) - tr(Gr R) - 1/4 tr(hat(p) Gt hat(p))
+        - 1/4 tr(hat(p) R Gt R^T hat(p)) + tr(Gc R^T hat(p))                  (eq. 11)
+
+The wrench is expressed in W at Eo and mapped to joints with the transpose of
+the spatial-velocity Jacobian of E (eqs. 8-9): ``tau_motion = J_WE^T F_E_W``.
+The energy scale lambda (eq. 12) multiplies all co-stiffnesses, hence the
+wrench and U; the system outputs U unscaled so that the energy scaler can
+compute lambda from it without an algebraic loop.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import LeafSystem, ValueProducer
+
+from drake_energy_ctrl.validation import check_stiffness
+
+
+def hat(w: np.ndarray) -> np.ndarray:
+    """Skew-symmetric matrix of a 3-vector: hat(a) @ b = a x b."""
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+def vee(S: np.ndarray) -> np.ndarray:
+    """Inverse of ``hat`` for a skew-symmetric matrix."""
+    return np.array([S[2, 1], S[0, 2], S[1, 0]])
+
+
+def antisym(A: np.ndarray) -> np.ndarray:
+    """The anti-symmetric part ``as(A) = (A - A^T) / 2``."""
+    return 0.5 * (A - A.T)
+
+
+def co_stiffness(K: np.ndarray) -> np.ndarray:
+    """Co-stiffness of eq. (7): ``G = 0.5 tr(K) I - K``."""
+    K = np.asarray(K, dtype=float)
+    return 0.5 * np.trace(K) * np.eye(3) - K
+
+
+def spring_wrench_E(R: np.ndarray, p: np.ndarray, Gt: np.ndarray, Gr: np.ndarray, Gc: np.ndarray):
+    """Moment and force (m_E, f_E) of the spring on E, in E coordinates (eqs. 5-6).
+
+    Args:
+        R: R_DE, orientation of E in D.
+        p: p_DoEo_D, position of E in D, m.
+        Gt, Gr, Gc: co-stiffnesses (already scaled by lambda if wanted).
+    Returns:
+        (m_E, f_E): N m and N.
+    """
+    P = hat(p)
+    m_hat = -2.0 * antisym(Gr @ R) - antisym(Gt @ R.T @ P @ P @ R) - 2.0 * antisym(Gc @ P @ R)
+    f_hat = -R.T @ antisym(Gt @ P) @ R - antisym(Gt @ R.T @ P @ R) - 2.0 * antisym(Gc @ R)
+    return vee(m_hat), vee(f_hat)
+
+
+def spring_potential(R: np.ndarray, p: np.ndarray, Gt: np.ndarray, Gr: np.ndarray, Gc: np.ndarray) -> float:
+    """Potential energy U of the spring (eq. 11 with the constant making U = 0 at D), J."""
+    P = hat(p)
+    return float(
+        np.trace(Gr)
+        - np.trace(Gr @ R)
+        - 0.25 * np.trace(P @ Gt @ P)
+        - 0.25 * np.trace(P @ R @ Gt @ R.T @ P)
+        + np.trace(Gc @ R.T @ P)
+    )
+
+
+class MotionSpring(LeafSystem):
+    """The motion spring of eqs. (4)-(9), scaled by lambda (eq. 12).
+
+    .. pydrake_system::
+
+        name: MotionSpring
+        input_ports:
+        - kinematics
+        - X_WD
+        - lambda
+        output_ports:
+        - torque
+        - potential_energy
+        - F_E_W
+
+    ``kinematics``: ``KinematicsData`` of ``RobotKinematics``; ``X_WD``: the
+    desired pose (abstract ``RigidTransform``); ``lambda`` (1): energy scale in
+    [0, 1].  ``torque`` (n): tau_motion = lambda J_WE^T F_E_W(lambda = 1), N m;
+    ``potential_energy`` (1): U unscaled, J (depends on kinematics and X_WD
+    only); ``F_E_W`` (6): the scaled spatial force on E at Eo in W,
+    [moment; force].
+
+    Args:
+        Kt, Kr, Kc: 3x3 translational (N/m), rotational (N m/rad) and coupling
+            stiffnesses; Kt and Kr symmetric positive semi-definite, Kc
+            symmetric (the spring is conservative only for symmetric Kc).
+        num_joints: n.
+    """
+
+    def __init__(self, Kt, Kr, Kc, num_joints: int = 7):
+        super().__init__()
+        Kt = check_stiffness("Kt", Kt)
+        Kr = check_stiffness("Kr", Kr)
+        Kc = check_stiffness("Kc", Kc, psd=False)
+        self._Gt, self._Gr, self._Gc = co_stiffness(Kt), co_stiffness(Kr), co_stiffness(Kc)
+        self._n = num_joints
+        self._kin = self.DeclareAbstractInputPort("kinematics", AbstractValue.Make(object()))
+        self._X_WD = self.DeclareAbstractInputPort("X_WD", AbstractValue.Make(RigidTransform()))
+        self._lambda = self.DeclareVectorInputPort("lambda", 1)
+        pose_inputs = {self._kin.ticket(), self._X_WD.ticket()}
+        all_inputs = pose_inputs | {self._lambda.ticket()}
+        # Unscaled wrench, computed once per tick and shared by the outputs.
+        self._unit = self.DeclareCacheEntry(
+            "unscaled_spring",
+            ValueProducer(
+                allocate=lambda: AbstractValue.Make((np.zeros(num_joints), 0.0, np.zeros(6))),
+                calc=self._calc_unscaled,
+            ),
+            prerequisites_of_calc=pose_inputs,
+        )
+        self.DeclareVectorOutputPort("torque", num_joints, self._calc_torque, prerequisites_of_calc=all_inputs)
+        self.DeclareVectorOutputPort(
+            "potential_energy", 1, self._calc_potential, prerequisites_of_calc={self._unit.ticket()}
+        )
+        self.DeclareVectorOutputPort("F_E_W", 6, self._calc_wrench, prerequisites_of_calc=all_inputs)
+
+    def evaluate(self, kin, X_WD: RigidTransform):
+        """Unscaled (tau, U, F_E_W) at the given kinematics and desired pose."""
+        X_DE = X_WD.inverse() @ kin.X_WE
+        R = X_DE.rotation().matrix()
+        p = X_DE.translation()
+        m_E, f_E = spring_wrench_E(R, p, self._Gt, self._Gr, self._Gc)
+        R_WE = kin.X_WE.rotation().matrix()
+        F_E_W = np.concatenate([R_WE @ m_E, R_WE @ f_E])
+        tau = kin.J_WE.T @ F_E_W
+        U = spring_potential(R, p, self._Gt, self._Gr, self._Gc)
+        return tau, U, F_E_W
+
+    def _calc_unscaled(self, context, value):
+        kin = self._kin.Eval(context)
+        X_WD = self._X_WD.Eval(context)
+        value.set_value(self.evaluate(kin, X_WD))
+
+    def _scale(self, context) -> float:
+        return float(self._lambda.Eval(context)[0])
+
+    def _calc_torque(self, context, output):
+        tau, _, _ = self._unit.Eval(context)
+        output.SetFromVector(self._scale(context) * tau)
+
+    def _calc_potential(self, context, output):
+        _, U, _ = self._unit.Eval(context)
+        output.SetAtIndex(0, U)
+
+    def _calc_wrench(self, context, output):
+        _, _, F = self._unit.Eval(context)
+        output.SetFromVector(self._scale(context) * F)

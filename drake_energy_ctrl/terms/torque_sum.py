@@ -1,0 +1,93 @@
+"""The sum of eq. (2), with torque saturation and a fault guard.
+
+    tau = tau_motion - tau_damping + tau_walls + tau_jla + tau_coriolis [+ tau_gravity]
+
+The command is clipped to the effort limits as a first guard (the robot's
+drives clip command plus gravity compensation again).  If any term is not
+finite (a NaN state, a broken input), the output is zero torque, the
+``fault`` output turns 1 and a warning is logged once: a NaN is never sent to
+the robot.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+
+from pydrake.systems.framework import LeafSystem
+
+from drake_energy_ctrl.validation import check_finite
+
+_log = logging.getLogger(__name__)
+
+#: Terms of eq. (2) with the sign they enter the sum with.
+TERMS = (("motion", +1.0), ("damping", -1.0), ("walls", +1.0), ("jla", +1.0), ("coriolis", +1.0))
+
+
+class TorqueSum(LeafSystem):
+    """Adds the terms of eq. (2) and clips the result to the effort limits.
+
+    .. pydrake_system::
+
+        name: TorqueSum
+        input_ports:
+        - tau_motion
+        - tau_damping
+        - tau_walls
+        - tau_jla
+        - tau_coriolis
+        - tau_gravity (only when add_gravity)
+        output_ports:
+        - torque_commanded
+        - saturated
+        - fault
+
+    All torques (n) in N m.  ``tau_damping`` enters with a minus sign.
+    ``saturated`` (1) is 1 when the clip was active on any joint; ``fault``
+    (1) is 1 when a term was not finite and zero torque was commanded.
+
+    Args:
+        effort_limits: (n,) positive torque limits, N m.
+        add_gravity: include a ``tau_gravity`` input (only for robots that do
+            not compensate gravity themselves).
+    """
+
+    def __init__(self, effort_limits, add_gravity: bool = False):
+        super().__init__()
+        limits = check_finite("effort_limits", effort_limits)
+        if limits.ndim != 1 or np.any(limits <= 0):
+            raise ValueError(f"effort_limits must be positive, got {limits}")
+        self._limits = limits
+        n = limits.shape[0]
+        names = [name for name, _ in TERMS] + (["gravity"] if add_gravity else [])
+        self._signs = np.array([s for _, s in TERMS] + ([1.0] if add_gravity else []))
+        self._ports = [self.DeclareVectorInputPort(f"tau_{name}", n) for name in names]
+        deps = {p.ticket() for p in self._ports}
+        self._warned = False
+        self.DeclareVectorOutputPort("torque_commanded", n, self._calc_torque, prerequisites_of_calc=deps)
+        self.DeclareVectorOutputPort("saturated", 1, self._calc_saturated, prerequisites_of_calc=deps)
+        self.DeclareVectorOutputPort("fault", 1, self._calc_fault, prerequisites_of_calc=deps)
+
+    def _raw(self, context) -> np.ndarray:
+        tau = np.zeros_like(self._limits)
+        for sign, port in zip(self._signs, self._ports):
+            tau = tau + sign * port.Eval(context)
+        return tau
+
+    def _calc_torque(self, context, output):
+        tau = self._raw(context)
+        if not np.all(np.isfinite(tau)):
+            if not self._warned:
+                _log.warning("torque sum: non-finite term at t=%.4f s; commanding zero torque", context.get_time())
+                self._warned = True
+            output.SetFromVector(np.zeros_like(tau))
+            return
+        output.SetFromVector(np.clip(tau, -self._limits, self._limits))
+
+    def _calc_saturated(self, context, output):
+        tau = self._raw(context)
+        output.SetAtIndex(0, float(np.all(np.isfinite(tau)) and np.any(np.abs(tau) > self._limits)))
+
+    def _calc_fault(self, context, output):
+        output.SetAtIndex(0, float(not np.all(np.isfinite(self._raw(context)))))

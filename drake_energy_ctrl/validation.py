@@ -1,0 +1,67 @@
+"""Checks of user-supplied parameters, with errors that name the field.
+
+Every check raises ``ConfigError`` (a ``ValueError``) whose message is one line
+naming the field and the value, e.g.
+``controller.Kt: must be symmetric, got [[2000, 1, 0], [0, 2000, 0], [0, 0, 2000]]``.
+The scenario loader and the systems' constructors share these checks, so a
+wrong value is refused before anything runs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class ConfigError(ValueError):
+    """A parameter is out of its allowed range; the message names the field."""
+
+
+def _fmt(value) -> str:
+    a = np.asarray(value)
+    if a.dtype.kind in "fc":
+        return np.array2string(a, precision=6, separator=", ", suppress_small=True).replace("\n", "")
+    return repr(value)
+
+
+def check_finite(name: str, value, shape=None) -> np.ndarray:
+    """A finite float array of the given shape."""
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name}: must be numbers, got {value!r}") from None
+    if shape is not None and a.shape != tuple(shape):
+        want = "x".join(str(s) for s in shape) if len(shape) > 1 else f"{shape[0]} values"
+        raise ConfigError(f"{name}: must be {want}, got shape {a.shape} ({_fmt(value)})")
+    if not np.all(np.isfinite(a)):
+        raise ConfigError(f"{name}: must be finite, got {_fmt(value)}")
+    return a
+
+
+def check_positive(name: str, value, strict: bool = True) -> float:
+    """A finite scalar > 0 (or >= 0 when ``strict`` is False)."""
+    x = check_finite(name, value, shape=())
+    if strict and not x > 0:
+        raise ConfigError(f"{name}: must be > 0, got {float(x)!r}")
+    if not strict and not x >= 0:
+        raise ConfigError(f"{name}: must be >= 0, got {float(x)!r}")
+    return float(x)
+
+
+def check_stiffness(name: str, K, psd: bool = True, size: int = 3) -> np.ndarray:
+    """A symmetric (and, if ``psd``, positive semi-definite) size x size matrix."""
+    K = check_finite(name, K, shape=(size, size))
+    if not np.allclose(K, K.T, rtol=1e-9, atol=1e-9):
+        raise ConfigError(f"{name}: must be symmetric, got {_fmt(K)}")
+    if psd:
+        lo = float(np.min(np.linalg.eigvalsh(0.5 * (K + K.T))))
+        if lo < -1e-9 * max(1.0, float(np.max(np.abs(K)))):
+            raise ConfigError(f"{name}: must be positive semi-definite (smallest eigenvalue {lo:.6g}), got {_fmt(K)}")
+    return K
+
+
+def check_positive_definite(name: str, K, size: int) -> np.ndarray:
+    """A symmetric positive definite size x size matrix."""
+    K = check_stiffness(name, K, psd=True, size=size)
+    if float(np.min(np.linalg.eigvalsh(K))) <= 0:
+        raise ConfigError(f"{name}: must be positive definite, got {_fmt(K)}")
+    return K
