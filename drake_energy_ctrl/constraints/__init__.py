@@ -1,5 +1,8 @@
 """Cartesian walls and joint limits as pure numpy geometry and fields.
 
+- ``base.Wall``: what a wall shape answers (signed distance, repelling direction).
+- ``rectangle.RectangleWall`` (from four corners), ``plane.PlaneWall`` (point and
+  normal) and ``rectangle.WallSet`` (many walls on many points at once).
 - ``potential``: eq. 19 and the saturated wall force and wrench (eqs. 17-20),
   joint-limit avoidance (eqs. 23-24) and the optional zone damping.
 
@@ -7,6 +10,8 @@ No Drake systems here: the torque terms in ``drake_energy_ctrl.terms`` wrap
 these in LeafSystems.
 """
 
+from drake_energy_ctrl.constraints.base import Wall
+from drake_energy_ctrl.constraints.plane import PlaneWall
 from drake_energy_ctrl.constraints.potential import (
     JointLimitParameters,
     WallFieldParameters,
@@ -21,10 +26,16 @@ from drake_energy_ctrl.constraints.potential import (
     wall_repelling_wrench,
     wall_zone_damping_force,
 )
+from drake_energy_ctrl.constraints.rectangle import CORNER_TOLERANCE, RectangleWall, WallSet
 
 __all__ = [
+    "CORNER_TOLERANCE",
     "JointLimitParameters",
+    "PlaneWall",
+    "RectangleWall",
+    "Wall",
     "WallFieldParameters",
+    "WallSet",
     "joint_limit_distance",
     "joint_limit_torque",
     "joint_zone_damping_torque",

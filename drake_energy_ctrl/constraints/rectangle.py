@@ -1,0 +1,338 @@
+"""Rectangular walls, one at a time or many stacked into one vectorised set.
+
+A rectangle wall C has a frame: origin ``p_WC`` at its centre, orientation
+``R_WC`` whose columns are the in-plane axes ``a1``, ``a2`` and the normal ``n``
+(pointing into the allowed half-space), and half-extents ``(h1, h2)`` along
+``a1`` and ``a2``.  In that frame a point has coordinates ``(s, t, z)``; its
+nearest wall point is ``(clip(s, -h1, h1), clip(t, -h2, h2), 0)`` and the offset
+to it is ``(ds, dt, z)``.  Then (controller.md section 4)
+
+- within the extent (``ds = dt = 0``): ``d = z`` (negative behind the wall) and
+  ``u = n``, in front and behind;
+- beyond an edge or corner: ``d = |(ds, dt, z)| > 0`` and ``u`` is that offset,
+  normalised: it points away from the nearest edge point.
+
+``u`` is the gradient of ``d`` wherever ``d`` is differentiable.  A plane is the
+same rectangle with infinite half-extents (``ds = dt = 0`` everywhere), so planes
+and rectangles share this one code path (``PlaneWall`` in ``plane.py``).
+
+``WallSet`` stacks the frames of W walls into arrays once, so that N points
+against W walls cost one (N, 3) x (3, 3W) product and a few elementwise
+operations on (N, W) arrays.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+import numpy as np
+
+from drake_energy_ctrl.constraints.base import Wall
+
+#: Default tolerance, m, for corner sets: planarity, equal opposite sides and
+#: right angles (measured as how far a corner sits from where a right angle puts
+#: it).  A virtual wall accurate to a millimetre is what a scenario means.
+CORNER_TOLERANCE = 1e-3
+
+
+def _as_points(p_W) -> np.ndarray:
+    p = np.asarray(p_W, dtype=float)
+    if p.ndim == 0 or p.shape[-1] != 3:
+        raise ValueError(f"points must have shape (..., 3), got shape {p.shape}")
+    return p
+
+
+class _StackedRectangles:
+    """Frames of W rectangles as arrays, and the distance kernel on them."""
+
+    __slots__ = ("W", "A", "offset", "axes", "h1", "h2")
+
+    def __init__(self, p_WC: np.ndarray, R_WC: np.ndarray, half_extents: np.ndarray):
+        W = p_WC.shape[0]
+        self.W = W
+        # axes[w] has rows a1, a2, n of wall w (i.e. R_WC[w].T).
+        self.axes = np.ascontiguousarray(np.transpose(R_WC, (0, 2, 1)))
+        # Local coordinates of a point p: A @ p - offset, all walls at once.
+        self.A = np.ascontiguousarray(self.axes.reshape(3 * W, 3))
+        self.offset = np.einsum("wjk,wk->wj", self.axes, p_WC).reshape(3 * W)
+        self.h1 = np.ascontiguousarray(half_extents[:, 0])
+        self.h2 = np.ascontiguousarray(half_extents[:, 1])
+
+    def offsets(self, p_W: np.ndarray):
+        """Offset (ds, dt, z) from the nearest wall point, in wall coordinates."""
+        local = p_W @ self.A.T
+        local -= self.offset
+        local = local.reshape(p_W.shape[:-1] + (self.W, 3))
+        s, t, z = local[..., 0], local[..., 1], local[..., 2]
+        # s - clip(s, -h1, h1), written without np.clip (slow on small arrays).
+        ds = np.maximum(s - self.h1, 0.0)
+        ds += np.minimum(s + self.h1, 0.0)
+        dt = np.maximum(t - self.h2, 0.0)
+        dt += np.minimum(t + self.h2, 0.0)
+        return ds, dt, z
+
+    def to_world(self, ds, dt, z) -> np.ndarray:
+        """Vectors with wall coordinates (ds, dt, z), expressed in W, shape (..., W, 3)."""
+        shape = ds.shape + (3,)
+        if self.W == 0:
+            return np.zeros(shape)
+        v = np.empty(shape)
+        v[..., 0] = ds
+        v[..., 1] = dt
+        v[..., 2] = z
+        # One (M, 3) x (3, 3) product per wall: far cheaper than broadcasting.
+        v = v.reshape(-1, self.W, 3).transpose(1, 0, 2)
+        return np.matmul(v, self.axes).transpose(1, 0, 2).reshape(shape)
+
+    def distances_and_directions(self, p_W: np.ndarray):
+        ds, dt, z = self.offsets(p_W)
+        dist = np.sqrt(ds * ds + dt * dt + z * z)
+        # Within the extent; dist == 0 can only be an underflow at an edge.
+        on_patch = ((ds == 0.0) & (dt == 0.0)) | (dist == 0.0)
+        d = np.where(on_patch, z, dist)
+        # On the patch ds = dt = 0 (or underflow-small), so u is n there.
+        inv = 1.0 / np.where(on_patch, 1.0, dist)
+        u_W = self.to_world(ds * inv, dt * inv, np.where(on_patch, 1.0, z * inv))
+        return d, u_W
+
+    def nearest_points(self, p_W: np.ndarray) -> np.ndarray:
+        ds, dt, z = self.offsets(p_W)
+        return p_W[..., None, :] - self.to_world(ds, dt, z)
+
+
+def _check_frame(name: str, p_WC, R_WC, half_extents):
+    p_WC = np.asarray(p_WC, dtype=float)
+    R_WC = np.asarray(R_WC, dtype=float)
+    half_extents = np.asarray(half_extents, dtype=float)
+    if p_WC.shape != (3,) or not np.all(np.isfinite(p_WC)):
+        raise ValueError(f"wall {name!r}: the centre p_WC must be 3 finite numbers, got {p_WC!r}")
+    if R_WC.shape != (3, 3) or not np.all(np.isfinite(R_WC)):
+        raise ValueError(f"wall {name!r}: R_WC must be a finite 3x3 rotation matrix, got {R_WC!r}")
+    if not np.allclose(R_WC.T @ R_WC, np.eye(3), atol=1e-9) or np.linalg.det(R_WC) < 0:
+        raise ValueError(f"wall {name!r}: R_WC must be a rotation matrix (orthonormal, right-handed), got {R_WC!r}")
+    if half_extents.shape != (2,) or np.any(np.isnan(half_extents)) or not np.all(half_extents > 0):
+        raise ValueError(
+            f"wall {name!r}: half_extents must be two numbers > 0 m (inf for unbounded), got {half_extents!r}"
+        )
+    return p_WC, R_WC, half_extents
+
+
+class RectangleWall(Wall):
+    """A planar rectangle that repels points on its allowed side.
+
+    Args:
+        p_WC: centre of the rectangle in W, shape (3,), m.
+        R_WC: orientation, shape (3, 3); columns ``a1``, ``a2``, ``n`` with ``n``
+            pointing into the allowed half-space.
+        half_extents: ``(h1, h2)`` along ``a1`` and ``a2``, m; > 0, may be inf.
+        name: the wall's name (e.g. ``"C1"``).
+
+    Most scenarios build one with ``RectangleWall.from_corners``.
+    """
+
+    def __init__(self, p_WC, R_WC, half_extents, name: str):
+        super().__init__(name)
+        p_WC, R_WC, half_extents = _check_frame(name, p_WC, R_WC, half_extents)
+        self._p_WC = p_WC
+        self._R_WC = R_WC
+        self._half_extents = half_extents
+        for a in (p_WC, R_WC, half_extents):
+            a.setflags(write=False)
+        self._stack = _StackedRectangles(p_WC[None], R_WC[None], half_extents[None])
+
+    @classmethod
+    def from_corners(
+        cls,
+        corners,
+        name: str,
+        allowed_point=None,
+        tol: float = CORNER_TOLERANCE,
+    ) -> "RectangleWall":
+        """A rectangle from its four corners in W.
+
+        Args:
+            corners: shape (4, 3), m, in order around the rectangle and listed
+                counter-clockwise when seen from the allowed side, so that the
+                normal (right-hand rule) points into the allowed half-space.
+            name: the wall's name, used in error messages.
+            allowed_point: optional point in W on the allowed side; if given,
+                the normal is oriented towards it and the corners may be listed
+                either way round.
+            tol: tolerance, m, on planarity, equal opposite sides and right
+                angles.
+
+        Raises:
+            ValueError: with one sentence naming the wall and what is wrong.
+        """
+        if not isinstance(name, str) or not name:
+            raise ValueError(f"a wall needs a non-empty name, got {name!r}")
+        w = f"wall {name!r}"
+        try:
+            c = np.asarray(corners, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"{w}: corners must be 4 points of 3 numbers each, got {corners!r}") from None
+        if c.shape != (4, 3):
+            raise ValueError(f"{w}: corners must be 4 points of 3 coordinates each (shape (4, 3)), got shape {c.shape}")
+        for k in range(4):
+            if not np.all(np.isfinite(c[k])):
+                raise ValueError(f"{w}: corner {k + 1} is not finite: {c[k].tolist()}")
+        e = np.roll(c, -1, axis=0) - c  # e[k] runs from corner k+1 to corner k+2 (1-based)
+        lengths = np.linalg.norm(e, axis=1)
+        for k in range(4):
+            if lengths[k] <= tol:
+                raise ValueError(
+                    f"{w}: corners {k + 1} and {(k + 1) % 4 + 1} coincide, so the rectangle has zero area"
+                )
+        n_raw = np.cross(e[0], e[1])
+        if np.linalg.norm(n_raw) / lengths[1] <= tol:
+            raise ValueError(f"{w}: corners 1-3 lie on one line, so the rectangle has zero area")
+        n = n_raw / np.linalg.norm(n_raw)
+        off = float(np.dot(c[3] - c[0], n))
+        if abs(off) > tol:
+            raise ValueError(
+                f"{w}: corners are not a planar rectangle: corner 4 is {abs(off):.3g} m off the plane of corners 1-3"
+            )
+        for i, j in ((0, 2), (1, 3)):
+            if abs(lengths[i] - lengths[j]) > tol:
+                raise ValueError(
+                    f"{w}: corners are not a rectangle: opposite sides {i + 1}-{i + 2} and {j + 1}-{(j + 1) % 4 + 1} "
+                    f"are {lengths[i]:.4g} m and {lengths[j]:.4g} m long"
+                )
+        for k in range(4):
+            incoming, outgoing = e[k - 1], e[k]
+            cos = float(np.dot(incoming, outgoing)) / (lengths[k - 1] * lengths[k])
+            if abs(cos) * max(lengths[k - 1], lengths[k]) > tol:
+                angle = np.degrees(np.arccos(np.clip(-cos, -1.0, 1.0)))
+                raise ValueError(
+                    f"{w}: corners are not a rectangle: the angle at corner {k + 1} is {angle:.4g} deg, not 90"
+                )
+        # Best-fit frame: average opposite sides.
+        side1 = 0.5 * (e[0] - e[2])
+        side2 = 0.5 * (e[1] - e[3])
+        a1 = side1 / np.linalg.norm(side1)
+        side2 = side2 - np.dot(side2, a1) * a1
+        a2 = side2 / np.linalg.norm(side2)
+        n = np.cross(a1, a2)
+        center = c.mean(axis=0)
+        if allowed_point is not None:
+            ap = np.asarray(allowed_point, dtype=float)
+            if ap.shape != (3,) or not np.all(np.isfinite(ap)):
+                raise ValueError(f"{w}: allowed_point must be 3 finite numbers, got {allowed_point!r}")
+            side = float(np.dot(ap - center, n))
+            if abs(side) <= tol:
+                raise ValueError(f"{w}: allowed_point {ap.tolist()} lies in the plane of the wall, so it names no side")
+            if side < 0:
+                a2, n = -a2, -n
+        half_extents = 0.5 * np.array([np.linalg.norm(side1), np.linalg.norm(0.5 * (e[1] - e[3]))])
+        return cls(center, np.column_stack([a1, a2, n]), half_extents, name)
+
+    @property
+    def p_WC(self) -> np.ndarray:
+        """Centre of the wall in W, shape (3,), m."""
+        return self._p_WC
+
+    @property
+    def R_WC(self) -> np.ndarray:
+        """Orientation of the wall frame, shape (3, 3); columns a1, a2, n."""
+        return self._R_WC
+
+    @property
+    def normal(self) -> np.ndarray:
+        """Unit normal n in W, pointing into the allowed half-space, shape (3,)."""
+        return self._R_WC[:, 2]
+
+    @property
+    def half_extents(self) -> np.ndarray:
+        """Half-extents (h1, h2) along a1 and a2, m (inf for a plane)."""
+        return self._half_extents
+
+    def corners(self) -> np.ndarray:
+        """The four corners, shape (4, 3), counter-clockwise seen from the allowed side."""
+        h1, h2 = self._half_extents
+        if not np.all(np.isfinite(self._half_extents)):
+            raise ValueError(f"wall {self.name!r} is unbounded and has no corners")
+        a1, a2 = self._R_WC[:, 0], self._R_WC[:, 1]
+        signs = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], dtype=float)
+        return self._p_WC + signs[:, :1] * h1 * a1 + signs[:, 1:] * h2 * a2
+
+    def distance_and_direction(self, p_W):
+        """Signed distance ``d`` (...) in m and direction ``u`` (..., 3) in W; see the module docstring."""
+        d, u = self._stack.distances_and_directions(_as_points(p_W))
+        return d[..., 0], u[..., 0, :]
+
+    def nearest_point(self, p_W):
+        """Nearest point of the rectangle to each point, shape (..., 3), in W."""
+        return self._stack.nearest_points(_as_points(p_W))[..., 0, :]
+
+
+class WallSet:
+    """W rectangle or plane walls evaluated on N points at once.
+
+    Args:
+        walls: ``RectangleWall`` or ``PlaneWall`` objects with distinct names
+            (possibly none).
+
+    The frames are stacked into arrays here, once; evaluation allocates only
+    the numpy result arrays.
+    """
+
+    def __init__(self, walls: Iterable[RectangleWall]):
+        walls = tuple(walls)
+        for wall in walls:
+            if not isinstance(wall, RectangleWall):
+                raise TypeError(f"WallSet takes RectangleWall or PlaneWall objects, got {wall!r}")
+        names = [w.name for w in walls]
+        duplicates = sorted({n for n in names if names.count(n) > 1})
+        if duplicates:
+            raise ValueError(f"wall names must be distinct, but {duplicates} appear more than once")
+        self._walls = walls
+        self._names = tuple(names)
+        p_WC = np.array([w.p_WC for w in walls], dtype=float).reshape(-1, 3)
+        R_WC = np.array([w.R_WC for w in walls], dtype=float).reshape(-1, 3, 3)
+        half = np.array([w.half_extents for w in walls], dtype=float).reshape(-1, 2)
+        self._R_WC = R_WC
+        self._R_WC.setflags(write=False)
+        self._stack = _StackedRectangles(p_WC, R_WC, half)
+
+    @property
+    def walls(self) -> tuple[RectangleWall, ...]:
+        return self._walls
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return self._names
+
+    @property
+    def R_WC(self) -> np.ndarray:
+        """Orientations of the wall frames, shape (W, 3, 3); columns a1, a2, n."""
+        return self._R_WC
+
+    @property
+    def normals(self) -> np.ndarray:
+        """Unit normals n in W, shape (W, 3), pointing into the allowed half-spaces."""
+        return self._R_WC[:, :, 2]
+
+    def __len__(self) -> int:
+        return len(self._walls)
+
+    def __iter__(self):
+        return iter(self._walls)
+
+    def index(self, name: str) -> int:
+        """Column of the wall called ``name`` in the results."""
+        return self._names.index(name)
+
+    def distances_and_directions(self, p_W) -> tuple[np.ndarray, np.ndarray]:
+        """Signed distances and repelling directions of N points to all walls.
+
+        Args:
+            p_W: points in W, shape (N, 3) (or any (..., 3)), m.
+
+        Returns:
+            ``d`` of shape (N, W), m, and ``u`` of shape (N, W, 3), unit vectors in W.
+        """
+        return self._stack.distances_and_directions(_as_points(p_W))
+
+    def nearest_points(self, p_W) -> np.ndarray:
+        """Nearest point of each wall to each point, shape (N, W, 3), in W, m."""
+        return self._stack.nearest_points(_as_points(p_W))
