@@ -204,16 +204,35 @@ def activation_distances(meta: Mapping, wall_names: Sequence[str]) -> np.ndarray
     return x
 
 
-def joint_activations(meta: Mapping) -> np.ndarray:
-    """Joint-limit activation distance qJ per joint (rad), from ``meta['joint_activation']``."""
-    if "joint_activation" not in meta:
-        raise LogProblem("meta has no 'joint_activation'")
-    x = np.atleast_1d(np.asarray(meta["joint_activation"], dtype=float))
+def joint_activations(meta: Mapping, key: str = "joint_activation") -> np.ndarray:
+    """Joint-limit activation distance qJ per joint (rad), from ``meta[key]`` (one number or 7)."""
+    if key not in meta:
+        raise LogProblem(f"meta has no {key!r}")
+    x = np.atleast_1d(np.asarray(meta[key], dtype=float))
     if x.size == 1:
         x = np.full(7, float(x[0]))
     if x.size != 7 or not np.all(np.isfinite(x) & (x > 0)):
-        raise LogProblem(f"meta 'joint_activation' must be one or 7 positive numbers, got {x.tolist()}")
+        raise LogProblem(f"meta {key!r} must be one or 7 positive numbers, got {x.tolist()}")
     return x
+
+
+def joint_zones(log: Mapping, meta: Mapping) -> tuple[np.ndarray, np.ndarray]:
+    """Distance to the nearer controller limit (N, 7, rad) and whether each joint is in its zone.
+
+    A joint is in its zone when it is closer than ``joint_activation`` to its
+    lower limit or closer than ``joint_activation_upper`` (default: the same) to
+    its upper limit.  Without ``q`` and the limits, ``joint_limit_distance <
+    joint_activation`` is used.
+    """
+    dist = _joint_limit_distance(log, meta)
+    q_lo = joint_activations(meta)
+    q_hi = joint_activations(meta, "joint_activation_upper") if "joint_activation_upper" in meta else q_lo
+    if "q" in log and "joint_lower" in meta and "joint_upper" in meta:
+        q = _signal(log, "q", 2)
+        lower = q - _meta_vector(meta, "joint_lower")
+        upper = _meta_vector(meta, "joint_upper") - q
+        return dist, (lower < q_lo) | (upper < q_hi)
+    return dist, dist < np.minimum(q_lo, q_hi)
 
 
 def _meta_vector(meta: Mapping, key: str) -> np.ndarray:
@@ -579,10 +598,10 @@ def energy_bound(
     return _guard(head, body)
 
 
-def _count_approaches(t, dist, zone, h, still, label):
+def _count_approaches(t, dist, inside, h, still, label):
     """Reversal counts of one distance signal, one record per entry into its zone."""
     records = []
-    for s, e in runs(dist < zone):
+    for s, e in runs(inside):
         idx = [s + i for i in reversal_indices(dist[s:e], h)]
         counted = [i for i in idx if still[i]]
         records.append(
@@ -655,16 +674,17 @@ def reversals(
             still = np.ones(t.size, dtype=bool)
         records = []
         if jidx is not None:
-            dist = _joint_limit_distance(log, meta)
-            qj = joint_activations(meta)
+            dist, zone = joint_zones(log, meta)
             for j in jidx:
-                records += _count_approaches(t, dist[:, j], qj[j], h, still, f"joint {j + FIRST_JOINT}")
+                records += _count_approaches(t, dist[:, j], zone[:, j], h, still, f"joint {j + FIRST_JOINT}")
         else:
             pairs = select_pairs(log, meta, links, walls)
             d = _pair_signal(log, meta, "wall_distance", pairs)
             x = activation_distances(meta, _names(log, meta, "wall_names"))
             for l, w in pairs:
-                records += _count_approaches(t, d[:, l, w], x[w], h, still, _pair_label(log, meta, (l, w)))
+                records += _count_approaches(
+                    t, d[:, l, w], d[:, l, w] < x[w], h, still, _pair_label(log, meta, (l, w))
+                )
         total = sum(r["reversals"] for r in records)
         ignored = sum(r["ignored"] for r in records)
         data = {"approaches": records, "total": total, "ignored": ignored}
@@ -986,10 +1006,9 @@ def _active_mask(log, meta, links, walls, joints) -> tuple[np.ndarray, list[str]
     if joints is not None:
         if links is not None or walls is not None:
             raise ValueError("give either joints or links/walls, not both")
-        dist = _joint_limit_distance(log, meta)
-        qj = joint_activations(meta)
+        _, zone = joint_zones(log, meta)
         jidx = _joint_indices(joints)
-        inside = np.stack([dist[:, j] < qj[j] for j in jidx], axis=1)
+        inside = zone[:, jidx]
         return inside.all(axis=1), [f"joint {j + FIRST_JOINT}" for j in jidx]
     pairs = select_pairs(log, meta, links, walls)
     d = _pair_signal(log, meta, "wall_distance", pairs)
@@ -1132,7 +1151,7 @@ def validate_claim_specs(spec: Iterable[Any]) -> None:
         raise ValueError(f"claim names must be unique; give a 'name' to tell apart {dup}")
 
 
-def evaluate_claims(log: Mapping, meta: Mapping, spec: Iterable[Any]) -> list[Claim]:
+def evaluate_claims(log: Mapping, meta: Mapping | None, spec: Iterable[Any]) -> list[Claim]:
     """Measure every claim of a scenario's specification on one run.
 
     ``spec`` is a list of entries, each a mapping with ``kind`` (a key of
@@ -1144,8 +1163,11 @@ def evaluate_claims(log: Mapping, meta: Mapping, spec: Iterable[Any]) -> list[Cl
         - {kind: reversals, name: reversals_C3, walls: [C3]}
         - {kind: simultaneous_activity, joints: [2, 4, 6], min_duration: 4.0}
 
-    Returns one :class:`Claim` per entry, in order.
+    ``meta=None`` takes ``log.meta`` (a ``RunLog``).  Returns one
+    :class:`Claim` per entry, in order.
     """
+    if meta is None:
+        meta = getattr(log, "meta", {})
     validate_claim_specs(spec)
     return [CLAIM_KINDS[kind](log, meta, **kwargs) for kind, kwargs in _spec_entries(spec)]
 
@@ -1292,7 +1314,7 @@ def synthetic_run(scenario: str = "corner", *, dt: float = 0.01) -> tuple[dict, 
     The private ``_jacobian`` entry is what :func:`refresh_synthetic_walls` uses.
     """
     link_names = ["iiwa_link_4", "iiwa_link_6", "iiwa_link_7"]
-    rest, onset = 0.012, 0.045
+    rest, onset = 0.02, 0.045  # where the wall force (about 90 N at 20 mm) holds the push
     q0 = np.array([0.0, 0.8, 0.0, -1.2, 0.0, 1.0, 0.0])
     hands: dict[str, np.ndarray] = {}
     if scenario == "corner":
@@ -1333,9 +1355,7 @@ def synthetic_run(scenario: str = "corner", *, dt: float = 0.01) -> tuple[dict, 
             target = hand_target.copy()
             target[:, 2] = 0.2 + _soft_stop(s, rest, onset)
             pos[ln] = _lag(target, dt, 0.3)
-            force = np.clip(300.0 * (hand_target - pos[ln]), -60.0, 60.0)
-            force[t >= release] = 0.0
-            hands[f"hand_{ln.split('_')[-1]}"] = force
+            hands[f"hand_{ln.split('_')[-1]}"] = hand_target - pos[ln]  # turned into forces below
         p4, p6, p7 = pos["iiwa_link_4"], pos["iiwa_link_6"], pos["iiwa_link_7"]
         pe = p7
         pd = np.tile(starts["iiwa_link_7"], (t.size, 1))
@@ -1406,6 +1426,15 @@ def synthetic_run(scenario: str = "corner", *, dt: float = 0.01) -> tuple[dict, 
     if release is not None:
         meta["release_time"] = release
     refresh_synthetic_walls(log, meta)
+    if scenario == "links":
+        # Each hand balances the wall's push on its link, plus a spring towards its target, capped.
+        for l, ln in enumerate(link_names):
+            key = f"hand_{ln.split('_')[-1]}"
+            wall_push = log["sigma"][:, l, 0] * meta["wall_stiffness"] * np.maximum(log["wall_distance"][:, l, 0], 1e-3)
+            force = 300.0 * hands[key]
+            force[:, 2] -= wall_push
+            scale = np.minimum(1.0, 100.0 / np.maximum(np.linalg.norm(force, axis=1), 1e-12))
+            hands[key] = np.where(t[:, None] < release, force * scale[:, None], 0.0)
 
     # Energy scaling (controller.md section 2), translation only, Table I gains.
     kt, e_max = 2000.0, 2.0

@@ -90,7 +90,7 @@ def test_runs_of_a_mask():
 def test_min_wall_distance_passes_when_every_link_stays_in_front(corner):
     claim = m.min_wall_distance(*corner)
     assert claim.passed
-    assert 0.010 < claim.value < 0.015  # the end effector rests ~12 mm in front
+    assert 0.015 < claim.value < 0.025  # the end effector rests ~20 mm in front
     assert "iiwa_link_7" in claim.detail
 
 
@@ -223,7 +223,7 @@ def test_ringing_while_the_desired_pose_moves_is_not_counted(corner):
     log, meta = corner
     # The trajectory moves at about 0.1 m/s here: the lag changes the resting
     # distance, which is drift, not oscillation.
-    add_ring(log, meta, "iiwa_link_7", 0, t0=10.0)
+    add_ring(log, meta, "iiwa_link_7", 0, t0=9.5)
     claim = m.reversals(log, meta, links=["iiwa_link_7"])
     assert claim.passed and claim.data["ignored"] >= 5
     assert "not counted" in claim.detail
@@ -551,3 +551,31 @@ def test_dataclass_spec_entries_are_accepted(corner):
 
     claims = m.evaluate_claims(*corner, [ClaimSpec("energy_bound", params={"slack": 0.02})])
     assert claims[0].bound == pytest.approx(1.02)
+
+
+def test_separate_upper_activation_distance(joints):
+    log, meta = joints
+    meta["joint_activation_upper"] = 0.05  # joints 2 and 6 are pushed to their upper limits
+    assert m.simultaneous_activity(log, meta, joints=[2, 4, 6]).value < 7.0
+    meta["joint_activation_upper"] = 0.2
+    assert m.simultaneous_activity(log, meta, joints=[2, 4, 6]).value >= 7.0
+
+
+def test_meta_from_a_runlog_like_mapping(corner):
+    class RunLogLike(dict):
+        pass
+
+    log, meta = corner
+    run = RunLogLike(log)
+    run.meta = meta
+    claims = m.evaluate_claims(run, None, [{"kind": "energy_bound"}])
+    assert claims[0].passed
+
+
+def test_activation_distance_as_a_dict_by_wall_name(corner):
+    log, meta = corner
+    meta["activation_distance"] = {"C1": 0.05, "C2": 0.05}
+    assert m.reversals(log, meta, links=["iiwa_link_7"]).passed
+    meta["activation_distance"] = {"C1": 0.05}
+    claim = m.reversals(log, meta, links=["iiwa_link_7"])
+    assert not claim.passed and "C2" in claim.detail
