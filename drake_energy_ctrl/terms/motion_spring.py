@@ -94,13 +94,14 @@ class MotionSpring(LeafSystem):
         - torque
         - potential_energy
         - F_E_W
+        - p_WD
 
     ``kinematics``: ``KinematicsData`` of ``RobotKinematics``; ``X_WD``: the
     desired pose (abstract ``RigidTransform``); ``lambda`` (1): energy scale in
     [0, 1].  ``torque`` (n): tau_motion = lambda J_WE^T F_E_W(lambda = 1), N m;
     ``potential_energy`` (1): U unscaled, J (depends on kinematics and X_WD
     only); ``F_E_W`` (6): the scaled spatial force on E at Eo in W,
-    [moment; force].
+    [moment; force]; ``p_WD`` (3): the desired position in use, m.
 
     Args:
         Kt, Kr, Kc: 3x3 translational (N/m), rotational (N m/rad) and coupling
@@ -135,6 +136,10 @@ class MotionSpring(LeafSystem):
             "potential_energy", 1, self._calc_potential, prerequisites_of_calc={self._unit.ticket()}
         )
         self.DeclareVectorOutputPort("F_E_W", 6, self._calc_wrench, prerequisites_of_calc=all_inputs)
+        self.DeclareVectorOutputPort(
+            "p_WD", 3, lambda context, out: out.SetFromVector(self._X_WD.Eval(context).translation()),
+            prerequisites_of_calc={self._X_WD.ticket()},
+        )
 
     def evaluate(self, kin, X_WD: RigidTransform):
         """Unscaled (tau, U, F_E_W) at the given kinematics and desired pose."""

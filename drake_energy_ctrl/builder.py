@@ -1,0 +1,233 @@
+"""From a scenario to a wired Drake diagram: station, controller, pushes, loggers.
+
+``build_diagram(scenario)`` is the one entry point::
+
+    DesiredPoseSource --X_WD--> EnergyAwareController --torque_commanded--> station
+          station --position_measured, velocity_estimated--> controller
+    ExternalPushes --applied_spatial_force, applied_generalized_force--> station (sim)
+
+and a Drake ``VectorLogSink`` on every signal of ``logs.SIGNALS``.  The station
+is chosen by ``scenario.robot`` (sim, fri, lcm); all export the same ports
+(``stations.interface``), so nothing else changes between simulation and the
+real robot.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput
+
+from drake_energy_ctrl.constraints import JointLimitParameters, WallSet
+from drake_energy_ctrl.controller import ControllerParameters, EnergyAwareController
+from drake_energy_ctrl.desired_pose import DesiredPoseSource, DesiredPoseTrajectory, PoseWaypoint
+from drake_energy_ctrl.kinematics import RobotKinematics
+from drake_energy_ctrl.model import LINK_NAMES, joint_limits, make_controller_plant
+from drake_energy_ctrl.pushes import ExternalPushes
+from drake_energy_ctrl.scenario import Scenario, wall_shapes
+from drake_energy_ctrl.stations.interface import (
+    POSITION_MEASURED,
+    TORQUE_COMMANDED,
+    VELOCITY_ESTIMATED,
+    check_station_ports,
+)
+from drake_energy_ctrl.terms.wall_fields import ConstrainedPoint
+
+
+@dataclass
+class BuiltDiagram:
+    """A built run: the diagram, its parts, and what the logs need."""
+
+    diagram: object
+    scenario: Scenario
+    station: object
+    controller: EnergyAwareController
+    desired: DesiredPoseSource | None
+    pushes: ExternalPushes | None
+    loggers: dict = field(default_factory=dict)  # signal name -> VectorLogSink
+    meta: dict = field(default_factory=dict)  # facts for metrics and plots
+
+
+def constrained_points(scenario: Scenario) -> list[ConstrainedPoint]:
+    """Link-frame origins of all links, then the scenario's extra points."""
+    points = [ConstrainedPoint(name, i) for i, name in enumerate(LINK_NAMES)]
+    for link, extra in scenario.wall_field.extra_points.items():
+        i = LINK_NAMES.index(link)
+        for k, p in enumerate(extra):
+            points.append(ConstrainedPoint(f"{link}/p{k + 1}", i, tuple(float(c) for c in p)))
+    return points
+
+
+def controller_parameters(scenario: Scenario, plant) -> ControllerParameters:
+    """The controller's parameters from a (validated) scenario."""
+    c, f, jl = scenario.controller, scenario.wall_field, scenario.joint_limits
+    shapes = wall_shapes(scenario)
+    walls = WallSet([shape for shape, _ in shapes])
+    points = constrained_points(scenario)
+    acts_on = np.array(
+        [[LINK_NAMES[p.link_index] in links for _, links in shapes] for p in points], dtype=bool
+    ).reshape(len(points), len(shapes))
+    stiffness = np.array([w.stiffness if w.stiffness is not None else f.stiffness for w in scenario.walls])
+    activation = np.array(
+        [w.activation_distance if w.activation_distance is not None else f.activation_distance for w in scenario.walls]
+    )
+    model = joint_limits(plant)
+    lower = np.asarray(jl.lower, dtype=float) if jl.lower is not None else model.lower + jl.margin
+    upper = np.asarray(jl.upper, dtype=float) if jl.upper is not None else model.upper - jl.margin
+    limits = JointLimitParameters(
+        lower, upper, jl.activation_lower, jl.activation_upper, jl.omega if jl.enabled else 0.0, jl.dq_min
+    )
+    return ControllerParameters(
+        Kt=np.asarray(c.Kt, dtype=float),
+        Kr=np.asarray(c.Kr, dtype=float),
+        Kc=np.asarray(c.Kc, dtype=float),
+        E_max=c.E_max,
+        P_max=c.P_max,
+        B=np.asarray(c.B, dtype=float),
+        end_effector_frame=c.end_effector_frame,
+        manual_guidance=c.mode == "manual_guidance",
+        walls=walls,
+        points=points,
+        acts_on=acts_on,
+        wall_stiffness=stiffness if len(stiffness) else f.stiffness,
+        activation_distance=activation if len(activation) else f.activation_distance,
+        gamma=f.gamma,
+        d_min=f.d_min,
+        wall_zone_damping=f.zone_damping,
+        joint_limits=limits,
+        joint_zone_damping=jl.zone_damping if jl.enabled else 0.0,
+        effort_limits=model.effort,
+    )
+
+
+def start_pose(scenario: Scenario, plant) -> RigidTransform:
+    """X_WE at the scenario's start configuration q0."""
+    kin = RobotKinematics(plant, LINK_NAMES, scenario.controller.end_effector_frame)
+    return kin.compute(np.asarray(scenario.q0, dtype=float), np.zeros(len(scenario.q0))).X_WE
+
+
+def desired_trajectory(scenario: Scenario, plant) -> DesiredPoseTrajectory:
+    """The desired pose through the scenario's waypoints; no waypoints: the start pose."""
+    X_WE0 = start_pose(scenario, plant)
+    waypoints = []
+    for wp in scenario.trajectory.waypoints:
+        R = RollPitchYaw(wp.rpy).ToRotationMatrix() if wp.rpy is not None else X_WE0.rotation()
+        waypoints.append(PoseWaypoint(wp.time, RigidTransform(R, np.asarray(wp.position, dtype=float))))
+    return DesiredPoseTrajectory(waypoints or [PoseWaypoint(0.0, X_WE0)])
+
+
+def add_station(builder: DiagramBuilder, scenario: Scenario):
+    """Add the station named by ``scenario.robot`` and return it."""
+    if scenario.robot == "sim":
+        from drake_energy_ctrl.stations.sim_station import add_simulated_iiwa_station
+
+        station = add_simulated_iiwa_station(
+            builder, time_step=scenario.sim.time_step, q0=np.asarray(scenario.q0, dtype=float)
+        )
+    elif scenario.robot == "fri":
+        from drake_energy_ctrl.stations.fri_station import add_fri_station
+
+        station = add_fri_station(builder, scenario.fri)
+    elif scenario.robot == "lcm":
+        from drake_energy_ctrl.stations.lcm_station import add_lcm_station
+
+        station = add_lcm_station(builder, scenario.lcm)
+    else:  # validated earlier; kept for direct callers
+        raise ValueError(f"robot: must be sim, fri or lcm, got {scenario.robot!r}")
+    check_station_ports(station)
+    return station
+
+
+def _meta(scenario: Scenario, params: ControllerParameters, plant, controller: EnergyAwareController) -> dict:
+    model = joint_limits(plant)
+    walls = []
+    for w, shape in zip(scenario.walls, params.walls):
+        entry = {"name": w.name, "links": list(w.links)}
+        if w.corners:
+            entry["corners"] = np.asarray(shape.corners()).tolist()
+        else:
+            entry["point"] = np.asarray(w.point, dtype=float).tolist()
+            entry["normal"] = np.asarray(shape.normal).tolist()
+        walls.append(entry)
+    wall_fields = controller.systems["walls"]
+    x = np.broadcast_to(params.activation_distance, (len(params.walls),))
+    return {
+        "scenario_name": scenario.name,
+        "description": scenario.description,
+        "duration": scenario.duration,
+        "robot": scenario.robot,
+        "mode": scenario.controller.mode,
+        "E_max": params.E_max,
+        "P_max": params.P_max,
+        "walls": walls,
+        "wall_names": list(wall_fields.wall_names),
+        "link_names": list(wall_fields.point_names),
+        "activation_distance": {w["name"]: float(v) for w, v in zip(walls, x)},
+        "wall_zone_damping": params.wall_zone_damping,
+        "joint_zone_damping": params.joint_zone_damping,
+        "joint_activation": params.joint_limits.q_activation_lower.tolist(),
+        "joint_activation_upper": params.joint_limits.q_activation_upper.tolist(),
+        "joint_lower": params.joint_limits.q_lower.tolist(),
+        "joint_upper": params.joint_limits.q_upper.tolist(),
+        "hard_lower": model.lower.tolist(),
+        "hard_upper": model.upper.tolist(),
+        "effort_limits": model.effort.tolist(),
+        "push_names": [p.name for p in scenario.pushes],
+    }
+
+
+def build_diagram(scenario: Scenario, *, meshcat=None, log: bool = True) -> BuiltDiagram:
+    """Wire the scenario's station, controller, desired pose, pushes and loggers.
+
+    Args:
+        scenario: a validated ``Scenario``.
+        meshcat: an optional ``Meshcat`` to visualise the simulated robot.
+        log: add the Drake loggers of ``logs.SIGNALS``.
+    """
+    from drake_energy_ctrl.logs import add_loggers
+
+    builder = DiagramBuilder()
+    station = add_station(builder, scenario)
+    plant = make_controller_plant()
+    params = controller_parameters(scenario, plant)
+    controller = builder.AddSystem(
+        EnergyAwareController(plant, params, add_gravity=not getattr(station, "compensates_gravity", False))
+    )
+    builder.Connect(station.GetOutputPort(POSITION_MEASURED), controller.GetInputPort("position"))
+    builder.Connect(station.GetOutputPort(VELOCITY_ESTIMATED), controller.GetInputPort("velocity"))
+    builder.Connect(controller.GetOutputPort("torque_commanded"), station.GetInputPort(TORQUE_COMMANDED))
+
+    desired = None
+    if not params.manual_guidance:
+        desired = builder.AddNamedSystem("desired_pose", DesiredPoseSource(desired_trajectory(scenario, plant)))
+        builder.Connect(desired.GetOutputPort("X_WD"), controller.GetInputPort("X_WD"))
+
+    pushes = None
+    if scenario.pushes:
+        if scenario.robot != "sim":
+            raise ValueError("pushes: scripted pushes act on the simulated robot only (robot: sim)")
+        pushes = builder.AddNamedSystem("pushes", ExternalPushes(station.plant, scenario.pushes))
+        builder.Connect(pushes.GetOutputPort("applied_spatial_force"), station.GetInputPort("applied_spatial_force"))
+        builder.Connect(
+            pushes.GetOutputPort("applied_generalized_force"), station.GetInputPort("applied_generalized_force")
+        )
+
+    if meshcat is not None and station.HasOutputPort("query_object"):
+        from pydrake.geometry import MeshcatVisualizer
+
+        MeshcatVisualizer.AddToBuilder(builder, station.GetOutputPort("query_object"), meshcat)
+
+    built = BuiltDiagram(
+        diagram=None, scenario=scenario, station=station, controller=controller, desired=desired, pushes=pushes,
+        meta=_meta(scenario, params, plant, controller),
+    )
+    if log:
+        period = scenario.logging.period or scenario.sim.time_step
+        built.loggers = add_loggers(builder, built, period)
+    built.diagram = builder.Build()
+    built.diagram.set_name(f"scenario_{scenario.name}")
+    return built

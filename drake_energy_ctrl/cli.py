@@ -1,0 +1,278 @@
+"""Command line: ``drake-energy-ctrl simulate | diagram | fri-sim``.
+
+``simulate SCENARIO --out DIR`` runs a scenario and writes into DIR the logs
+(``log.npz``, ``log.csv``), ``metrics.json``, the plots (PNG) and the diagram
+(``diagram.dot``, and ``diagram.svg`` when Graphviz is installed); it prints a
+progress bar and a summary (duration, real-time factor, minimum wall distance,
+maximum E_total, which claims held).
+
+``diagram SCENARIO --out FILE`` writes the wired diagram as Graphviz.
+
+Exit status: 0 when the run completed (``--strict``: and every claim held), 1
+when a claim failed under ``--strict`` or the run itself failed, 2 for bad
+input (a wrong scenario file, a bad option), with one line on stderr and no
+traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+class _Progress:
+    """A one-line progress bar on a terminal; sparse lines otherwise."""
+
+    def __init__(self, total: float, stream=sys.stderr, width: int = 30):
+        self._total, self._stream, self._width = total, stream, width
+        self._tty = hasattr(stream, "isatty") and stream.isatty()
+        self._next_line = 0.0
+        self._start = time.perf_counter()
+
+    def update(self, t: float) -> None:
+        frac = min(1.0, t / self._total) if self._total > 0 else 1.0
+        elapsed = time.perf_counter() - self._start
+        rtf = t / elapsed if elapsed > 0 else float("nan")
+        if self._tty:
+            filled = int(round(frac * self._width))
+            bar = "#" * filled + "-" * (self._width - filled)
+            self._stream.write(f"\r[{bar}] {t:6.2f}/{self._total:.2f} s  real-time factor {rtf:5.2f}")
+            self._stream.flush()
+        elif frac >= self._next_line:
+            self._stream.write(f"  simulated {t:6.2f}/{self._total:.2f} s ({100 * frac:3.0f} %)\n")
+            self._next_line += 0.25
+
+    def close(self) -> None:
+        if self._tty:
+            self._stream.write("\n")
+
+
+def run_scenario(scenario, out_dir: Path | None = None, *, duration: float | None = None, progress: bool = True,
+                 plots: bool = True, meshcat=None):
+    """Build, simulate and evaluate one scenario; write the outputs into ``out_dir``.
+
+    Returns ``(log, claims, run_info)``.
+    """
+    from pydrake.systems.analysis import Simulator
+
+    from drake_energy_ctrl.builder import build_diagram
+    from drake_energy_ctrl.logs import collect_log, save_log
+    from drake_energy_ctrl.metrics import evaluate_claims
+
+    built = build_diagram(scenario, meshcat=meshcat)
+    end = float(duration if duration is not None else scenario.duration)
+    simulator = Simulator(built.diagram)
+    simulator.set_target_realtime_rate(scenario.sim.target_realtime_rate if scenario.robot == "sim" else 0.0)
+    if meshcat is not None:
+        meshcat.StartRecording()
+    bar = _Progress(end) if progress else None
+    wall_start = time.perf_counter()
+    simulator.Initialize()
+    chunk = max(0.05, end / 200.0)
+    t = 0.0
+    while t < end:
+        t = min(end, t + chunk)
+        simulator.AdvanceTo(t)
+        if bar:
+            bar.update(t)
+    wall = time.perf_counter() - wall_start
+    if bar:
+        bar.close()
+    if meshcat is not None:
+        meshcat.StopRecording()
+        meshcat.PublishRecording()
+    log = collect_log(built, simulator.get_context())
+    claims = evaluate_claims(log, log.meta, scenario.claims)
+    run_info = {
+        "scenario": scenario.name,
+        "robot": scenario.robot,
+        "simulated_time_s": end,
+        "wall_time_s": wall,
+        "real_time_factor": end / wall if wall > 0 else None,
+        "samples": int(len(log["time"])),
+        "min_wall_distance_m": _finite_or_none(_min_wall_distance(log)),
+        "max_E_total_J": _finite_or_none(float(np.max(log["E_total"])) if len(log["E_total"]) else None),
+        "E_max_J": scenario.controller.E_max,
+        "controller_saturated_samples": int(np.sum(log.get("saturated", np.zeros(0)) > 0.5)),
+        "drive_clipped_samples": int(np.sum(log.get("torque_clipped", np.zeros(0)) > 0.5)),
+        "fault_samples": int(np.sum(log.get("fault", np.zeros(0)) > 0.5)),
+    }
+    if out_dir is not None:
+        out_dir = Path(out_dir)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        save_log(log, out_dir)
+        doc = {"run": run_info, "claims": [c.to_dict() for c in claims], "all_passed": all(c.passed for c in claims)}
+        (out_dir / "metrics.json").write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n")
+        write_diagram(built.diagram, out_dir / "diagram.svg", quiet=True)
+        if meshcat is not None:
+            (out_dir / "replay.html").write_text(meshcat.StaticHtml())
+        if plots:
+            from drake_energy_ctrl.plots import make_plots
+
+            make_plots(log, log.meta, out_dir, figures=scenario.figures)
+    return log, claims, run_info
+
+
+def _finite_or_none(x):
+    return float(x) if x is not None and np.isfinite(x) else None
+
+
+def _min_wall_distance(log) -> float | None:
+    """Smallest signed distance over the (point, wall) pairs on which the wall acts."""
+    d = np.asarray(log.get("wall_distance", np.zeros((0, 0, 0))))
+    if d.size == 0:
+        return None
+    links = list(log.meta["link_names"])
+    mask = np.zeros(d.shape[1:], dtype=bool)
+    for w, wall in enumerate(log.meta["walls"]):
+        for p, name in enumerate(links):
+            mask[p, w] = name.split("/")[0] in wall["links"]
+    return float(np.min(d[:, mask])) if mask.any() else None
+
+
+def write_diagram(diagram, out: Path, *, quiet: bool = False) -> list[Path]:
+    """Write the diagram's Graphviz source (``.dot``) and, with ``dot`` installed, the picture.
+
+    ``out`` may end in .dot, .svg or .png; the .dot file is always written
+    beside it.
+    """
+    out = Path(out)
+    dot_path = out.with_suffix(".dot")
+    dot_path.parent.mkdir(parents=True, exist_ok=True)
+    dot_path.write_text(diagram.GetGraphvizString(max_depth=2))
+    written = [dot_path]
+    if out.suffix in (".svg", ".png"):
+        exe = shutil.which("dot")
+        if exe is None:
+            if not quiet:
+                print(f"note: Graphviz 'dot' is not installed; wrote {dot_path} only "
+                      f"(install graphviz, e.g. 'apt-get install graphviz', for {out.suffix})", file=sys.stderr)
+        else:
+            subprocess.run([exe, f"-T{out.suffix[1:]}", str(dot_path), "-o", str(out)], check=True)
+            written.append(out)
+    return written
+
+
+def _print_summary(run_info: dict, claims, out_dir: Path | None) -> None:
+    rtf = run_info["real_time_factor"]
+    print(f"scenario {run_info['scenario']}: {run_info['simulated_time_s']:.2f} s simulated in "
+          f"{run_info['wall_time_s']:.1f} s (real-time factor {rtf:.2f})")
+    dmin = run_info["min_wall_distance_m"]
+    if dmin is not None:
+        print(f"  min wall distance  {1000 * dmin:8.2f} mm")
+    print(f"  max E_total        {run_info['max_E_total_J']:8.3f} J (E_max {run_info['E_max_J']:.3f} J)")
+    from drake_energy_ctrl.metrics import summary_lines
+
+    for line in summary_lines(claims):
+        print(f"  {line}")
+    if out_dir is not None:
+        print(f"  outputs in {out_dir}/")
+
+
+def _load(path: str):
+    from drake_energy_ctrl.scenario import load_scenario
+
+    return load_scenario(path)
+
+
+def _cmd_simulate(args) -> int:
+    scenario = _load(args.scenario)
+    if args.duration is not None and not args.duration > 0:
+        raise _BadInput(f"--duration: must be > 0, got {args.duration}")
+    meshcat = None
+    if args.meshcat:
+        from pydrake.geometry import Meshcat, MeshcatParams
+
+        meshcat = Meshcat(MeshcatParams(host="localhost"))
+        print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr)
+    out = Path(args.out)
+    _, claims, run_info = run_scenario(scenario, out, duration=args.duration, progress=not args.quiet,
+                                       plots=not args.no_plots, meshcat=meshcat)
+    _print_summary(run_info, claims, out)
+    if args.strict and not all(c.passed for c in claims):
+        return EXIT_FAILED
+    return EXIT_OK
+
+
+def _cmd_diagram(args) -> int:
+    from drake_energy_ctrl.builder import build_diagram
+
+    scenario = _load(args.scenario)
+    out = Path(args.out)
+    if out.suffix not in (".dot", ".svg", ".png"):
+        raise _BadInput(f"--out: must end in .dot, .svg or .png, got {out.name!r}")
+    for path in write_diagram(build_diagram(scenario).diagram, out):
+        print(f"wrote {path}")
+    return EXIT_OK
+
+
+def _cmd_fri_sim(args, rest) -> int:
+    from drake_energy_ctrl.fri.simulator import main as fri_sim_main
+
+    return fri_sim_main(rest)
+
+
+class _BadInput(Exception):
+    pass
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="drake-energy-ctrl",
+        description="Energy-aware impedance control with virtual walls and joint-limit avoidance (KUKA LBR iiwa 7).",
+    )
+    p.add_argument("-v", "--verbose", action="store_true", help="log warnings and info from the systems")
+    sub = p.add_subparsers(dest="command", required=True)
+    s = sub.add_parser("simulate", help="run a scenario; write logs, metrics.json and plots")
+    s.add_argument("scenario", help="scenario YAML file (see diagrams/)")
+    s.add_argument("--out", required=True, help="output folder")
+    s.add_argument("--duration", type=float, default=None, help="simulate this long instead (s)")
+    s.add_argument("--meshcat", action="store_true", help="visualise in Meshcat and save replay.html")
+    s.add_argument("--no-plots", action="store_true", help="skip the plots")
+    s.add_argument("--quiet", action="store_true", help="no progress bar")
+    s.add_argument("--strict", action="store_true", help="exit 1 unless every claim held")
+    d = sub.add_parser("diagram", help="write the wired diagram as Graphviz (.dot, .svg, .png)")
+    d.add_argument("scenario")
+    d.add_argument("--out", required=True, help="output file: .dot, .svg or .png")
+    sub.add_parser("fri-sim", help="run the robot-side FRI simulator (options: fri-sim --help)", add_help=False)
+    return p
+
+
+def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = _parser()
+    if argv and argv[0] == "fri-sim":
+        return _cmd_fri_sim(None, argv[1:])
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as e:  # argparse already printed the usage line
+        return EXIT_BAD_INPUT if e.code not in (0, None) else EXIT_OK
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    from drake_energy_ctrl.validation import ConfigError
+
+    try:
+        if args.command == "simulate":
+            return _cmd_simulate(args)
+        if args.command == "diagram":
+            return _cmd_diagram(args)
+    except (ConfigError, _BadInput) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_BAD_INPUT
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,194 @@
+"""Run logs: Drake loggers on every signal, collected into named arrays.
+
+Each signal of ``SIGNALS`` gets a ``VectorLogSink`` (``LogVectorOutput``) at
+the scenario's logging period.  After a run, ``collect_log`` turns the sinks
+into a ``RunLog``: a mapping of numpy arrays with the first axis over samples,
+plus ``meta`` (names, limits, walls: everything metrics and plots need).
+
+Signals (N samples; n = 7 joints, P constrained points, W walls, H pushes):
+
+=====================  ============  ==============================================
+name                   shape         meaning
+=====================  ============  ==============================================
+time                   (N,)          s
+q, v                   (N, n)        measured joint positions (rad), velocities (rad/s)
+tau_commanded          (N, n)        controller command, eq. (2), N m
+tau_measured           (N, n)        torque the drives apply (incl. gravity comp.), N m
+tau_external           (N, n)        station's external torque estimate, N m
+tau_motion             (N, n)        spring term (scaled by lambda), N m
+tau_damping            (N, n)        damping term beta B v (subtracted), N m
+tau_walls              (N, n)        wall fields, N m
+tau_jla                (N, n)        joint-limit field, N m
+tau_coriolis           (N, n)        C(q, v) v, N m
+ee_position            (N, 3)        p_WE, m
+ee_desired_position    (N, 3)        p_WD, m
+T, U, lambda           (N,)          kinetic energy (J), unscaled spring energy (J), energy scale
+E_total                (N,)          T + lambda U, J
+beta, P_motion         (N,)          damping scale, spring power net of damping (W)
+wall_distance          (N, P, W)     signed distance of each point to each wall, m
+sigma                  (N, P, W)     potential scale of eq. 19 (0 where the wall does not act)
+link_positions         (N, P, 3)     world positions of the constrained points, m
+wall_force             (N, P, 3)     repelling force on each point, N
+joint_limit_distance   (N, n)        distance to the nearer controller limit, rad
+saturated, fault       (N,)          1 when the command was clipped / a term was not finite
+torque_clipped         (N,)          1 when the simulated drives clipped (sim only)
+push_force             (N, H, 3)     scripted push forces, N (when pushes exist)
+push_torque            (N, H)        scripted joint push torques, N m
+=====================  ============  ==============================================
+
+``link_names`` (P point names), ``wall_names`` (W) and ``push_names`` (H) are
+stored in the log beside the arrays.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+
+from pydrake.systems.primitives import LogVectorOutput
+
+#: signal name -> (part of BuiltDiagram, output port name)
+SIGNALS = {
+    "q": ("station", "position_measured"),
+    "v": ("station", "velocity_estimated"),
+    "tau_measured": ("station", "torque_measured"),
+    "tau_external": ("station", "torque_external"),
+    "torque_clipped": ("station", "torque_clipped"),
+    "tau_commanded": ("controller", "torque_commanded"),
+    "saturated": ("controller", "saturated"),
+    "fault": ("controller", "fault"),
+    "tau_motion": ("controller", "tau_motion"),
+    "tau_damping": ("controller", "tau_damping"),
+    "tau_walls": ("controller", "tau_walls"),
+    "tau_jla": ("controller", "tau_jla"),
+    "tau_coriolis": ("controller", "tau_coriolis"),
+    "ee_position": ("controller", "ee_position"),
+    "ee_desired_position": ("controller", "ee_desired_position"),
+    "T": ("controller", "T"),
+    "U": ("controller", "U"),
+    "lambda": ("controller", "lambda"),
+    "E_total": ("controller", "E_total"),
+    "beta": ("controller", "beta"),
+    "P_motion": ("controller", "P_motion"),
+    "wall_distance": ("controller", "wall_distance"),
+    "sigma": ("controller", "sigma"),
+    "link_positions": ("controller", "point_positions"),
+    "wall_force": ("controller", "point_forces"),
+    "joint_limit_distance": ("controller", "joint_limit_distance"),
+    "push_force": ("pushes", "push_force"),
+    "push_torque": ("pushes", "push_torque"),
+}
+
+_SCALARS = {"T", "U", "lambda", "E_total", "beta", "P_motion", "saturated", "fault", "torque_clipped"}
+
+
+def add_loggers(builder, built, period: float) -> dict:
+    """Add a VectorLogSink for every signal the built diagram has; return them by name."""
+    loggers = {}
+    for name, (part, port) in SIGNALS.items():
+        system = getattr(built, part)
+        if system is None or not system.HasOutputPort(port):
+            continue
+        output = system.GetOutputPort(port)
+        if output.size() == 0:
+            continue
+        sink = LogVectorOutput(output, builder, period)
+        sink.set_name(f"log_{name}")
+        loggers[name] = sink
+    return loggers
+
+
+class RunLog(dict):
+    """Named arrays of one run (see the module table) plus ``meta``."""
+
+    def __init__(self, *args, meta=None, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.meta = dict(meta or {})
+
+
+def collect_log(built, root_context) -> RunLog:
+    """Read every logger of a finished (or stopped) run into a ``RunLog``."""
+    meta = built.meta
+    P, W = len(meta["link_names"]), len(meta["wall_names"])
+    H = len(meta.get("push_names", []))
+    log = RunLog(meta=meta)
+    time = None
+    for name, sink in built.loggers.items():
+        data = sink.FindLog(root_context).data()  # (size, N)
+        if time is None:
+            time = sink.FindLog(root_context).sample_times().copy()
+        N = data.shape[1]
+        x = data.T.copy()
+        if name in _SCALARS:
+            x = x[:, 0]
+        elif name in ("wall_distance", "sigma"):
+            x = x.reshape(N, P, W)
+        elif name in ("link_positions", "wall_force"):
+            x = x.reshape(N, P, 3)
+        elif name == "push_force":
+            x = x.reshape(N, H, 3)
+        log[name] = x
+    log["time"] = time if time is not None else np.zeros(0)
+    log["link_names"] = np.array(meta["link_names"], dtype=str)
+    log["wall_names"] = np.array(meta["wall_names"], dtype=str)
+    log["push_names"] = np.array(meta.get("push_names", []), dtype=str)
+    return log
+
+
+def save_log(log: RunLog, out_dir, stem: str = "log") -> tuple[Path, Path]:
+    """Write ``<stem>.npz`` (all arrays, names, and meta as JSON) and ``<stem>.csv``.
+
+    The CSV has one row per sample and one column per scalar component, named
+    ``q[0]`` ... ``wall_distance[iiwa_link_7,C1]`` ..., so that spreadsheets and
+    pandas read it directly.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    npz = out / f"{stem}.npz"
+    arrays = {k: np.asarray(v) for k, v in log.items()}
+    np.savez_compressed(npz, meta_json=np.array(json.dumps(log.meta)), **arrays)
+    path_csv = out / f"{stem}.csv"
+    columns, headers = [], []
+    names = {"link_names": list(log.get("link_names", [])), "wall_names": list(log.get("wall_names", [])),
+             "push_names": list(log.get("push_names", []))}
+    N = len(log["time"])
+    for key, value in log.items():
+        a = np.asarray(value)
+        if key.endswith("_names") or a.ndim == 0 or a.shape[0] != N:
+            continue
+        if a.ndim == 1:
+            columns.append(a)
+            headers.append(key)
+            continue
+        flat = a.reshape(N, -1)
+        for idx in np.ndindex(*a.shape[1:]):
+            headers.append(f"{key}[{_label(key, idx, names)}]")
+        columns.extend(flat.T)
+    with path_csv.open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(headers)
+        for row in np.column_stack(columns) if columns else []:
+            writer.writerow([f"{x:.9g}" for x in row])
+    return npz, path_csv
+
+
+def _label(key: str, idx: tuple, names: dict) -> str:
+    if key in ("wall_distance", "sigma"):
+        return f"{names['link_names'][idx[0]]},{names['wall_names'][idx[1]]}"
+    if key in ("link_positions", "wall_force"):
+        return f"{names['link_names'][idx[0]]},{'xyz'[idx[1]]}"
+    if key == "push_force":
+        return f"{names['push_names'][idx[0]]},{'xyz'[idx[1]]}"
+    if key in ("ee_position", "ee_desired_position"):
+        return "xyz"[idx[0]]
+    return ",".join(str(i) for i in idx)
+
+
+def load_log(path) -> RunLog:
+    """Read a ``.npz`` written by ``save_log`` back into a ``RunLog``."""
+    with np.load(path, allow_pickle=False) as data:
+        meta = json.loads(str(data["meta_json"]))
+        return RunLog({k: data[k] for k in data.files if k != "meta_json"}, meta=meta)

@@ -1,0 +1,174 @@
+"""Repelling potential fields of the Cartesian virtual walls (eqs. 16-22).
+
+For every constrained point P (a link-frame origin, optionally more points on
+a link) and every wall C that acts on its link, with signed distance ``d`` and
+repelling direction ``u`` from ``constraints.WallSet`` (controller.md section 4)::
+
+    sigma = (1/gamma) (1/d - 1/x)^gamma          for d <= x, else 0     (eq. 19)
+    f_P   = sigma(d) l d u                      (isotropic L = l I, eqs. 17-20)
+
+Below ``d_min`` and behind the wall the force is held at its value at
+``d_min``: it keeps pushing out and never divides by zero.  The forces are
+mapped to joints with each point's translational Jacobian and summed over all
+points and walls (eq. 22)::
+
+    tau_walls = sum_P Jv_WP^T sum_C f_PC
+
+The isotropic spring gives no moment (eq. 18 vanishes for L = l I), so only
+the translational Jacobian is needed.  The paper writes this term as
+``-tau_CC`` in eq. (2); here ``tau_walls`` is the torque that pushes away from
+the walls and enters the sum with a plus sign.
+
+Zone damping (controller.md 5b, off by default): ``-c_wall (v_P . u) u`` on a
+point inside an activation zone moving towards the wall.  It only removes
+energy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem, ValueProducer
+
+from drake_energy_ctrl.constraints import WallSet
+from drake_energy_ctrl.validation import ConfigError, check_positive
+
+
+@dataclass(frozen=True)
+class ConstrainedPoint:
+    """A point the walls act on: ``link_index`` (0 = first moving link), ``p_LP`` (m, in the link frame)."""
+
+    name: str
+    link_index: int
+    p_LP: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+@dataclass
+class WallFieldValues:
+    """One tick of the wall field: all shapes use P points and W walls."""
+
+    torque: np.ndarray  # (n,) N m
+    distance: np.ndarray  # (P, W) m
+    sigma: np.ndarray  # (P, W)
+    forces: np.ndarray  # (P, 3) total repelling (+ zone damping) force on each point, N, in W
+    p_WP: np.ndarray  # (P, 3) m
+
+
+class WallFields(LeafSystem):
+    """All walls acting on all constrained points.
+
+    .. pydrake_system::
+
+        name: WallFields
+        input_ports:
+        - kinematics
+        output_ports:
+        - torque
+        - wall_distance
+        - sigma
+        - point_forces
+        - point_positions
+
+    ``torque`` (n): tau_walls, N m.  ``wall_distance`` and ``sigma`` (P W):
+    per (point, wall) pair, row-major by point, m and 1/m^gamma; sigma is 0
+    for pairs whose wall does not act on the point's link.  ``point_forces``
+    (3 P): repelling force on each point in W, N.  ``point_positions`` (3 P):
+    p_WP, m.
+
+    Args:
+        walls: the walls (``constraints.WallSet``).
+        points: the constrained points.
+        acts_on: (P, W) bool, whether wall w acts on point p.
+        stiffness: (W,) or scalar l, N/m (L = l I).
+        activation_distance: (W,) or scalar x, m.
+        gamma: exponent of eq. 19.
+        d_min: saturation distance, m, 0 < d_min < x.
+        zone_damping: c_wall, N s/m (0: off).
+        num_joints: n.
+    """
+
+    def __init__(self, walls: WallSet, points, acts_on, stiffness=10.0, activation_distance=0.05,
+                 gamma=2.0, d_min=1e-3, zone_damping=0.0, num_joints=7):
+        super().__init__()
+        self._walls = walls
+        self._points = tuple(points)
+        P, W = len(self._points), len(walls)
+        self._mask = np.asarray(acts_on, dtype=bool).reshape(P, W)
+        self._l = np.broadcast_to(np.asarray(stiffness, dtype=float), (W,)).copy()
+        self._x = np.broadcast_to(np.asarray(activation_distance, dtype=float), (W,)).copy()
+        self._gamma = check_positive("wall_field.gamma", gamma)
+        self._d_min = check_positive("wall_field.d_min", d_min)
+        self._c = check_positive("wall_field.zone_damping", zone_damping, strict=False)
+        if np.any(~np.isfinite(self._l)) or np.any(self._l < 0):
+            raise ConfigError(f"wall stiffness must be >= 0, got {self._l.tolist()}")
+        if np.any(~np.isfinite(self._x)) or np.any(self._x <= self._d_min):
+            raise ConfigError(f"activation distances must exceed d_min {self._d_min}, got {self._x.tolist()}")
+        self._link_index = np.array([p.link_index for p in self._points], dtype=int)
+        self._p_LP = np.array([p.p_LP for p in self._points], dtype=float).reshape(P, 3)
+        self._n = num_joints
+        self._kin = self.DeclareAbstractInputPort("kinematics", AbstractValue.Make(object()))
+        deps = {self._kin.ticket()}
+        self._values = self.DeclareCacheEntry(
+            "wall_field_values",
+            ValueProducer(allocate=lambda: AbstractValue.Make(self._zero_values()), calc=self._calc_values),
+            prerequisites_of_calc=deps,
+        )
+        cached = {self._values.ticket()}
+        self.DeclareVectorOutputPort("torque", num_joints, self._out("torque"), prerequisites_of_calc=cached)
+        self.DeclareVectorOutputPort("wall_distance", P * W, self._out("distance"), prerequisites_of_calc=cached)
+        self.DeclareVectorOutputPort("sigma", P * W, self._out("sigma"), prerequisites_of_calc=cached)
+        self.DeclareVectorOutputPort("point_forces", 3 * P, self._out("forces"), prerequisites_of_calc=cached)
+        self.DeclareVectorOutputPort("point_positions", 3 * P, self._out("p_WP"), prerequisites_of_calc=cached)
+
+    @property
+    def point_names(self) -> tuple[str, ...]:
+        return tuple(p.name for p in self._points)
+
+    @property
+    def wall_names(self) -> tuple[str, ...]:
+        return self._walls.names
+
+    @property
+    def acts_on(self) -> np.ndarray:
+        return self._mask.copy()
+
+    def _zero_values(self) -> WallFieldValues:
+        P, W = self._mask.shape
+        return WallFieldValues(np.zeros(self._n), np.zeros((P, W)), np.zeros((P, W)), np.zeros((P, 3)), np.zeros((P, 3)))
+
+    def evaluate(self, kin) -> WallFieldValues:
+        """The field at one kinematic state (the cache entry's calc)."""
+        P, W = self._mask.shape
+        if P == 0:
+            return self._zero_values()
+        p_WP = kin.point_positions(self._link_index, self._p_LP)
+        if W == 0:
+            values = self._zero_values()
+            values.p_WP = p_WP
+            return values
+        d, u = self._walls.distances_and_directions(p_WP)  # (P, W), (P, W, 3)
+        x = self._x[None, :]
+        d_eff = np.clip(d, self._d_min, x)
+        active = self._mask & (d < x)
+        sig = np.where(active, (1.0 / d_eff - 1.0 / x) ** self._gamma / self._gamma, 0.0)
+        magnitude = self._l[None, :] * d_eff * sig
+        Jv = kin.translational_jacobians(self._link_index, p_WP)  # (P, 3, n)
+        if self._c > 0.0:
+            v_P = Jv @ kin.v  # (P, 3)
+            vu = np.einsum("pwk,pk->pw", u, v_P)
+            magnitude = magnitude + np.where(active & (vu < 0.0), -self._c * vu, 0.0)
+        forces = np.einsum("pw,pwk->pk", magnitude, u)
+        torque = np.einsum("pki,pk->i", Jv, forces)
+        return WallFieldValues(torque, d, sig, forces, p_WP)
+
+    def _calc_values(self, context, value):
+        value.set_value(self.evaluate(self._kin.Eval(context)))
+
+    def _out(self, attr: str):
+        def calc(context, output):
+            output.SetFromVector(getattr(self._values.Eval(context), attr).reshape(-1))
+
+        return calc

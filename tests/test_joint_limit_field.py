@@ -1,0 +1,51 @@
+"""The joint-limit field system (eqs. 23-24)."""
+
+import numpy as np
+import pytest
+
+from pydrake.common.value import AbstractValue
+
+from drake_energy_ctrl.constraints import JointLimitParameters
+from drake_energy_ctrl.model import joint_limits
+from drake_energy_ctrl.terms.joint_limit_field import JointLimitField
+
+
+def _out(system, kin, port):
+    ctx = system.CreateDefaultContext()
+    system.GetInputPort("kinematics").FixValue(ctx, AbstractValue.Make(kin))
+    return system.GetOutputPort(port).Eval(ctx)
+
+
+def test_reference_torques_at_both_limits(kinematics, controller_plant):
+    model = joint_limits(controller_plant)
+    params = JointLimitParameters.from_model_limits(model.lower, model.upper, 0.05)
+    field = JointLimitField(params)
+    q = np.zeros(7)
+    q[1] = params.q_lower[1] + 0.1  # 12.5 N m pushing up
+    q[3] = params.q_upper[3] - 0.05  # 150 N m pushing down
+    q[5] = params.q_upper[5] - 0.2  # at the activation distance: 0
+    tau = _out(field, kinematics.compute(q, np.zeros(7)), "torque")
+    np.testing.assert_allclose(tau, [0, 12.5, 0, -150.0, 0, 0, 0], rtol=1e-9, atol=1e-12)
+    d = _out(field, kinematics.compute(q, np.zeros(7)), "joint_limit_distance")
+    np.testing.assert_allclose(d[[1, 3, 5]], [0.1, 0.05, 0.2])
+
+
+def test_controller_limits_sit_inside_the_model_limits(controller_plant):
+    model = joint_limits(controller_plant)
+    params = JointLimitParameters.from_model_limits(model.lower, model.upper, 0.05)
+    np.testing.assert_allclose(params.q_lower, model.lower + 0.05)
+    np.testing.assert_allclose(params.q_upper, model.upper - 0.05)
+
+
+def test_zone_damping_opposes_motion_towards_the_limit(kinematics, controller_plant):
+    model = joint_limits(controller_plant)
+    params = JointLimitParameters.from_model_limits(model.lower, model.upper, 0.05)
+    q = np.zeros(7)
+    q[1] = params.q_upper[1] - 0.1
+    v = np.zeros(7)
+    v[1] = 0.5
+    plain = _out(JointLimitField(params), kinematics.compute(q, v), "torque")
+    damped = _out(JointLimitField(params, zone_damping=10.0), kinematics.compute(q, v), "torque")
+    assert damped[1] - plain[1] == pytest.approx(-5.0)
+    away = _out(JointLimitField(params, zone_damping=10.0), kinematics.compute(q, -v), "torque")
+    assert away[1] == pytest.approx(plain[1])

@@ -1,0 +1,74 @@
+"""Scenario 1 of the paper (multi Cartesian constraints): its claims, from the logs.
+
+The paper's controller must keep every link out of C1 and C2, keep E_total
+below E_max and return to the trajectory; with zone damping (controller.md 5b)
+the oscillation claim must hold too.  The reversal count of the paper's
+controller alone is measured and reported beside it (``record_property``), not
+asserted: the model lacks the friction of the real robot.
+"""
+
+from pathlib import Path
+
+import pytest
+
+from drake_energy_ctrl.cli import run_scenario
+from drake_energy_ctrl.scenario import load_scenario
+
+SCENARIO = Path(__file__).resolve().parents[1] / "diagrams" / "scenario1_multi_wall.yaml"
+
+
+def _claims(claims):
+    return {c.name: c for c in claims}
+
+
+@pytest.fixture(scope="module")
+def paper_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("scenario1")
+    log, claims, info = run_scenario(load_scenario(SCENARIO), out, progress=False)
+    return out, log, _claims(claims), info
+
+
+@pytest.fixture(scope="module")
+def zone_damping_run():
+    s = load_scenario(SCENARIO)
+    s.wall_field.zone_damping = 400.0
+    s.joint_limits.zone_damping = 20.0
+    _, claims, _ = run_scenario(s, None, progress=False, plots=False)
+    return _claims(claims)
+
+
+@pytest.mark.parametrize("claim", ["min_wall_distance", "energy_bound", "return_time"])
+def test_paper_controller_claims_hold(paper_run, claim):
+    _, _, claims, _ = paper_run
+    c = claims[claim]
+    assert c.passed, f"{c.name}: {c.value} vs {c.bound}: {c.detail}"
+
+
+def test_the_trajectory_really_runs_behind_both_walls_and_into_their_corner(paper_run):
+    _, log, claims, _ = paper_run
+    d = log["wall_distance"]
+    names = list(log["wall_names"])
+    ee = list(log["link_names"]).index("iiwa_link_7")
+    in_c1 = d[:, ee, names.index("C1")] < 0.05
+    in_c2 = d[:, ee, names.index("C2")] < 0.05
+    both = in_c1 & in_c2
+    dt = log["time"][1] - log["time"][0]
+    assert both.sum() * dt > 1.0  # both walls act at once for more than a second
+    assert claims["min_wall_distance"].value > 0.0
+
+
+def test_zone_damping_removes_the_oscillation(zone_damping_run, paper_run, record_property):
+    c = zone_damping_run["reversals_walls"]
+    assert c.passed, c.detail
+    paper = paper_run[2]["reversals_walls"]
+    record_property("reversals_paper_controller", paper.value)
+    record_property("reversals_zone_damping", c.value)
+    for name in ("min_wall_distance", "energy_bound", "return_time"):
+        assert zone_damping_run[name].passed, zone_damping_run[name].detail
+
+
+def test_outputs_written(paper_run):
+    out, _, _, info = paper_run
+    for name in ("log.npz", "log.csv", "metrics.json", "diagram.dot", "fig3_ee_position.png", "fig4_energy.png"):
+        assert (out / name).stat().st_size > 0, name
+    assert info["real_time_factor"] > 0
