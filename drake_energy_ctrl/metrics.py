@@ -326,15 +326,24 @@ def _joint_limit_distance(log: Mapping, meta: Mapping) -> np.ndarray:
 # Geometry of the walls (the desired point is not in the log's distances)
 
 
+def _wall_array(wall: Mapping, key: str, shape: tuple[int, ...]) -> np.ndarray:
+    """``wall[key]`` as a finite float array of the given shape, or LogProblem."""
+    try:
+        a = np.asarray(wall[key], dtype=float)
+    except (TypeError, ValueError):
+        raise LogProblem(f"wall {wall.get('name')!r}: {key} is not numeric ({type(wall[key]).__name__})") from None
+    if a.shape != shape or not np.all(np.isfinite(a)):
+        raise LogProblem(f"wall {wall.get('name')!r}: {key} must be {shape} finite numbers, got shape {a.shape}")
+    return a
+
+
 def wall_normal(wall: Mapping) -> np.ndarray:
     """Unit normal of a wall dict, pointing into the allowed half-space."""
     if "corners" in wall:
-        c = np.asarray(wall["corners"], dtype=float)
-        if c.shape != (4, 3):
-            raise LogProblem(f"wall {wall.get('name')!r}: corners must be 4 x 3, got {c.shape}")
+        c = _wall_array(wall, "corners", (4, 3))
         n = np.cross(c[1] - c[0], c[3] - c[0])
-    elif "normal" in wall:
-        n = np.asarray(wall["normal"], dtype=float).reshape(3)
+    elif "normal" in wall and "point" in wall:
+        n = _wall_array(wall, "normal", (3,))
     else:
         raise LogProblem(f"wall {wall.get('name')!r} has neither corners nor point/normal")
     norm = np.linalg.norm(n)
@@ -353,8 +362,8 @@ def signed_distance_to_wall(points: np.ndarray, wall: Mapping) -> np.ndarray:
     p = np.asarray(points, dtype=float)
     n = wall_normal(wall)
     if "corners" not in wall:
-        return (p - np.asarray(wall["point"], dtype=float)) @ n
-    c = np.asarray(wall["corners"], dtype=float)
+        return (p - _wall_array(wall, "point", (3,))) @ n
+    c = _wall_array(wall, "corners", (4, 3))
     e1, e2 = c[1] - c[0], c[3] - c[0]
     r = p - c[0]
     s = r @ n
@@ -367,10 +376,14 @@ def signed_distance_to_wall(points: np.ndarray, wall: Mapping) -> np.ndarray:
     return np.where(behind, -dist, dist)
 
 
+def wall_point(wall: Mapping) -> np.ndarray:
+    """A point of a wall's plane (its first corner, or its ``point``), m."""
+    return _wall_array(wall, "corners", (4, 3))[0] if "corners" in wall else _wall_array(wall, "point", (3,))
+
+
 def _plane_distance(points: np.ndarray, wall: Mapping) -> np.ndarray:
     """Signed distance (m) of points to the plane of a wall, ignoring its extent."""
-    origin = np.asarray(wall["corners"][0] if "corners" in wall else wall["point"], dtype=float)
-    return (np.asarray(points, dtype=float) - origin) @ wall_normal(wall)
+    return (np.asarray(points, dtype=float) - wall_point(wall)) @ wall_normal(wall)
 
 
 def _segment_crosses(pa: np.ndarray, pb: np.ndarray, wall: Mapping) -> np.ndarray:
@@ -379,7 +392,7 @@ def _segment_crosses(pa: np.ndarray, pb: np.ndarray, wall: Mapping) -> np.ndarra
     through = (sa >= 0) & (sb < 0)
     if "corners" not in wall:
         return through
-    c = np.asarray(wall["corners"], dtype=float)
+    c = _wall_array(wall, "corners", (4, 3))
     e1, e2 = c[1] - c[0], c[3] - c[0]
     f = np.where(through, sa / np.where(through, sa - sb, 1.0), 0.0)
     hit = pa + f[:, None] * (pb - pa) - c[0]
@@ -391,17 +404,22 @@ def _segment_crosses(pa: np.ndarray, pb: np.ndarray, wall: Mapping) -> np.ndarra
 def desired_wall_state(log: Mapping, meta: Mapping, walls: Sequence[str] | None = None) -> dict:
     """Where the desired end-effector point is relative to the walls, per sample and wall.
 
-    The desired point is *behind* a wall when the straight segment from the end
-    effector to it passes through that wall (or it is behind the rectangle
-    itself).  This reads the corner of two walls that meet along an edge (C1
-    and C2) right: a desired point beyond both edges is behind neither
+    The desired point is *behind* a wall when the straight segment to it from
+    the end effector, or from the end effector's start position (on the
+    allowed side), passes through that wall, or when it is behind the
+    rectangle itself.  This reads the corner of two walls that meet along an
+    edge (C1 and C2) right: a desired point beyond both edges is behind neither
     rectangle, yet the robot must cross one of them to reach it.  It is *in the
     zone* of a wall when it is behind it or closer to it than the activation
-    distance.
+    distance.  The end effector is *through* a wall when the segment from its
+    start position to it passes the wall, or its own signed distance is <= 0.
+    (Walls that a path could go around within a straight line of the start are
+    not read right; the paper's walls are 2 m wide.)
 
-    Returns a dict with ``names`` (W), ``behind`` and ``in_zone`` (N, W bool),
-    ``distance`` (N, W, signed distance of the desired point to each wall, m)
-    and ``plane_distance`` (N, W, to each wall's plane, m).
+    Returns a dict with ``names`` (W), ``behind``, ``in_zone`` and
+    ``ee_through`` (N, W bool), ``distance`` and ``ee_distance`` (N, W, signed
+    distance of the desired point and of the end effector to each wall, m) and
+    ``plane_distance`` (N, W, of the desired point to each wall's plane, m).
     """
     pe = _signal(log, "ee_position", 2)
     pd = _signal(log, "ee_desired_position", 2)
@@ -414,10 +432,17 @@ def desired_wall_state(log: Mapping, meta: Mapping, walls: Sequence[str] | None 
         raise LogProblem(f"meta 'walls' has no wall(s) {missing}; it has {list(dicts)}")
     dist = np.stack([signed_distance_to_wall(pd, dicts[n]) for n in names], axis=1)
     plane = np.stack([_plane_distance(pd, dicts[n]) for n in names], axis=1)
-    behind = np.stack([_segment_crosses(pe, pd, dicts[n]) for n in names], axis=1) | (dist < 0)
+    start = np.broadcast_to(pe[0], pe.shape)
+    behind = np.stack(
+        [_segment_crosses(pe, pd, dicts[n]) | _segment_crosses(start, pd, dicts[n]) for n in names], axis=1
+    ) | (dist < 0)
+    ee_dist = np.stack([signed_distance_to_wall(pe, dicts[n]) for n in names], axis=1)
+    ee_through = np.stack([_segment_crosses(start, pe, dicts[n]) for n in names], axis=1) | (ee_dist <= 0)
     x = activation_distances(meta, names)
     return {
         "names": names,
+        "ee_distance": ee_dist,
+        "ee_through": ee_through,
         "behind": behind,
         "in_zone": behind | (dist < x),
         "distance": dist,
@@ -451,9 +476,8 @@ def reversal_indices(x: np.ndarray, h: float) -> list[int]:
     out: list[int] = []
     if x.size == 0:
         return out
-    direction = 0
+    direction = 0  # 0 until the signal has first moved h away from its range so far
     lo = hi = x[0]
-    lo_i = hi_i = 0
     ext, ext_i = x[0], 0
     for i in range(1, x.size):
         xi = x[i]
@@ -463,10 +487,7 @@ def reversal_indices(x: np.ndarray, h: float) -> list[int]:
             elif hi - xi >= h:
                 direction, ext, ext_i = -1, xi, i
             else:
-                if xi < lo:
-                    lo, lo_i = xi, i
-                if xi > hi:
-                    hi, hi_i = xi, i
+                lo, hi = min(lo, xi), max(hi, xi)
         elif direction > 0:
             if xi >= ext:
                 ext, ext_i = xi, i
@@ -794,31 +815,40 @@ def tracking_offset(
     meta: Mapping,
     *,
     walls: Sequence[str] | None = None,
-    max_tangential: float = 0.05,
+    max_tangential: float | None = None,
     name: str = "tracking_offset",
 ) -> Claim:
     """While the trajectory is behind a wall the end effector tracks it with an offset.
 
     While the desired point is behind one or more walls (see
-    :func:`desired_wall_state`), the end effector is held back along those
-    walls' normals but should keep following the trajectory along the
-    directions they do not restrict.  The walls that restrict a sample are those
-    the desired point is behind, and those whose plane it is behind while the
-    end effector is inside their activation zone (the corner of C1 and C2).
-    The value is the largest tracking error perpendicular to the restricting
-    walls' normals (m), passing when <= ``max_tangential``; the detail reports
-    the offset itself and how close the end effector came to the walls (whether
-    a wall was crossed is the job of :func:`min_wall_distance`, which uses the
-    constrained link points).
+    :func:`desired_wall_state`), the end effector must be held in front of
+    each of them (its own signed distance to them stays > 0): it follows the
+    trajectory with an offset instead of through the wall.  Fails when the
+    trajectory is never behind a wall (the claim was not exercised).
+
+    The value is the largest tracking error perpendicular to the normals of the
+    walls that hold the end effector back (m): those the desired point is
+    behind, and those whose plane it is behind or within the activation
+    distance of while the end effector is in their zone (the corner of C1 and
+    C2, and the way back out of a zone).  With energy scaling the spring is
+    weak while the offset is large, so the paper expects this error too
+    ("only able to track the trajectory with an offset"); it is reported, and
+    bounded only when ``max_tangential`` (m) is given.  The detail gives the
+    offset itself and how close the end effector came to the walls.
     """
-    if not max_tangential > 0:
-        raise ValueError(f"max_tangential must be positive, got {max_tangential}")
+    if max_tangential is not None and not max_tangential > 0:
+        raise ValueError(f"max_tangential must be positive (m) or left out, got {max_tangential}")
+    bounded = max_tangential is not None
     head = dict(
         name=name,
         statement="While the trajectory is behind a wall the end effector is held in front of "
-        "it and follows the trajectory with an offset (tracking error along the unrestricted "
-        f"directions <= {1e3 * max_tangential:g} mm).",
-        bound=float(max_tangential),
+        "it and follows the trajectory with an offset"
+        + (
+            f" (tracking error along the unrestricted directions <= {1e3 * max_tangential:g} mm)."
+            if bounded
+            else "; the tracking error along the unrestricted directions is reported."
+        ),
+        bound=float(max_tangential) if bounded else math.inf,
         unit="m",
         relation="<=",
     )
@@ -830,13 +860,16 @@ def tracking_offset(
         state = desired_wall_state(log, meta, walls)
         names, behind = state["names"], state["behind"]
         dicts = _wall_dicts(meta)
-        de = np.stack([signed_distance_to_wall(pe, dicts[n]) for n in names], axis=1)
+        de = state["ee_distance"]
         x = activation_distances(meta, names)
         normals = np.stack([wall_normal(dicts[n]) for n in names])
         anyb = behind.any(axis=1)
         if not anyb.any():
             raise LogProblem("the desired point is never behind a wall: the scenario does not exercise this claim")
-        restricting = behind | ((state["plane_distance"] < 0) & (de < x))
+        # A wall also holds the end effector back while the desired point is on
+        # its far side of the plane or within x of it, if the end effector is in
+        # its zone: the corner of C1 and C2, and the way out of a zone.
+        restricting = behind | ((state["plane_distance"] < x) & (de < x))
         err = pe - pd
         tang = np.zeros(t.size)
         for key in {tuple(r) for r in restricting[anyb]}:
@@ -848,7 +881,7 @@ def tracking_offset(
         i = int(np.argmax(np.where(anyb, tang, -np.inf)))
         value = float(tang[i])
         duration = float(np.sum(np.diff(t)[anyb[:-1]])) if t.size > 1 else 0.0
-        closest = float(np.where(restricting, de, np.inf)[anyb].min())
+        closest = float(np.where(behind, de, np.inf)[anyb].min())
         detail = (
             f"trajectory behind {'/'.join(n for n, b in zip(names, behind.any(axis=0)) if b)} for "
             f"{duration:.2f} s; offset mean {1e3 * offset[anyb].mean():.1f} mm, max "
@@ -856,9 +889,14 @@ def tracking_offset(
             f"front of those walls; largest error along unrestricted directions "
             f"{1e3 * value:.1f} mm at {_fmt_t(t[i])}"
         )
+        through = (behind & state["ee_through"]).any(axis=1)
+        held = not through.any()
+        if not held:
+            k = int(np.argmax(through))
+            detail += f"; the end effector is NOT held back: on or behind a wall at {_fmt_t(t[k])}"
         return dict(
             value=value,
-            passed=bool(value <= max_tangential),
+            passed=bool(held and (not bounded or value <= max_tangential)),
             detail=detail,
             data={
                 "offset_mean": float(offset[anyb].mean()),
@@ -1205,10 +1243,8 @@ def summary_lines(claims: Sequence[Claim]) -> list[str]:
     lines = []
     for c in claims:
         mark = "PASS" if c.passed else "FAIL"
-        lines.append(
-            f"{mark}  {c.name}: {_fmt_value(c.value, c.unit)} (needs {c.relation} "
-            f"{_fmt_value(c.bound, c.unit)})  {c.detail}"
-        )
+        need = f"needs {c.relation} {_fmt_value(c.bound, c.unit)}" if math.isfinite(c.bound) else "reported, no bound"
+        lines.append(f"{mark}  {c.name}: {_fmt_value(c.value, c.unit)} ({need})  {c.detail}")
     failed = sum(not c.passed for c in claims)
     if not claims:
         lines.append("no claims were checked")

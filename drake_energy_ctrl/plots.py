@@ -94,7 +94,7 @@ def _wall_axis(wall: Mapping) -> tuple[int, float, float] | None:
     axis = int(np.argmax(np.abs(n)))
     if abs(n[axis]) < 0.9:
         return None
-    origin = np.asarray(wall["corners"][0] if "corners" in wall else wall["point"], dtype=float)
+    origin = metrics.wall_point(wall)
     return axis, float(origin[axis]), float(np.sign(n[axis]))
 
 
@@ -134,14 +134,23 @@ def _legend(ax, handles=None, labels=None) -> None:
         ax.legend(handles, labels, fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
 
 
-def _ylim_with(ax, data: Sequence[np.ndarray], levels: Sequence[float], margin: float = 0.06) -> None:
-    """Y range covering the curves and the horizontal lines (walls, limits) drawn across them."""
+def _ylim_with(
+    ax, data: Sequence[np.ndarray], levels: Sequence[float], margin: float = 0.06, min_span: float = 0.0
+) -> None:
+    """Y range covering the curves and the horizontal lines (walls, limits) drawn across them.
+
+    ``min_span`` keeps sub-millimetre wiggles of an unrestricted axis from
+    filling the panel as if they were large motions.
+    """
     values = [np.asarray(a, dtype=float).ravel() for a in data] + [np.asarray(levels, dtype=float)]
     values = np.concatenate(values)
     values = values[np.isfinite(values)]
     if values.size == 0:
         return
     lo, hi = float(values.min()), float(values.max())
+    if hi - lo < min_span:
+        mid = 0.5 * (lo + hi)
+        lo, hi = mid - 0.5 * min_span, mid + 0.5 * min_span
     pad = margin * (hi - lo) if hi > lo else max(abs(hi), 1.0) * 0.05
     ax.set_ylim(lo - pad, hi + pad)
 
@@ -190,7 +199,7 @@ def plot_fig3(log: Mapping, meta: Mapping, path: Path, *, ee_link: str | None = 
                 levels.append(coord + sign * x)
         if together_label:
             _shade(ax, together, together_label)
-        _ylim_with(ax, [pe[:, a], pd[:, a]], levels)
+        _ylim_with(ax, [pe[:, a], pd[:, a]], levels, min_span=0.02)
         ax.set_ylabel(f"{_AXES[a]} (m)")
         ax.grid(alpha=0.3)
         _legend(ax)
@@ -265,9 +274,10 @@ def plot_fig6(
     """Fig. 6: link positions along a wall's normal vs the wall, and their repelling forces.
 
     ``wall`` defaults to the axis-aligned wall that most links enter (C3 in
-    scenario 2), ``links`` to the links it acts on.  The force is the logged
-    ``wall_force`` when present, else sigma * l * d with ``meta['wall_stiffness']``
-    (default 10, Table I).
+    scenario 2), ``links`` to the links it acts on that enter its zone.  The
+    force is this wall's, sigma * l * |d| with ``meta['wall_stiffness']`` (one
+    number or a dict by wall; default 10, Table I); without ``sigma`` it is
+    the logged ``wall_force``, which sums all walls.
     """
     _need(log, "fig6", "time", "link_positions", "wall_distance")
     if "wall_force" not in log and "sigma" not in log:
@@ -288,6 +298,10 @@ def plot_fig6(
     pos = np.asarray(log["link_positions"], dtype=float)
     d = np.asarray(log["wall_distance"], dtype=float)
     wi = wall_names.index(wname)
+    if links is None and x:
+        # By default only the links that come into the zone, as in the paper's figure.
+        entering = [(l, w) for l, w in pairs if np.nanmin(d[:, l, w], initial=np.inf) < x]
+        pairs = entering or pairs
     fig = Figure(figsize=(12, 7.5), layout="constrained")
     ax, axf = fig.subplots(2, 1, sharex=True)
     colors = [f"C{k}" for k in range(10)]
@@ -298,21 +312,25 @@ def plot_fig6(
     if x:
         ax.axhline(coord + sign * x, label=f"activation distance ({1e3 * x:g} mm)", **_ACTIVATION)
     _shade(ax, together, "all inside together")
-    _ylim_with(ax, [pos[:, l, axis] for l, _ in pairs], [coord, coord + sign * (x or 0.0)])
+    _ylim_with(ax, [pos[:, l, axis] for l, _ in pairs], [coord, coord + sign * (x or 0.0)], min_span=0.02)
     ax.set_ylabel(f"link {_AXES[axis]} (m)")
     ax.grid(alpha=0.3)
     _legend(ax)
     ax.set_title(_title(meta, f"links at wall {wname} (Fig. 6)"))
-    if "wall_force" in log:
-        force = np.linalg.norm(np.asarray(log["wall_force"], dtype=float), axis=-1)
-        flabel = "repelling force (N)"
-        fvalues = {l: force[:, l] for l, _ in pairs}
-    else:
-        stiffness = float(meta.get("wall_stiffness", 10.0))
+    if "sigma" in log:
+        # This wall's own force (the logged wall_force sums all walls).
+        stiffness = meta.get("wall_stiffness", 10.0)
+        if isinstance(stiffness, Mapping):
+            stiffness = stiffness.get(wname, 10.0)
+        stiffness = float(stiffness)
         d_min = float(meta.get("wall_d_min", 1e-3))
         sig = np.asarray(log["sigma"], dtype=float)
         fvalues = {l: sig[:, l, wi] * stiffness * np.maximum(np.abs(d[:, l, wi]), d_min) for l, _ in pairs}
-        flabel = f"repelling force (N)\n= sigma l d, l = {stiffness:g} N/m"
+        flabel = f"{wname}'s repelling force (N)\n= sigma l |d|, l = {stiffness:g} N/m"
+    else:
+        force = np.linalg.norm(np.asarray(log["wall_force"], dtype=float), axis=-1)
+        flabel = "repelling force of all walls (N)"
+        fvalues = {l: force[:, l] for l, _ in pairs}
     for k, (l, _) in enumerate(pairs):
         axf.plot(t, fvalues[l], color=colors[k % 10], lw=1.5, label=link_names[l])
     _shade(axf, together, None)

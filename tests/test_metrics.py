@@ -342,13 +342,24 @@ def test_tracking_with_an_offset_behind_the_walls(corner):
     assert "C1/C2" in claim.detail
 
 
-def test_tracking_that_stops_following_along_the_wall_fails(corner):
+def test_tracking_that_stops_following_along_the_wall_fails_a_bound(corner):
     log, meta = corner
     t = log["time"]
     behind = (t > 5.0) & (t < 9.0)
     log["ee_position"][behind, 1] -= 0.08  # stuck 8 cm off along y, which no wall restricts
+    assert m.tracking_offset(log, meta).passed  # reported only
+    claim = m.tracking_offset(log, meta, max_tangential=0.05)
+    assert not claim.passed and claim.value > 0.07 and claim.bound == 0.05
+
+
+def test_tracking_through_the_wall_fails(corner):
+    log, meta = corner
+    t = log["time"]
+    sel = (t > 7.0) & (t < 8.0)
+    log["ee_position"][sel] = log["ee_desired_position"][sel]  # follows the trajectory through C1/C2
     claim = m.tracking_offset(log, meta)
-    assert not claim.passed and claim.value > 0.07
+    assert not claim.passed and "NOT held back" in claim.detail
+    assert claim.to_dict()["bound"] is None  # no bound given: null in metrics.json
 
 
 def test_tracking_claim_not_exercised_without_a_wall_in_the_way(joints):
@@ -579,3 +590,10 @@ def test_activation_distance_as_a_dict_by_wall_name(corner):
     meta["activation_distance"] = {"C1": 0.05}
     claim = m.reversals(log, meta, links=["iiwa_link_7"])
     assert not claim.passed and "C2" in claim.detail
+
+
+def test_malformed_wall_geometry_in_meta_is_a_failed_claim(corner):
+    log, meta = corner
+    meta["walls"][0]["corners"] = "not corners"
+    claim = m.return_to_desired(log, meta)
+    assert not claim.passed and "corners" in claim.detail and "C1" in claim.detail

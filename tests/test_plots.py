@@ -134,3 +134,12 @@ def test_meta_from_a_runlog_like_mapping(tmp_path, _runs):
     run = RunLogLike(log)
     run.meta = meta
     assert len(plots.make_plots(run, None, tmp_path, figures=["fig4"])) == 1
+
+
+def test_malformed_wall_geometry_skips_with_a_message(tmp_path, _runs):
+    log, meta = fresh(_runs, "corner")
+    meta["walls"] = [dict(w) for w in meta["walls"]]
+    meta["walls"][0]["corners"] = [[0.5, 1, 0]]
+    skipped = []
+    plots.make_plots(log, meta, tmp_path, figures=["fig3"], skipped=skipped)
+    assert skipped and "corners" in skipped[0][1]
