@@ -31,6 +31,22 @@ Conventions
     Joints are numbered 1-7 as in the paper (``joints: [2, 4, 6]``).  Lengths
     are in m, angles in rad, times in s, energies in J.
 
+Claim kinds (for :func:`evaluate_claims`; every parameter is optional, and
+``name`` overrides the default name shown first)
+
+    ``min_wall_distance`` (min_wall_distance) links, walls: min signed distance > 0 m.
+    ``energy_bound`` (energy_bound) slack=0.01: max E_total / E_max <= 1 + slack.
+    ``reversals`` (reversals_walls / reversals_joints) links, walls | joints,
+        h (1 mm / 0.01 rad), max_per_approach=2, still_window=0.5 s,
+        use_desired_mask=True, require_approach=True.
+    ``return_to_desired`` (return_time) tol=0.005 m, bound=5 s, release_time,
+        walls, min_hold=0.5 s.
+    ``tracking_offset`` (tracking_offset) walls, max_tangential (m, None = reported).
+    ``sigma_rises`` (sigma_rises) links, walls, rel_tol=1e-6, require_entry=True.
+    ``joint_limits`` (joint_limits) joints, touch_tol=1e-3 rad: margin >= 0, no hard stop.
+    ``simultaneous_activity`` (simultaneous_walls / simultaneous_joints) links,
+        walls | joints, min_duration=4 s.
+
 Failures, not exceptions
     A run that took minutes must still get its ``metrics.json``.  A problem with
     the *log* (a missing key, NaN or inf in a signal, an unknown link or wall
