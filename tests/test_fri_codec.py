@@ -239,6 +239,8 @@ def test_monitoring_optional_parts_absent(codec):
     assert m.measured_joint_position is None and m.ipo_joint_position is None
     assert m.timestamp is None and m.time is None and m.send_period_ms is None
     assert m.drive_states == ()
+    bare = codec.encode_monitoring(MonitoringMessage(session_state=None, quality=None))
+    assert bare == bytes.fromhex("0a 09 08 c2 a2 91 01 10 00 18 00")  # header only
 
 
 def test_unknown_fields_are_skipped(codec):
@@ -305,6 +307,7 @@ def test_truncated_and_oversize_rejected(codec):
     # no end marker); the station rejects it as incomplete (no connectionInfo).
     header_only = codec.decode_monitoring(datagram[:11])
     assert header_only.sequence_counter == 77 and header_only.measured_joint_position is None
+    assert header_only.session_state is None and header_only.quality is None
     with pytest.raises(FriDecodeError, match="empty"):
         codec.decode_monitoring(b"")
     with pytest.raises(FriDecodeError, match="exceeds"):

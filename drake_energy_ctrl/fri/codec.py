@@ -145,10 +145,12 @@ class MonitoringMessage:
     sequence_counter: int = 0
     #: The client's last command counter (``header.reflectedSequenceCounter``).
     reflected_sequence_counter: int = 0
-    #: :class:`SessionState` value (``connectionInfo.sessionState``).
-    session_state: int = SessionState.IDLE
-    #: :class:`ConnectionQuality` value (``connectionInfo.quality``).
-    quality: int = ConnectionQuality.POOR
+    #: :class:`SessionState` value (``connectionInfo.sessionState``); ``None``
+    #: on decode when ``connectionInfo`` is absent, and then not encoded.
+    session_state: Optional[int] = SessionState.IDLE
+    #: :class:`ConnectionQuality` value (``connectionInfo.quality``); ``None``
+    #: as ``session_state``.
+    quality: Optional[int] = ConnectionQuality.POOR
     #: ``connectionInfo.sendPeriod``, ms.
     send_period_ms: Optional[int] = None
     #: ``connectionInfo.receiveMultiplier``: the client answers every N-th message.
@@ -280,13 +282,12 @@ def _set_joints(joint_values, values) -> None:
 def _get_joints(container, field: str) -> Optional[np.ndarray]:
     if not container.HasField(field):
         return None
-    values = getattr(container, field).value
+    values = list(getattr(container, field).value)
     if len(values) != NUM_JOINTS:
         raise FriDecodeError(f"{field} has {len(values)} values, expected {NUM_JOINTS}")
-    array = np.array(values, dtype=float)
-    if not np.all(np.isfinite(array)):
+    if not math.isfinite(sum(values)):  # a nan or inf anywhere (or an absurd 1e308)
         raise FriDecodeError(f"{field} has a non-finite value")
-    return array
+    return np.array(values, dtype=float)
 
 
 def _optional(container, field: str):
@@ -372,12 +373,13 @@ class ProtobufFriCodec(FriCodec):
         if not data.ListFields():
             pb.ClearField("monitorData")
 
-        pb.connectionInfo.sessionState = int(message.session_state)
-        pb.connectionInfo.quality = int(message.quality)
-        if message.send_period_ms is not None:
-            pb.connectionInfo.sendPeriod = message.send_period_ms
-        if message.receive_multiplier is not None:
-            pb.connectionInfo.receiveMultiplier = message.receive_multiplier
+        if message.session_state is not None or message.quality is not None:
+            pb.connectionInfo.sessionState = int(message.session_state or 0)
+            pb.connectionInfo.quality = int(message.quality or 0)
+            if message.send_period_ms is not None:
+                pb.connectionInfo.sendPeriod = message.send_period_ms
+            if message.receive_multiplier is not None:
+                pb.connectionInfo.receiveMultiplier = message.receive_multiplier
 
         ipo = pb.ipoData
         if message.ipo_joint_position is not None:
@@ -401,6 +403,7 @@ class ProtobufFriCodec(FriCodec):
         message = MonitoringMessage(
             sequence_counter=pb.header.sequenceCounter,
             reflected_sequence_counter=pb.header.reflectedSequenceCounter,
+            session_state=None, quality=None,
             message_identifier=pb.header.messageIdentifier)
         if pb.HasField("connectionInfo"):
             connection = pb.connectionInfo

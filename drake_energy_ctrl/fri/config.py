@@ -1,0 +1,145 @@
+"""Configuration of the FRI client station (the ``fri:`` section of a scenario).
+
+Plain types and defaults only, so it loads with
+``pydrake.common.yaml.yaml_load_typed(schema=FriConfig, ...)``; unknown keys
+fail loudly.  Times are in seconds (the Sunrise app states its send period in
+ms: ``send_period: 0.001`` is ``setSendPeriod(1)``).
+"""
+
+import dataclasses
+import ipaddress
+import math
+
+from drake_energy_ctrl.fri.codec import CODECS, ConnectionQuality
+
+#: iiwa 7 R800 effort limits, N m (the project model's values; fact sheet section 9).
+IIWA7_EFFORT_LIMITS = [176.0, 176.0, 110.0, 110.0, 110.0, 40.0, 40.0]
+
+#: Joint positions the client sends in torque mode while commanding.
+JOINT_POSITION_COMMANDS = ("ipo", "measured")
+
+
+@dataclasses.dataclass
+class FriConfig:
+    """How the FRI client station talks to the robot controller.
+
+    The client never sends first: the robot controller sends a monitoring
+    message every ``send_period`` and the client answers each one, to the
+    address and port the message came from.
+    """
+
+    # The robot controller's IP address (e.g. 192.170.10.2 on KONI, or
+    # 127.0.0.1 for the fri-sim dry run).  Datagrams from any other address are
+    # dropped and counted.  Empty string: accept any sender (as the KUKA SDK
+    # does when it is given no remote host).
+    host: str = "127.0.0.1"
+
+    # Local UDP port the client listens on, the one the Sunrise app's
+    # FRIConfiguration names (KUKA recommends 30200-30209).  0 picks a free
+    # port (tests); the station's local_port() tells which.
+    port: int = 30200
+
+    # Local address to bind.  Empty string: the loopback address when ``host``
+    # is a loopback address, otherwise all interfaces (0.0.0.0, as the SDK).
+    bind_host: str = ""
+
+    # The robot's FRI send period, s: must equal the Sunrise app's
+    # setSendPeriod (and receiveMultiplier 1).  It is also the station's
+    # update period, so the controller runs at this rate.  Default 1 ms: the
+    # controller's gains (B = 5 I7 on the reflected rotor inertia) are tuned at
+    # 1 ms, Drake's torque-only app uses 1 ms, and torque mode is advised at
+    # <= 2 ms (KUKA requires a command at least every 5 ms).  1 to 100 ms.
+    send_period: float = 0.001
+
+    # Wire generation: "fri1" = FRI 1.x, Sunrise SDK 1.11-1.16 (raw protobuf).
+    protocol: str = "fri1"
+
+    # How long one station update waits for the next monitoring message, s.
+    # Past it the cycle counts as missed (see the safe reactions of
+    # FriStation).  Longer than any normal gap, well below a human's reaction.
+    receive_timeout: float = 0.05
+
+    # How long the first update (Simulator.Initialize) waits for the robot to
+    # reach COMMANDING_ACTIVE, s; it answers every message meanwhile.  On
+    # timeout it logs an error and the station goes on (torque gate closed).
+    startup_timeout: float = 10.0
+
+    # A message arriving more than late_factor * send_period after the
+    # previous one is counted "late" (and logged); it is still answered.
+    late_factor: float = 2.5
+
+    # Cutoff of the first-order low-pass on the finite-difference velocity,
+    # Hz (Drake's iiwa driver default).  <= 0: no filter (raw differences).
+    velocity_filter_cutoff: float = 40.0
+
+    # Time for the torque gate to go from 0 to 1 (or 1 to 0), s: the commanded
+    # torque is faded in on entering COMMANDING_ACTIVE and faded out on any
+    # fault, never switched.  0: switch within one cycle.
+    torque_ramp_time: float = 0.05
+
+    # Lowest connection quality (0 POOR, 1 FAIR, 2 GOOD, 3 EXCELLENT) at which
+    # the client still commands torque; below it the torque fades out.
+    min_quality: int = int(ConnectionQuality.FAIR)
+
+    # Symmetric per-joint clamp of the sent torque, N m (the robot clamps the
+    # total motor torque again).  Empty list: no client-side clamp.
+    max_torque: list[float] = dataclasses.field(default_factory=lambda: list(IIWA7_EFFORT_LIMITS))
+
+    # Joint position sent while commanding in torque mode: "ipo" = the robot
+    # interpolator's position (ipoData.jointPosition, the SDK's default);
+    # "measured" = the measured position low-passed with
+    # position_filter_cutoff (Drake's torque-only driver; keeps the KUKA
+    # friction observer engaged and avoids "Illegal axis delta" when the
+    # robot moves away from the interpolator's hold position).
+    joint_position_command: str = "ipo"
+
+    # Cutoff of the low-pass for joint_position_command = "measured", Hz.
+    position_filter_cutoff: float = 5.0
+
+    # Length of the record of received monitoring messages kept by the
+    # station (received_log()), s of robot time; older samples are dropped.
+    log_duration: float = 120.0
+
+    def __post_init__(self):
+        self.validate()
+
+    def validate(self) -> None:
+        """Raise ValueError with a sentence saying what is allowed."""
+        if not 0 <= self.port <= 65535:
+            raise ValueError(f"fri.port must be in 0..65535, got {self.port}")
+        if not 0.001 - 1e-12 <= self.send_period <= 0.1 + 1e-12:
+            raise ValueError(f"fri.send_period must be 0.001 to 0.1 s (1 to 100 ms), got {self.send_period}")
+        if abs(self.send_period * 1000 - round(self.send_period * 1000)) > 1e-9:
+            raise ValueError(f"fri.send_period must be a whole number of ms, got {self.send_period} s")
+        if self.protocol not in CODECS:
+            raise ValueError(f"fri.protocol must be one of {sorted(CODECS)}, got {self.protocol!r}")
+        for name in ("receive_timeout", "startup_timeout", "log_duration"):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"fri.{name} must be > 0 s, got {getattr(self, name)}")
+        if not self.late_factor >= 1.0:
+            raise ValueError(f"fri.late_factor must be >= 1, got {self.late_factor}")
+        if not self.torque_ramp_time >= 0.0 or not math.isfinite(self.torque_ramp_time):
+            raise ValueError(f"fri.torque_ramp_time must be >= 0 s, got {self.torque_ramp_time}")
+        if not 0 <= self.min_quality <= 3:
+            raise ValueError(f"fri.min_quality must be 0 (POOR) to 3 (EXCELLENT), got {self.min_quality}")
+        if self.max_torque and (len(self.max_torque) != 7 or min(self.max_torque) <= 0.0):
+            raise ValueError(f"fri.max_torque must be empty or 7 positive values (N m), got {self.max_torque}")
+        if self.joint_position_command not in JOINT_POSITION_COMMANDS:
+            raise ValueError(
+                f"fri.joint_position_command must be one of {JOINT_POSITION_COMMANDS}, "
+                f"got {self.joint_position_command!r}")
+        if not self.position_filter_cutoff > 0.0:
+            raise ValueError(f"fri.position_filter_cutoff must be > 0 Hz, got {self.position_filter_cutoff}")
+        if self.host:
+            try:
+                ipaddress.ip_address(self.host)
+            except ValueError:
+                raise ValueError(f"fri.host must be an IPv4 address or empty, got {self.host!r}") from None
+
+    def resolved_bind_host(self) -> str:
+        """The local address the station binds (see ``bind_host``)."""
+        if self.bind_host:
+            return self.bind_host
+        if self.host and ipaddress.ip_address(self.host).is_loopback:
+            return "127.0.0.1"
+        return "0.0.0.0"

@@ -1,0 +1,647 @@
+"""Robot-side FRI simulator: plays the KUKA Sunrise controller for an FRI client.
+
+Run it as ``drake-energy-ctrl fri-sim ...`` or ``python -m
+drake_energy_ctrl.fri.simulator ...`` (``--help`` lists the options).  It
+
+- runs the project's iiwa 7 MultibodyPlant (the simulated station of
+  :mod:`drake_energy_ctrl.stations.sim_station`: gravity compensation added by
+  the "drives", total motor torque clamped to the effort limits, i.e. KUKA
+  torque mode with joint-impedance stiffness and damping 0, as Drake's
+  ``DrakeFRITorqueOnlyDriver`` app) in real time, one plant step per send period;
+- sends a monitoring message every send period (paced by the wall clock: it
+  *is* the clock of the loop) to the client's address;
+- walks the session states MONITORING_WAIT -> MONITORING_READY ->
+  COMMANDING_WAIT -> COMMANDING_ACTIVE, reporting a connection quality computed
+  from the client's replies;
+- applies the torque of the last valid reply while COMMANDING_ACTIVE, and holds
+  the robot still (brakes: position frozen, velocity zero) in every other state;
+- drops to that safe state when replies are late or missing, like a real
+  controller: COMMANDING_ACTIVE -> MONITORING_WAIT ("abort"), and commands
+  again only if ``--restart-after`` allows it;
+- injects faults on the link (see :mod:`drake_energy_ctrl.fri.faults`).
+
+The real controller's quality thresholds are not published (fact sheet section
+13); the ones here are this simulator's own and documented on
+:class:`RobotSimConfig`.
+
+Loop, tick k at wall time T0 + k h (h = send period):
+
+1. If COMMANDING_ACTIVE: advance the plant by h with the torque of the newest
+   valid reply (normally the answer to message k-1, computed from the state of
+   tick k-1: the same zero-order hold as the pure simulation).
+2. Update quality and session state from the replies to messages up to k-1.
+3. Send monitoring message k (through the fault injector).
+4. Until T0 + (k+1) h: receive and check replies, release delayed datagrams.
+"""
+
+import argparse
+import dataclasses
+import json
+import logging
+import math
+import select
+import signal
+import socket
+import sys
+import threading
+import time
+from typing import Optional
+
+import numpy as np
+
+from drake_energy_ctrl.fri.codec import (
+    COMMAND_MESSAGE_ID,
+    NUM_JOINTS,
+    ClientCommandMode,
+    ConnectionQuality,
+    ControlMode,
+    DriveState,
+    FriDecodeError,
+    MonitoringMessage,
+    OperationMode,
+    OverlayType,
+    SafetyState,
+    SessionState,
+    make_codec,
+)
+from drake_energy_ctrl.fri.faults import MALFORMED_KINDS, FaultConfig, FaultInjector
+
+_log = logging.getLogger(__name__)
+
+
+@dataclasses.dataclass
+class RobotSimConfig:
+    """The simulated robot controller (plain types, yaml-loadable)."""
+
+    # Address the client listens on (the Sunrise app's FRI client IP), and its port.
+    client_host: str = "127.0.0.1"
+    client_port: int = 30200
+    # Local address and port the simulator sends from (the controller's side).
+    # 0 picks a free port; the client answers to whatever port sent.
+    bind_host: str = "127.0.0.1"
+    port: int = 0
+    # FRI send period, s (whole ms, 1 to 100 ms); also the plant's time step.
+    send_period: float = 0.001
+    # Wire generation, as FriConfig.protocol.
+    protocol: str = "fri1"
+    # Initial joint positions, rad (7 values).
+    q0: list[float] = dataclasses.field(default_factory=lambda: [0.0] * NUM_JOINTS)
+    # Wall-clock length of the session, s; <= 0 runs until stopped.
+    duration: float = 0.0
+    # Stop this long after the first COMMANDING_ACTIVE cycle, s (<= 0: no such limit).
+    active_duration: float = 0.0
+    # Time in MONITORING_READY before the robot app starts the overlay motion, s.
+    command_delay: float = 0.05
+    # Time in COMMANDING_WAIT before COMMANDING_ACTIVE, s.
+    wait_duration: float = 0.02
+    # After an abort, start commanding again this long after quality is GOOD, s;
+    # negative: never (the app's motion ended with an error).
+    restart_after: float = -1.0
+    # Sliding window for the connection quality, cycles.  A cycle is "on time"
+    # when the reply to its message arrives before the next tick.
+    quality_window: int = 200
+    # Share of late/missing replies in the window at or below which the quality
+    # is EXCELLENT, GOOD, FAIR; above the last it is POOR.  (The real thresholds
+    # are not published; these tolerate the ms-long stalls of a shared or
+    # virtual machine running Python at 1 kHz.)
+    excellent_miss_share: float = 0.05
+    good_miss_share: float = 0.20
+    fair_miss_share: float = 0.50
+    # Abort COMMANDING_ACTIVE when no valid reply came for this long, s, or when
+    # the quality is POOR.
+    command_timeout: float = 0.05
+    # connectionInfo.receiveMultiplier sent to the client.
+    receive_multiplier: int = 1
+    # Number of IDLE messages sent when the session closes.
+    idle_messages: int = 3
+    # Busy-poll the socket for this long before each tick instead of sleeping, s
+    # (precise ticks at the cost of CPU); 0 sleeps only.
+    spin: float = 0.0003
+
+
+@dataclasses.dataclass
+class RobotSimStats:
+    """What a simulator run saw; latencies in s, shares 0..1."""
+
+    sent: int = 0
+    replies: int = 0
+    invalid_replies: int = 0       # undecodable, wrong id or inconsistent with the state
+    foreign_datagrams: int = 0     # from an address other than the client's
+    on_time: int = 0               # messages answered before the next tick
+    missed: int = 0                # messages not answered before the next tick
+    overruns: int = 0              # simulator stalls: ticks skipped because they were over
+    aborts: int = 0
+    active_cycles: int = 0
+    latency_p50: float = math.nan
+    latency_p99: float = math.nan
+    latency_max: float = math.nan
+    share_within_1ms: float = math.nan
+    share_within_5ms: float = math.nan
+    final_state: int = int(SessionState.IDLE)
+    # (session time s, state) at each change of session state.
+    transitions: list = dataclasses.field(default_factory=list)
+    faults: dict = dataclasses.field(default_factory=dict)
+
+
+class FriRobotSimulator:
+    """The simulated KUKA controller; see the module docstring.
+
+    Create it (binds its socket), then :meth:`run` it (blocking; in a thread
+    is fine) and :meth:`close` it.  :meth:`stop` ends a run from another
+    thread.  ``positions()``/``states()`` give the recorded trajectory.
+    """
+
+    def __init__(self, config: Optional[RobotSimConfig] = None, faults: Optional[FaultConfig] = None):
+        # Imported here so `--help` is fast and the module imports without Drake.
+        from pydrake.systems.analysis import Simulator
+        from pydrake.systems.framework import DiagramBuilder
+
+        from drake_energy_ctrl.stations.sim_station import add_simulated_iiwa_station
+
+        self.config = config if config is not None else RobotSimConfig()
+        c = self.config
+        if not 0.001 - 1e-12 <= c.send_period <= 0.1 + 1e-12:
+            raise ValueError(f"send_period must be 1 to 100 ms, got {c.send_period} s")
+        self._h = float(c.send_period)
+        self._codec = make_codec(c.protocol)
+        self._faults = FaultInjector(faults)
+        q0 = np.asarray(c.q0, dtype=float).reshape(-1)
+        if q0.shape != (NUM_JOINTS,):
+            raise ValueError(f"q0 must have {NUM_JOINTS} values, got {q0.size}")
+
+        builder = DiagramBuilder()
+        self._station = add_simulated_iiwa_station(builder, time_step=self._h, q0=q0, name="robot")
+        self._diagram = builder.Build()
+        self._simulator = Simulator(self._diagram)
+        self._context = self._simulator.get_mutable_context()
+        self._station_context = self._station.GetMyMutableContextFromRoot(self._context)
+        self._plant = self._station.plant
+        self._plant_context = self._plant.GetMyMutableContextFromRoot(self._context)
+        self._torque_port = self._station.GetInputPort("torque_commanded")
+        self._torque_port.FixValue(self._station_context, np.zeros(NUM_JOINTS))
+        self._simulator.Initialize()
+
+        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        self._sock.bind((c.bind_host, c.port))
+        self._sock.setblocking(False)
+        self._client = (socket.gethostbyname(c.client_host), int(c.client_port))
+
+        self._stop = threading.Event()
+        self.stats = RobotSimStats()
+        self._latencies: list = []          # reply latency of each answered message, s
+        self._active_flags: list = []       # was that message sent while COMMANDING_ACTIVE?
+        self._t_send = {}                   # seq -> wall time sent (perf_counter)
+        self._answered = {}                 # seq -> wall time of first valid reply
+        self._record_t: list = []
+        self._record_q: list = []
+        self._record_state: list = []
+        self._record_torque: list = []
+
+    # ------------------------------------------------------------------ API
+    @property
+    def address(self):
+        """(host, port) the simulator sends from."""
+        return self._sock.getsockname()
+
+    @property
+    def station(self):
+        """The simulated station holding the plant (for tests)."""
+        return self._station
+
+    def stop(self) -> None:
+        """Ask a running :meth:`run` to close the session and return."""
+        self._stop.set()
+
+    def close(self) -> None:
+        """Close the socket (idempotent)."""
+        try:
+            self._sock.close()
+        except OSError:
+            pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def recorded(self):
+        """(t (s, plant time), q (N x 7, rad), state (N,), torque (N x 7, N m)) per tick."""
+        return (np.array(self._record_t), np.array(self._record_q).reshape(-1, NUM_JOINTS),
+                np.array(self._record_state), np.array(self._record_torque).reshape(-1, NUM_JOINTS))
+
+    # ------------------------------------------------------------------ internals
+    def _measure(self):
+        q = self._station.GetOutputPort("position_measured").Eval(self._station_context).copy()
+        tau = self._station.GetOutputPort("torque_measured").Eval(self._station_context).copy()
+        tau_ext = self._station.GetOutputPort("torque_external").Eval(self._station_context).copy()
+        return q, tau, tau_ext
+
+    def _quality(self, window) -> ConnectionQuality:
+        c = self.config
+        if not window:
+            return ConnectionQuality.POOR
+        miss_share = 1.0 - sum(window) / c.quality_window  # an unfilled window counts as misses
+        if miss_share <= c.excellent_miss_share:
+            return ConnectionQuality.EXCELLENT
+        if miss_share <= c.good_miss_share:
+            return ConnectionQuality.GOOD
+        if miss_share <= c.fair_miss_share:
+            return ConnectionQuality.FAIR
+        return ConnectionQuality.POOR
+
+    def _handle_datagram(self, data: bytes, arrival: float, state: SessionState):
+        """Check one reply that reached the robot; return it if valid."""
+        try:
+            command = self._codec.decode_command(data)
+        except FriDecodeError as error:
+            self.stats.invalid_replies += 1
+            _log.warning("fri-sim: invalid reply (%s)", error)
+            return None
+        if state in (SessionState.COMMANDING_WAIT, SessionState.COMMANDING_ACTIVE):
+            # Torque mode consistency check: position and torque, every time.
+            if command.joint_position is None or command.joint_torque is None:
+                self.stats.invalid_replies += 1
+                _log.warning("fri-sim: reply %d lacks jointPosition/jointTorque in %s",
+                             command.sequence_counter, state.name)
+                return None
+        seq = command.reflected_sequence_counter
+        if seq in self._t_send and seq not in self._answered:
+            self._answered[seq] = arrival
+            self._latencies.append(arrival - self._t_send[seq])
+            self._active_flags.append(self._sent_active.get(seq, False))
+        self.stats.replies += 1
+        return command
+
+    def _drain_socket(self, session_time):
+        while True:
+            try:
+                data, addr = self._sock.recvfrom(4096)
+            except (BlockingIOError, InterruptedError):
+                return
+            except OSError as error:  # e.g. ICMP port unreachable surfaced on Linux
+                _log.debug("fri-sim: recvfrom: %s", error)
+                continue
+            if addr[0] != self._client[0]:
+                self.stats.foreign_datagrams += 1
+                continue
+            self._faults.receive(data, time.perf_counter(), session_time)
+
+    def _send_raw(self, data: bytes):
+        try:
+            self._sock.sendto(data, self._client)
+        except OSError as error:  # client not there yet: ICMP refused
+            _log.debug("fri-sim: sendto: %s", error)
+
+    # ------------------------------------------------------------------ main loop
+    def run(self) -> RobotSimStats:
+        """Run one FRI session until ``duration``/``active_duration`` or :meth:`stop`."""
+        c, h, stats, faults = self.config, self._h, self.stats, self._faults
+        plant, plant_context, iiwa = self._plant, self._plant_context, self._station.iiwa
+        self._sent_active = {}
+        window = []                      # 1 on time / 0 missed, last quality_window cycles
+        state = SessionState.MONITORING_WAIT
+        stats.transitions.append((0.0, int(state)))
+        state_since = 0.0                # session time of the last state change
+        quality_good_since = None        # session time quality became >= GOOD
+        ever_active = False
+        aborted = False
+        first_active_time = None
+        torque = np.zeros(NUM_JOINTS)    # last valid commanded torque, N m
+        q_cmd = None                     # last commanded joint position, rad
+        last_valid_reply = None          # wall time of the last valid reply
+        q_hold = None                    # interpolator hold position while commanding
+        plant_time = 0.0
+        client_seq = 0                   # client's last command counter (reflected)
+        newest_reply_seq = -1
+        send_period_ms = int(round(h * 1000))
+
+        def set_state(new, session_time):
+            nonlocal state, state_since
+            if new != state:
+                _log.info("fri-sim: %s -> %s at %.3f s", state.name, new.name, session_time)
+                state, state_since = new, session_time
+                stats.transitions.append((session_time, int(new)))
+
+        T0 = time.perf_counter()
+        unix0 = time.time()
+        k = 0
+        last_sent = None                 # tick of the last monitoring message
+        while not self._stop.is_set():
+            now = time.perf_counter()
+            if now - (T0 + k * h) > h:
+                # The simulator itself stalled (machine load): like a real-time
+                # controller, skip the ticks that are gone instead of sending a
+                # burst; the plant still advances through them.
+                stats.overruns += 1
+                k = int((now - T0) / h)
+            session_time = k * h
+            if c.duration > 0 and session_time >= c.duration:
+                break
+            if (c.active_duration > 0 and first_active_time is not None
+                    and session_time - first_active_time >= c.active_duration):
+                break
+
+            # -- on-time bookkeeping for the last message sent
+            if last_sent is not None:
+                on_time = last_sent in self._answered
+                window.append(1 if on_time else 0)
+                if len(window) > c.quality_window:
+                    window.pop(0)
+                if on_time:
+                    stats.on_time += 1
+                else:
+                    stats.missed += 1
+                for old in [seq for seq in self._t_send if seq < k - 2 * c.quality_window]:
+                    self._t_send.pop(old, None)
+                    self._answered.pop(old, None)
+                    self._sent_active.pop(old, None)
+            quality = self._quality(window)
+
+            # -- 1. physics: one plant step per tick since the last one
+            if state == SessionState.COMMANDING_ACTIVE:
+                self._torque_port.FixValue(self._station_context, torque)
+                steps = k - last_sent if last_sent is not None else 1
+                plant_time += steps * h
+                self._simulator.AdvanceTo(plant_time)
+                stats.active_cycles += steps
+
+            # -- 2. session state machine
+            if quality >= ConnectionQuality.GOOD:
+                if quality_good_since is None:
+                    quality_good_since = session_time
+            else:
+                quality_good_since = None
+            if state == SessionState.COMMANDING_ACTIVE:
+                silent = now - last_valid_reply if last_valid_reply is not None else math.inf
+                if quality == ConnectionQuality.POOR or silent > c.command_timeout:
+                    stats.aborts += 1
+                    aborted = True
+                    _log.warning("fri-sim: abort at %.3f s (quality %s, no valid reply for %.1f ms): "
+                                 "brakes, hold position", session_time, quality.name, 1e3 * silent)
+                    # Brakes: freeze the arm where it is.
+                    plant.SetVelocities(plant_context, iiwa, np.zeros(NUM_JOINTS))
+                    torque = np.zeros(NUM_JOINTS)
+                    set_state(SessionState.MONITORING_WAIT, session_time)
+            elif state == SessionState.COMMANDING_WAIT:
+                if quality < ConnectionQuality.GOOD:
+                    set_state(SessionState.MONITORING_WAIT, session_time)
+                elif session_time - state_since >= c.wait_duration - 1e-9:
+                    set_state(SessionState.COMMANDING_ACTIVE, session_time)
+                    last_valid_reply = now
+                    ever_active = True
+                    if first_active_time is None:
+                        first_active_time = session_time
+            elif state in (SessionState.MONITORING_WAIT, SessionState.MONITORING_READY):
+                if quality >= ConnectionQuality.GOOD:
+                    set_state(SessionState.MONITORING_READY, session_time)
+                    may_start = not aborted or c.restart_after >= 0
+                    delay = c.restart_after if aborted else c.command_delay
+                    if may_start and session_time - max(state_since, quality_good_since) >= delay - 1e-9:
+                        set_state(SessionState.COMMANDING_WAIT, session_time)
+                        q_hold, _, _ = self._measure()
+                        torque = np.zeros(NUM_JOINTS)
+                        aborted = False
+                else:
+                    set_state(SessionState.MONITORING_WAIT, session_time)
+
+            # -- 3. monitoring message k
+            q, tau_meas, tau_ext = self._measure()
+            if state != SessionState.COMMANDING_ACTIVE:
+                # Held still: the drives hold gravity only.
+                self._torque_port.FixValue(self._station_context, np.zeros(NUM_JOINTS))
+                _, tau_meas, tau_ext = self._measure()
+            if q_cmd is None:
+                q_cmd = q.copy()
+            commanding = state in (SessionState.COMMANDING_WAIT, SessionState.COMMANDING_ACTIVE)
+            robot_time = unix0 + k * h
+            sec = int(robot_time)
+            message = MonitoringMessage(
+                sequence_counter=k, reflected_sequence_counter=client_seq,
+                session_state=state, quality=quality,
+                send_period_ms=send_period_ms, receive_multiplier=c.receive_multiplier,
+                number_of_joints=NUM_JOINTS, safety_state=SafetyState.NORMAL_OPERATION,
+                drive_states=(DriveState.ACTIVE,) * NUM_JOINTS,
+                operation_mode=OperationMode.AUTOMATIC_MODE,
+                control_mode=ControlMode.JOINT_IMPEDANCE_CONTROLMODE,
+                measured_joint_position=q, measured_torque=tau_meas,
+                commanded_joint_position=q_cmd, commanded_torque=torque,
+                external_torque=tau_ext,
+                timestamp=(sec, min(int(round((robot_time - sec) * 1e9)), 999_999_999)),
+                ipo_joint_position=q_hold if commanding else None,
+                client_command_mode=ClientCommandMode.TORQUE if commanding else None,
+                overlay_type=OverlayType.JOINT if commanding else None,
+                tracking_performance=(1.0 if state == SessionState.COMMANDING_ACTIVE else 0.0)
+                if commanding else None)
+            datagram = self._codec.encode_monitoring(message)
+            self._record_t.append(plant_time)
+            self._record_q.append(q)
+            self._record_state.append(int(state))
+            self._record_torque.append(torque.copy())
+
+            def wrong_id(message=message):
+                return self._codec.encode_monitoring(
+                    dataclasses.replace(message, message_identifier=COMMAND_MESSAGE_ID))
+
+            faults.send(datagram, time.perf_counter(), session_time, wrong_id, tag=k)
+            self._sent_active[k] = state == SessionState.COMMANDING_ACTIVE
+            last_sent = k
+            stats.sent += 1
+
+            # -- 4. wait for the next tick, serving the link
+            deadline = T0 + (k + 1) * h
+            while True:
+                now = time.perf_counter()
+                for _, out, seq in faults.pop_sends(now):
+                    # Time-stamp before sendto: on loopback sendto returns only
+                    # after it has woken the receiver, which may already be replying.
+                    if seq is not None:
+                        self._t_send.setdefault(seq, time.perf_counter())
+                    self._send_raw(out)
+                for arrival, data, _ in faults.pop_receives(now):
+                    command = self._handle_datagram(data, arrival, state)
+                    if command is None:
+                        continue
+                    if command.reflected_sequence_counter >= newest_reply_seq:
+                        newest_reply_seq = command.reflected_sequence_counter
+                        client_seq = command.sequence_counter
+                        last_valid_reply = now
+                        if command.joint_position is not None:
+                            q_cmd = command.joint_position
+                        if (state == SessionState.COMMANDING_ACTIVE
+                                and command.joint_torque is not None):
+                            torque = command.joint_torque
+                if now >= deadline:
+                    break
+                wake = deadline
+                due = faults.next_due()
+                if due is not None:
+                    wake = min(wake, due)
+                # Sleep in select until shortly before the wake time, then poll:
+                # timer wake-ups are late by up to ms on a loaded or virtual
+                # machine, socket wake-ups are not.
+                timeout = max(0.0, wake - now - c.spin)
+                readable, _, _ = select.select([self._sock], [], [], timeout)
+                if readable:
+                    self._drain_socket(session_time)
+            k += 1
+
+        # Close the session: a few IDLE messages, as the controller does.
+        for i in range(self.config.idle_messages):
+            idle = MonitoringMessage(sequence_counter=k + i, reflected_sequence_counter=client_seq,
+                                     session_state=SessionState.IDLE, quality=ConnectionQuality.POOR)
+            self._send_raw(self._codec.encode_monitoring(idle))
+        set_state(SessionState.IDLE, k * h)
+        self._finish_stats(state)
+        return stats
+
+    def _finish_stats(self, state):
+        stats = self.stats
+        stats.final_state = int(state)
+        stats.faults = dataclasses.asdict(self._faults.counts)
+        active = [lat for lat, a in zip(self._latencies, self._active_flags) if a]
+        sent_active = stats.active_cycles if stats.active_cycles else 0
+        latencies = np.array(active if active else self._latencies)
+        if latencies.size:
+            stats.latency_p50 = float(np.percentile(latencies, 50))
+            stats.latency_p99 = float(np.percentile(latencies, 99))
+            stats.latency_max = float(latencies.max())
+            # Shares are of messages sent (while active, if there were any), so
+            # unanswered messages count against them.
+            denominator = sent_active if active else stats.sent
+            denominator = max(denominator, latencies.size)
+            stats.share_within_1ms = float(np.sum(latencies <= 1e-3)) / denominator
+            stats.share_within_5ms = float(np.sum(latencies <= 5e-3)) / denominator
+
+
+# ---------------------------------------------------------------------------- CLI
+
+
+def _floats(text: str) -> list:
+    values = [float(v) for v in text.replace(",", " ").split()]
+    if len(values) != NUM_JOINTS:
+        raise argparse.ArgumentTypeError(f"expected {NUM_JOINTS} comma-separated numbers, got {text!r}")
+    return values
+
+
+def build_parser(prog: str = "drake-energy-ctrl fri-sim") -> argparse.ArgumentParser:
+    """The ``fri-sim`` argument parser (defaults from RobotSimConfig and FaultConfig)."""
+    d, f = RobotSimConfig(), FaultConfig()
+    p = argparse.ArgumentParser(
+        prog=prog, description="Simulated KUKA Sunrise controller for an FRI 1.x client "
+        "(iiwa 7 in torque mode, real time, on a local UDP socket).")
+    g = p.add_argument_group("link")
+    g.add_argument("--client-host", default=d.client_host, help="FRI client IP address (default %(default)s)")
+    g.add_argument("--client-port", type=int, default=d.client_port, help="FRI client UDP port (default %(default)s)")
+    g.add_argument("--bind-host", default=d.bind_host, help="local address to send from (default %(default)s)")
+    g.add_argument("--port", type=int, default=d.port, help="local UDP port, 0 = any free (default %(default)s)")
+    g.add_argument("--send-period", type=float, default=d.send_period,
+                   help="FRI send period and plant step, s (default %(default)s)")
+    g.add_argument("--protocol", default=d.protocol, help="wire generation (default %(default)s)")
+    g.add_argument("--receive-multiplier", type=int, default=d.receive_multiplier)
+    g = p.add_argument_group("session")
+    g.add_argument("--q0", type=_floats, default=d.q0, help="initial joint positions, rad, 7 comma-separated")
+    g.add_argument("--duration", type=float, default=d.duration, help="session length, s; 0 = until stopped")
+    g.add_argument("--active-duration", type=float, default=d.active_duration,
+                   help="stop this long after commanding starts, s; 0 = no limit")
+    g.add_argument("--command-delay", type=float, default=d.command_delay,
+                   help="time in MONITORING_READY before the overlay starts, s")
+    g.add_argument("--wait-duration", type=float, default=d.wait_duration, help="time in COMMANDING_WAIT, s")
+    g.add_argument("--restart-after", type=float, default=d.restart_after,
+                   help="after an abort, command again this long after quality is GOOD, s; <0 never")
+    g.add_argument("--command-timeout", type=float, default=d.command_timeout,
+                   help="abort commanding after this long without a valid reply, s")
+    g.add_argument("--quality-window", type=int, default=d.quality_window, help="quality window, cycles")
+    for name in ("excellent", "good", "fair"):
+        g.add_argument(f"--{name}-miss-share", type=float, default=getattr(d, f"{name}_miss_share"),
+                       help=f"largest share of late replies in the window for {name.upper()} (default %(default)s)")
+    g.add_argument("--spin", type=float, default=d.spin,
+                   help="busy-poll this long before each tick instead of sleeping, s (default %(default)s)")
+    g = p.add_argument_group("faults")
+    g.add_argument("--seed", type=int, default=f.seed)
+    g.add_argument("--loss-rate", type=float, default=f.loss_rate, help="monitoring message loss probability")
+    g.add_argument("--reply-loss-rate", type=float, default=f.reply_loss_rate, help="reply loss probability")
+    g.add_argument("--delay", type=float, default=f.delay, help="extra monitoring latency, s")
+    g.add_argument("--jitter", type=float, default=f.jitter, help="uniform extra latency 0..jitter, s")
+    g.add_argument("--reply-delay", type=float, default=f.reply_delay, help="extra reply latency, s")
+    g.add_argument("--duplicate-rate", type=float, default=f.duplicate_rate)
+    g.add_argument("--reorder-rate", type=float, default=f.reorder_rate)
+    g.add_argument("--malformed-rate", type=float, default=f.malformed_rate)
+    g.add_argument("--malformed-kinds", default=",".join(MALFORMED_KINDS),
+                   help="comma-separated subset of " + ",".join(MALFORMED_KINDS))
+    g.add_argument("--disconnect-at", type=float, default=f.disconnect_at, help="cut the link at, s; <0 never")
+    g.add_argument("--reconnect-at", type=float, default=f.reconnect_at, help="restore the link at, s; <0 never")
+    g = p.add_argument_group("output")
+    g.add_argument("--stats-json", default="", help="write the run statistics to this JSON file")
+    g.add_argument("--record-npz", default="", help="write t, q, state, torque per tick to this .npz file")
+    g.add_argument("--log-level", default="INFO")
+    return p
+
+
+def configs_from_args(args) -> tuple:
+    """(RobotSimConfig, FaultConfig) from parsed arguments."""
+    sim = RobotSimConfig(
+        client_host=args.client_host, client_port=args.client_port, bind_host=args.bind_host,
+        port=args.port, send_period=args.send_period, protocol=args.protocol, q0=list(args.q0),
+        duration=args.duration, active_duration=args.active_duration,
+        command_delay=args.command_delay, wait_duration=args.wait_duration,
+        restart_after=args.restart_after, command_timeout=args.command_timeout,
+        quality_window=args.quality_window, receive_multiplier=args.receive_multiplier, spin=args.spin,
+        excellent_miss_share=args.excellent_miss_share, good_miss_share=args.good_miss_share,
+        fair_miss_share=args.fair_miss_share)
+    faults = FaultConfig(
+        seed=args.seed, loss_rate=args.loss_rate, reply_loss_rate=args.reply_loss_rate,
+        delay=args.delay, jitter=args.jitter, reply_delay=args.reply_delay,
+        duplicate_rate=args.duplicate_rate, reorder_rate=args.reorder_rate,
+        malformed_rate=args.malformed_rate,
+        malformed_kinds=[k for k in args.malformed_kinds.split(",") if k],
+        disconnect_at=args.disconnect_at, reconnect_at=args.reconnect_at)
+    return sim, faults
+
+
+def main(argv=None) -> int:
+    """Entry point of ``drake-energy-ctrl fri-sim``; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=getattr(logging, str(args.log_level).upper(), logging.INFO),
+                        format="%(asctime)s %(levelname)s %(message)s")
+    try:
+        sim_config, fault_config = configs_from_args(args)
+        fault_config.validate()
+        robot = FriRobotSimulator(sim_config, fault_config)
+    except (ValueError, OSError) as error:
+        print(f"fri-sim: {error}", file=sys.stderr)
+        return 2
+
+    def on_signal(signum, frame):
+        robot.stop()
+
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            previous[signum] = signal.signal(signum, on_signal)
+    try:
+        host, port = robot.address
+        _log.info("fri-sim: sending from %s:%d to %s:%d every %.1f ms",
+                  host, port, sim_config.client_host, sim_config.client_port, 1e3 * sim_config.send_period)
+        stats = robot.run()
+        summary = dataclasses.asdict(stats)
+        _log.info("fri-sim: sent %d, replies %d, on time %d, missed %d, aborts %d, p50 %.3f ms, p99 %.3f ms",
+                  stats.sent, stats.replies, stats.on_time, stats.missed, stats.aborts,
+                  1e3 * stats.latency_p50, 1e3 * stats.latency_p99)
+        if args.stats_json:
+            with open(args.stats_json, "w") as file:
+                json.dump(summary, file, indent=1, default=float)
+        if args.record_npz:
+            t, q, state, torque = robot.recorded()
+            np.savez(args.record_npz, t=t, q=q, state=state, torque=torque)
+    finally:
+        robot.close()
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
