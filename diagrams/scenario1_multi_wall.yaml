@@ -7,8 +7,8 @@ description: >
   The end effector (the iiwa_link_7 origin) tracks a 20 s pose trajectory that
   rises behind the horizontal wall C2 (z = 0.9 m), runs along it into the
   corner it forms with the vertical wall C1 (x = 0.5 m), where both walls act
-  at once, goes down out of C2 while still behind C1, and returns to the start.
-  Peak speed about 0.11 m/s. Both walls act on all seven links. The claims:
+  at once, goes down out of C2 while still behind C1, and returns to the start,
+  pausing against each wall. Peak speed 0.13 m/s. Both walls act on all seven links. The claims:
   no constrained point crosses a wall, E_total stays below E_max, the end
   effector returns to the trajectory within 5 mm once it has left the walls,
   and the oscillation count (reported; the paper's controller rings at the
@@ -50,13 +50,18 @@ joint_limits:
   omega: 0.025
 
 trajectory:           # positions of the iiwa_link_7 origin in W, m; orientation: the start one
+  # Rest to rest between waypoints (peak speed 1.5 x the mean, at most 0.13 m/s);
+  # the pauses let the oscillation count see the robot at rest against the walls.
   waypoints:
     - {time: 0.0, position: [0.416, 0.0, 0.718]}
     - {time: 1.0, position: [0.416, 0.0, 0.718]}
-    - {time: 4.5, position: [0.416, 0.0, 0.98]}    # up, 8 cm behind C2
+    - {time: 4.0, position: [0.416, 0.0, 0.98]}    # up, 8 cm behind C2
+    - {time: 5.5, position: [0.416, 0.0, 0.98]}    # pause against C2
     - {time: 8.5, position: [0.60, 0.0, 0.98]}     # along C2 into the corner, 10 cm behind C1
-    - {time: 11.5, position: [0.60, 0.0, 0.718]}   # down, out of C2, still behind C1
-    - {time: 14.5, position: [0.416, 0.0, 0.718]}  # back out of C1
+    - {time: 10.5, position: [0.60, 0.0, 0.98]}    # pause in the corner: both walls act
+    - {time: 13.5, position: [0.60, 0.0, 0.718]}   # down, out of C2, still behind C1
+    - {time: 14.5, position: [0.60, 0.0, 0.718]}   # pause against C1
+    - {time: 17.0, position: [0.416, 0.0, 0.718]}  # back out of C1; then hold until 20 s
 
 figures: [fig3, fig4, overview]
 

@@ -167,6 +167,9 @@ def _meta(scenario: Scenario, params: ControllerParameters, plant, controller: E
         "wall_names": list(wall_fields.wall_names),
         "link_names": list(wall_fields.point_names),
         "activation_distance": {w["name"]: float(v) for w, v in zip(walls, x)},
+        "wall_stiffness": {
+            w["name"]: float(v) for w, v in zip(walls, np.broadcast_to(params.wall_stiffness, (len(params.walls),)))
+        },
         "wall_zone_damping": params.wall_zone_damping,
         "joint_zone_damping": params.joint_zone_damping,
         "joint_activation": params.joint_limits.q_activation_lower.tolist(),

@@ -29,7 +29,7 @@ from pydrake.common.yaml import yaml_dump, yaml_load, yaml_load_typed
 
 from drake_energy_ctrl.fri.config import FriConfig
 from drake_energy_ctrl.model import JOINT_NAMES, LINK_NAMES
-from drake_energy_ctrl.stations.lcm_station import LcmConfig
+from drake_energy_ctrl.stations.lcm_config import LcmConfig
 from drake_energy_ctrl.validation import (
     ConfigError,
     check_finite,
