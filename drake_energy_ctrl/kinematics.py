@@ -19,12 +19,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import logging
+
 import numpy as np
 
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.multibody.tree import JacobianWrtVariable, RevoluteJoint
 from pydrake.systems.framework import LeafSystem
+
+_log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -124,6 +128,7 @@ class RobotKinematics(LeafSystem):
         self._use_axis_jacobians = self._joints_turn_about_link_z()
         self._ee_link_index = self._link_index_of_body(self._frame_E.body())
         self._X_LE = self._frame_E.GetFixedPoseInBodyFrame()
+        self._warned_not_finite = False
 
         self._q_port = self.DeclareVectorInputPort("position", self._n)
         self._v_port = self.DeclareVectorInputPort("velocity", self._n)
@@ -185,6 +190,8 @@ class RobotKinematics(LeafSystem):
         plant, ctx = self._plant, self._plant_context
         q = np.asarray(q, dtype=float).copy()
         v = np.asarray(v, dtype=float).copy()
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            return self._not_finite(q, v)
         plant.SetPositions(ctx, q)
         plant.SetVelocities(ctx, v)
         poses = [plant.EvalBodyPoseInWorld(ctx, b) for b in self._bodies]
@@ -207,6 +214,21 @@ class RobotKinematics(LeafSystem):
         tau_g = plant.CalcGravityGeneralizedForces(ctx)
         T = 0.5 * float(v @ M @ v)
         return KinematicsData(q=q, v=v, p_WL=p_WL, R_WL=R_WL, X_WE=X_WE, J_WE=J_WE, M=M, Cv=Cv, tau_g=tau_g, T=T)
+
+    def _not_finite(self, q: np.ndarray, v: np.ndarray) -> KinematicsData:
+        """A NaN state (a broken sensor, a bad packet): every quantity NaN, so every
+        term is NaN and ``TorqueSum`` commands zero torque and raises its fault flag.
+        Drake's plant refuses non-finite positions, so it is never given them."""
+        if not self._warned_not_finite:
+            _log.warning("kinematics: non-finite joint state q=%s v=%s; all terms are NaN", q, v)
+            self._warned_not_finite = True
+        n = self._n
+        nan = np.nan
+        return KinematicsData(
+            q=q, v=v, p_WL=np.full((n, 3), nan), R_WL=np.full((n, 3, 3), nan),
+            X_WE=RigidTransform(), J_WE=np.full((6, n), nan), M=np.full((n, n), nan),
+            Cv=np.full(n, nan), tau_g=np.full(n, nan), T=nan,
+        )
 
     def _calc_kinematics(self, context, output):
         q = self._q_port.Eval(context)
