@@ -70,15 +70,30 @@ class LockStepRobot:
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind((host, 0))
         self.client = ("127.0.0.1", client_port)
-        self.script = script  # list of (bytes or MonitoringMessage, expect_reply)
+        # (item, expect_reply): item a MonitoringMessage, raw bytes, a list of
+        # messages (a burst), a float (pause, s) or a callable (run it).
+        self.script = script
         self.replies = []     # CommandMessage or None, one per script entry
         self.reply_timeout, self.silence = reply_timeout, silence
         self.thread = threading.Thread(target=self._run, daemon=True)
 
     def _run(self):
         for item, expect in self.script:
+            if isinstance(item, float):  # a pause, s
+                time.sleep(item)
+                self.replies.append(None)
+                continue
+            if callable(item):  # e.g. a datagram from another socket
+                item()
+                self.replies.append(None)
+                continue
+            if isinstance(item, list):  # a burst, sent back to back
+                for message in item:
+                    self.sock.sendto(CODEC.encode_monitoring(message), self.client)
+                item = None
             data = CODEC.encode_monitoring(item) if isinstance(item, MonitoringMessage) else item
-            self.sock.sendto(data, self.client)
+            if data is not None:
+                self.sock.sendto(data, self.client)
             self.sock.settimeout(self.reply_timeout if expect else self.silence)
             try:
                 reply, _ = self.sock.recvfrom(2048)

@@ -28,6 +28,10 @@ class FaultConfig:
     # Seed of the injector's random streams.
     seed: int = 0
 
+    # Inject the random faults below only from this session time on, s (lets
+    # the session reach COMMANDING_ACTIVE first).  The disconnect has its own time.
+    start_at: float = 0.0
+
     # Probability that a monitoring message (robot -> client) is lost.
     loss_rate: float = 0.0
 
@@ -163,6 +167,9 @@ class FaultInjector:
         if self.disconnected(session_time):
             counts.disconnected += 1
             return
+        if session_time < c.start_at:
+            self._push(self._down, now, datagram, tag)
+            return
         if c.loss_rate > 0 and rng.random() < c.loss_rate:
             counts.lost += 1
             return
@@ -192,6 +199,9 @@ class FaultInjector:
         c, counts = self.config, self.counts
         if self.disconnected(session_time):
             counts.disconnected += 1
+            return
+        if session_time < c.start_at:
+            self._push(self._up, now, datagram, tag)
             return
         if c.reply_loss_rate > 0 and self._up_rng.random() < c.reply_loss_rate:
             counts.replies_lost += 1

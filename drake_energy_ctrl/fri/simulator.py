@@ -560,6 +560,8 @@ def build_parser(prog: str = "drake-energy-ctrl fri-sim") -> argparse.ArgumentPa
                    help="busy-poll this long before each tick instead of sleeping, s (default %(default)s)")
     g = p.add_argument_group("faults")
     g.add_argument("--seed", type=int, default=f.seed)
+    g.add_argument("--faults-from", type=float, default=f.start_at,
+                   help="inject the random faults only from this session time on, s")
     g.add_argument("--loss-rate", type=float, default=f.loss_rate, help="monitoring message loss probability")
     g.add_argument("--reply-loss-rate", type=float, default=f.reply_loss_rate, help="reply loss probability")
     g.add_argument("--delay", type=float, default=f.delay, help="extra monitoring latency, s")
@@ -591,7 +593,7 @@ def configs_from_args(args) -> tuple:
         excellent_miss_share=args.excellent_miss_share, good_miss_share=args.good_miss_share,
         fair_miss_share=args.fair_miss_share)
     faults = FaultConfig(
-        seed=args.seed, loss_rate=args.loss_rate, reply_loss_rate=args.reply_loss_rate,
+        seed=args.seed, start_at=args.faults_from, loss_rate=args.loss_rate, reply_loss_rate=args.reply_loss_rate,
         delay=args.delay, jitter=args.jitter, reply_delay=args.reply_delay,
         duplicate_rate=args.duplicate_rate, reorder_rate=args.reorder_rate,
         malformed_rate=args.malformed_rate,

@@ -52,9 +52,11 @@ counted on ``fri_status``; nothing raises out of the station):
 fault                           reaction
 ==============================  ==============================================
 no monitoring message within    cycle "missed": outputs hold the last good
-``receive_timeout``             measurement (velocity held), nothing is sent,
-                                the torque gate ramps towards 0; keeps
-                                listening every update.
+``receive_timeout``             measurement (velocity held), nothing is sent
+                                (nothing to answer), the gate is held; keeps
+                                listening every update.  When messages come
+                                back in COMMANDING_ACTIVE the torque fades out
+                                to 0 and then in again (continuous).
 message late (gap >             counted, answered normally (at once).
 ``late_factor`` periods)
 sequence gap (lost messages)    counted as lost; the velocity difference uses
@@ -69,18 +71,19 @@ wrong joint count, non-finite,  waiting for a good message within the same
 no connectionInfo, no measured  timeout.
 position)
 sender not ``host``             dropped, counted.
-session state not               torque gate ramps to 0 (the robot ignores
-COMMANDING_ACTIVE (WAIT,        torques there anyway); replies follow the
-MONITORING_*, IDLE)             state table above; on re-entering
-                                COMMANDING_ACTIVE the gate ramps up from 0.
+session state not               gate set to 0: the robot applies no FRI
+COMMANDING_ACTIVE (WAIT,        torque there (it drops it itself); replies
+MONITORING_*, IDLE)             follow the state table above; on re-entering
+                                COMMANDING_ACTIVE the torque fades in from 0.
 quality below ``min_quality``   gate ramps to 0 while replies continue (so the
 (default: POOR)                 quality can recover); ramps up again after.
 non-finite ``torque_commanded`` the last finite command is used instead and
                                 the gate ramps to 0.
 ==============================  ==============================================
 
-The gate moves by ``send_period / torque_ramp_time`` per update, so the sent
-torque is ``gate * command`` and never jumps because of a fault.  The record
+The gate moves by ``send_period / torque_ramp_time`` per answered message, so
+the sent torque is ``gate * command`` and never jumps because of a fault:
+between two commands the robot applies, the gate changes by at most one step.  The record
 of every received monitoring message (used or not) is kept for
 ``log_duration`` seconds of robot time: :meth:`FriStation.received_log`.
 
@@ -543,25 +546,26 @@ class FriClient(LeafSystem):
             torque_in = np.clip(torque_in, -self._max_torque, self._max_torque)
 
         if pending is None:
-            healthy = False
-        else:
-            message = pending[0]
-            healthy = (message.session_state == SessionState.COMMANDING_ACTIVE
-                       and message.quality >= self._config.min_quality and not bad_input)
-        if pending is not None and pending[0].session_state == SessionState.COMMANDING_ACTIVE:
-            self._was_active = True
-        self._step_gate(x, healthy)
-        # "fault": the gate is held closed by something other than the normal
-        # states before commanding first starts.
-        if healthy:
-            fault = False
-        elif pending is None:
-            fault = bool(x[_HAVE])
-        else:
-            fault = bad_input or self._was_active
-        x[_STATUS["fault"]] = 1.0 if fault else 0.0
-        if pending is None:
+            # A missed cycle: nothing to answer, so nothing to fade; the gate is
+            # held and, once messages come back, faded out and in again.
+            if x[_HAVE]:
+                self._outage = True
+                x[_STATUS["fault"]] = 1.0
             return
+        message = pending[0]
+        if message.session_state != SessionState.COMMANDING_ACTIVE:
+            # The robot applies no FRI torque outside COMMANDING_ACTIVE: start
+            # from zero when it comes back.
+            x[_GATE] = 0.0
+            self._outage = False
+            x[_STATUS["fault"]] = 1.0 if (self._was_active or bad_input) else 0.0
+        else:
+            self._was_active = True
+            healthy = message.quality >= self._config.min_quality and not bad_input and not self._outage
+            self._step_gate(x, healthy)
+            if self._outage and x[_GATE] == 0.0:
+                self._outage = False  # faded out after the outage: may fade in again
+            x[_STATUS["fault"]] = 0.0 if healthy else 1.0
         message, address, slot = pending
         if message.session_state == SessionState.IDLE:
             return
@@ -596,7 +600,8 @@ class FriClient(LeafSystem):
         self._client_seq = (self._client_seq + 1) & 0xFFFFFFFF
 
     # ------------------------------------------------------------------ events
-    _was_active = False
+    _was_active = False   # a COMMANDING_ACTIVE message was answered once
+    _outage = False       # cycles were missed; fade out before fading in again
 
     def _initialize(self, context, discrete_state):
         x = np.array(context.get_discrete_state(self._state_index).value(), copy=True)
@@ -631,6 +636,8 @@ class FriClient(LeafSystem):
         received = self._receive(x, context.get_time(), self._config.receive_timeout)
         if received is None:
             x[_STATUS["missed"]] += 1
+            if x[_HAVE]:
+                x[_STATUS["fault"]] = 1.0
             self._rate(logging.WARNING, "missed", "FRI: no monitoring message within %.0f ms; holding "
                        "the last measurement", 1e3 * self._config.receive_timeout)
         else:

@@ -1,0 +1,459 @@
+"""Faults: the injector itself, and each fault's documented reaction of the FRI station.
+
+The station's reactions are checked two ways: with the scripted lock-step
+robot of test_fri_station (exact, timing-free), and with the real fri-sim
+child process injecting faults on the wire (5 ms send period, so the ms-long
+stalls of a shared machine do not count as faults).  In every case no
+exception escapes, and the station's record keeps every received message.
+"""
+
+import json
+import math
+import socket
+import time
+
+import numpy as np
+import pytest
+
+from pydrake.systems.analysis import Simulator
+
+from drake_energy_ctrl.fri.codec import (
+    ConnectionQuality,
+    FriDecodeError,
+    FriV1Codec,
+    MonitoringMessage,
+    SessionState,
+)
+from drake_energy_ctrl.fri.config import FriConfig
+from drake_energy_ctrl.fri.faults import MALFORMED_KINDS, FaultConfig, FaultInjector
+from test_fri_station import (  # noqa: E402  (tests/ is on sys.path under pytest)
+    CODEC,
+    H,
+    LockStepRobot,
+    build,
+    mon,
+    outputs,
+    spawn_fri_sim,
+)
+
+S = SessionState
+TAU = np.array([2.0, -2.0, 1.0, -1.0, 0.5, -0.5, 0.2])
+
+
+# --------------------------------------------------------------------------- the injector
+
+
+def run_injector(config, n=2000, period=0.001):
+    injector = FaultInjector(config)
+    out = []
+    for k in range(n):
+        now = k * period
+        injector.send(b"m%d" % k, now, now, tag=k)
+        out.extend(injector.pop_sends(now + 0.5 * period))
+    out.extend(injector.pop_sends(1e9))
+    return injector, out
+
+
+def test_injector_is_deterministic_and_loses_at_its_rate():
+    config = FaultConfig(seed=7, loss_rate=0.1)
+    a, out_a = run_injector(config)
+    b, out_b = run_injector(FaultConfig(seed=7, loss_rate=0.1))
+    assert [tag for _, _, tag in out_a] == [tag for _, _, tag in out_b]
+    # 2000 trials at 10 %: 200 +- 4.5 sigma.
+    assert abs(a.counts.lost - 200) < 60 and len(out_a) == 2000 - a.counts.lost
+    c, out_c = run_injector(FaultConfig(seed=8, loss_rate=0.1))
+    assert [tag for _, _, tag in out_c] != [tag for _, _, tag in out_a]
+    _, clean = run_injector(FaultConfig())
+    assert [tag for _, _, tag in clean] == list(range(2000))
+    assert not FaultConfig().any and config.any
+
+
+def test_duplicates_reorders_delays_and_disconnect():
+    inj, out = run_injector(FaultConfig(seed=1, duplicate_rate=0.2), n=200)
+    tags = [tag for _, _, tag in out]
+    assert len(tags) == 200 + inj.counts.duplicated and inj.counts.duplicated > 10
+    assert sorted(set(tags)) == list(range(200))
+
+    inj, out = run_injector(FaultConfig(seed=2, reorder_rate=0.2), n=200)
+    tags = [tag for _, _, tag in out]
+    assert sorted(tags) == list(range(200)) and inj.counts.reordered > 10
+    swaps = [i for i in range(199) if tags[i] > tags[i + 1]]
+    assert len(swaps) == inj.counts.reordered
+    assert all(tags[i] == tags[i + 1] + 1 for i in swaps)  # swapped with the next one only
+
+    injector = FaultInjector(FaultConfig(delay=0.002, jitter=0.001, reply_delay=0.003))
+    injector.send(b"x", 1.0, 0.0, tag=1)
+    assert injector.pop_sends(1.0019) == []
+    (due, data, tag), = injector.pop_sends(1.0031)
+    assert 1.002 <= due <= 1.003 and (data, tag) == (b"x", 1)
+    injector.receive(b"r", 2.0, 0.0, tag="r")
+    assert injector.next_due() == pytest.approx(2.003)
+    assert injector.pop_receives(2.0029) == [] and injector.pop_receives(2.0030)[0][1] == b"r"
+
+    injector = FaultInjector(FaultConfig(disconnect_at=1.0, reconnect_at=2.0))
+    assert [injector.disconnected(t) for t in (0.5, 1.0, 1.5, 2.0)] == [False, True, True, False]
+    injector.send(b"x", 0.0, 1.5)
+    injector.receive(b"r", 0.0, 1.5)
+    assert injector.pop_sends(10) == [] and injector.pop_receives(10) == []
+    assert injector.counts.disconnected == 2
+    forever = FaultInjector(FaultConfig(disconnect_at=1.0))
+    assert forever.disconnected(1e6)
+
+
+def test_malformed_kinds_are_rejected_by_the_codec():
+    good = CODEC.encode_monitoring(mon(5, S.COMMANDING_ACTIVE))
+    for kind in MALFORMED_KINDS:
+        injector = FaultInjector(FaultConfig(seed=3, malformed_rate=1.0, malformed_kinds=[kind]))
+        for k in range(50):
+            injector.send(good, 0.0, 0.0, wrong_id=lambda: CODEC.encode_monitoring(
+                MonitoringMessage(message_identifier=0x34001)), tag=k)
+        datagrams = [d for _, d, _ in injector.pop_sends(1.0)]
+        assert len(datagrams) == 50 and injector.counts.malformed == 50
+        rejected = 0
+        for data in datagrams:
+            assert data != good
+            try:
+                CODEC.decode_monitoring(data)
+            except FriDecodeError:
+                rejected += 1
+        if kind in ("random", "wrong_id"):
+            assert rejected == 50, kind
+        elif kind == "truncate":  # a cut at a field boundary is a shorter valid message
+            assert rejected >= 40, kind
+        else:  # a flipped bit inside a double can still parse: counted, never raised
+            assert rejected >= 10, kind
+
+
+def test_fault_config_validation():
+    with pytest.raises(ValueError, match="probability"):
+        FaultConfig(loss_rate=1.5).validate()
+    with pytest.raises(ValueError, match=">= 0 s"):
+        FaultConfig(jitter=-1.0).validate()
+    with pytest.raises(ValueError, match="malformed_kinds"):
+        FaultConfig(malformed_kinds=["garbage"]).validate()
+
+
+# --------------------------------------------------------------------------- station, lock-step
+
+
+def run_lockstep(script, config=None, torque=TAU, wall_limit=10.0):
+    """Run the station against a scripted robot until the script is done."""
+    config = config or FriConfig(port=0, receive_timeout=0.03, startup_timeout=3.0,
+                                 torque_ramp_time=0.004)
+    diagram, station, source = build(config, torque=torque)
+    robot = LockStepRobot(station.local_port(), script).start()
+    simulator = Simulator(diagram)
+    trace = []
+    try:
+        simulator.Initialize()
+        t0 = time.perf_counter()
+        k = 0
+        while robot.thread.is_alive() and time.perf_counter() - t0 < wall_limit:
+            k += 1
+            simulator.AdvanceTo(k * H)
+            trace.append(outputs(station, simulator))
+        robot.join()
+        final = outputs(station, simulator)
+        log = station.received_log()
+    finally:
+        station.close()
+    return robot.replies, trace, final, log, station
+
+
+def assert_no_torque_jump(replies, ramp_step, scale=TAU):
+    """Consecutive sent torques differ by at most one gate step (or drop to none)."""
+    torques = [r.joint_torque for r in replies if r is not None and r.joint_torque is not None]
+    for a, b in zip(torques, torques[1:]):
+        assert np.all(np.abs(b - a) <= ramp_step * np.abs(scale) + 1e-12), (a, b)
+
+
+def test_malformed_datagrams_are_counted_and_skipped():
+    bad = [
+        CODEC.encode_monitoring(mon(3, S.COMMANDING_ACTIVE))[:-7],                 # truncated
+        bytes(range(7, 90)),                                                       # random bytes
+        CODEC.encode_monitoring(mon(3, S.COMMANDING_ACTIVE, message_identifier=0x34001)),  # wrong id
+        CODEC.encode_monitoring(mon(3, S.COMMANDING_ACTIVE, session_state=None, quality=None)),
+        CODEC.encode_monitoring(mon(3, S.COMMANDING_ACTIVE, measured_joint_position=None)),
+        b"",
+        b"\x0a" * 1600,                                                            # oversize
+    ]
+    script = [(mon(0, S.COMMANDING_ACTIVE), True), (mon(1, S.COMMANDING_ACTIVE), True)]
+    script += [(data, False) for data in bad]
+    script += [(mon(2, S.COMMANDING_ACTIVE), True), (mon(3, S.COMMANDING_ACTIVE), True)]
+    replies, trace, final, log, station = run_lockstep(script)
+    assert final["status"]["malformed"] == len(bad)
+    assert all(r is None for r in replies[2:2 + len(bad)])  # never answered
+    assert [r.reflected_sequence_counter for r in replies if r is not None] == [0, 1, 2, 3]
+    assert final["session_state"][0] == S.COMMANDING_ACTIVE
+    assert final["status"]["received"] == 4 and len(log["sequence_counter"]) == 4
+    reasons = [reason for _, _, reason in station.malformed_samples()]
+    assert len(reasons) == len(bad)
+    assert any("identifier" in r for r in reasons) and any("connectionInfo" in r for r in reasons)
+    assert any("measuredJointPosition" in r for r in reasons) and any("exceeds" in r for r in reasons)
+
+
+def test_missing_messages_hold_the_measurement_and_fade_the_torque():
+    q_moved = np.full(7, 0.1)
+    script = [(mon(k, S.COMMANDING_ACTIVE, q=q_moved * k), True) for k in range(8)]
+    script += [(0.2, False)]  # silence: ~6 updates of 30 ms without a message
+    script += [(mon(k, S.COMMANDING_ACTIVE, q=q_moved * k), True) for k in range(8, 16)]
+    replies, trace, final, log, station = run_lockstep(script)
+    missed = [i for i, out in enumerate(trace) if i > 0 and
+              out["status"]["missed"] > trace[i - 1]["status"]["missed"]]
+    assert len(missed) >= 3
+    first = missed[0]
+    held = trace[first]
+    np.testing.assert_array_equal(held["position_measured"], trace[first - 1]["position_measured"])
+    np.testing.assert_array_equal(held["velocity_estimated"], trace[first - 1]["velocity_estimated"])
+    assert held["status"]["fault"] == 1.0
+    gates = [out["torque_scale"][0] for out in trace]
+    # Nothing is sent while messages are missing, so the gate is held ...
+    assert all(gates[i] == gates[first - 1] for i in missed)
+    # ... then, once they are back, faded out to 0 and in again, one step per reply.
+    after = [r.joint_torque for r in replies[9:] if r is not None]
+    np.testing.assert_allclose([t[0] / TAU[0] for t in after],
+                               [0.75, 0.5, 0.25, 0.0, 0.25, 0.5, 0.75, 1.0], atol=1e-12)
+    assert gates[-1] == 1.0 and trace[-2]["status"]["fault"] == 0.0  # (the last update waits in vain)
+    assert final["status"]["lost"] == 0 and final["status"]["malformed"] == 0
+    assert_no_torque_jump(replies, 0.25)
+    # After the gap the velocity is the mean over it (dt from the timestamps), no spike.
+    assert np.all(np.abs(final["velocity_estimated"]) <= 0.1 / H * 1.001)
+
+
+def test_leaving_commanding_active_fades_torque_and_reentry_ramps_up():
+    script = [(mon(k, S.COMMANDING_ACTIVE), True) for k in range(6)]
+    script += [(mon(k, S.MONITORING_READY), True) for k in range(6, 10)]
+    script += [(mon(k, S.COMMANDING_WAIT), True) for k in range(10, 12)]
+    script += [(mon(k, S.COMMANDING_ACTIVE), True) for k in range(12, 20)]
+    replies, trace, final, log, station = run_lockstep(script)
+    by_seq = {r.reflected_sequence_counter: r for r in replies if r is not None}
+    assert len(by_seq) == 20
+    np.testing.assert_allclose(by_seq[5].joint_torque, TAU)           # ramped to full
+    assert all(by_seq[k].joint_torque is None for k in range(6, 10))  # monitoring: no torque
+    assert all(np.all(by_seq[k].joint_torque == 0) for k in (10, 11))  # WAIT: zeros
+    # Re-entry: from zero, one gate step per cycle.
+    for k, gate in zip(range(12, 17), (0.25, 0.5, 0.75, 1.0, 1.0)):
+        np.testing.assert_allclose(by_seq[k].joint_torque, gate * TAU, rtol=1e-12)
+    scale = [out["torque_scale"][0] for out in trace]
+    assert 0.0 in scale and scale[-1] == 1.0
+    assert any(out["status"]["fault"] == 1.0 for out in trace)  # left ACTIVE after being there
+    assert trace[-2]["status"]["fault"] == 0.0  # healthy again (the last update waits in vain)
+
+
+def test_quality_poor_fades_torque_but_keeps_answering():
+    script = [(mon(k, S.COMMANDING_ACTIVE), True) for k in range(6)]
+    script += [(mon(k, S.COMMANDING_ACTIVE, quality=ConnectionQuality.POOR), True) for k in range(6, 12)]
+    script += [(mon(k, S.COMMANDING_ACTIVE, quality=ConnectionQuality.FAIR), True) for k in range(12, 18)]
+    replies, trace, final, log, station = run_lockstep(script)
+    by_seq = {r.reflected_sequence_counter: r for r in replies if r is not None}
+    assert sorted(by_seq) == list(range(18))  # every message answered
+    for k, gate in zip(range(6, 11), (0.75, 0.5, 0.25, 0.0, 0.0)):
+        np.testing.assert_allclose(by_seq[k].joint_torque, gate * TAU, rtol=1e-12, atol=1e-15)
+    for k, gate in zip(range(12, 16), (0.25, 0.5, 0.75, 1.0)):  # FAIR >= min_quality
+        np.testing.assert_allclose(by_seq[k].joint_torque, gate * TAU, rtol=1e-12)
+    assert_no_torque_jump(replies, 0.25)
+
+
+def test_duplicates_reordering_bursts_and_foreign_senders():
+    """Single-threaded: datagrams are queued before each update, so the order is exact."""
+    config = FriConfig(port=0, receive_timeout=0.03, startup_timeout=3.0, torque_ramp_time=0.004)
+    diagram, station, _ = build(config, torque=TAU)
+    robot = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    robot.bind(("127.0.0.1", 0))
+    other = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    other.bind(("127.0.0.2", 0))
+    client = ("127.0.0.1", station.local_port())
+
+    def send(*seqs, sock=robot):
+        for seq in seqs:
+            sock.sendto(CODEC.encode_monitoring(mon(seq, S.COMMANDING_ACTIVE)), client)
+
+    simulator = Simulator(diagram)
+    try:
+        send(0)
+        simulator.Initialize()           # takes 0 (pending)
+        send(1)
+        simulator.AdvanceTo(1 * H)       # answers 0, takes 1
+        send(2, 2)
+        simulator.AdvanceTo(2 * H)       # answers 1, takes 2; the duplicate is stale
+        send(4, 3)
+        simulator.AdvanceTo(3 * H)       # answers 2, takes 4 (3 lost so far); 3 then stale
+        send(50, sock=other)
+        send(5, 6, 7)
+        simulator.AdvanceTo(4 * H)       # answers 4; drops the foreign one; 5, 6 skipped, takes 7
+        send(8)
+        simulator.AdvanceTo(6 * H)       # answers 7, takes 8; answers 8, then misses
+        final = outputs(station, simulator)
+        log = station.received_log()
+        robot.settimeout(0.5)
+        answered = []
+        for _ in range(6):
+            answered.append(CODEC.decode_command(robot.recvfrom(2048)[0]).reflected_sequence_counter)
+        robot.settimeout(0.05)
+        with pytest.raises(socket.timeout):
+            robot.recvfrom(2048)
+    finally:
+        station.close()
+        robot.close()
+        other.close()
+    assert answered == [0, 1, 2, 4, 7, 8]
+    status = final["status"]
+    assert (status["stale"], status["skipped"], status["foreign"], status["lost"]) == (2, 2, 1, 1)
+    assert status["received"] == 10 and status["used"] == 6 and status["missed"] == 1
+    assert log["sequence_counter"].tolist() == [0, 1, 2, 2, 4, 3, 5, 6, 7, 8]
+    assert log["disposition"].tolist() == [0, 0, 0, 2, 0, 2, 1, 1, 0, 0]
+
+
+def test_non_finite_controller_output_holds_and_fades():
+    script = [(mon(k, S.COMMANDING_ACTIVE), True) for k in range(11)]
+    script += [(mon(11, S.COMMANDING_ACTIVE), False)]  # its reply comes after the run
+    config = FriConfig(port=0, receive_timeout=0.03, startup_timeout=3.0, torque_ramp_time=0.004)
+    diagram, station, source = build(config, torque=TAU)
+    robot = LockStepRobot(station.local_port(), script).start()
+    simulator = Simulator(diagram)
+    try:
+        simulator.Initialize()
+        simulator.AdvanceTo(6 * H)  # replies 0..5 sent, gate 1
+        context = source.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+        bad = TAU.copy()
+        bad[2] = np.nan
+        source.get_mutable_source_value(context).set_value(bad)
+        simulator.AdvanceTo(11 * H)
+        robot.join()
+        final = outputs(station, simulator)
+    finally:
+        station.close()
+    torques = [r.joint_torque for r in robot.replies if r is not None]
+    assert all(np.all(np.isfinite(t)) for t in torques)
+    np.testing.assert_allclose(torques[6], 0.75 * TAU)  # the last finite value, fading
+    np.testing.assert_allclose(torques[9], 0.0 * TAU)
+    assert final["status"]["bad_input"] == 5 and final["status"]["fault"] == 1.0
+
+
+# --------------------------------------------------------------------------- station against fri-sim with faults
+
+
+PERIOD = 0.005
+FAST_SESSION = ["--send-period", str(PERIOD), "--quality-window", "40", "--command-delay", "0.02",
+                "--q0", "0,0.5,0,-1,0,1,0"]
+
+
+@pytest.fixture
+def processes():
+    children = []
+    yield children
+    for child in children:
+        if child.poll() is None:
+            child.kill()
+        child.wait(timeout=10)
+
+
+def run_against_fri_sim(processes, tmp_path, fri_sim_args, seconds, until=None, config=None,
+                        torque=TAU * 0.1):
+    config = config or FriConfig(port=0, send_period=PERIOD, startup_timeout=20.0, receive_timeout=0.05,
+                                 torque_ramp_time=0.05)
+    diagram, station, _ = build(config, torque=torque)
+    stats_path = tmp_path / "stats.json"
+    processes.append(spawn_fri_sim(station.local_port(), *FAST_SESSION, *fri_sim_args,
+                                   "--active-duration", "30", stats=stats_path))
+    simulator = Simulator(diagram)
+    trace = []
+    try:
+        simulator.Initialize()
+        assert outputs(station, simulator)["session_state"][0] == S.COMMANDING_ACTIVE
+        t0 = time.perf_counter()
+        k = 0
+        while time.perf_counter() - t0 < seconds:
+            k += 1
+            simulator.AdvanceTo(k * PERIOD)
+            trace.append(outputs(station, simulator))
+            if until is not None and until(trace):
+                break
+        processes[-1].terminate()
+        assert processes[-1].wait(timeout=20) == 0
+        log = station.received_log()
+    finally:
+        station.close()
+    return trace, json.loads(stats_path.read_text()), log
+
+
+def test_lossy_link_keeps_commanding(processes, tmp_path):
+    trace, stats, log = run_against_fri_sim(
+        processes, tmp_path, ["--seed", "5", "--faults-from", "0.5", "--loss-rate", "0.05",
+                              "--duplicate-rate", "0.05", "--reorder-rate", "0.05",
+                              "--malformed-rate", "0.05"], seconds=1.5)
+    status = trace[-1]["status"]
+    assert stats["aborts"] == 0, stats["transitions"]
+    assert trace[-1]["session_state"][0] == S.COMMANDING_ACTIVE
+    injected = stats["faults"]
+    assert injected["lost"] > 0 and injected["duplicated"] > 0 and injected["malformed"] > 0
+    assert status["lost"] >= injected["lost"] - 2  # every dropped message shows as a gap
+    assert status["stale"] >= injected["duplicated"]  # each duplicate is ignored
+    assert status["malformed"] > 0 and status["malformed"] <= injected["malformed"]
+    assert len(log["sequence_counter"]) == status["received"]
+    assert_no_torque_jump_log(log, PERIOD / 0.05)
+
+
+def assert_no_torque_jump_log(log, step, scale=TAU * 0.1):
+    """Between two commands the robot applies, the torque changes by one gate step at most.
+
+    Commands applied: replies to COMMANDING_ACTIVE messages, in order; after any
+    other state the robot applied none, so the next one must start near zero.
+    """
+    answered = np.isfinite(log["reply_sequence_counter"])
+    active = log["session_state"][answered] == S.COMMANDING_ACTIVE
+    sent = log["torque_sent"][answered]
+    previous = np.zeros(7)
+    for is_active, torque in zip(active, sent):
+        if not is_active:
+            previous = np.zeros(7)
+            continue
+        assert np.all(np.abs(torque - previous) <= step * np.abs(scale) + 1e-9), (previous, torque)
+        previous = torque
+
+
+def test_disconnect_aborts_the_robot_and_the_station_recovers(processes, tmp_path):
+    def recovered(trace):
+        left = any(out["session_state"][0] != S.COMMANDING_ACTIVE for out in trace)
+        return left and trace[-1]["session_state"][0] == S.COMMANDING_ACTIVE and trace[-1]["torque_scale"][0] == 1.0
+
+    trace, stats, log = run_against_fri_sim(
+        processes, tmp_path, ["--disconnect-at", "0.8", "--reconnect-at", "1.1", "--restart-after", "0.05"],
+        seconds=6.0, until=recovered)
+    assert recovered(trace), [out["session_state"][0] for out in trace[-5:]]
+    assert stats["aborts"] == 1
+    states = [int(out["session_state"][0]) for out in trace]
+    assert S.MONITORING_WAIT in states  # the robot's safe state, seen after the link came back
+    missed = trace[-1]["status"]["missed"]
+    assert missed >= 3  # ~0.3 s without messages, 50 ms per missed update
+    gates = [out["torque_scale"][0] for out in trace]
+    assert 0.0 in gates[10:]
+    assert_no_torque_jump_log(log, PERIOD / 0.05)
+    assert len(log["sequence_counter"]) == trace[-1]["status"]["received"]
+
+
+def test_late_replies_drop_quality_and_the_robot_stops(processes, tmp_path):
+    # Every reply reaches the robot 12 ms late (> 2 periods): quality falls to
+    # POOR, the robot aborts and holds; the station fades its torque out.
+    def stopped(trace):
+        return trace[-1]["session_state"][0] != S.COMMANDING_ACTIVE and trace[-1]["torque_scale"][0] == 0.0
+
+    trace, stats, log = run_against_fri_sim(processes, tmp_path, ["--faults-from", "0.6", "--reply-delay",
+                                                                  "0.012"], seconds=4.0, until=stopped)
+    assert stopped(trace)
+    assert stats["aborts"] == 1 and stats["missed"] >= 10
+    qualities = [int(out["connection_quality"][0]) for out in trace]
+    assert min(qualities) <= ConnectionQuality.FAIR
+    assert trace[-1]["status"]["fault"] == 1.0
+    assert_no_torque_jump_log(log, PERIOD / 0.05)
+
+
+def test_jitter_reorders_and_delays_without_harm(processes, tmp_path):
+    trace, stats, log = run_against_fri_sim(
+        processes, tmp_path, ["--seed", "11", "--faults-from", "0.5", "--jitter", "0.008"], seconds=1.5)
+    status = trace[-1]["status"]
+    # 0-8 ms extra latency at a 5 ms period: some messages overtake others.
+    assert status["stale"] + status["skipped"] > 0 and status["late"] > 0
+    assert status["malformed"] == 0
+    assert np.all(np.isfinite(trace[-1]["velocity_estimated"]))
+    assert len(log["sequence_counter"]) == status["received"]
