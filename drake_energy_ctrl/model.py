@@ -45,14 +45,8 @@ def model_directory() -> pathlib.Path:
 
     Found through ``importlib.resources`` from the ``drake_energy_ctrl.models``
     package, so it works from an installed wheel as well as from the checkout.
-    When the package is imported from a source checkout that was not
-    installed (``python -m`` in the repository), the top-level ``models/``
-    folder is used.
     """
-    try:
-        return pathlib.Path(str(resources.files(_MODELS_PACKAGE)))
-    except ModuleNotFoundError:
-        return pathlib.Path(__file__).resolve().parent.parent / "models"
+    return pathlib.Path(str(resources.files(_MODELS_PACKAGE)))
 
 
 def iiwa_sdf_path() -> pathlib.Path:
