@@ -234,7 +234,7 @@ def test_replies_follow_the_state_table(closing):
     assert final["session_state"][0] == S.IDLE
     status = final["status"]
     assert status["sent"] == 9 and status["received"] == 10 and status["malformed"] == 0
-    np.testing.assert_array_equal(final["torque_measured"], np.arange(7.0))
+    np.testing.assert_array_equal(final["torque_measured"], -np.arange(7.0))  # the iiwa's sign undone
     np.testing.assert_array_equal(final["torque_external"], -np.arange(7.0))
 
     log = station.received_log()
@@ -389,3 +389,7 @@ def test_open_loop_torque_matches_the_simulated_station(closing, processes, tmp_
     # (the robot then holds the previous torque) makes a difference.
     np.testing.assert_allclose(log["position_measured"][active][-1], q_ref, atol=1e-3)
     np.testing.assert_allclose(fri["position_measured"], q_ref, atol=1e-3)
+    # Measured torque: negated on the wire like a real iiwa, back in Drake's sign here.
+    tau_ref = sim_station.GetOutputPort("torque_measured").Eval(ref_context)
+    np.testing.assert_allclose(fri["torque_measured"], tau_ref, atol=0.02 * np.linalg.norm(tau_ref))
+    np.testing.assert_allclose(log["torque_measured"][active][-1], -fri["torque_measured"])

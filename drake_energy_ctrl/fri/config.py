@@ -96,6 +96,13 @@ class FriConfig:
     # Cutoff of the low-pass for joint_position_command = "measured", Hz.
     position_filter_cutoff: float = 5.0
 
+    # Sign applied to monitorData.measuredTorque for the torque_measured port:
+    # the iiwa reports its measured joint torque negated with respect to
+    # Drake's convention (positive torque = positive acceleration; Drake's
+    # manipulation README, "Conventions": IIWA measured torque negated,
+    # external torque correct).  fri-sim reproduces it.  +1 or -1.
+    measured_torque_sign: float = -1.0
+
     # Length of the record of received monitoring messages kept by the
     # station (received_log()), s of robot time; older samples are dropped.
     log_duration: float = 120.0
@@ -128,6 +135,8 @@ class FriConfig:
             raise ValueError(
                 f"fri.joint_position_command must be one of {JOINT_POSITION_COMMANDS}, "
                 f"got {self.joint_position_command!r}")
+        if self.measured_torque_sign not in (1.0, -1.0):
+            raise ValueError(f"fri.measured_torque_sign must be +1 or -1, got {self.measured_torque_sign}")
         if not self.position_filter_cutoff > 0.0:
             raise ValueError(f"fri.position_filter_cutoff must be > 0 Hz, got {self.position_filter_cutoff}")
         if self.host:

@@ -68,6 +68,10 @@ from drake_energy_ctrl.fri.faults import MALFORMED_KINDS, FaultConfig, FaultInje
 
 _log = logging.getLogger(__name__)
 
+#: The iiwa reports measuredTorque negated with respect to Drake's convention
+#: (Drake's manipulation README, "Conventions"); so does this simulator.
+MEASURED_TORQUE_SIGN = -1.0
+
 
 @dataclasses.dataclass
 class RobotSimConfig:
@@ -425,7 +429,7 @@ class FriRobotSimulator:
                 drive_states=(DriveState.ACTIVE,) * NUM_JOINTS,
                 operation_mode=OperationMode.AUTOMATIC_MODE,
                 control_mode=ControlMode.JOINT_IMPEDANCE_CONTROLMODE,
-                measured_joint_position=q, measured_torque=tau_meas,
+                measured_joint_position=q, measured_torque=MEASURED_TORQUE_SIGN * tau_meas,
                 commanded_joint_position=q_cmd, commanded_torque=torque,
                 external_torque=tau_ext,
                 timestamp=(sec, min(int(round((robot_time - sec) * 1e9)), 999_999_999)),

@@ -272,8 +272,9 @@ class FriClient(LeafSystem):
     - ``torque_commanded`` (7): superposed joint torque (no gravity), N m.
       Unconnected = zero.
     - ``position_measured`` (7, rad), ``torque_measured`` (7, N m, the robot's
-      measured joint torque), ``torque_external`` (7, N m, the robot's
-      external torque estimate): the last used monitoring message.
+      measured joint torque times ``measured_torque_sign``), ``torque_external``
+      (7, N m, the robot's external torque estimate): the last used monitoring
+      message.  (The received log keeps the wire values.)
     - ``velocity_estimated`` (7, rad/s): filtered finite difference.
     - ``session_state`` (1): the robot's FRISessionState value (0..4).
     - ``connection_quality`` (1): FRIConnectionQuality value (0..3).
@@ -488,7 +489,7 @@ class FriClient(LeafSystem):
             x[_Q] = q
             x[_HAVE] = 1.0
         if message.measured_torque is not None:
-            x[_TAU] = message.measured_torque
+            x[_TAU] = config.measured_torque_sign * message.measured_torque
         if message.external_torque is not None:
             x[_TAU_EXT] = message.external_torque
         if message.ipo_joint_position is not None:
@@ -667,8 +668,10 @@ class FriStation(Diagram):
 
     Ports as :class:`FriClient` (units: rad, rad/s, N m; enum values as
     floats).  ``torque_measured`` is the robot's measured joint torque, which
-    includes what the robot spends on gravity; ``torque_external`` is the
-    robot's own external-torque estimate.  Timing, the velocity filter and the
+    includes what the robot spends on gravity, times
+    ``FriConfig.measured_torque_sign`` (the iiwa reports it negated, so by
+    default it comes out in Drake's convention, as the simulated station's);
+    ``torque_external`` is the robot's own external-torque estimate.  Timing, the velocity filter and the
     safe reactions are in the module docstring.
     """
 
