@@ -450,9 +450,10 @@ def test_late_replies_drop_quality_and_the_robot_stops(processes, tmp_path):
 
 def test_jitter_reorders_and_delays_without_harm(processes, tmp_path):
     trace, stats, log = run_against_fri_sim(
-        processes, tmp_path, ["--seed", "11", "--faults-from", "0.5", "--jitter", "0.008"], seconds=1.5)
+        processes, tmp_path, ["--seed", "11", "--faults-from", "0.5", "--jitter", "0.012"], seconds=1.5)
     status = trace[-1]["status"]
-    # 0-8 ms extra latency at a 5 ms period: some messages overtake others.
+    # 0-12 ms extra latency at a 5 ms period: some messages overtake others,
+    # some arrive more than late_factor (2.5) periods after the previous one.
     assert status["stale"] + status["skipped"] > 0 and status["late"] > 0
     assert status["malformed"] == 0
     assert np.all(np.isfinite(trace[-1]["velocity_estimated"]))

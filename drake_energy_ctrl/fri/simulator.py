@@ -24,14 +24,15 @@ The real controller's quality thresholds are not published (fact sheet section
 13); the ones here are this simulator's own and documented on
 :class:`RobotSimConfig`.
 
-Loop, tick k at wall time T0 + k h (h = send period):
+Loop, tick k at wall time T0 + k h s (h = send period, s = ``time_scale``, 1
+for real time):
 
 1. If COMMANDING_ACTIVE: advance the plant by h with the torque of the newest
    valid reply (normally the answer to message k-1, computed from the state of
    tick k-1: the same zero-order hold as the pure simulation).
 2. Update quality and session state from the replies to messages up to k-1.
 3. Send monitoring message k (through the fault injector).
-4. Until T0 + (k+1) h: receive and check replies, release delayed datagrams.
+4. Until T0 + (k+1) h s: receive and check replies, release delayed datagrams.
 """
 
 import argparse
@@ -121,6 +122,12 @@ class RobotSimConfig:
     # Busy-poll the socket for this long before each tick instead of sleeping, s
     # (precise ticks at the cost of CPU); 0 sleeps only.
     spin: float = 0.0003
+    # Wall-clock seconds per robot second (>= 1 slows the robot down): a tick
+    # every time_scale * send_period of wall time, while the plant, the
+    # timestamps and every robot-time option still advance by send_period.
+    # For dry runs of a client that cannot yet keep up in real time; the reply
+    # deadlines (next tick, command_timeout) stretch with it.  1 = real time.
+    time_scale: float = 1.0
 
 
 @dataclasses.dataclass
@@ -166,6 +173,8 @@ class FriRobotSimulator:
         c = self.config
         if not 0.001 - 1e-12 <= c.send_period <= 0.1 + 1e-12:
             raise ValueError(f"send_period must be 1 to 100 ms, got {c.send_period} s")
+        if not 1.0 <= c.time_scale <= 100.0:
+            raise ValueError(f"time_scale must be 1 (real time) to 100, got {c.time_scale}")
         self._h = float(c.send_period)
         self._codec = make_codec(c.protocol)
         self._faults = FaultInjector(faults)
@@ -320,6 +329,7 @@ class FriRobotSimulator:
         client_seq = 0                   # client's last command counter (reflected)
         newest_reply_seq = -1
         send_period_ms = int(round(h * 1000))
+        hw = h * c.time_scale            # wall-clock time per tick, s
 
         def set_state(new, session_time):
             nonlocal state, state_since
@@ -334,12 +344,12 @@ class FriRobotSimulator:
         last_sent = None                 # tick of the last monitoring message
         while not self._stop.is_set():
             now = time.perf_counter()
-            if now - (T0 + k * h) > h:
+            if now - (T0 + k * hw) > hw:
                 # The simulator itself stalled (machine load): like a real-time
                 # controller, skip the ticks that are gone instead of sending a
                 # burst; the plant still advances through them.
                 stats.overruns += 1
-                k = int((now - T0) / h)
+                k = int((now - T0) / hw)
             session_time = k * h
             if c.duration > 0 and session_time >= c.duration:
                 break
@@ -379,7 +389,7 @@ class FriRobotSimulator:
                 quality_good_since = None
             if state == SessionState.COMMANDING_ACTIVE:
                 silent = now - last_valid_reply if last_valid_reply is not None else math.inf
-                if quality == ConnectionQuality.POOR or silent > c.command_timeout:
+                if quality == ConnectionQuality.POOR or silent > c.command_timeout * c.time_scale:
                     stats.aborts += 1
                     aborted = True
                     _log.warning("fri-sim: abort at %.3f s (quality %s, no valid reply for %.1f ms): "
@@ -454,7 +464,7 @@ class FriRobotSimulator:
             stats.sent += 1
 
             # -- 4. wait for the next tick, serving the link
-            deadline = T0 + (k + 1) * h
+            deadline = T0 + (k + 1) * hw
             while True:
                 now = time.perf_counter()
                 for _, out, seq in faults.pop_sends(now):
@@ -560,6 +570,8 @@ def build_parser(prog: str = "drake-energy-ctrl fri-sim") -> argparse.ArgumentPa
     for name in ("excellent", "good", "fair"):
         g.add_argument(f"--{name}-miss-share", type=float, default=getattr(d, f"{name}_miss_share"),
                        help=f"largest share of late replies in the window for {name.upper()} (default %(default)s)")
+    g.add_argument("--time-scale", type=float, default=d.time_scale,
+                   help="wall seconds per robot second; >1 runs the robot in slow motion (default %(default)s)")
     g.add_argument("--spin", type=float, default=d.spin,
                    help="busy-poll this long before each tick instead of sleeping, s (default %(default)s)")
     g = p.add_argument_group("faults")
@@ -594,6 +606,7 @@ def configs_from_args(args) -> tuple:
         command_delay=args.command_delay, wait_duration=args.wait_duration,
         restart_after=args.restart_after, command_timeout=args.command_timeout,
         quality_window=args.quality_window, receive_multiplier=args.receive_multiplier, spin=args.spin,
+        time_scale=args.time_scale,
         excellent_miss_share=args.excellent_miss_share, good_miss_share=args.good_miss_share,
         fair_miss_share=args.fair_miss_share)
     faults = FaultConfig(

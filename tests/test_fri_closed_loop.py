@@ -1,0 +1,128 @@
+"""Closed loop over real UDP on 127.0.0.1: the controller drives fri-sim through the FRI station.
+
+Scenario 1 (diagrams/scenario1_multi_wall.yaml), shortened to its first 3 s
+(the end effector rises into the activation zone of C2), runs twice:
+
+- pure simulation (``robot: sim``), and
+- ``robot: fri``: the same diagram with the FRI station, against ``fri-sim``
+  in a child process (the same plant, torque mode, 1 ms send period).
+
+The same claims must hold with the same verdicts, and the trajectories must
+match.  Tolerance, and why:
+
+- joint positions within 5 mrad, end-effector position within 2 mm, compared
+  at the same controller time (the station's clock counts robot messages);
+- the differences come from the FRI path's velocity estimate (finite
+  difference, 40 Hz low-pass, ~4 ms lag, where the simulation uses the exact
+  velocity) and from robot cycles the client missed or skipped on a loaded
+  machine (the robot then holds the previous torque for one more step, and
+  the controller's clock falls one period behind).  Measured on the 2-core
+  development machine: about 1.5 mrad and 0.3-0.5 mm.
+
+fri-sim runs in slow motion (``--time-scale 3``: a robot tick every 3 ms of
+wall time, the physics and timestamps still 1 ms per tick): the Python
+controller needs about 1.2-1.4 ms per cycle on this machine, more than a
+1 kHz robot allows.  Its abort thresholds are relaxed for the same reason;
+the fault tests check the strict behaviour.
+"""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from pydrake.systems.analysis import Simulator
+
+from drake_energy_ctrl.builder import build_diagram
+from drake_energy_ctrl.logs import collect_log
+from drake_energy_ctrl.metrics import evaluate_claims
+from drake_energy_ctrl.scenario import load_scenario
+
+SCENARIO = "diagrams/scenario1_multi_wall.yaml"
+DURATION = 3.0
+JOINT_TOLERANCE = 5e-3   # rad
+EE_TOLERANCE = 2e-3      # m
+
+
+def scenario_path():
+    from pathlib import Path
+
+    return Path(__file__).resolve().parents[1] / SCENARIO
+
+
+def run(scenario):
+    built = build_diagram(scenario)
+    simulator = Simulator(built.diagram)
+    return built, simulator
+
+
+@pytest.fixture
+def child():
+    holder = []
+    yield holder
+    for process in holder:
+        if process.poll() is None:
+            process.kill()
+        process.wait(timeout=10)
+
+
+def test_scenario1_over_fri_matches_the_simulation(child, tmp_path):
+    # Pure simulation.
+    reference = load_scenario(scenario_path())
+    reference.duration = DURATION
+    built, simulator = run(reference)
+    simulator.AdvanceTo(DURATION)
+    ref = collect_log(built, simulator.get_context())
+    ref_claims = evaluate_claims(ref, ref.meta, reference.claims)
+
+    # The same scenario with one line changed: robot: fri.
+    scenario = load_scenario(scenario_path())
+    scenario.duration = DURATION
+    scenario.robot = "fri"
+    scenario.fri.port = 0                # a free port; fri-sim is told which
+    scenario.fri.startup_timeout = 30.0  # fri-sim imports Drake first
+    scenario.fri.late_factor = 10.0      # slow motion: a message every 3 ms
+    built = build_diagram(scenario)
+    station = built.station
+    try:
+        child.append(subprocess.Popen([
+            sys.executable, "-m", "drake_energy_ctrl.fri.simulator",
+            "--client-port", str(station.local_port()), "--send-period", str(scenario.fri.send_period),
+            "--q0", ",".join(map(str, scenario.q0)), "--active-duration", str(DURATION + 20.0),
+            "--time-scale", "3", "--command-timeout", "0.3", "--fair-miss-share", "0.8",
+            "--log-level", "WARNING"]))
+        simulator = Simulator(built.diagram)
+        simulator.Initialize()
+        simulator.AdvanceTo(DURATION)
+        child[0].terminate()
+        assert child[0].wait(timeout=20) == 0
+        fri = collect_log(built, simulator.get_context())
+        context = station.GetMyContextFromRoot(simulator.get_context())
+        status = station.status(station.GetOutputPort("fri_status").Eval(context))
+        states = station.received_log()["session_state"]
+    finally:
+        station.close()
+    fri_claims = evaluate_claims(fri, fri.meta, scenario.claims)
+
+    # The robot stayed in COMMANDING_ACTIVE throughout the run.
+    assert status["missed"] == 0 and status["malformed"] == 0, status
+    n = len(ref["time"])
+    assert len(fri["time"]) == n
+    assert np.all(states[-n:] == 4)
+
+    # Same claims, same verdicts.
+    assert [c.name for c in fri_claims] == [c.name for c in ref_claims]
+    for a, b in zip(ref_claims, fri_claims):
+        assert a.passed == b.passed, (a.to_dict(), b.to_dict())
+    by_name = {c.name: (a, c) for a, c in zip(ref_claims, fri_claims)}
+    sim_min, fri_min = by_name["min_wall_distance"]
+    assert fri_min.value == pytest.approx(sim_min.value, abs=1e-3)
+
+    # Trajectories.
+    joint_error = np.abs(fri["q"] - ref["q"]).max()
+    ee_error = np.linalg.norm(fri["ee_position"] - ref["ee_position"], axis=1).max()
+    moved = np.linalg.norm(ref["ee_position"][-1] - ref["ee_position"][0])
+    assert moved > 0.1  # the run did something
+    assert joint_error < JOINT_TOLERANCE, joint_error
+    assert ee_error < EE_TOLERANCE, ee_error
