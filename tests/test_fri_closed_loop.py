@@ -10,14 +10,18 @@ Scenario 1 (diagrams/scenario1_multi_wall.yaml), shortened to its first 3 s
 The same claims must hold with the same verdicts, and the trajectories must
 match.  Tolerance, and why:
 
-- joint positions within 5 mrad, end-effector position within 2 mm, compared
-  at the same controller time (the station's clock counts robot messages);
-- the differences come from the FRI path's velocity estimate (finite
+- compared at the same controller time (the station's clock counts the
+  robot's messages);
+- joint positions within 3 mrad + s h max|v|, end-effector position within
+  1 mm + s h max|v_E|, where s is the number of robot cycles the client did
+  not use (lost or skipped: each one leaves the robot on the previous torque
+  for one more step and sets the controller's clock one period h behind the
+  robot's) and v, v_E the reference joint and end-effector speeds; s must stay
+  below 5 % of the cycles;
+- the rest of the difference is the FRI path's velocity estimate (finite
   difference, 40 Hz low-pass, ~4 ms lag, where the simulation uses the exact
-  velocity) and from robot cycles the client missed or skipped on a loaded
-  machine (the robot then holds the previous torque for one more step, and
-  the controller's clock falls one period behind).  Measured on the 2-core
-  development machine: about 1.5 mrad and 0.3-0.5 mm.
+  velocity).  Measured on the 2-core development machine: 1.5 mrad and
+  0.3-0.5 mm with s < 10; up to 9 mrad with s ~ 20 under load.
 
 fri-sim runs in slow motion (``--time-scale 3``: a robot tick every 3 ms of
 wall time, the physics and timestamps still 1 ms per tick): the Python
@@ -41,8 +45,6 @@ from drake_energy_ctrl.scenario import load_scenario
 
 SCENARIO = "diagrams/scenario1_multi_wall.yaml"
 DURATION = 3.0
-JOINT_TOLERANCE = 5e-3   # rad
-EE_TOLERANCE = 2e-3      # m
 
 
 def scenario_path():
@@ -120,9 +122,14 @@ def test_scenario1_over_fri_matches_the_simulation(child, tmp_path):
     assert fri_min.value == pytest.approx(sim_min.value, abs=1e-3)
 
     # Trajectories.
+    h = scenario.fri.send_period
+    shift = status["lost"] + status["skipped"]
+    assert shift < 0.05 * DURATION / h, status
+    joint_speed = np.abs(ref["v"]).max()
+    ee_speed = (np.linalg.norm(np.diff(ref["ee_position"], axis=0), axis=1) / np.diff(ref["time"])).max()
     joint_error = np.abs(fri["q"] - ref["q"]).max()
     ee_error = np.linalg.norm(fri["ee_position"] - ref["ee_position"], axis=1).max()
     moved = np.linalg.norm(ref["ee_position"][-1] - ref["ee_position"][0])
     assert moved > 0.1  # the run did something
-    assert joint_error < JOINT_TOLERANCE, joint_error
-    assert ee_error < EE_TOLERANCE, ee_error
+    assert joint_error < 3e-3 + shift * h * joint_speed, (joint_error, shift, status)
+    assert ee_error < 1e-3 + shift * h * ee_speed, (ee_error, shift, status)
