@@ -1,10 +1,12 @@
-"""From a scenario to a wired Drake diagram: station, controller, pushes, loggers.
+"""From a scenario to a wired Drake diagram: station, controller, hands, pushes, loggers.
 
 ``build_diagram(scenario)`` is the one entry point::
 
     DesiredPoseSource --X_WD--> EnergyAwareController --torque_commanded--> station
           station --position_measured, velocity_estimated--> controller
-    ExternalPushes --applied_spatial_force, applied_generalized_force--> station (sim)
+    station --body_poses, body_spatial_velocities, state--> HumanHands (sim)
+    HumanHands, ExternalPushes --applied_spatial_force, applied_generalized_force-->
+          [AppliedForceAdder when both exist] --> station (sim)
 
 and a Drake ``VectorLogSink`` on every signal of ``logs.SIGNALS``.  The station
 is chosen by ``scenario.robot`` (sim, fri, lcm); all export the same ports
@@ -25,6 +27,7 @@ from pydrake.systems.primitives import LogVectorOutput
 from drake_energy_ctrl.constraints import JointLimitParameters, WallSet
 from drake_energy_ctrl.controller import ControllerParameters, EnergyAwareController
 from drake_energy_ctrl.desired_pose import DesiredPoseSource, DesiredPoseTrajectory, PoseWaypoint
+from drake_energy_ctrl.hands import AppliedForceAdder, HumanHands
 from drake_energy_ctrl.kinematics import RobotKinematics
 from drake_energy_ctrl.model import LINK_NAMES, joint_limits, make_controller_plant
 from drake_energy_ctrl.pushes import ExternalPushes
@@ -48,6 +51,7 @@ class BuiltDiagram:
     controller: EnergyAwareController
     desired: DesiredPoseSource | None
     pushes: ExternalPushes | None
+    hands: HumanHands | None = None
     loggers: dict = field(default_factory=dict)  # signal name -> VectorLogSink
     meta: dict = field(default_factory=dict)  # facts for metrics and plots
 
@@ -180,11 +184,22 @@ def _meta(scenario: Scenario, params: ControllerParameters, plant, controller: E
         "hard_upper": model.upper.tolist(),
         "effort_limits": model.effort.tolist(),
         "push_names": [p.name for p in scenario.pushes],
+        "hand_names": [h.name for h in scenario.hands],
+        "hands": [_hand_meta(h) for h in scenario.hands],
     }
 
 
+def _hand_meta(hand) -> dict:
+    from drake_energy_ctrl.hands import hand_parameter
+
+    entry = {"name": hand.name, "contact": hand.contact, "release": hand.release, "speed": hand.speed,
+             "max_force": hand_parameter(hand, "max_force")}
+    entry.update({"link": hand.link} if hand.link else {"joint": hand.joint})
+    return entry
+
+
 def build_diagram(scenario: Scenario, *, meshcat=None, log: bool = True) -> BuiltDiagram:
-    """Wire the scenario's station, controller, desired pose, pushes and loggers.
+    """Wire the scenario's station, controller, desired pose, pushes, hands and loggers.
 
     Args:
         scenario: a validated ``Scenario``.
@@ -209,14 +224,34 @@ def build_diagram(scenario: Scenario, *, meshcat=None, log: bool = True) -> Buil
         desired = builder.AddNamedSystem("desired_pose", DesiredPoseSource(desired_trajectory(scenario, plant)))
         builder.Connect(desired.GetOutputPort("X_WD"), controller.GetInputPort("X_WD"))
 
-    pushes = None
+    pushes = hands = None
+    if (scenario.pushes or scenario.hands) and scenario.robot != "sim":
+        raise ValueError("pushes, hands: act on the simulated robot only (robot: sim)")
+    sources = []
     if scenario.pushes:
-        if scenario.robot != "sim":
-            raise ValueError("pushes: scripted pushes act on the simulated robot only (robot: sim)")
         pushes = builder.AddNamedSystem("pushes", ExternalPushes(station.plant, scenario.pushes))
-        builder.Connect(pushes.GetOutputPort("applied_spatial_force"), station.GetInputPort("applied_spatial_force"))
+        sources.append(pushes)
+    if scenario.hands:
+        hands = builder.AddNamedSystem("hands", HumanHands(station.plant, scenario.hands, scenario.sim.time_step))
+        for port in ("body_poses", "body_spatial_velocities", "state"):
+            builder.Connect(station.GetOutputPort(port), hands.GetInputPort(port))
+        sources.append(hands)
+    if len(sources) == 1:
+        (source,) = sources
+    elif sources:
+        source = builder.AddNamedSystem(
+            "applied_forces",
+            AppliedForceAdder(len(sources), station.plant.num_velocities(),
+                              station.plant.get_applied_spatial_force_input_port().Allocate()),
+        )
+        for i, system in enumerate(sources):
+            builder.Connect(system.GetOutputPort("applied_spatial_force"), source.GetInputPort(f"applied_spatial_force_{i}"))
+            builder.Connect(system.GetOutputPort("applied_generalized_force"),
+                            source.GetInputPort(f"applied_generalized_force_{i}"))
+    if sources:
+        builder.Connect(source.GetOutputPort("applied_spatial_force"), station.GetInputPort("applied_spatial_force"))
         builder.Connect(
-            pushes.GetOutputPort("applied_generalized_force"), station.GetInputPort("applied_generalized_force")
+            source.GetOutputPort("applied_generalized_force"), station.GetInputPort("applied_generalized_force")
         )
 
     if meshcat is not None and station.HasOutputPort("query_object"):
@@ -226,7 +261,7 @@ def build_diagram(scenario: Scenario, *, meshcat=None, log: bool = True) -> Buil
 
     built = BuiltDiagram(
         diagram=None, scenario=scenario, station=station, controller=controller, desired=desired, pushes=pushes,
-        meta=_meta(scenario, params, plant, controller),
+        hands=hands, meta=_meta(scenario, params, plant, controller),
     )
     if log:
         period = scenario.logging.period or scenario.sim.time_step

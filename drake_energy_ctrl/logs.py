@@ -5,7 +5,7 @@ the scenario's logging period.  After a run, ``collect_log`` turns the sinks
 into a ``RunLog``: a mapping of numpy arrays with the first axis over samples,
 plus ``meta`` (names, limits, walls: everything metrics and plots need).
 
-Signals (N samples; n = 7 joints, P constrained points, W walls, H pushes):
+Signals (N samples; n = 7 joints, P constrained points, W walls, H pushes, G hands):
 
 =====================  ============  ==============================================
 name                   shape         meaning
@@ -34,10 +34,13 @@ saturated, fault       (N,)          1 when the command was clipped / a term was
 torque_clipped         (N,)          1 when the simulated drives clipped (sim only)
 push_force             (N, H, 3)     scripted push forces, N (when pushes exist)
 push_torque            (N, H)        scripted joint push torques, N m
+hand_force             (N, G, 3)     each hand's force on its link in W, N (0 for joint hands)
+hand_torque            (N, G)        each joint hand's torque, N m (0 for Cartesian hands)
+hand_target            (N, G, 3)     each hand's target in W, m (joint hands: angle, rad, first)
 =====================  ============  ==============================================
 
-``link_names`` (P point names), ``wall_names`` (W) and ``push_names`` (H) are
-stored in the log beside the arrays.
+``link_names`` (P point names), ``wall_names`` (W), ``push_names`` (H) and
+``hand_names`` (G) are stored in the log beside the arrays.
 """
 
 from __future__ import annotations
@@ -80,6 +83,9 @@ SIGNALS = {
     "joint_limit_distance": ("controller", "joint_limit_distance"),
     "push_force": ("pushes", "push_force"),
     "push_torque": ("pushes", "push_torque"),
+    "hand_force": ("hands", "hand_force"),
+    "hand_torque": ("hands", "hand_torque"),
+    "hand_target": ("hands", "hand_target"),
 }
 
 _SCALARS = {"T", "U", "lambda", "E_total", "beta", "P_motion", "saturated", "fault", "torque_clipped"}
@@ -114,6 +120,7 @@ def collect_log(built, root_context) -> RunLog:
     meta = built.meta
     P, W = len(meta["link_names"]), len(meta["wall_names"])
     H = len(meta.get("push_names", []))
+    G = len(meta.get("hand_names", []))
     log = RunLog(meta=meta)
     time = None
     for name, sink in built.loggers.items():
@@ -130,11 +137,21 @@ def collect_log(built, root_context) -> RunLog:
             x = x.reshape(N, P, 3)
         elif name == "push_force":
             x = x.reshape(N, H, 3)
+        elif name in ("hand_force", "hand_target"):
+            x = x.reshape(N, G, 3)
         log[name] = x
     log["time"] = time if time is not None else np.zeros(0)
+    # A run without pushes or hands still has their signals, with no entries
+    # (N x 0 x 3, N x 0), so every log has every signal of SIGNALS.
+    N = len(log["time"])
+    for name, shape in (("push_force", (N, 0, 3)), ("push_torque", (N, 0)), ("hand_force", (N, 0, 3)),
+                        ("hand_torque", (N, 0)), ("hand_target", (N, 0, 3))):
+        if name not in log and getattr(built, SIGNALS[name][0], None) is None:
+            log[name] = np.zeros(shape)
     log["link_names"] = np.array(meta["link_names"], dtype=str)
     log["wall_names"] = np.array(meta["wall_names"], dtype=str)
     log["push_names"] = np.array(meta.get("push_names", []), dtype=str)
+    log["hand_names"] = np.array(meta.get("hand_names", []), dtype=str)
     return log
 
 
@@ -153,7 +170,7 @@ def save_log(log: RunLog, out_dir, stem: str = "log") -> tuple[Path, Path]:
     path_csv = out / f"{stem}.csv"
     columns, headers = [], []
     names = {"link_names": list(log.get("link_names", [])), "wall_names": list(log.get("wall_names", [])),
-             "push_names": list(log.get("push_names", []))}
+             "push_names": list(log.get("push_names", [])), "hand_names": list(log.get("hand_names", []))}
     N = len(log["time"])
     for key, value in log.items():
         a = np.asarray(value)
@@ -182,6 +199,10 @@ def _label(key: str, idx: tuple, names: dict) -> str:
         return f"{names['link_names'][idx[0]]},{'xyz'[idx[1]]}"
     if key == "push_force":
         return f"{names['push_names'][idx[0]]},{'xyz'[idx[1]]}"
+    if key in ("hand_force", "hand_target"):
+        return f"{names['hand_names'][idx[0]]},{'xyz'[idx[1]]}"
+    if key in ("push_torque", "hand_torque"):
+        return names["push_names" if key == "push_torque" else "hand_names"][idx[0]]
     if key in ("ee_position", "ee_desired_position"):
         return "xyz"[idx[0]]
     return ",".join(str(i) for i in idx)

@@ -478,13 +478,23 @@ def plot_overview(log: Mapping, meta: Mapping, path: Path, *, dpi: int = 120) ->
         ax.set_title("torque terms of eq. (2), Euclidean norm over the 7 joints", fontsize=9)
 
     def hands_panel(ax):
-        key = "hand_force" if "hand_force" in log else "push_force"
-        names = _names(log, meta, "hand_names" if key == "hand_force" else "push_names")
-        f = np.linalg.norm(np.asarray(log[key], dtype=float), axis=-1)
-        for h in range(f.shape[1]):
-            ax.plot(t, f[:, h], lw=1.2, label=names[h] if h < len(names) else f"hand {h}")
-        ax.set_ylabel("|force| (N)")
-        ax.set_title("hand (push) forces", fontsize=9)
+        # Cartesian hands and pushes: |force| (N); joint hands and joint pushes: |torque| (N m).
+        joint_hands = {str(h["name"]) for h in (meta.get("hands") or []) if h.get("joint")}
+        for key, names_key, unit in (("hand_force", "hand_names", "N"), ("push_force", "push_names", "N"),
+                                     ("hand_torque", "hand_names", "N m"), ("push_torque", "push_names", "N m")):
+            if key not in log or np.asarray(log[key]).size == 0:
+                continue
+            a = np.abs(np.asarray(log[key], dtype=float))
+            mag = np.linalg.norm(a, axis=-1) if a.ndim == 3 else a
+            names = _names(log, meta, names_key)
+            for h in range(mag.shape[1]):
+                label = names[h] if h < len(names) else f"{key} {h}"
+                if not np.any(mag[:, h] > 0) and (unit == "N m") != (label in joint_hands or key == "push_torque"):
+                    continue  # the other kind's column (a joint hand has no Cartesian force)
+                ax.plot(t, mag[:, h], lw=1.2, ls="-" if unit == "N" else "--", label=f"{label} ({unit})")
+        ax.set_ylabel("|force| (N), |torque| (N m)")
+        ax.set_title("people's hands and scripted pushes: force on a link (solid), torque on a joint (dashed)",
+                     fontsize=9)
 
     for keys, panel in (
         (("wall_distance",), walls_panel),
@@ -496,7 +506,7 @@ def plot_overview(log: Mapping, meta: Mapping, path: Path, *, dpi: int = 120) ->
             panels.append(panel)
         else:
             missing.extend(k for k in keys if k not in log)
-    if "hand_force" in log or "push_force" in log:
+    if any(np.asarray(log.get(k, np.zeros((0, 0)))).size for k in ("hand_force", "hand_torque", "push_force", "push_torque")):
         panels.append(hands_panel)
     if not panels:
         raise SkipFigure("overview: the log has none of wall_distance, sigma, joint_limit_distance, tau_commanded")

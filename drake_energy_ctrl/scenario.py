@@ -3,7 +3,8 @@
 A scenario file (YAML, see ``diagrams/``) describes one run completely: the
 robot (simulated, FRI or LCM), the controller gains (Table I defaults), the
 walls and the links they act on, the joint limits, the desired trajectory,
-scripted pushes, the duration, logging and the claims to check.  It is loaded
+scripted pushes and simulated hands, the duration, logging and the claims to
+check.  It is loaded
 with ``pydrake.common.yaml.yaml_load_typed`` into ``Scenario``; every field
 not given keeps its default.
 
@@ -189,6 +190,49 @@ class PushConfig:
 
 
 @dataclass
+class HandConfig:
+    """A simulated person's hand (experiments.md, "People, simulated"; see ``hands.py``).
+
+    A spring-damper between the point it holds and a target that, from the
+    ``contact`` time on, moves at ``speed`` from the held point through the
+    waypoints, the force capped at ``max_force``; it lets go at ``release``.
+    Cartesian hand: ``link`` (and ``point``) with ``path``.  Joint hand:
+    ``joint`` with ``joint_path``.
+    """
+
+    # Name used in logs and plots (e.g. hand_ee).
+    name: str = ""
+    # Cartesian hand: the link it holds ...
+    link: str = ""
+    # ... at this point, m, in the link frame (default: the link origin).
+    point: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Cartesian hand: waypoints of the target in W, m (or offsets from the
+    # held point at contact with `relative`); the last one is held.
+    path: list[list[float]] = field(default_factory=list)
+    # Joint hand: the joint it turns (in joint space) ...
+    joint: str = ""
+    # ... and the waypoints of its target angle, rad (or offsets with `relative`).
+    joint_path: list[float] = field(default_factory=list)
+    # Waypoints are offsets from the held point (angle) at contact.
+    relative: bool = False
+    # Speed of the target along the path: m/s (Cartesian), rad/s (joint).
+    speed: float = 0.05
+    # Spring between target and point: N/m (Cartesian, default 500) or
+    # N m/rad (joint, default 100).
+    stiffness: typing.Optional[float] = None
+    # Damping on the velocity difference: N s/m (default 50) or N m s/rad (default 10).
+    damping: typing.Optional[float] = None
+    # Force cap: N (Cartesian, default 50) or N m (joint, default 20).
+    max_force: typing.Optional[float] = None
+    # Time the hand grips, s.
+    contact: float = 0.0
+    # Time the hand lets go, s (none: it holds to the end of the run).
+    release: typing.Optional[float] = None
+    # The force falls linearly to 0 over this time after `release`, s.
+    release_ramp: float = 0.2
+
+
+@dataclass
 class LoggingConfig:
     """What the Drake loggers record."""
 
@@ -219,6 +263,8 @@ class Scenario:
     joint_limits: JointLimitConfig = field(default_factory=JointLimitConfig)
     trajectory: TrajectoryConfig = field(default_factory=TrajectoryConfig)
     pushes: list[PushConfig] = field(default_factory=list)
+    # Simulated people's hands (simulation only), see HandConfig.
+    hands: list[HandConfig] = field(default_factory=list)
     logging: LoggingConfig = field(default_factory=LoggingConfig)
     # Figures to draw (drake_energy_ctrl.plots.FIGURES): fig3, fig4, fig6, fig7, overview.
     figures: list[str] = field(default_factory=lambda: ["fig3", "fig4", "fig6", "fig7", "overview"])
@@ -463,6 +509,9 @@ def validate_scenario(s: Scenario) -> None:
         check_positive(f"{where}.start", push.start, strict=False)
         for key in ("ramp", "hold", "release"):
             check_positive(f"{where}.{key}", getattr(push, key), strict=False)
+    if s.pushes and s.robot != "sim":
+        raise ConfigError(f"pushes: scripted pushes act on the simulated robot only (robot: sim), got robot {s.robot!r}")
+    validate_hands(s)
 
     check_positive("logging.period", s.logging.period, strict=False)
     from drake_energy_ctrl.plots import FIGURES
@@ -493,6 +542,65 @@ def validate_scenario(s: Scenario) -> None:
         validate_claim_specs(s.claims)
     except ValueError as e:
         raise ConfigError(f"claims: {e}") from None
+
+
+#: Upper bound on a hand's target speed: a person's hand, m/s or rad/s.
+MAX_HAND_SPEED = 2.0
+
+
+def validate_hands(s: Scenario) -> None:
+    """Check every field of every hand; raise ``ConfigError`` naming ``hands[i].field``."""
+    if s.hands and s.robot != "sim":
+        raise ConfigError(f"hands: simulated hands act on the simulated robot only (robot: sim), got robot {s.robot!r}")
+    names = set()
+    for i, hand in enumerate(s.hands):
+        where = f"hands[{i}]"
+        if not hand.name.strip():
+            raise ConfigError(f"{where}.name: must not be empty")
+        if hand.name in names:
+            raise ConfigError(f"{where}.name: duplicate hand name {hand.name!r}")
+        names.add(hand.name)
+        if bool(hand.link) == bool(hand.joint):
+            raise ConfigError(f"{where}: give either link (a Cartesian hand) or joint (a joint hand), not both or neither")
+        if hand.link:
+            _check_link(f"{where}.link", hand.link)
+            check_finite(f"{where}.point", hand.point, shape=(3,))
+            if hand.joint_path:
+                raise ConfigError(f"{where}.joint_path: a Cartesian hand (link {hand.link!r}) takes path, not joint_path")
+            if not hand.path:
+                raise ConfigError(f"{where}.path: must list at least one waypoint [x, y, z] (m)")
+            for k, p in enumerate(hand.path):
+                check_finite(f"{where}.path[{k}]", p, shape=(3,))
+            unit = "m/s"
+        else:
+            _check_joint(f"{where}.joint", hand.joint)
+            if hand.path:
+                raise ConfigError(f"{where}.path: a joint hand (joint {hand.joint!r}) takes joint_path (rad), not path")
+            if not hand.joint_path:
+                raise ConfigError(f"{where}.joint_path: must list at least one angle (rad)")
+            for k, a in enumerate(hand.joint_path):
+                check_finite(f"{where}.joint_path[{k}]", a, shape=())
+            unit = "rad/s"
+        speed = check_positive(f"{where}.speed", hand.speed)
+        if speed > MAX_HAND_SPEED:
+            raise ConfigError(f"{where}.speed: a hand moves at most {MAX_HAND_SPEED:g} {unit}, got {speed!r}")
+        for key in ("stiffness", "damping"):
+            if getattr(hand, key) is not None:
+                check_positive(f"{where}.{key}", getattr(hand, key), strict=False)
+        from drake_energy_ctrl.hands import hand_parameter
+
+        if not hand_parameter(hand, "stiffness") + hand_parameter(hand, "damping") > 0:
+            raise ConfigError(f"{where}.stiffness: stiffness and damping are both 0, the hand would do nothing")
+        if hand.max_force is not None:
+            check_positive(f"{where}.max_force", hand.max_force)
+        contact = check_positive(f"{where}.contact", hand.contact, strict=False)
+        if contact >= s.duration:
+            raise ConfigError(f"{where}.contact: {contact!r} s is not before the end of the run (duration {s.duration} s)")
+        if hand.release is not None:
+            release = float(check_finite(f"{where}.release", hand.release, shape=()))
+            if not release > contact:
+                raise ConfigError(f"{where}.release: must be after contact ({contact} s), got {release!r}")
+        check_positive(f"{where}.release_ramp", hand.release_ramp, strict=False)
 
 
 def wall_shapes(s: Scenario) -> list:
