@@ -1,0 +1,541 @@
+#!/usr/bin/env python3
+"""Closed-loop benchmark: this project's controller against Drake's C++ InverseDynamicsController.
+
+One process, one run, every figure measured against a baseline of the same run
+(issue 5).  Closed-loop cases, each a Simulator on a 1 ms discrete iiwa plant:
+
+- ``plant``: the simulated station (``stations.sim_station``: discrete
+  MultibodyPlant, SceneGraph, the drives that add gravity compensation) with a
+  constant zero command: what the plant alone costs;
+- ``idc``: the same station driven by Drake's C++ ``InverseDynamicsController``
+  holding the start pose (its controller plant has no gravity, since the
+  station compensates gravity itself) -- the baseline (a);
+- ``idc_bare``: the bare discrete plant (no station) driven by the C++
+  ``InverseDynamicsController`` with gravity: no Python anywhere in the loop;
+- ``project``: scenario 1 built by ``builder.build_diagram(scenario, log=False)``:
+  ``EnergyAwareController`` (7 links x 2 walls, JLA, every term of eq. 2) on
+  the same station, following the scenario's trajectory -- (b);
+- ``project_logged``: the same with the run loggers (every exported output
+  evaluated each step, as ``drake-energy-ctrl simulate`` runs it);
+- ``monolithic``: ``monolithic.MonolithicController``, the same control law in
+  one LeafSystem, on the same station and trajectory -- (c).
+
+Each repetition advances every case by the same simulated time from the same
+initial state; the order of the cases rotates from one repetition to the
+next, so drift and other load hit all alike.  Reported: medians over the
+repetitions and the spread (min-max); ratios are per-repetition ratios of
+paired runs, then the median.  ``tick`` is the controller's share of a step:
+step time of the case minus that of ``plant`` in the same repetition.
+
+Direct ticks (no plant): the controller alone in a small diagram fed by C++
+sources, one ``Eval`` of ``torque_commanded`` per tick after moving time (so
+every cache is stale), minus the cost of the sources.  The scaling run does
+this for 1, 3, 10, 30, 100 walls and 1, 4, 16 constrained points per link.
+
+Before timing, the monolithic reference is checked against the diagram on a
+few states (torques equal to 1e-9 N m); the run stops if they differ.
+
+Usage::
+
+    .venv/bin/python scripts/bench.py            # full run, a few minutes
+    .venv/bin/python scripts/bench.py --quick    # under 60 s
+    .venv/bin/python scripts/bench.py --json     # one JSON object on stdout
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.controllers import InverseDynamicsController
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource, TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
+
+from drake_energy_ctrl.builder import build_diagram, controller_parameters, desired_trajectory
+from drake_energy_ctrl.constraints import RectangleWall, WallSet
+from drake_energy_ctrl.controller import ControllerParameters, EnergyAwareController
+from drake_energy_ctrl.desired_pose import DesiredPoseSource
+from drake_energy_ctrl.model import LINK_NAMES, NUM_JOINTS, add_iiwa, make_controller_plant
+from drake_energy_ctrl.monolithic import MonolithicController
+from drake_energy_ctrl.scenario import load_scenario
+from drake_energy_ctrl.stations.interface import POSITION_MEASURED, TORQUE_COMMANDED, VELOCITY_ESTIMATED
+from drake_energy_ctrl.stations.sim_station import STATE, add_simulated_iiwa_station
+from drake_energy_ctrl.terms.wall_fields import ConstrainedPoint
+
+ROOT = Path(__file__).resolve().parent.parent
+SCENARIO = ROOT / "diagrams" / "scenario1_multi_wall.yaml"
+#: IDC gains: about 1.6 Hz, critically damped, on the joint accelerations.
+IDC_KP, IDC_KD = 100.0, 20.0
+SCALING_WALLS = (1, 3, 10, 30, 100)
+SCALING_POINTS_PER_LINK = (1, 4, 16)
+#: The goals of issue 5.
+GOAL_VS_IDC = 0.6
+GOAL_VS_MONOLITHIC = 1.0 / 1.3
+GOAL_TICK_100_WALLS_US = 1000.0
+EQUALITY_TOL = 1e-9
+
+
+def log(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+# --------------------------------------------------------------------------
+# Closed-loop cases
+# --------------------------------------------------------------------------
+
+
+def _idc(plant: MultibodyPlant) -> InverseDynamicsController:
+    n = plant.num_positions()
+    return InverseDynamicsController(plant, [IDC_KP] * n, [0.0] * n, [IDC_KD] * n, False)
+
+
+def case_plant(scenario):
+    b = DiagramBuilder()
+    station = add_simulated_iiwa_station(b, q0=np.asarray(scenario.q0), time_step=scenario.sim.time_step)
+    zero = b.AddSystem(ConstantVectorSource(np.zeros(NUM_JOINTS)))
+    b.Connect(zero.get_output_port(), station.GetInputPort(TORQUE_COMMANDED))
+    return b.Build(), None
+
+
+def case_idc(scenario):
+    b = DiagramBuilder()
+    q0 = np.asarray(scenario.q0, dtype=float)
+    station = add_simulated_iiwa_station(b, q0=q0, time_step=scenario.sim.time_step)
+    plant = MultibodyPlant(0.0)
+    add_iiwa(plant)
+    plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, 0.0])  # the station adds gravity itself
+    plant.Finalize()
+    idc = b.AddSystem(_idc(plant))
+    desired = b.AddSystem(ConstantVectorSource(np.concatenate([q0, np.zeros(NUM_JOINTS)])))
+    b.Connect(station.GetOutputPort(STATE), idc.get_input_port_estimated_state())
+    b.Connect(desired.get_output_port(), idc.get_input_port_desired_state())
+    b.Connect(idc.get_output_port_control(), station.GetInputPort(TORQUE_COMMANDED))
+    return b.Build(), plant
+
+
+def case_idc_bare(scenario):
+    b = DiagramBuilder()
+    q0 = np.asarray(scenario.q0, dtype=float)
+    sim_plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=scenario.sim.time_step), b)
+    iiwa = add_iiwa(sim_plant)
+    sim_plant.Finalize()
+    sim_plant.SetDefaultPositions(iiwa, q0)
+    plant = make_controller_plant()
+    idc = b.AddSystem(_idc(plant))
+    desired = b.AddSystem(ConstantVectorSource(np.concatenate([q0, np.zeros(NUM_JOINTS)])))
+    b.Connect(sim_plant.get_state_output_port(iiwa), idc.get_input_port_estimated_state())
+    b.Connect(desired.get_output_port(), idc.get_input_port_desired_state())
+    b.Connect(idc.get_output_port_control(), sim_plant.get_actuation_input_port(iiwa))
+    return b.Build(), plant
+
+
+def case_project(scenario, log_signals=False):
+    built = build_diagram(scenario, log=log_signals)
+    return built.diagram, built
+
+
+def case_monolithic(scenario):
+    b = DiagramBuilder()
+    station = add_simulated_iiwa_station(b, q0=np.asarray(scenario.q0), time_step=scenario.sim.time_step)
+    plant = make_controller_plant()
+    params = controller_parameters(scenario, plant)
+    ctrl = b.AddNamedSystem(
+        "controller", MonolithicController(plant, params, add_gravity=not station.compensates_gravity)
+    )
+    desired = b.AddNamedSystem("desired_pose", DesiredPoseSource(desired_trajectory(scenario, plant)))
+    b.Connect(station.GetOutputPort(POSITION_MEASURED), ctrl.GetInputPort("position"))
+    b.Connect(station.GetOutputPort(VELOCITY_ESTIMATED), ctrl.GetInputPort("velocity"))
+    b.Connect(desired.GetOutputPort("X_WD"), ctrl.GetInputPort("X_WD"))
+    b.Connect(ctrl.GetOutputPort("torque_commanded"), station.GetInputPort(TORQUE_COMMANDED))
+    return b.Build(), (plant, ctrl)
+
+
+CASES = {
+    "plant": case_plant,
+    "idc": case_idc,
+    "idc_bare": case_idc_bare,
+    "project": case_project,
+    "project_logged": lambda s: case_project(s, log_signals=True),
+    "monolithic": case_monolithic,
+}
+
+
+def run_closed_loop(diagram, duration: float) -> tuple[float, float]:
+    """Wall and CPU seconds to advance a fresh simulator by ``duration`` s."""
+    sim = Simulator(diagram)
+    sim.Initialize()
+    w0, c0 = time.perf_counter(), time.process_time()
+    sim.AdvanceTo(duration)
+    return time.perf_counter() - w0, time.process_time() - c0
+
+
+# --------------------------------------------------------------------------
+# Direct controller ticks (no plant)
+# --------------------------------------------------------------------------
+
+
+def _state_trajectory(q0: np.ndarray, ticks: int, dt: float):
+    """A smooth joint path around q0 (and its velocity), one knot per tick."""
+    t = np.arange(ticks + 1) * dt
+    k = np.arange(1, NUM_JOINTS + 1)
+    phase = 2.0 * np.pi * np.outer(0.5 + 0.1 * k, t)  # (n, N)
+    q = q0[:, None] + 0.15 * np.sin(phase)
+    v = 0.15 * 2.0 * np.pi * (0.5 + 0.1 * k)[:, None] * np.cos(phase)
+    return t, q, v
+
+
+class TickTimer:
+    """The controller alone in a diagram fed by C++ sources; times one full evaluation per tick."""
+
+    def __init__(self, controller, q0, X_WD: RigidTransform, ticks: int = 500, dt: float = 1e-3):
+        b = DiagramBuilder()
+        ctrl = b.AddSystem(controller)
+        t, q, v = _state_trajectory(np.asarray(q0, dtype=float), ticks, dt)
+        qs = b.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(t, q)))
+        vs = b.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(t, v)))
+        b.Connect(qs.get_output_port(), ctrl.GetInputPort("position"))
+        b.Connect(vs.get_output_port(), ctrl.GetInputPort("velocity"))
+        if ctrl.HasInputPort("X_WD"):
+            xs = b.AddSystem(ConstantValueSource(AbstractValue.Make(X_WD)))
+            b.Connect(xs.get_output_port(), ctrl.GetInputPort("X_WD"))
+        b.ExportOutput(qs.get_output_port(), "q_source")
+        b.ExportOutput(vs.get_output_port(), "v_source")
+        for i in range(ctrl.num_output_ports()):
+            b.ExportOutput(ctrl.get_output_port(i), f"c{i}")
+        self.diagram = b.Build()
+        self.context = self.diagram.CreateDefaultContext()
+        self.times = t[:-1]
+        self._n_ctrl = ctrl.num_output_ports()
+
+    def _loop(self, ports) -> float:
+        ctx = self.context
+        t0 = time.perf_counter()
+        for t in self.times:
+            ctx.SetTime(t)
+            for p in ports:
+                p.Eval(ctx)
+        return (time.perf_counter() - t0) / len(self.times) * 1e6
+
+    def tick_us(self, all_outputs: bool = False) -> float:
+        """Microseconds per tick: torque_commanded (or every output) minus the sources alone."""
+        d = self.diagram
+        first = d.GetOutputPort("c0")  # torque_commanded is each controller's first output
+        ports = [d.GetOutputPort(f"c{i}") for i in range(self._n_ctrl)] if all_outputs else [first]
+        sources = [d.GetOutputPort("q_source"), d.GetOutputPort("v_source")]
+        self._loop(ports)  # warm up
+        return self._loop(ports) - self._loop(sources)
+
+
+def scaling_walls(count: int) -> WallSet:
+    """``count`` rectangles around the robot, facing it, 0.45-0.95 m from the base axis."""
+    walls = []
+    for k in range(count):
+        a = 2.0 * np.pi * k / max(count, 1) + 0.3
+        radial = np.array([np.cos(a), np.sin(a), 0.0])
+        n = -radial  # the allowed side is the robot's
+        a1 = np.array([-np.sin(a), np.cos(a), 0.0])
+        a2 = np.cross(n, a1)
+        centre = (0.45 + 0.5 * ((k * 0.618) % 1.0)) * radial + np.array([0.0, 0.0, 0.4 + 0.1 * (k % 5)])
+        walls.append(RectangleWall(centre, np.column_stack([a1, a2, n]), (0.3, 0.4), f"S{k}"))
+    return WallSet(walls)
+
+
+def scaling_points(per_link: int) -> list[ConstrainedPoint]:
+    """Each link's origin, then ``per_link - 1`` points spread over the link."""
+    points = []
+    for i, name in enumerate(LINK_NAMES):
+        points.append(ConstrainedPoint(name, i))
+        for k in range(1, per_link):
+            s = k / per_link
+            p = (0.04 * np.cos(7.0 * s), 0.04 * np.sin(7.0 * s), 0.18 * s)
+            points.append(ConstrainedPoint(f"{name}/p{k}", i, p))
+    return points
+
+
+def scaling_run(plant, q0, X_WD, reps: int, ticks: int):
+    """Direct controller tick (us) for every (walls, points per link) pair: {(W, k): [us per rep]}."""
+    timers = {}
+    for W in SCALING_WALLS:
+        for k in SCALING_POINTS_PER_LINK:
+            params = ControllerParameters(walls=scaling_walls(W), points=scaling_points(k))
+            timers[(W, k)] = TickTimer(EnergyAwareController(plant, params), q0, X_WD, ticks=ticks)
+    results = {key: [] for key in timers}
+    for r in range(reps):
+        keys = list(timers)
+        keys = keys[r % len(keys):] + keys[: r % len(keys)]
+        for key in keys:
+            results[key].append(timers[key].tick_us())
+    return results
+
+
+# --------------------------------------------------------------------------
+# The monolithic reference equals the diagram
+# --------------------------------------------------------------------------
+
+
+def check_monolithic(scenario, count: int = 6) -> float:
+    """Largest |torque difference| between the diagram and the monolithic reference, N m."""
+    plant = make_controller_plant()
+    params = controller_parameters(scenario, plant)
+    diagram = EnergyAwareController(plant, params)
+    mono = MonolithicController(plant, params)
+    traj = desired_trajectory(scenario, plant)
+    rng = np.random.default_rng(5)
+    lo, hi = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    q0 = np.asarray(scenario.q0, dtype=float)
+    worst = 0.0
+    for k in range(count):
+        # Near the start pose, then anywhere (links behind walls, joints near limits).
+        q = q0 + rng.normal(scale=0.3, size=NUM_JOINTS) if k % 2 else rng.uniform(0.95 * lo, 0.95 * hi)
+        v = rng.normal(scale=0.1 + 0.5 * k, size=NUM_JOINTS)
+        X_WD = traj.value(20.0 * k / count)
+        taus = []
+        for system in (diagram, mono):
+            ctx = system.CreateDefaultContext()
+            system.GetInputPort("position").FixValue(ctx, q)
+            system.GetInputPort("velocity").FixValue(ctx, v)
+            system.GetInputPort("X_WD").FixValue(ctx, AbstractValue.Make(X_WD))
+            taus.append(np.array(system.GetOutputPort("torque_commanded").Eval(ctx)))
+        worst = max(worst, float(np.max(np.abs(taus[0] - taus[1]))))
+    return worst
+
+
+# --------------------------------------------------------------------------
+# Statistics and report
+# --------------------------------------------------------------------------
+
+
+def summary(values) -> dict:
+    v = sorted(values)
+    return {"median": statistics.median(v), "min": v[0], "max": v[-1], "n": len(v)}
+
+
+def spread_pct(s: dict) -> float:
+    return 100.0 * (s["max"] - s["min"]) / s["median"] if s["median"] else float("nan")
+
+
+def fmt_range(s: dict, digits: int = 1) -> str:
+    return f"{s['median']:.{digits}f} [{s['min']:.{digits}f}-{s['max']:.{digits}f}]"
+
+
+def fit_linear(results) -> tuple[float, float]:
+    """Least-squares tick = a + b * (points x walls); returns (a us, b us per pair)."""
+    x = np.array([W * 7 * k for (W, k) in results], dtype=float)
+    y = np.array([statistics.median(v) for v in results.values()])
+    b, a = np.polyfit(x, y, 1)
+    return float(a), float(b)
+
+
+def plot_scaling(results, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    for k in SCALING_POINTS_PER_LINK:
+        med = [statistics.median(results[(W, k)]) for W in SCALING_WALLS]
+        lo = [min(results[(W, k)]) for W in SCALING_WALLS]
+        hi = [max(results[(W, k)]) for W in SCALING_WALLS]
+        ax1.errorbar(SCALING_WALLS, med, yerr=[np.subtract(med, lo), np.subtract(hi, med)], marker="o",
+                     capsize=3, label=f"{k} point{'s' if k > 1 else ''} per link ({7 * k} points)")
+        ax2.plot([W * 7 * k for W in SCALING_WALLS], med, "o", label=f"{7 * k} points")
+    a, b = fit_linear(results)
+    x = np.linspace(0, 7 * max(SCALING_WALLS) * max(SCALING_POINTS_PER_LINK), 50)
+    ax2.plot(x, a + b * x, "k--", lw=1, label=f"fit {a:.0f} us + {1e3 * b:.1f} ns x pairs")
+    for ax in (ax1, ax2):
+        ax.axhline(GOAL_TICK_100_WALLS_US, color="r", lw=1, ls=":", label="1 ms (FRI cycle)")
+        ax.set_ylabel("controller tick, us")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    ax1.set_xscale("log")
+    ax1.set_xlabel("walls")
+    ax1.set_title("EnergyAwareController tick vs walls")
+    ax2.set_xlabel("point-wall pairs")
+    ax2.set_title("tick vs pairs (median)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="fewer, shorter repetitions (under 60 s)")
+    ap.add_argument("--json", action="store_true", help="print one JSON object on stdout (tables go to stderr)")
+    ap.add_argument("--reps", type=int, help="closed-loop repetitions (default 7, quick 3)")
+    ap.add_argument("--duration", type=float, help="simulated seconds per repetition (default 2.0, quick 0.5)")
+    ap.add_argument("--scenario", type=Path, default=SCENARIO)
+    ap.add_argument("--plot", type=Path, default=ROOT / "out" / "bench" / "scaling.png",
+                    help="scaling plot (PNG); '' for none")
+    ap.add_argument("--no-scaling", action="store_true", help="skip the scaling run")
+    args = ap.parse_args(argv)
+    reps = args.reps or (3 if args.quick else 7)
+    duration = args.duration or (0.5 if args.quick else 2.0)
+    tick_reps, ticks = (3, 150) if args.quick else (5, 500)
+    out = (lambda m: log(m)) if args.json else print
+    started = time.perf_counter()
+
+    scenario = load_scenario(args.scenario)
+    dt = scenario.sim.time_step
+    worst = check_monolithic(scenario)
+    out(f"monolithic reference vs diagram: max |torque difference| {worst:.2e} N m on 6 states "
+        f"({'ok' if worst <= EQUALITY_TOL else 'FAIL'}, tolerance {EQUALITY_TOL:g})")
+    if not worst <= EQUALITY_TOL:
+        log("error: the monolithic reference does not compute the diagram's torques; not benchmarking")
+        return 1
+
+    log("building the closed-loop cases ...")
+    built = {name: make(scenario) for name, make in CASES.items()}
+    for name, (diagram, _) in built.items():
+        run_closed_loop(diagram, 0.02)  # warm up (first-call costs, allocations)
+
+    log(f"closed loop: {reps} interleaved repetitions x {duration} s simulated per case ...")
+    names = list(built)
+    wall = {name: [] for name in names}
+    cpu = {name: [] for name in names}
+    for r in range(reps):
+        order = names[r % len(names):] + names[: r % len(names)]
+        for name in order:
+            w, c = run_closed_loop(built[name][0], duration)
+            wall[name].append(w)
+            cpu[name].append(c)
+    steps = round(duration / dt)
+    rtf = {n: summary([duration / w for w in wall[n]]) for n in names}
+    rtf_cpu = {n: summary([duration / c for c in cpu[n]]) for n in names}
+    step_us = {n: summary([w / steps * 1e6 for w in wall[n]]) for n in names}
+    tick = {n: summary([(w - p) / steps * 1e6 for w, p in zip(wall[n], wall["plant"])]) for n in names}
+    ratio = {
+        f"{a}_vs_{b}": summary([wb / wa for wa, wb in zip(wall[a], wall[b])])
+        for a, b in (("project", "idc"), ("project", "monolithic"), ("project", "idc_bare"),
+                     ("project_logged", "idc"), ("monolithic", "idc"))
+    }
+
+    log("direct controller ticks (no plant) ...")
+    plant = make_controller_plant()
+    params = controller_parameters(scenario, plant)
+    q0 = np.asarray(scenario.q0, dtype=float)
+    X_WD = desired_trajectory(scenario, plant).value(5.0)
+    timers = {
+        "project": TickTimer(EnergyAwareController(plant, params), q0, X_WD, ticks=ticks),
+        "monolithic": TickTimer(MonolithicController(plant, params), q0, X_WD, ticks=ticks),
+    }
+    direct = {"project": [], "project_all_outputs": [], "monolithic": []}
+    for _ in range(tick_reps):
+        direct["project"].append(timers["project"].tick_us())
+        direct["project_all_outputs"].append(timers["project"].tick_us(all_outputs=True))
+        direct["monolithic"].append(timers["monolithic"].tick_us())
+    direct = {k: summary(v) for k, v in direct.items()}
+
+    scaling = None
+    if not args.no_scaling:
+        log("scaling run ...")
+        scaling = scaling_run(plant, q0, X_WD, tick_reps, ticks)
+        if args.plot and str(args.plot):
+            plot_scaling(scaling, args.plot)
+
+    # ---------------------------------------------------------------- report
+    lines = []
+    lines.append(f"Closed loop, 1 ms discrete iiwa plant; {reps} interleaved repetitions of {duration:g} s "
+                 f"simulated ({steps} steps); median [min-max]")
+    lines.append("")
+    lines.append("| case | RTF | us per step | controller us per tick (step - plant) |")
+    lines.append("|---|---|---|---|")
+    labels = {
+        "plant": "plant alone (station, zero command)",
+        "idc_bare": "C++ InverseDynamicsController, bare plant",
+        "idc": "(a) C++ InverseDynamicsController, station",
+        "project": "(b) EnergyAwareController, scenario 1",
+        "project_logged": "(b) with the run loggers",
+        "monolithic": "(c) monolithic reference",
+    }
+    for n in ("plant", "idc_bare", "idc", "project", "project_logged", "monolithic"):
+        t = "-" if n == "plant" else (fmt_range(tick[n]) if n != "idc_bare" else "n/a (other plant)")
+        lines.append(f"| {labels[n]} | {fmt_range(rtf[n], 2)} | {fmt_range(step_us[n])} | {t} |")
+    lines.append("")
+    lines.append("| ratio of RTFs (paired repetitions) | median [min-max] | goal |")
+    lines.append("|---|---|---|")
+    lines.append(f"| (b)/(a) project / IDC | {fmt_range(ratio['project_vs_idc'], 3)} | >= {GOAL_VS_IDC} |")
+    lines.append(f"| (b)/(c) project / monolithic | {fmt_range(ratio['project_vs_monolithic'], 3)} | "
+                 f">= {GOAL_VS_MONOLITHIC:.3f} (within 1.3 x) |")
+    lines.append(f"| (b)/IDC on the bare plant | {fmt_range(ratio['project_vs_idc_bare'], 3)} | - |")
+    lines.append(f"| (b) logged / (a) | {fmt_range(ratio['project_logged_vs_idc'], 3)} | - |")
+    lines.append("")
+    lines.append("Direct controller tick, no plant (us, median [min-max]):")
+    lines.append(f"  EnergyAwareController, torque_commanded: {fmt_range(direct['project'])}; "
+                 f"every output (as logged): {fmt_range(direct['project_all_outputs'])}; "
+                 f"monolithic: {fmt_range(direct['monolithic'])}")
+    noise = max(spread_pct(s) for s in step_us.values())
+    lines.append(f"Noise: the largest min-max spread of a case's us per step is {noise:.0f}% of its median "
+                 f"(2 shared cores; load average {os.getloadavg()[0]:.2f} at the end).")
+    if scaling is not None:
+        lines.append("")
+        lines.append("Scaling: EnergyAwareController tick (us, direct, median over "
+                     f"{tick_reps} repetitions) vs walls and constrained points per link (7 links)")
+        lines.append("")
+        lines.append("| walls | " + " | ".join(f"{k} per link ({7 * k} points)" for k in SCALING_POINTS_PER_LINK) + " |")
+        lines.append("|---|" + "---|" * len(SCALING_POINTS_PER_LINK))
+        for W in SCALING_WALLS:
+            cells = [f"{statistics.median(scaling[(W, k)]):.0f}" for k in SCALING_POINTS_PER_LINK]
+            lines.append(f"| {W} | " + " | ".join(cells) + " |")
+        a, b = fit_linear(scaling)
+        lines.append("")
+        lines.append(f"Linear fit: tick = {a:.0f} us + {1e3 * b:.1f} ns x (points x walls)"
+                     + (f"; plot: {args.plot}" if args.plot and str(args.plot) else ""))
+    lines.append(f"Wall time of the benchmark: {time.perf_counter() - started:.0f} s")
+    out("\n".join(lines))
+
+    if args.json:
+        tick_100 = statistics.median(scaling[(100, 1)]) if scaling else None
+        result = {
+            "rtf_baseline_idc": rtf["idc"]["median"],
+            "rtf_project": rtf["project"]["median"],
+            "rtf_monolithic": rtf["monolithic"]["median"],
+            "ratio_project_vs_idc": ratio["project_vs_idc"]["median"],
+            "ratio_project_vs_monolithic": ratio["project_vs_monolithic"]["median"],
+            "tick_us_project": tick["project"]["median"],
+            "tick_us_100_walls": tick_100,
+            "rtf_idc_bare_plant": rtf["idc_bare"]["median"],
+            "rtf_plant": rtf["plant"]["median"],
+            "rtf_project_logged": rtf["project_logged"]["median"],
+            "tick_us_project_direct": direct["project"]["median"],
+            "tick_us_project_all_outputs_direct": direct["project_all_outputs"]["median"],
+            "tick_us_monolithic_direct": direct["monolithic"]["median"],
+            "tick_us_monolithic": tick["monolithic"]["median"],
+            "rtf": rtf,
+            "rtf_cpu_time": rtf_cpu,
+            "step_us": step_us,
+            "tick_us": {n: tick[n] for n in names if n not in ("plant", "idc_bare")},
+            "ratios": ratio,
+            "direct_tick_us": direct,
+            "scaling_tick_us": (
+                {f"{W}x{k}": summary(v) for (W, k), v in scaling.items()} if scaling else None
+            ),
+            "monolithic_max_abs_difference": worst,
+            "goals": {"ratio_project_vs_idc": GOAL_VS_IDC, "ratio_project_vs_monolithic": GOAL_VS_MONOLITHIC,
+                      "tick_us_100_walls": GOAL_TICK_100_WALLS_US},
+            "config": {"quick": args.quick, "reps": reps, "duration_s": duration, "time_step_s": dt,
+                       "scenario": str(args.scenario), "python": platform.python_version(),
+                       "machine": platform.machine(), "cpus": os.cpu_count(),
+                       "load_average": os.getloadavg()[0],
+                       "wall_time_s": time.perf_counter() - started},
+        }
+        print(json.dumps(result))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
