@@ -6,13 +6,27 @@ them once per tick from the controller's own MultibodyPlant (never the simulated
 plant) and hands them to all terms on one abstract output port, so no term
 recomputes kinematics.
 
-The link Jacobians are formed in one vectorised pass from the joint axes and
-origins of a single pose pass: for a serial chain whose joint ``j`` turns about
-the z axis of link frame ``j`` through its origin (true for the iiwa model of
-this project, checked at construction), the spatial-velocity Jacobian of a
-point ``P`` fixed to link ``i`` has, for ``j <= i``, the columns
-``w = z_j`` and ``v = z_j x (p_WP - o_j)`` (and zeros for ``j > i``).  A test
-compares them with ``MultibodyPlant.CalcJacobianSpatialVelocity``.
+One pass per tick: the state is set with one call, the seven link poses are read
+as one (n, 3, 4) array, then the mass matrix, bias term, gravity and the
+end-effector Jacobian are Drake calls on the same cached pose pass.  No Drake
+object is created per tick except the pose copies Drake returns.
+
+The Jacobians of points fixed to links are never formed on the hot path.  For a
+serial chain whose joint ``j`` turns about the z axis ``z_j`` of link frame ``j``
+through its origin ``o_j`` (true for the iiwa model of this project, checked at
+construction), the translational Jacobian of a point ``P`` fixed to link ``i``
+has, for ``j <= i``, the column ``z_j x (p_WP - o_j)`` (and zeros for ``j > i``).
+So the joint torques of forces ``f_P`` on points ``P`` are::
+
+    tau_j = z_j . sum_{P moved by j} (p_WP - o_j) x f_P
+          = z_j . (N_j - o_j x F_j),   F_j = sum f_P,  N_j = sum p_WP x f_P
+
+(sums over the points that joint ``j`` moves): O(points + joints) instead of
+O(points x joints), with two small cross products
+(``KinematicsData.point_forces_to_joint_torques``).  Likewise a point's velocity
+is ``w_i x p_WP + c_i`` with the link's angular velocity ``w_i = sum_{j<=i}
+qdot_j z_j`` and ``c_i = -sum_{j<=i} qdot_j z_j x o_j``.  Tests compare both with
+``MultibodyPlant.CalcJacobianTranslationalVelocity``.
 """
 
 from __future__ import annotations
@@ -20,6 +34,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import logging
+import math
 
 import numpy as np
 
@@ -29,6 +44,23 @@ from pydrake.multibody.tree import JacobianWrtVariable, RevoluteJoint
 from pydrake.systems.framework import LeafSystem
 
 _log = logging.getLogger(__name__)
+
+#: Levi-Civita symbol as a (9, 3) matrix: ``(a b^T).reshape(9) @ _EPSILON = a x b``.
+_EPSILON = np.zeros((3, 3, 3))
+_EPSILON[0, 1, 2] = _EPSILON[1, 2, 0] = _EPSILON[2, 0, 1] = 1.0
+_EPSILON[0, 2, 1] = _EPSILON[2, 1, 0] = _EPSILON[1, 0, 2] = -1.0
+_EPSILON = np.ascontiguousarray(_EPSILON.transpose(1, 2, 0).reshape(9, 3))
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross products of (N, 3) arrays, exactly ``np.cross`` but several times faster on small arrays."""
+    return (a[:, :, None] * b[:, None, :]).reshape(-1, 9) @ _EPSILON
+
+
+def joint_selection(link_index, num_joints: int) -> np.ndarray:
+    """(n, N) float matrix S with S[j, k] = 1 when joint j moves point k (j <= link_index[k]), else 0."""
+    link_index = np.asarray(link_index, dtype=int).reshape(-1)
+    return (np.arange(num_joints)[:, None] <= link_index[None, :]).astype(float)
 
 
 @dataclass
@@ -46,6 +78,10 @@ class KinematicsData:
         Cv: bias term C(q, v) v (Coriolis, centrifugal, gyroscopic), shape (n,), N m.
         tau_g: generalized force of gravity, shape (n,), N m (holding torque is -tau_g).
         T: kinetic energy 1/2 v^T M v, J.
+        joint_axes: (6, n) Pluecker coordinates of the joint axes in W, rows
+            [z_j; o_j x z_j]: the spatial-velocity Jacobian of the last link
+            about the world origin Wo.  ``tau = joint_axes^T [sum p x f; sum f]``
+            is the joint torque of forces f at points p on the last link.
     """
 
     q: np.ndarray
@@ -58,6 +94,7 @@ class KinematicsData:
     Cv: np.ndarray
     tau_g: np.ndarray
     T: float
+    joint_axes: np.ndarray | None = None
 
     def point_positions(self, link_index: np.ndarray, p_LP: np.ndarray) -> np.ndarray:
         """World positions of points P fixed to links.
@@ -79,13 +116,45 @@ class KinematicsData:
         Returns:
             (N, 3, n) Jacobians Jv_WP with v_WP = Jv_WP @ qdot.
         """
+        p_WP = np.asarray(p_WP, dtype=float).reshape(-1, 3)
+        N, n = p_WP.shape[0], self.q.shape[0]
         z_W = self.R_WL[:, :, 2]  # (n, 3) joint axes
         r = p_WP[:, None, :] - self.p_WL[None, :, :]  # (N, n, 3) from joint origins to points
-        cols = np.cross(z_W[None, :, :], r)  # (N, n, 3)
-        n = self.q.shape[0]
-        mask = np.arange(n)[None, :] <= np.asarray(link_index)[:, None]  # joint j moves link i iff j <= i
-        cols = cols * mask[:, :, None]
+        cols = cross(np.broadcast_to(z_W, r.shape).reshape(-1, 3), r.reshape(-1, 3)).reshape(N, n, 3)
+        cols *= joint_selection(link_index, n).T[:, :, None]  # joint j moves link i iff j <= i
         return np.transpose(cols, (0, 2, 1))
+
+    def point_forces_to_joint_torques(self, link_index, p_WP: np.ndarray, f_WP: np.ndarray,
+                                      selection: np.ndarray | None = None) -> np.ndarray:
+        """Joint torques ``sum_P Jv_WP^T f_P`` of forces on points fixed to links, without forming Jv.
+
+        ``tau_j = [z_j; o_j x z_j] . sum_{P moved by j} [p_WP x f_P; f_P]``: the wrench
+        of the forces about Wo, summed over the points each joint moves, on the
+        Pluecker coordinates of the joint axis (``joint_axes``).
+
+        Args:
+            link_index: (N,) zero-based link index of each point.
+            p_WP: (N, 3) world positions of the points, m.
+            f_WP: (N, 3) forces on the points, in W, N.
+            selection: ``joint_selection(link_index, n)``, if the caller keeps it.
+        Returns:
+            (n,) joint torques, N m.
+        """
+        S = joint_selection(link_index, self.q.shape[0]) if selection is None else selection
+        wrenches = S @ np.concatenate((cross(p_WP, f_WP), f_WP), axis=1)  # (n, 6) about Wo
+        return np.vecdot(self._axes().T, wrenches)
+
+    def _axes(self) -> np.ndarray:
+        if self.joint_axes is None:  # built by hand: form them from the link frames
+            z = self.R_WL[:, :, 2]
+            self.joint_axes = np.concatenate((z, cross(self.p_WL, z)), axis=1).T
+        return self.joint_axes
+
+    def point_velocities(self, link_index, p_WP: np.ndarray, selection: np.ndarray | None = None) -> np.ndarray:
+        """Velocities ``Jv_WP @ v`` of points fixed to links, in W, (N, 3) m/s, without forming Jv."""
+        S = joint_selection(link_index, self.q.shape[0]) if selection is None else selection
+        twists = S.T @ (self._axes() * self.v).T  # (N, 6): [w; v at Wo] of each point's link
+        return cross(twists[:, :3], p_WP) + twists[:, 3:]
 
 
 class RobotKinematics(LeafSystem):
@@ -125,9 +194,16 @@ class RobotKinematics(LeafSystem):
         self._bodies = [plant.GetBodyByName(name) for name in link_names]
         self._frame_E = plant.GetFrameByName(end_effector_frame)
         self._world = plant.world_frame()
-        self._use_axis_jacobians = self._joints_turn_about_link_z()
+        if not self._joints_turn_about_link_z():
+            raise ValueError(
+                "RobotKinematics needs a serial chain whose joint j is revolute about the z axis of link j "
+                "through its origin (the point Jacobians are formed from the joint axes)"
+            )
         self._ee_link_index = self._link_index_of_body(self._frame_E.body())
         self._X_LE = self._frame_E.GetFixedPoseInBodyFrame()
+        self._E_is_link_frame = self._X_LE.IsExactlyIdentity()
+        self._zero3 = np.zeros(3)
+        self._tip_frame = self._bodies[-1].body_frame()
         self._warned_not_finite = False
 
         self._q_port = self.DeclareVectorInputPort("position", self._n)
@@ -187,33 +263,28 @@ class RobotKinematics(LeafSystem):
 
     def compute(self, q: np.ndarray, v: np.ndarray) -> KinematicsData:
         """All kinematic and dynamic quantities at (q, v); the output port's calc."""
-        plant, ctx = self._plant, self._plant_context
-        q = np.asarray(q, dtype=float).copy()
-        v = np.asarray(v, dtype=float).copy()
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
-            return self._not_finite(q, v)
-        plant.SetPositions(ctx, q)
-        plant.SetVelocities(ctx, v)
-        poses = [plant.EvalBodyPoseInWorld(ctx, b) for b in self._bodies]
-        p_WL = np.array([X.translation() for X in poses])
-        R_WL = np.array([X.rotation().matrix() for X in poses])
-        X_WE = poses[self._ee_link_index] @ self._X_LE
-        if self._use_axis_jacobians:
-            n = self._n
-            J_WE = np.zeros((6, n))
-            k = self._ee_link_index
-            J_WE[:3, : k + 1] = R_WL[: k + 1, :, 2].T
-            r = X_WE.translation()[None, :] - p_WL[: k + 1]
-            J_WE[3:, : k + 1] = np.cross(R_WL[: k + 1, :, 2], r).T
-        else:
-            J_WE = plant.CalcJacobianSpatialVelocity(
-                ctx, JacobianWrtVariable.kV, self._frame_E, np.zeros(3), self._world, self._world
-            )
+        plant, ctx, n = self._plant, self._plant_context, self._n
+        x = np.concatenate((q, v), dtype=float)  # a copy: the data never aliases the caller's arrays
+        if not math.isfinite(np.add.reduce(x)):  # NaN or inf anywhere (or a sum beyond 1e308)
+            return self._not_finite(x[:n].copy(), x[n:].copy())
+        q, v = x[:n], x[n:]
+        plant.SetPositionsAndVelocities(ctx, x)
+        poses = [plant.EvalBodyPoseInWorld(ctx, b) for b in self._bodies]  # copies, one pose pass
+        A = np.array([X.GetAsMatrix34() for X in poses])  # (n, 3, 4)
+        X_WE = poses[self._ee_link_index]
+        if not self._E_is_link_frame:
+            X_WE = X_WE @ self._X_LE
+        J_WE = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, self._frame_E, self._zero3,
+                                                 self._world, self._world)
+        A_tip = A[-1]
+        axes = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, self._tip_frame,
+                                                 -(A_tip[:, 3] @ A_tip[:, :3]), self._world, self._world)
         M = plant.CalcMassMatrix(ctx)
         Cv = plant.CalcBiasTerm(ctx)
         tau_g = plant.CalcGravityGeneralizedForces(ctx)
         T = 0.5 * float(v @ M @ v)
-        return KinematicsData(q=q, v=v, p_WL=p_WL, R_WL=R_WL, X_WE=X_WE, J_WE=J_WE, M=M, Cv=Cv, tau_g=tau_g, T=T)
+        return KinematicsData(q=q, v=v, p_WL=A[:, :, 3], R_WL=A[:, :, :3], X_WE=X_WE, J_WE=J_WE, M=M, Cv=Cv,
+                              tau_g=tau_g, T=T, joint_axes=axes)
 
     def _not_finite(self, q: np.ndarray, v: np.ndarray) -> KinematicsData:
         """A NaN state (a broken sensor, a bad packet): every quantity NaN, so every
@@ -227,7 +298,7 @@ class RobotKinematics(LeafSystem):
         return KinematicsData(
             q=q, v=v, p_WL=np.full((n, 3), nan), R_WL=np.full((n, 3, 3), nan),
             X_WE=RigidTransform(), J_WE=np.full((6, n), nan), M=np.full((n, n), nan),
-            Cv=np.full(n, nan), tau_g=np.full(n, nan), T=nan,
+            Cv=np.full(n, nan), tau_g=np.full(n, nan), T=nan, joint_axes=np.full((6, n), nan),
         )
 
     def _calc_kinematics(self, context, output):

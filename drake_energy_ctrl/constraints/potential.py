@@ -170,8 +170,9 @@ def _wall_wrench(d, u_W, R_WC, R_WE, L, x, gamma, d_min):
 
 
 def _joint_limit_torque(q, q_lower, q_upper, qa_l, qa_u, omega, dq_min):
-    dl = np.clip(q - q_lower, dq_min, qa_l)
-    du = np.clip(q_upper - q, dq_min, qa_u)
+    # np.minimum(np.maximum(.)) is np.clip, value for value, at a third of the cost on small arrays.
+    dl = np.minimum(np.maximum(q - q_lower, dq_min), qa_l)
+    du = np.minimum(np.maximum(q_upper - q, dq_min), qa_u)
     return omega / dl**2 * (1.0 / dl - 1.0 / qa_l) - omega / du**2 * (1.0 / du - 1.0 / qa_u)
 
 
@@ -440,6 +441,12 @@ class JointLimitParameters:
             object.__setattr__(self, name, _readonly(a))
         object.__setattr__(self, "omega", float(self.omega))
         object.__setattr__(self, "dq_min", float(self.dq_min))
+        # Both limits as one (2n,) distance d = sign * [q, q] - offset = [q - q_lower, q_upper - q].
+        n = lo.shape[0]
+        object.__setattr__(self, "_sign2", np.concatenate((np.ones(n), -np.ones(n))))
+        object.__setattr__(self, "_offset2", np.concatenate((self.q_lower, -self.q_upper)))
+        object.__setattr__(self, "_activation2", np.concatenate((self.q_activation_lower, self.q_activation_upper)))
+        object.__setattr__(self, "_inv_activation2", 1.0 / self._activation2)
 
     @classmethod
     def from_model_limits(cls, q_lower_model, q_upper_model, margin: float = 0.05, **kwargs) -> "JointLimitParameters":
@@ -455,16 +462,13 @@ class JointLimitParameters:
         return self.q_lower.shape[0]
 
     def torque(self, q) -> np.ndarray:
-        """``joint_limit_torque`` with these parameters, shape (n,), N m."""
-        return _joint_limit_torque(
-            np.asarray(q, dtype=float),
-            self.q_lower,
-            self.q_upper,
-            self.q_activation_lower,
-            self.q_activation_upper,
-            self.omega,
-            self.dq_min,
-        )
+        """``joint_limit_torque`` with these parameters, shape (n,), N m (both limits in one pass, same values)."""
+        q = np.asarray(q, dtype=float)
+        d = np.minimum(np.maximum(self._sign2 * np.concatenate((q, q)) - self._offset2, self.dq_min),
+                       self._activation2)
+        t = self.omega / d**2 * (1.0 / d - self._inv_activation2)
+        n = q.shape[0]
+        return t[:n] - t[n:]
 
     def distance(self, q) -> np.ndarray:
         """``joint_limit_distance`` to these limits, shape (n,), rad."""

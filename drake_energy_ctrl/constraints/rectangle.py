@@ -45,7 +45,7 @@ def _as_points(p_W) -> np.ndarray:
 class _StackedRectangles:
     """Frames of W rectangles as arrays, and the distance kernel on them."""
 
-    __slots__ = ("W", "A", "offset", "axes", "h1", "h2")
+    __slots__ = ("W", "A", "AT", "offset", "axes", "h1", "h2", "h", "neg_h")
 
     def __init__(self, p_WC: np.ndarray, R_WC: np.ndarray, half_extents: np.ndarray):
         W = p_WC.shape[0]
@@ -54,9 +54,12 @@ class _StackedRectangles:
         self.axes = np.ascontiguousarray(np.transpose(R_WC, (0, 2, 1)))
         # Local coordinates of a point p: A @ p - offset, all walls at once.
         self.A = np.ascontiguousarray(self.axes.reshape(3 * W, 3))
+        self.AT = np.ascontiguousarray(self.A.T)
         self.offset = np.einsum("wjk,wk->wj", self.axes, p_WC).reshape(3 * W)
         self.h1 = np.ascontiguousarray(half_extents[:, 0])
         self.h2 = np.ascontiguousarray(half_extents[:, 1])
+        self.h = np.ascontiguousarray(half_extents, dtype=float)  # (W, 2)
+        self.neg_h = -self.h
 
     def offsets(self, p_W: np.ndarray):
         """Offset (ds, dt, z) from the nearest wall point, in wall coordinates."""
@@ -94,6 +97,24 @@ class _StackedRectangles:
         inv = 1.0 / np.where(on_patch, 1.0, dist)
         u_W = self.to_world(ds * inv, dt * inv, np.where(on_patch, 1.0, z * inv))
         return d, u_W
+
+    def distances_and_local_directions(self, p_W: np.ndarray):
+        """``distances_and_directions`` with ``u`` left in each wall's frame (a1, a2, n components).
+
+        The same numbers (to round-off) in about a third of the numpy calls: the
+        clip runs on (s, t) together and nothing is rotated back to W.
+        """
+        e = p_W @ self.AT
+        e -= self.offset
+        e = e.reshape(p_W.shape[:-1] + (self.W, 3))  # (s, t, z) of every point in every wall frame
+        st = e[..., :2]
+        st -= np.minimum(np.maximum(st, self.neg_h), self.h)  # (ds, dt, z): offset from the nearest point
+        dist = np.sqrt(np.vecdot(e, e))
+        on_patch = ~np.logical_or.reduce(st, axis=-1) | (dist == 0.0)
+        d = np.where(on_patch, e[..., 2], dist)
+        e *= (1.0 / np.where(on_patch, 1.0, dist))[..., None]
+        np.copyto(e[..., 2], 1.0, where=on_patch)
+        return d, e
 
     def nearest_points(self, p_W: np.ndarray) -> np.ndarray:
         ds, dt, z = self.offsets(p_W)
@@ -332,6 +353,28 @@ class WallSet:
             ``d`` of shape (N, W), m, and ``u`` of shape (N, W, 3), unit vectors in W.
         """
         return self._stack.distances_and_directions(_as_points(p_W))
+
+    def distances_and_local_directions(self, p_W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Like ``distances_and_directions``, with ``u`` in each wall's own frame; the fast path.
+
+        Args:
+            p_W: points in W, a float array of shape (N, 3), m (not checked).
+
+        Returns:
+            ``d`` of shape (N, W), m, and ``u_C`` of shape (N, W, 3): the components
+            of ``u`` along a1, a2 and n of each wall.  ``sum_over_walls_in_world``
+            and ``in_wall_frames`` convert.
+        """
+        return self._stack.distances_and_local_directions(p_W)
+
+    def sum_over_walls_in_world(self, vectors_C: np.ndarray) -> np.ndarray:
+        """``sum_w R_WC[w] @ vectors_C[:, w]``: (N, W, 3) wall-frame vectors to (N, 3) sums in W (one product)."""
+        N = vectors_C.shape[0]
+        return vectors_C.reshape(N, 3 * self._stack.W) @ self._stack.A
+
+    def in_wall_frames(self, vectors_W: np.ndarray) -> np.ndarray:
+        """(N, 3) vectors in W to their (N, W, 3) components in every wall frame (one product)."""
+        return (vectors_W @ self._stack.AT).reshape(vectors_W.shape[0], self._stack.W, 3)
 
     def nearest_points(self, p_W) -> np.ndarray:
         """Nearest point of each wall to each point, shape (N, W, 3), in W, m."""

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from drake_energy_ctrl.validation import check_positive, check_positive_definite
 
@@ -26,10 +26,10 @@ from drake_energy_ctrl.validation import check_positive, check_positive_definite
 MIN_DAMPING_POWER = 1e-12
 
 
-def damping_scale(tau_motion: np.ndarray, v: np.ndarray, B: np.ndarray, P_max: float):
-    """(beta, P_motion) of eqs. (13) and (15)."""
+def damping_scale(tau_motion: np.ndarray, v: np.ndarray, B: np.ndarray, P_max: float, Bv: np.ndarray | None = None):
+    """(beta, P_motion) of eqs. (13) and (15); ``Bv`` is ``B @ v`` if the caller has it."""
     P_spring = float(tau_motion @ v)
-    P_damp = float(v @ B @ v)
+    P_damp = float(v @ (B @ v if Bv is None else Bv))
     P_motion = P_spring - P_damp
     if P_motion <= P_max or P_damp < MIN_DAMPING_POWER:
         return 1.0, P_motion
@@ -68,22 +68,32 @@ class DampingInjector(LeafSystem):
         self._kin = self.DeclareAbstractInputPort("kinematics", AbstractValue.Make(object()))
         self._tau = self.DeclareVectorInputPort("tau_motion", n)
         inputs = {self._kin.ticket(), self._tau.ticket()}
+        # torque (the control loop's output) is computed directly; beta and P_motion, read only by
+        # loggers, share one cache entry, so a logged step computes the scale twice instead of three times.
+        self._scalars = self.DeclareCacheEntry(
+            "beta_and_P_motion",
+            ValueProducer(allocate=lambda: AbstractValue.Make((1.0, 0.0)), calc=self._calc_scalars),
+            prerequisites_of_calc=inputs,
+        )
+        scalars = {self._scalars.ticket()}
         self.DeclareVectorOutputPort("torque", n, self._calc_torque, prerequisites_of_calc=inputs)
-        self.DeclareVectorOutputPort("beta", 1, self._calc_beta, prerequisites_of_calc=inputs)
-        self.DeclareVectorOutputPort("P_motion", 1, self._calc_power, prerequisites_of_calc=inputs)
+        self.DeclareVectorOutputPort("beta", 1, self._calc_beta, prerequisites_of_calc=scalars)
+        self.DeclareVectorOutputPort("P_motion", 1, self._calc_power, prerequisites_of_calc=scalars)
 
     def _scale(self, context):
         v = self._kin.Eval(context).v
-        return damping_scale(self._tau.Eval(context), v, self._B, self._P_max), v
+        Bv = self._B @ v
+        return damping_scale(self._tau.Eval(context), v, self._B, self._P_max, Bv), Bv
+
+    def _calc_scalars(self, context, value):
+        value.set_value(self._scale(context)[0])
 
     def _calc_torque(self, context, output):
-        (beta, _), v = self._scale(context)
-        output.SetFromVector(beta * (self._B @ v))
+        (beta, _), Bv = self._scale(context)
+        output.SetFromVector(beta * Bv)
 
     def _calc_beta(self, context, output):
-        (beta, _), _ = self._scale(context)
-        output.SetAtIndex(0, beta)
+        output.SetAtIndex(0, self._scalars.Eval(context)[0])
 
     def _calc_power(self, context, output):
-        (_, P), _ = self._scale(context)
-        output.SetAtIndex(0, P)
+        output.SetAtIndex(0, self._scalars.Eval(context)[1])

@@ -81,7 +81,7 @@ class EnergyScaler(LeafSystem):
         T = self._kin.Eval(context).T
         U = float(self._U.Eval(context)[0])
         lam = energy_scale(T, U, self._E_max)
-        if not (math.isfinite(T) and math.isfinite(U)) and not self._warned:
+        if lam == 0.0 and not self._warned and not (math.isfinite(T) and math.isfinite(U)):
             _log.warning("energy scaler: non-finite T=%r or U=%r; spring released (lambda = 0)", T, U)
             self._warned = True
         return lam

@@ -80,6 +80,50 @@ def spring_potential(R: np.ndarray, p: np.ndarray, Gt: np.ndarray, Gr: np.ndarra
     )
 
 
+def spring_wrench_and_potential(R: np.ndarray, p: np.ndarray, Kt: np.ndarray, Gr: np.ndarray,
+                                Gc: np.ndarray | None = None, trace_Gr: float | None = None):
+    """``spring_wrench_E`` and ``spring_potential`` in closed form: the control-loop kernel.
+
+    The same formulas (eqs. 5, 6, 11) for a symmetric Kt (``Gt = G(Kt)``), with
+    ``q = R^T p`` (p in E coordinates).  For a symmetric G,
+    ``as(G hat(a)) = hat((tr(G) I - G) a) / 2`` and ``tr(G) I - G(K) = K``; with
+    ``hat(q) hat(q) = q q^T - |q|^2 I`` and ``R^T hat(p) R = hat(q)`` the
+    translational terms become vectors::
+
+        f = -(R^T Kt p + Kt q) / 2 - 2 vee(as(Gc R))
+        m = -2 vee(as(Gr R)) + q x (Kt q) / 2 - 2 vee(as(Gc hat(p) R))
+        U = tr(Gr) - tr(Gr R) + (p.Kt p + q.Kt q) / 4 + tr(Gc R^T hat(p))
+
+    (R = I, Kc = 0: f = -Kt p, m = p x Kt p / 2, U = p.Kt p / 2.)  The rotational
+    and coupling terms keep the matrix form; ``Gc = None`` means Kc = 0.
+    ``tests/test_fast_paths.py`` checks it against the paper's form.
+
+    Args:
+        R: R_DE; p: p_DoEo_D, m; Kt: symmetric translational stiffness, N/m;
+        Gr, Gc: rotational and coupling co-stiffnesses; trace_Gr: tr(Gr), if the caller keeps it.
+    Returns:
+        (m_E, f_E, U): moment (N m) and force (N) on E in E coordinates, and U (J).
+    """
+    q = p @ R  # R^T p
+    Kp, Kq = np.array((p, q)) @ Kt  # Kt p, Kt q (Kt symmetric)
+    f_E = -0.5 * (Kp @ R + Kq)
+    g = (Gr @ R).tolist()
+    q0, q1, q2 = q.tolist()
+    k0, k1, k2 = Kq.tolist()
+    m_E = np.array((
+        g[1][2] - g[2][1] + 0.5 * (q1 * k2 - q2 * k1),
+        g[2][0] - g[0][2] + 0.5 * (q2 * k0 - q0 * k2),
+        g[0][1] - g[1][0] + 0.5 * (q0 * k1 - q1 * k0),
+    ))
+    U = (float(np.trace(Gr)) if trace_Gr is None else trace_Gr) - (g[0][0] + g[1][1] + g[2][2]) + 0.25 * (float(p @ Kp) + q0 * k0 + q1 * k1 + q2 * k2)
+    if Gc is not None:
+        P = hat(p)
+        m_E -= 2.0 * vee(antisym(Gc @ P @ R))
+        f_E -= 2.0 * vee(antisym(Gc @ R))
+        U += float(np.trace(Gc @ R.T @ P))
+    return m_E, f_E, U
+
+
 class MotionSpring(LeafSystem):
     """The motion spring of eqs. (4)-(9), scaled by lambda (eq. 12).
 
@@ -116,6 +160,10 @@ class MotionSpring(LeafSystem):
         Kr = check_stiffness("Kr", Kr)
         Kc = check_stiffness("Kc", Kc, psd=False)
         self._Gt, self._Gr, self._Gc = co_stiffness(Kt), co_stiffness(Kr), co_stiffness(Kc)
+        self._Gc_or_none = self._Gc if np.any(self._Gc) else None  # Kc = 0: skip the coupling terms
+        # The closed-form kernel uses Kt's symmetric part (check_stiffness admits 1e-9 of round-off asymmetry).
+        self._Kt = 0.5 * (Kt + Kt.T)
+        self._trace_Gr = float(np.trace(self._Gr))
         self._n = num_joints
         self._kin = self.DeclareAbstractInputPort("kinematics", AbstractValue.Make(object()))
         self._X_WD = self.DeclareAbstractInputPort("X_WD", AbstractValue.Make(RigidTransform()))
@@ -143,14 +191,14 @@ class MotionSpring(LeafSystem):
 
     def evaluate(self, kin, X_WD: RigidTransform):
         """Unscaled (tau, U, F_E_W) at the given kinematics and desired pose."""
-        X_DE = X_WD.inverse() @ kin.X_WE
-        R = X_DE.rotation().matrix()
-        p = X_DE.translation()
-        m_E, f_E = spring_wrench_E(R, p, self._Gt, self._Gr, self._Gc)
-        R_WE = kin.X_WE.rotation().matrix()
-        F_E_W = np.concatenate([R_WE @ m_E, R_WE @ f_E])
+        A_WE = kin.X_WE.GetAsMatrix34()
+        A_WD = X_WD.GetAsMatrix34()
+        R_WE, R_DW = A_WE[:, :3], A_WD[:, :3].T
+        R = R_DW @ R_WE  # R_DE
+        p = R_DW @ (A_WE[:, 3] - A_WD[:, 3])  # p_DoEo_D
+        m_E, f_E, U = spring_wrench_and_potential(R, p, self._Kt, self._Gr, self._Gc_or_none, self._trace_Gr)
+        F_E_W = (np.array((m_E, f_E)) @ R_WE.T).reshape(6)  # [R_WE m_E; R_WE f_E]
         tau = kin.J_WE.T @ F_E_W
-        U = spring_potential(R, p, self._Gt, self._Gr, self._Gc)
         return tau, U, F_E_W
 
     def _calc_unscaled(self, context, value):

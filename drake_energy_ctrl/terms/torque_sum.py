@@ -12,10 +12,12 @@ the robot.
 from __future__ import annotations
 
 import logging
+import math
 
 import numpy as np
 
-from pydrake.systems.framework import LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from drake_energy_ctrl.validation import check_finite
 
@@ -59,35 +61,50 @@ class TorqueSum(LeafSystem):
         if limits.ndim != 1 or np.any(limits <= 0):
             raise ValueError(f"effort_limits must be positive, got {limits}")
         self._limits = limits
+        self._neg_limits = -limits
         n = limits.shape[0]
         names = [name for name, _ in TERMS] + (["gravity"] if add_gravity else [])
         self._signs = np.array([s for _, s in TERMS] + ([1.0] if add_gravity else []))
         self._ports = [self.DeclareVectorInputPort(f"tau_{name}", n) for name in names]
+        self._add_gravity = bool(add_gravity)
         deps = {p.ticket() for p in self._ports}
         self._warned = False
+        # torque_commanded (the control loop's output) sums its inputs directly; saturated and fault,
+        # read only by loggers, share the unclipped sum through one cache entry.
+        self._raw_sum = self.DeclareCacheEntry(
+            "unclipped_sum",
+            ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(n)), calc=self._calc_raw),
+            prerequisites_of_calc=deps,
+        )
+        raw = {self._raw_sum.ticket()}
         self.DeclareVectorOutputPort("torque_commanded", n, self._calc_torque, prerequisites_of_calc=deps)
-        self.DeclareVectorOutputPort("saturated", 1, self._calc_saturated, prerequisites_of_calc=deps)
-        self.DeclareVectorOutputPort("fault", 1, self._calc_fault, prerequisites_of_calc=deps)
+        self.DeclareVectorOutputPort("saturated", 1, self._calc_saturated, prerequisites_of_calc=raw)
+        self.DeclareVectorOutputPort("fault", 1, self._calc_fault, prerequisites_of_calc=raw)
 
     def _raw(self, context) -> np.ndarray:
-        tau = np.zeros_like(self._limits)
-        for sign, port in zip(self._signs, self._ports):
-            tau = tau + sign * port.Eval(context)
+        """tau_motion - tau_damping + tau_walls + tau_jla + tau_coriolis [+ tau_gravity], unclipped."""
+        p = self._ports
+        tau = p[0].Eval(context) - p[1].Eval(context) + p[2].Eval(context) + p[3].Eval(context) + p[4].Eval(context)
+        if self._add_gravity:
+            tau = tau + p[5].Eval(context)
         return tau
+
+    def _calc_raw(self, context, value):
+        value.set_value(self._raw(context))
 
     def _calc_torque(self, context, output):
         tau = self._raw(context)
-        if not np.all(np.isfinite(tau)):
+        if not math.isfinite(np.add.reduce(tau)):  # a NaN or inf term (or torques beyond 1e308 N m)
             if not self._warned:
                 _log.warning("torque sum: non-finite term at t=%.4f s; commanding zero torque", context.get_time())
                 self._warned = True
             output.SetFromVector(np.zeros_like(tau))
             return
-        output.SetFromVector(np.clip(tau, -self._limits, self._limits))
+        output.SetFromVector(np.minimum(np.maximum(tau, self._neg_limits), self._limits))
 
     def _calc_saturated(self, context, output):
-        tau = self._raw(context)
+        tau = self._raw_sum.Eval(context)
         output.SetAtIndex(0, float(np.all(np.isfinite(tau)) and np.any(np.abs(tau) > self._limits)))
 
     def _calc_fault(self, context, output):
-        output.SetAtIndex(0, float(not np.all(np.isfinite(self._raw(context)))))
+        output.SetAtIndex(0, float(not np.all(np.isfinite(self._raw_sum.Eval(context)))))

@@ -34,6 +34,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from drake_energy_ctrl.constraints import WallSet
+from drake_energy_ctrl.kinematics import KinematicsData, joint_selection
 from drake_energy_ctrl.validation import ConfigError, check_positive
 
 
@@ -109,6 +110,13 @@ class WallFields(LeafSystem):
         self._link_index = np.array([p.link_index for p in self._points], dtype=int)
         self._p_LP = np.array([p.p_LP for p in self._points], dtype=float).reshape(P, 3)
         self._n = num_joints
+        self._inv_x = 1.0 / self._x
+        self._partial = not np.all(self._mask)
+        self._selection = joint_selection(self._link_index, num_joints)  # (n, P)
+        # The default points (every link origin, base to tip) are the link poses themselves.
+        self._origins_in_order = (
+            P == num_joints and np.array_equal(self._link_index, np.arange(P)) and not np.any(self._p_LP)
+        )
         self._kin = self.DeclareAbstractInputPort("kinematics", AbstractValue.Make(object()))
         deps = {self._kin.ticket()}
         self._values = self.DeclareCacheEntry(
@@ -140,28 +148,64 @@ class WallFields(LeafSystem):
         return WallFieldValues(np.zeros(self._n), np.zeros((P, W)), np.zeros((P, W)), np.zeros((P, 3)), np.zeros((P, 3)))
 
     def evaluate(self, kin) -> WallFieldValues:
-        """The field at one kinematic state (the cache entry's calc)."""
+        """The field at one kinematic state (the cache entry's calc).
+
+        With a ``KinematicsData`` (the diagram's case) the directions stay in the
+        wall frames, the forces are summed over walls with one product and mapped
+        to joints without forming the point Jacobians (O(points + joints), see
+        ``kinematics``); any other object with ``point_positions`` and
+        ``translational_jacobians`` takes the Jacobian path.
+        """
         P, W = self._mask.shape
         if P == 0:
             return self._zero_values()
-        p_WP = kin.point_positions(self._link_index, self._p_LP)
+        fast = isinstance(kin, KinematicsData)
+        if fast and self._origins_in_order:
+            p_WP = kin.p_WL
+        else:
+            p_WP = kin.point_positions(self._link_index, self._p_LP)
         if W == 0:
             values = self._zero_values()
             values.p_WP = p_WP
             return values
-        d, u = self._walls.distances_and_directions(p_WP)  # (P, W), (P, W, 3)
-        x = self._x[None, :]
-        d_eff = np.clip(d, self._d_min, x)
+        walls = self._walls
+        if fast:
+            return self._evaluate_fast(kin, p_WP)
+        d, u = walls.distances_and_directions(p_WP)  # u in W
+        x = self._x
+        d_eff = np.minimum(np.maximum(d, self._d_min), x)
         active = self._mask & (d < x)
-        sig = np.where(active, (1.0 / d_eff - 1.0 / x) ** self._gamma / self._gamma, 0.0)
-        magnitude = self._l[None, :] * d_eff * sig
+        sig = np.where(active, (1.0 / d_eff - self._inv_x) ** self._gamma / self._gamma, 0.0)
+        magnitude = self._l * d_eff * sig
         Jv = kin.translational_jacobians(self._link_index, p_WP)  # (P, 3, n)
         if self._c > 0.0:
-            v_P = Jv @ kin.v  # (P, 3)
-            vu = np.einsum("pwk,pk->pw", u, v_P)
+            vu = np.einsum("pwk,pk->pw", u, Jv @ kin.v)
             magnitude = magnitude + np.where(active & (vu < 0.0), -self._c * vu, 0.0)
         forces = np.einsum("pw,pwk->pk", magnitude, u)
         torque = np.einsum("pki,pk->i", Jv, forces)
+        return WallFieldValues(torque, d, sig, forces, p_WP)
+
+    def _evaluate_fast(self, kin: KinematicsData, p_WP: np.ndarray) -> WallFieldValues:
+        """``evaluate`` for a ``KinematicsData``: directions in the wall frames, no point Jacobians.
+
+        sigma needs no mask for d >= x: there d_eff = x and 1/d_eff - 1/x is exactly 0.
+        (A non-finite state gives NaN distances and sigmas, and a NaN torque, which
+        ``TorqueSum`` turns into zero torque and a fault.)
+        """
+        walls = self._walls
+        d, u = walls.distances_and_local_directions(np.asarray(p_WP, dtype=float))  # (P, W), (P, W, 3) in C
+        d_eff = np.minimum(np.maximum(d, self._d_min), self._x)
+        sig = (1.0 / d_eff - self._inv_x) ** self._gamma / self._gamma
+        if self._partial:
+            sig *= self._mask
+        magnitude = self._l * d_eff * sig
+        if self._c > 0.0:
+            v_P = kin.point_velocities(self._link_index, p_WP, self._selection)  # (P, 3)
+            vu = np.einsum("pwk,pwk->pw", u, walls.in_wall_frames(v_P))
+            magnitude += np.where(self._mask & (d < self._x) & (vu < 0.0), -self._c * vu, 0.0)
+        u *= magnitude[:, :, None]
+        forces = walls.sum_over_walls_in_world(u)
+        torque = kin.point_forces_to_joint_torques(self._link_index, p_WP, forces, self._selection)
         return WallFieldValues(torque, d, sig, forces, p_WP)
 
     def _calc_values(self, context, value):
