@@ -77,7 +77,9 @@ def main(argv=None) -> int:
             sys.executable, "-m", "drake_energy_ctrl.fri.simulator",
             "--client-port", str(station.local_port()), "--send-period", str(args.period),
             "--q0", ",".join(map(str, q0)), "--active-duration", str(args.seconds + 30.0),
-            "--spin", str(args.spin), "--stats-json", str(stats_path), "--log-level", "WARNING"])
+            "--spin", str(args.spin), "--stats-json", str(stats_path), "--log-level", "WARNING",
+            # Measure, do not abort: a burst of late replies must not end the run.
+            "--command-timeout", "5", "--fair-miss-share", "1.0"])
         try:
             simulator = Simulator(diagram)
             simulator.Initialize()
@@ -106,7 +108,8 @@ def main(argv=None) -> int:
         "period_ms": 1e3 * args.period,
         "commanding_s": args.seconds,
         "wall_s": wall,
-        "cycles_sent_active": stats["active_cycles"],
+        "cycles_sent": stats["sent"],
+        "cycles_sent_active": stats["sent_active"],
         "share_within_1ms": stats["share_within_1ms"],
         "share_within_5ms": stats["share_within_5ms"],
         "latency_p50_ms": 1e3 * stats["latency_p50"],
@@ -115,18 +118,20 @@ def main(argv=None) -> int:
         "client_processing_p50_ms": 1e3 * float(np.percentile(processing, 50)),
         "client_processing_p99_ms": 1e3 * float(np.percentile(processing, 99)),
         "robot_aborts": stats["aborts"],
-        "robot_stalls_skipped_ticks": stats["overruns"],
+        "robot_stalls": stats["overruns"],
         "station": {k: status[k] for k in ("received", "sent", "missed", "late", "lost", "skipped", "stale")},
     }
     print(f"FRI loop, {figures['client']}, {figures['period_ms']:.0f} ms period, "
-          f"{args.seconds:.0f} s commanding ({stats['active_cycles']} cycles, wall {wall:.1f} s)")
+          f"{args.seconds:.0f} s commanding, {stats['sent']} cycles ({stats['sent_active']} commanding), "
+          f"wall {wall:.1f} s")
     print(f"  answered within 1 ms: {100 * figures['share_within_1ms']:6.2f} %")
     print(f"  answered within 5 ms: {100 * figures['share_within_5ms']:6.2f} %")
     print(f"  reply latency p50 {figures['latency_p50_ms']:.3f} ms, p99 {figures['latency_p99_ms']:.3f} ms, "
           f"max {figures['latency_max_ms']:.3f} ms")
     print(f"  client receive->reply p50 {figures['client_processing_p50_ms']:.3f} ms, "
           f"p99 {figures['client_processing_p99_ms']:.3f} ms")
-    print(f"  robot aborts {stats['aborts']}, robot stalls {stats['overruns']}; station {figures['station']}")
+    print(f"  robot aborts {stats['aborts']}, robot-side stalls (ticks skipped) {stats['overruns']}; "
+          f"station {figures['station']}")
     if args.json:
         Path(args.json).write_text(json.dumps(figures, indent=2) + "\n")
     return 0

@@ -347,3 +347,68 @@ def test_length_crc_framing_vector():
         fc.length_crc_unframe(frame + b"\x00")
     with pytest.raises(FriDecodeError):
         fc.length_crc_unframe(os.urandom(5))
+
+
+# ------------------------------------------------------------------ FRI 2.x (variants B and C)
+
+
+def test_v27_header_only_frame_vector():
+    codec = fc.FriV27Codec()
+    frame = codec.encode_command(CommandMessage(sequence_counter=0, reflected_sequence_counter=0))
+    assert frame == bytes.fromhex("0a000000" "0a080881800d10001800" "fbbfd686")
+    decoded = codec.decode_command(frame)
+    assert (decoded.sequence_counter, decoded.reflected_sequence_counter) == (0, 0)
+    assert not decoded.has_command_data
+
+
+def test_v2_command_sizes_and_raw_v25():
+    q, tau = Q, TAU
+    assert len(fc.FriV27Codec().encode_command(CommandMessage(joint_position=q, joint_torque=tau))) == 151
+    assert len(fc.FriV27Codec().encode_command(CommandMessage())) == 18
+    # 2.5 sends the same message bytes as 1.x, unframed.
+    v1 = FriV1Codec().encode_command(CommandMessage(sequence_counter=3, joint_position=q, joint_torque=tau))
+    v25 = fc.FriV25Codec().encode_command(CommandMessage(sequence_counter=3, joint_position=q, joint_torque=tau))
+    assert v1 == v25 and len(v25) == 143
+
+
+def test_generations_reject_each_other():
+    message = MonitoringMessage(sequence_counter=9, session_state=SessionState.MONITORING_WAIT,
+                                quality=ConnectionQuality.GOOD, measured_joint_position=Q)
+    raw = FriV1Codec().encode_monitoring(message)
+    framed = fc.FriV27Codec().encode_monitoring(message)
+    assert framed[4:-4] == fc.FriV25Codec().encode_monitoring(message)
+    with pytest.raises(FriDecodeError):
+        fc.FriV27Codec().decode_monitoring(raw)
+    with pytest.raises(FriDecodeError):
+        FriV1Codec().decode_monitoring(framed)
+    corrupted = bytearray(framed)
+    corrupted[10] ^= 0x01
+    with pytest.raises(FriDecodeError, match="CRC"):
+        fc.FriV27Codec().decode_monitoring(bytes(corrupted))
+
+
+def test_v27_monitoring_fields():
+    codec = fc.FriV27Codec()
+    force = [1.0, -2.0, 3.0, 0.1, -0.2, 0.3]
+    m = MonitoringMessage(sequence_counter=5, reflected_sequence_counter=4,
+                          session_state=SessionState.COMMANDING_ACTIVE, quality=ConnectionQuality.EXCELLENT,
+                          measured_joint_position=Q, measured_torque=TAU, external_torque=TAU,
+                          commanded_joint_position=Q, external_force=force, ipo_joint_position=Q,
+                          client_command_mode=fc.ClientCommandMode.TORQUE, timestamp=(10, 20))
+    frame = codec.encode_monitoring(m)
+    payload = fc.length_crc_unframe(frame)
+    # externalForce: monitorData (3) field 6, packed doubles.
+    packed = f_bytes(6, f_bytes(1, b"".join(struct.pack("<d", v) for v in force)))
+    assert packed in payload
+    # commandedJointPosition does not exist in 2.x: never encoded.
+    assert f_bytes(3, joints_unpacked(Q)) not in payload
+    d = codec.decode_monitoring(frame)
+    np.testing.assert_array_equal(d.external_force, force)
+    assert d.commanded_joint_position is None
+    np.testing.assert_array_equal(d.measured_joint_position, Q)
+    assert d.timestamp == (10, 20) and d.client_command_mode == 3
+    assert fc.FriV1Codec.mirrors_commanded_position and not fc.FriV27Codec.mirrors_commanded_position
+    assert fc._pb_v2.ClientCommandMode.Value("CARTESIAN_POSE") == 4
+    assert fc._pb_v2.ClientCommandMode.Value("JOINT_POSITION") == 1
+    assert fc._pb_v2.RedundancyStrategy.Value("NONE") == 4
+    assert sorted(fc.CODECS) == ["fri1", "fri2.5", "fri2.7"]

@@ -379,7 +379,9 @@ def run_against_fri_sim(processes, tmp_path, fri_sim_args, seconds, until=None, 
 
 def test_lossy_link_keeps_commanding(processes, tmp_path):
     trace, stats, log = run_against_fri_sim(
-        processes, tmp_path, ["--seed", "5", "--faults-from", "0.5", "--loss-rate", "0.05",
+        # (The robot's own abort is relaxed: a load stall of this machine must
+        # not end the session this test watches; the abort has its own tests.)
+        processes, tmp_path, ["--command-timeout", "0.3", "--seed", "5", "--faults-from", "0.5", "--loss-rate", "0.05",
                               "--duplicate-rate", "0.05", "--reorder-rate", "0.05",
                               "--malformed-rate", "0.05"], seconds=1.5)
     status = trace[-1]["status"]

@@ -66,7 +66,8 @@ def mon(seq, state, quality=ConnectionQuality.EXCELLENT, q=Q0, t=None, **kw):
 class LockStepRobot:
     """A scripted robot: send a datagram, wait for the answer, send the next."""
 
-    def __init__(self, client_port, script, reply_timeout=2.0, silence=0.03, host="127.0.0.1"):
+    def __init__(self, client_port, script, reply_timeout=2.0, silence=0.03, host="127.0.0.1", codec=CODEC):
+        self.codec = codec
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind((host, 0))
         self.client = ("127.0.0.1", client_port)
@@ -89,15 +90,15 @@ class LockStepRobot:
                 continue
             if isinstance(item, list):  # a burst, sent back to back
                 for message in item:
-                    self.sock.sendto(CODEC.encode_monitoring(message), self.client)
+                    self.sock.sendto(self.codec.encode_monitoring(message), self.client)
                 item = None
-            data = CODEC.encode_monitoring(item) if isinstance(item, MonitoringMessage) else item
+            data = self.codec.encode_monitoring(item) if isinstance(item, MonitoringMessage) else item
             if data is not None:
                 self.sock.sendto(data, self.client)
             self.sock.settimeout(self.reply_timeout if expect else self.silence)
             try:
                 reply, _ = self.sock.recvfrom(2048)
-                self.replies.append(CODEC.decode_command(reply))
+                self.replies.append(self.codec.decode_command(reply))
             except socket.timeout:
                 self.replies.append(None)
 
@@ -244,6 +245,34 @@ def test_replies_follow_the_state_table(closing):
     assert math.isnan(log["reply_sequence_counter"][9])
     np.testing.assert_allclose(log["torque_sent"][8], tau)
     np.testing.assert_array_equal(log["position_measured"][0], Q0)
+
+
+@pytest.mark.parametrize("protocol", ["fri2.5", "fri2.7"])
+def test_fri2_replies_header_only_while_monitoring(closing, protocol):
+    from drake_energy_ctrl.fri.codec import make_codec
+
+    codec = make_codec(protocol)
+    config = FriConfig(port=0, receive_timeout=0.05, startup_timeout=3.0, torque_ramp_time=0.0,
+                       protocol=protocol)
+    tau = np.full(7, 0.5)
+    diagram, station, _ = build(config, torque=tau)
+    closing.append(station)
+    S = SessionState
+    script = [(mon(0, S.MONITORING_READY, commanded_joint_position=None), True),
+              (mon(1, S.COMMANDING_WAIT, commanded_joint_position=None), True),
+              (mon(2, S.COMMANDING_ACTIVE, commanded_joint_position=None), True),
+              (mon(3, S.COMMANDING_ACTIVE, commanded_joint_position=None), False)]
+    robot = LockStepRobot(station.local_port(), script, codec=codec).start()
+    simulator = Simulator(diagram)
+    simulator.Initialize()
+    simulator.AdvanceTo(1 * H)
+    robot.join()
+    r = robot.replies
+    assert not r[0].has_command_data  # SDK 2.x: header only while monitoring
+    np.testing.assert_array_equal(r[1].joint_position, IPO)
+    np.testing.assert_array_equal(r[1].joint_torque, np.zeros(7))
+    np.testing.assert_allclose(r[2].joint_torque, tau)
+    assert [x.sequence_counter for x in r[:3]] == [0, 1, 2]
 
 
 def test_receive_multiplier_and_measured_position_option(closing):
@@ -393,3 +422,24 @@ def test_open_loop_torque_matches_the_simulated_station(closing, processes, tmp_
     tau_ref = sim_station.GetOutputPort("torque_measured").Eval(ref_context)
     np.testing.assert_allclose(fri["torque_measured"], tau_ref, atol=0.02 * np.linalg.norm(tau_ref))
     np.testing.assert_allclose(log["torque_measured"][active][-1], -fri["torque_measured"])
+
+
+def test_fri27_session_against_fri_sim(closing, processes, tmp_path):
+    """The framed 2.7 generation end to end: handshake, commanding, no rejects."""
+    h = 0.005
+    config = FriConfig(port=0, startup_timeout=20.0, send_period=h, protocol="fri2.7")
+    diagram, station, _ = build(config, torque=np.zeros(7))
+    closing.append(station)
+    stats = tmp_path / "stats.json"
+    processes.append(spawn_fri_sim(station.local_port(), "--protocol", "fri2.7", "--send-period", str(h),
+                                   "--quality-window", "40", "--active-duration", "10", stats=stats))
+    simulator = Simulator(diagram)
+    simulator.Initialize()
+    simulator.AdvanceTo(0.2)
+    processes[0].terminate()
+    assert processes[0].wait(timeout=20) == 0
+    out = outputs(station, simulator)
+    robot = json.loads(stats.read_text())
+    assert out["session_state"][0] == SessionState.COMMANDING_ACTIVE
+    assert out["status"]["malformed"] == 0 and out["status"]["sent"] > 40
+    assert robot["invalid_replies"] == 0 and robot["aborts"] == 0

@@ -51,7 +51,10 @@ class FriConfig:
     # <= 2 ms (KUKA requires a command at least every 5 ms).  1 to 100 ms.
     send_period: float = 0.001
 
-    # Wire generation: "fri1" = FRI 1.x, Sunrise SDK 1.11-1.16 (raw protobuf).
+    # Wire generation, as the Sunrise installation's FRI version (they are
+    # mutually incompatible): "fri1" = FRI 1.x, SDK 1.11-1.16 (raw protobuf);
+    # "fri2.5" = SDK 2.5 (raw, v2 schema); "fri2.7" = SDK 2.7 / "FRI 3.0"
+    # (length + CRC-32 framed, v2 schema).
     protocol: str = "fri1"
 
     # How long one station update waits for the next monitoring message, s.

@@ -143,11 +143,20 @@ class RobotSimStats:
     overruns: int = 0              # simulator stalls: ticks skipped because they were over
     aborts: int = 0
     active_cycles: int = 0
+    sent_active: int = 0           # monitoring messages sent in COMMANDING_ACTIVE
+    # Reply latency (monitoring message sent -> its reply in), over all
+    # messages of the session, and the share answered within 1 / 5 ms.
     latency_p50: float = math.nan
     latency_p99: float = math.nan
     latency_max: float = math.nan
     share_within_1ms: float = math.nan
     share_within_5ms: float = math.nan
+    # The same over the messages sent in COMMANDING_ACTIVE only.
+    active_latency_p50: float = math.nan
+    active_latency_p99: float = math.nan
+    active_latency_max: float = math.nan
+    active_share_within_1ms: float = math.nan
+    active_share_within_5ms: float = math.nan
     final_state: int = int(SessionState.IDLE)
     # (session time s, state) at each change of session state.
     transitions: list = dataclasses.field(default_factory=list)
@@ -462,6 +471,7 @@ class FriRobotSimulator:
             self._sent_active[k] = state == SessionState.COMMANDING_ACTIVE
             last_sent = k
             stats.sent += 1
+            stats.sent_active += state == SessionState.COMMANDING_ACTIVE
 
             # -- 4. wait for the next tick, serving the link
             deadline = T0 + (k + 1) * hw
@@ -514,19 +524,18 @@ class FriRobotSimulator:
         stats = self.stats
         stats.final_state = int(state)
         stats.faults = dataclasses.asdict(self._faults.counts)
-        active = [lat for lat, a in zip(self._latencies, self._active_flags) if a]
-        sent_active = stats.active_cycles if stats.active_cycles else 0
-        latencies = np.array(active if active else self._latencies)
-        if latencies.size:
-            stats.latency_p50 = float(np.percentile(latencies, 50))
-            stats.latency_p99 = float(np.percentile(latencies, 99))
-            stats.latency_max = float(latencies.max())
-            # Shares are of messages sent (while active, if there were any), so
-            # unanswered messages count against them.
-            denominator = sent_active if active else stats.sent
-            denominator = max(denominator, latencies.size)
-            stats.share_within_1ms = float(np.sum(latencies <= 1e-3)) / denominator
-            stats.share_within_5ms = float(np.sum(latencies <= 5e-3)) / denominator
+        everything = np.array(self._latencies)
+        active = np.array([lat for lat, a in zip(self._latencies, self._active_flags) if a])
+        # Shares are of the messages sent, so unanswered ones count against them.
+        for prefix, latencies, sent in (("", everything, stats.sent),
+                                        ("active_", active, stats.sent_active)):
+            if latencies.size:
+                setattr(stats, prefix + "latency_p50", float(np.percentile(latencies, 50)))
+                setattr(stats, prefix + "latency_p99", float(np.percentile(latencies, 99)))
+                setattr(stats, prefix + "latency_max", float(latencies.max()))
+                denominator = max(sent, latencies.size)
+                setattr(stats, prefix + "share_within_1ms", float(np.sum(latencies <= 1e-3)) / denominator)
+                setattr(stats, prefix + "share_within_5ms", float(np.sum(latencies <= 5e-3)) / denominator)
 
 
 # ---------------------------------------------------------------------------- CLI

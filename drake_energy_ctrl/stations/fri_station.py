@@ -26,9 +26,10 @@ COMMANDING_WAIT until the first COMMANDING_ACTIVE message (at most
 ``startup_timeout``), so at t = 0 the outputs hold a real measurement and the
 robot accepts torques; call ``AdvanceTo`` promptly after ``Initialize``.
 
-What is sent (fact sheet section 7, SDK 1.x behaviour): nothing in IDLE; in
+What is sent (fact sheet section 7, as the SDK does): nothing in IDLE; in
 MONITORING_WAIT/READY ``jointPosition`` = the robot's
-``commandedJointPosition`` (mirror); in COMMANDING_WAIT ``jointPosition`` and a
+``commandedJointPosition`` (mirror, FRI 1.x) or a header only (FRI 2.x); in
+COMMANDING_WAIT ``jointPosition`` and a
 zero ``jointTorque``; in COMMANDING_ACTIVE ``jointPosition`` and
 ``jointTorque = gate * clamp(torque_commanded)``.  ``jointPosition`` while
 commanding is the interpolator's ``ipoData.jointPosition`` (or, with
@@ -577,8 +578,9 @@ class FriClient(LeafSystem):
         self._send_counter = 0
 
         command = CommandMessage(sequence_counter=self._client_seq,
-                                 reflected_sequence_counter=message.sequence_counter,
-                                 joint_position=self._position_command(x, message))
+                                 reflected_sequence_counter=message.sequence_counter)
+        if message.session_state in _COMMANDING or self._codec.mirrors_commanded_position:
+            command.joint_position = self._position_command(x, message)
         sent_torque = None
         if message.session_state == SessionState.COMMANDING_WAIT:
             sent_torque = np.zeros(_J)
