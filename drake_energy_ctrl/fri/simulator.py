@@ -554,17 +554,23 @@ def build_parser(prog: str = "drake-energy-ctrl fri-sim") -> argparse.ArgumentPa
     p = argparse.ArgumentParser(
         prog=prog, description="Simulated KUKA Sunrise controller for an FRI 1.x client "
         "(iiwa 7 in torque mode, real time, on a local UDP socket).")
+    p.add_argument("--scenario", default="",
+                   help="take q0 and the fri: section (port, send period, protocol) from this scenario "
+                        "file; explicit options still win")
     g = p.add_argument_group("link")
     g.add_argument("--client-host", default=d.client_host, help="FRI client IP address (default %(default)s)")
-    g.add_argument("--client-port", type=int, default=d.client_port, help="FRI client UDP port (default %(default)s)")
+    g.add_argument("--client-port", type=int, default=None,
+                   help=f"FRI client UDP port (default: the scenario's fri.port, else {d.client_port})")
     g.add_argument("--bind-host", default=d.bind_host, help="local address to send from (default %(default)s)")
     g.add_argument("--port", type=int, default=d.port, help="local UDP port, 0 = any free (default %(default)s)")
-    g.add_argument("--send-period", type=float, default=d.send_period,
-                   help="FRI send period and plant step, s (default %(default)s)")
-    g.add_argument("--protocol", default=d.protocol, help="wire generation (default %(default)s)")
+    g.add_argument("--send-period", type=float, default=None,
+                   help=f"FRI send period and plant step, s (default: the scenario's, else {d.send_period})")
+    g.add_argument("--protocol", default=None,
+                   help=f"wire generation fri1 | fri2.5 | fri2.7 (default: the scenario's, else {d.protocol})")
     g.add_argument("--receive-multiplier", type=int, default=d.receive_multiplier)
     g = p.add_argument_group("session")
-    g.add_argument("--q0", type=_floats, default=d.q0, help="initial joint positions, rad, 7 comma-separated")
+    g.add_argument("--q0", type=_floats, default=None,
+                   help="initial joint positions, rad, 7 comma-separated (default: the scenario's, else zeros)")
     g.add_argument("--duration", type=float, default=d.duration, help="session length, s; 0 = until stopped")
     g.add_argument("--active-duration", type=float, default=d.active_duration,
                    help="stop this long after commanding starts, s; 0 = no limit")
@@ -608,9 +614,21 @@ def build_parser(prog: str = "drake-energy-ctrl fri-sim") -> argparse.ArgumentPa
 
 def configs_from_args(args) -> tuple:
     """(RobotSimConfig, FaultConfig) from parsed arguments."""
+    d = RobotSimConfig()
+    client_port, send_period, protocol, q0 = d.client_port, d.send_period, d.protocol, d.q0
+    if args.scenario:
+        from drake_energy_ctrl.scenario import load_scenario
+
+        scenario = load_scenario(args.scenario)
+        client_port, send_period = scenario.fri.port, scenario.fri.send_period
+        protocol, q0 = scenario.fri.protocol, list(scenario.q0)
     sim = RobotSimConfig(
-        client_host=args.client_host, client_port=args.client_port, bind_host=args.bind_host,
-        port=args.port, send_period=args.send_period, protocol=args.protocol, q0=list(args.q0),
+        client_host=args.client_host,
+        client_port=args.client_port if args.client_port is not None else client_port,
+        bind_host=args.bind_host, port=args.port,
+        send_period=args.send_period if args.send_period is not None else send_period,
+        protocol=args.protocol if args.protocol is not None else protocol,
+        q0=list(args.q0) if args.q0 is not None else list(q0),
         duration=args.duration, active_duration=args.active_duration,
         command_delay=args.command_delay, wait_duration=args.wait_duration,
         restart_after=args.restart_after, command_timeout=args.command_timeout,
@@ -638,8 +656,9 @@ def main(argv=None) -> int:
         sim_config, fault_config = configs_from_args(args)
         fault_config.validate()
         robot = FriRobotSimulator(sim_config, fault_config)
-    except (ValueError, OSError) as error:
-        print(f"fri-sim: {error}", file=sys.stderr)
+    except Exception as error:  # bad options, a bad scenario file, a port in use
+        print(f"fri-sim: {str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__}",
+              file=sys.stderr)
         return 2
 
     def on_signal(signum, frame):

@@ -302,9 +302,10 @@ class FriClient(LeafSystem):
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             self._sock.bind((config.resolved_bind_host(), int(config.port)))
-        except OSError:
+        except OSError as error:
             self._sock.close()
-            raise
+            raise OSError(error.errno, f"FRI station cannot listen on {config.resolved_bind_host()}:"
+                          f"{config.port}: {error.strerror}") from None
         self._closed = False
 
         # I/O bookkeeping (not in the Context; see the module docstring).
