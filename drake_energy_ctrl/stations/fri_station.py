@@ -29,8 +29,8 @@ robot accepts torques; call ``AdvanceTo`` promptly after ``Initialize``.
 What is sent (fact sheet section 7, as the SDK does): nothing in IDLE; in
 MONITORING_WAIT/READY ``jointPosition`` = the robot's
 ``commandedJointPosition`` (mirror, FRI 1.x) or a header only (FRI 2.x); in
-COMMANDING_WAIT ``jointPosition`` and a
-zero ``jointTorque``; in COMMANDING_ACTIVE ``jointPosition`` and
+COMMANDING_WAIT ``jointPosition`` and a zero ``jointTorque``; in
+COMMANDING_ACTIVE ``jointPosition`` and
 ``jointTorque = gate * clamp(torque_commanded)``.  ``jointPosition`` while
 commanding is the interpolator's ``ipoData.jointPosition`` (or, with
 ``joint_position_command: measured``, the low-passed measured position).  The
@@ -78,15 +78,17 @@ MONITORING_*, IDLE)             follow the state table above; on re-entering
                                 COMMANDING_ACTIVE the torque fades in from 0.
 quality below ``min_quality``   gate ramps to 0 while replies continue (so the
 (default: POOR)                 quality can recover); ramps up again after.
-non-finite ``torque_commanded`` the last finite command is used instead and
-                                the gate ramps to 0.
+``torque_commanded`` not       the last finite command is used instead and
+finite (NaN, inf)               the gate ramps to 0.
+any ``sendto`` error            logged; the next cycle tries again.
 ==============================  ==============================================
 
 The gate moves by ``send_period / torque_ramp_time`` per answered message, so
 the sent torque is ``gate * command`` and never jumps because of a fault:
-between two commands the robot applies, the gate changes by at most one step.  The record
-of every received monitoring message (used or not) is kept for
-``log_duration`` seconds of robot time: :meth:`FriStation.received_log`.
+between two commands the robot applies, the gate changes by at most one step.
+``fri_status[fault]`` is 1 while a fault holds the gate down.  The record of
+every received monitoring message (used or not) is kept for ``log_duration``
+seconds of robot time: :meth:`FriStation.received_log`.
 
 Hardware-interface caveats: the socket, the pending reply and the receive
 record live in the system object, not in the Context; simulate one Context of
