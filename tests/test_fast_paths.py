@@ -121,12 +121,12 @@ def test_wall_directions_in_wall_frames(rng):
     p[:5] = [0.5, 0.2, 0.9]  # on an edge
     p[5:10] = [0.5, 0.2, 0.4]  # on the wall
     d, u = walls.distances_and_directions(p)
-    d_C, u_C = walls.distances_and_local_directions(p)
-    np.testing.assert_allclose(d_C, d, rtol=1e-15, atol=1e-15)
-    np.testing.assert_allclose(np.einsum("pwk,wjk->pwj", u_C, walls.R_WC), u, atol=1e-15)
+    d_C, u_C = walls.planar_distances_and_directions(p)  # (W, N), (3, W, N)
+    np.testing.assert_allclose(d_C.T, d, rtol=1e-15, atol=1e-15)
+    np.testing.assert_allclose(np.einsum("cwp,wjc->pwj", u_C, walls.R_WC), u, atol=1e-15)
     np.testing.assert_allclose(walls.sum_over_walls_in_world(u_C), u.sum(axis=1), atol=1e-14)
     v = rng.normal(size=(400, 3))
-    np.testing.assert_allclose((walls.in_wall_frames(v) * u_C).sum(-1), np.einsum("pwk,pk->pw", u, v), atol=1e-14)
+    np.testing.assert_allclose((walls.in_wall_frames(v) * u_C).sum(0).T, np.einsum("pwk,pk->pw", u, v), atol=1e-14)
 
 
 @pytest.mark.parametrize("seed", range(5))

@@ -45,7 +45,7 @@ def _as_points(p_W) -> np.ndarray:
 class _StackedRectangles:
     """Frames of W rectangles as arrays, and the distance kernel on them."""
 
-    __slots__ = ("W", "A", "AT", "offset", "axes", "h1", "h2", "h", "neg_h")
+    __slots__ = ("W", "A", "offset", "axes", "h1", "h2", "A3", "A3_flat", "offset3", "h3", "neg_h3")
 
     def __init__(self, p_WC: np.ndarray, R_WC: np.ndarray, half_extents: np.ndarray):
         W = p_WC.shape[0]
@@ -54,12 +54,15 @@ class _StackedRectangles:
         self.axes = np.ascontiguousarray(np.transpose(R_WC, (0, 2, 1)))
         # Local coordinates of a point p: A @ p - offset, all walls at once.
         self.A = np.ascontiguousarray(self.axes.reshape(3 * W, 3))
-        self.AT = np.ascontiguousarray(self.A.T)
+        # The same, component-major: A3[c, w] is row c (a1, a2 or n) of wall w.
+        self.A3 = np.ascontiguousarray(self.axes.transpose(1, 0, 2))  # (3, W, 3)
+        self.A3_flat = self.A3.reshape(3 * W, 3)
         self.offset = np.einsum("wjk,wk->wj", self.axes, p_WC).reshape(3 * W)
         self.h1 = np.ascontiguousarray(half_extents[:, 0])
         self.h2 = np.ascontiguousarray(half_extents[:, 1])
-        self.h = np.ascontiguousarray(half_extents, dtype=float)  # (W, 2)
-        self.neg_h = -self.h
+        self.offset3 = np.ascontiguousarray(self.offset.reshape(W, 3).T[:, :, None])  # (3, W, 1)
+        self.h3 = np.ascontiguousarray(np.asarray(half_extents, dtype=float).T[:, :, None])  # (2, W, 1)
+        self.neg_h3 = -self.h3
 
     def offsets(self, p_W: np.ndarray):
         """Offset (ds, dt, z) from the nearest wall point, in wall coordinates."""
@@ -98,22 +101,23 @@ class _StackedRectangles:
         u_W = self.to_world(ds * inv, dt * inv, np.where(on_patch, 1.0, z * inv))
         return d, u_W
 
-    def distances_and_local_directions(self, p_W: np.ndarray):
-        """``distances_and_directions`` with ``u`` left in each wall's frame (a1, a2, n components).
+    def planar_distances_and_directions(self, p_W: np.ndarray):
+        """``distances_and_directions`` in wall-major planes, ``u`` left in each wall's frame.
 
-        The same numbers (to round-off) in about a third of the numpy calls: the
-        clip runs on (s, t) together and nothing is rotated back to W.
+        Returns ``d`` (W, N) and ``u_C`` (3, W, N): the components of ``u`` along
+        a1, a2 and n of each wall, one contiguous (W, N) plane per component.  The
+        same numbers (to round-off) in about half the numpy calls, and on
+        contiguous planes (three times faster for 100 walls x 100 points).
         """
-        e = p_W @ self.AT
-        e -= self.offset
-        e = e.reshape(p_W.shape[:-1] + (self.W, 3))  # (s, t, z) of every point in every wall frame
-        st = e[..., :2]
-        st -= np.minimum(np.maximum(st, self.neg_h), self.h)  # (ds, dt, z): offset from the nearest point
-        dist = np.sqrt(np.vecdot(e, e))
-        on_patch = ~np.logical_or.reduce(st, axis=-1) | (dist == 0.0)
-        d = np.where(on_patch, e[..., 2], dist)
-        e *= (1.0 / np.where(on_patch, 1.0, dist))[..., None]
-        np.copyto(e[..., 2], 1.0, where=on_patch)
+        e = self.A3 @ p_W.T  # (3, W, N): (s, t, z) of every point in every wall frame
+        e -= self.offset3
+        st = e[:2]
+        st -= np.minimum(np.maximum(st, self.neg_h3), self.h3)  # (ds, dt, z): offset from the nearest point
+        dist = np.sqrt(np.vecdot(e, e, axis=0))
+        on_patch = ~np.logical_or(st[0], st[1]) | (dist == 0.0)
+        d = np.where(on_patch, e[2], dist)
+        e *= 1.0 / np.where(on_patch, 1.0, dist)
+        np.copyto(e[2], 1.0, where=on_patch)
         return d, e
 
     def nearest_points(self, p_W: np.ndarray) -> np.ndarray:
@@ -354,27 +358,26 @@ class WallSet:
         """
         return self._stack.distances_and_directions(_as_points(p_W))
 
-    def distances_and_local_directions(self, p_W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Like ``distances_and_directions``, with ``u`` in each wall's own frame; the fast path.
+    def planar_distances_and_directions(self, p_W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``distances_and_directions`` transposed to walls x points, ``u`` in the wall frames: the fast path.
 
         Args:
             p_W: points in W, a float array of shape (N, 3), m (not checked).
 
         Returns:
-            ``d`` of shape (N, W), m, and ``u_C`` of shape (N, W, 3): the components
+            ``d`` of shape (W, N), m, and ``u_C`` of shape (3, W, N): the components
             of ``u`` along a1, a2 and n of each wall.  ``sum_over_walls_in_world``
             and ``in_wall_frames`` convert.
         """
-        return self._stack.distances_and_local_directions(p_W)
+        return self._stack.planar_distances_and_directions(p_W)
 
     def sum_over_walls_in_world(self, vectors_C: np.ndarray) -> np.ndarray:
-        """``sum_w R_WC[w] @ vectors_C[:, w]``: (N, W, 3) wall-frame vectors to (N, 3) sums in W (one product)."""
-        N = vectors_C.shape[0]
-        return vectors_C.reshape(N, 3 * self._stack.W) @ self._stack.A
+        """``sum_w R_WC[w] @ vectors_C[:, w, k]``: (3, W, N) wall-frame vectors to (N, 3) sums in W (one product)."""
+        return vectors_C.reshape(3 * self._stack.W, -1).T @ self._stack.A3_flat
 
     def in_wall_frames(self, vectors_W: np.ndarray) -> np.ndarray:
-        """(N, 3) vectors in W to their (N, W, 3) components in every wall frame (one product)."""
-        return (vectors_W @ self._stack.AT).reshape(vectors_W.shape[0], self._stack.W, 3)
+        """(N, 3) vectors in W to their (3, W, N) components in every wall frame (one product)."""
+        return self._stack.A3 @ vectors_W.T
 
     def nearest_points(self, p_W) -> np.ndarray:
         """Nearest point of each wall to each point, shape (N, W, 3), in W, m."""

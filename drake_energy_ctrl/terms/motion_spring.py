@@ -169,7 +169,6 @@ class MotionSpring(LeafSystem):
         self._X_WD = self.DeclareAbstractInputPort("X_WD", AbstractValue.Make(RigidTransform()))
         self._lambda = self.DeclareVectorInputPort("lambda", 1)
         pose_inputs = {self._kin.ticket(), self._X_WD.ticket()}
-        all_inputs = pose_inputs | {self._lambda.ticket()}
         # Unscaled wrench, computed once per tick and shared by the outputs.
         self._unit = self.DeclareCacheEntry(
             "unscaled_spring",
@@ -179,11 +178,12 @@ class MotionSpring(LeafSystem):
             ),
             prerequisites_of_calc=pose_inputs,
         )
-        self.DeclareVectorOutputPort("torque", num_joints, self._calc_torque, prerequisites_of_calc=all_inputs)
+        scaled = {self._unit.ticket(), self._lambda.ticket()}
+        self.DeclareVectorOutputPort("torque", num_joints, self._calc_torque, prerequisites_of_calc=scaled)
         self.DeclareVectorOutputPort(
             "potential_energy", 1, self._calc_potential, prerequisites_of_calc={self._unit.ticket()}
         )
-        self.DeclareVectorOutputPort("F_E_W", 6, self._calc_wrench, prerequisites_of_calc=all_inputs)
+        self.DeclareVectorOutputPort("F_E_W", 6, self._calc_wrench, prerequisites_of_calc=scaled)
         self.DeclareVectorOutputPort(
             "p_WD", 3, lambda context, out: out.SetFromVector(self._X_WD.Eval(context).translation()),
             prerequisites_of_calc={self._X_WD.ticket()},
@@ -207,7 +207,7 @@ class MotionSpring(LeafSystem):
         value.set_value(self.evaluate(kin, X_WD))
 
     def _scale(self, context) -> float:
-        return float(self._lambda.Eval(context)[0])
+        return self._lambda.Eval(context)[0]
 
     def _calc_torque(self, context, output):
         tau, _, _ = self._unit.Eval(context)

@@ -104,7 +104,7 @@ class TorqueSum(LeafSystem):
 
     def _calc_saturated(self, context, output):
         tau = self._raw_sum.Eval(context)
-        output.SetAtIndex(0, float(np.all(np.isfinite(tau)) and np.any(np.abs(tau) > self._limits)))
+        output.SetAtIndex(0, float(math.isfinite(np.add.reduce(tau)) and (np.abs(tau) > self._limits).any()))
 
     def _calc_fault(self, context, output):
-        output.SetAtIndex(0, float(not np.all(np.isfinite(self._raw_sum.Eval(context)))))
+        output.SetAtIndex(0, float(not math.isfinite(np.add.reduce(self._raw_sum.Eval(context)))))

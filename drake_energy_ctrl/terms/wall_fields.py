@@ -112,6 +112,9 @@ class WallFields(LeafSystem):
         self._n = num_joints
         self._inv_x = 1.0 / self._x
         self._partial = not np.all(self._mask)
+        # Walls x points layout of the fast path.
+        self._mask_T = np.ascontiguousarray(self._mask.T)
+        self._x_col, self._inv_x_col, self._l_col = self._x[:, None], self._inv_x[:, None], self._l[:, None]
         self._selection = joint_selection(self._link_index, num_joints)  # (n, P)
         # The default points (every link origin, base to tip) are the link poses themselves.
         self._origins_in_order = (
@@ -125,7 +128,7 @@ class WallFields(LeafSystem):
             prerequisites_of_calc=deps,
         )
         cached = {self._values.ticket()}
-        self.DeclareVectorOutputPort("torque", num_joints, self._out("torque"), prerequisites_of_calc=cached)
+        self.DeclareVectorOutputPort("torque", num_joints, self._calc_torque, prerequisites_of_calc=cached)
         self.DeclareVectorOutputPort("wall_distance", P * W, self._out("distance"), prerequisites_of_calc=cached)
         self.DeclareVectorOutputPort("sigma", P * W, self._out("sigma"), prerequisites_of_calc=cached)
         self.DeclareVectorOutputPort("point_forces", 3 * P, self._out("forces"), prerequisites_of_calc=cached)
@@ -193,23 +196,26 @@ class WallFields(LeafSystem):
         ``TorqueSum`` turns into zero torque and a fault.)
         """
         walls = self._walls
-        d, u = walls.distances_and_local_directions(np.asarray(p_WP, dtype=float))  # (P, W), (P, W, 3) in C
-        d_eff = np.minimum(np.maximum(d, self._d_min), self._x)
-        sig = (1.0 / d_eff - self._inv_x) ** self._gamma / self._gamma
+        d, u = walls.planar_distances_and_directions(np.asarray(p_WP, dtype=float))  # (W, P), (3, W, P) in C
+        d_eff = np.minimum(np.maximum(d, self._d_min), self._x_col)
+        sig = (1.0 / d_eff - self._inv_x_col) ** self._gamma / self._gamma
         if self._partial:
-            sig *= self._mask
-        magnitude = self._l * d_eff * sig
+            sig *= self._mask_T
+        magnitude = self._l_col * d_eff * sig
         if self._c > 0.0:
             v_P = kin.point_velocities(self._link_index, p_WP, self._selection)  # (P, 3)
-            vu = np.einsum("pwk,pwk->pw", u, walls.in_wall_frames(v_P))
-            magnitude += np.where(self._mask & (d < self._x) & (vu < 0.0), -self._c * vu, 0.0)
-        u *= magnitude[:, :, None]
+            vu = np.vecdot(u, walls.in_wall_frames(v_P), axis=0)  # (W, P)
+            magnitude += np.where(self._mask_T & (d < self._x_col) & (vu < 0.0), -self._c * vu, 0.0)
+        u *= magnitude
         forces = walls.sum_over_walls_in_world(u)
         torque = kin.point_forces_to_joint_torques(self._link_index, p_WP, forces, self._selection)
-        return WallFieldValues(torque, d, sig, forces, p_WP)
+        return WallFieldValues(torque, d.T, sig.T, forces, p_WP)
 
     def _calc_values(self, context, value):
         value.set_value(self.evaluate(self._kin.Eval(context)))
+
+    def _calc_torque(self, context, output):
+        output.SetFromVector(self._values.Eval(context).torque)
 
     def _out(self, attr: str):
         def calc(context, output):
