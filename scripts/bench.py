@@ -29,7 +29,7 @@ step time of the case minus that of ``plant`` in the same repetition.
 
 Direct ticks (no plant): the controller alone in a small diagram fed by C++
 sources, one ``Eval`` of ``torque_commanded`` per tick after moving time (so
-every cache is stale), minus the cost of the sources.  The scaling run does
+every cache is stale), minus the cost of the sources, in thread CPU time.  The scaling run does
 this for 1, 3, 10, 30, 100 walls and 1, 4, 16 constrained points per link.
 
 Before timing, the monolithic reference is checked against the diagram on a
@@ -60,7 +60,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.controllers import InverseDynamicsController
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
@@ -68,6 +68,7 @@ from drake_energy_ctrl.builder import build_diagram, controller_parameters, desi
 from drake_energy_ctrl.constraints import RectangleWall, WallSet
 from drake_energy_ctrl.controller import ControllerParameters, EnergyAwareController
 from drake_energy_ctrl.desired_pose import DesiredPoseSource
+from drake_energy_ctrl.kinematics import RobotKinematics
 from drake_energy_ctrl.model import LINK_NAMES, NUM_JOINTS, add_iiwa, make_controller_plant
 from drake_energy_ctrl.monolithic import MonolithicController
 from drake_energy_ctrl.scenario import load_scenario
@@ -142,6 +143,49 @@ def case_idc_bare(scenario):
     return b.Build(), plant
 
 
+class ZeroController(LeafSystem):
+    """The least a Python controller can do: read q and v, command zero torque (the floor of any Python system)."""
+
+    def __init__(self, n: int = NUM_JOINTS):
+        super().__init__()
+        self._q = self.DeclareVectorInputPort("position", n)
+        self._v = self.DeclareVectorInputPort("velocity", n)
+        self._zero = np.zeros(n)
+        self.DeclareVectorOutputPort("torque_commanded", n, self._calc,
+                                     prerequisites_of_calc={self._q.ticket(), self._v.ticket()})
+
+    def _calc(self, context, output):
+        self._q.Eval(context)
+        self._v.Eval(context)
+        output.SetFromVector(self._zero)
+
+
+class KinematicsOnlyController(ZeroController):
+    """Reads q and v, runs the controller's kinematics pass (``RobotKinematics.compute``), commands zero torque.
+
+    The floor of any Python controller that needs what eq. (2) needs from Drake
+    each tick: link poses, two Jacobians, mass matrix, bias term, gravity.
+    """
+
+    def __init__(self):
+        super().__init__()
+        self._kinematics = RobotKinematics(make_controller_plant(), LINK_NAMES, "iiwa_link_7")
+
+    def _calc(self, context, output):
+        self._kinematics.compute(self._q.Eval(context), self._v.Eval(context))
+        output.SetFromVector(self._zero)
+
+
+def case_python_floor(scenario, controller=ZeroController):
+    b = DiagramBuilder()
+    station = add_simulated_iiwa_station(b, q0=np.asarray(scenario.q0), time_step=scenario.sim.time_step)
+    ctrl = b.AddNamedSystem("controller", controller())
+    b.Connect(station.GetOutputPort(POSITION_MEASURED), ctrl.GetInputPort("position"))
+    b.Connect(station.GetOutputPort(VELOCITY_ESTIMATED), ctrl.GetInputPort("velocity"))
+    b.Connect(ctrl.GetOutputPort("torque_commanded"), station.GetInputPort(TORQUE_COMMANDED))
+    return b.Build(), None
+
+
 def case_project(scenario, log_signals=False):
     built = build_diagram(scenario, log=log_signals)
     return built.diagram, built
@@ -167,6 +211,8 @@ CASES = {
     "plant": case_plant,
     "idc": case_idc,
     "idc_bare": case_idc_bare,
+    "python_floor": case_python_floor,
+    "python_kinematics": lambda s: case_python_floor(s, KinematicsOnlyController),
     "project": case_project,
     "project_logged": lambda s: case_project(s, log_signals=True),
     "monolithic": case_monolithic,
@@ -221,13 +267,14 @@ class TickTimer:
         self._n_ctrl = ctrl.num_output_ports()
 
     def _loop(self, ports) -> float:
+        # Thread CPU time: a tick is short, and on a shared machine wall time mostly measures the others.
         ctx = self.context
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         for t in self.times:
             ctx.SetTime(t)
             for p in ports:
                 p.Eval(ctx)
-        return (time.perf_counter() - t0) / len(self.times) * 1e6
+        return (time.thread_time() - t0) / len(self.times) * 1e6
 
     def tick_us(self, all_outputs: bool = False) -> float:
         """Microseconds per tick: torque_commanded (or every output) minus the sources alone."""
@@ -418,11 +465,11 @@ def main(argv=None) -> int:
     rtf_cpu = {n: summary([duration / c for c in cpu[n]]) for n in names}
     step_us = {n: summary([w / steps * 1e6 for w in wall[n]]) for n in names}
     tick = {n: summary([(w - p) / steps * 1e6 for w, p in zip(wall[n], wall["plant"])]) for n in names}
-    ratio = {
-        f"{a}_vs_{b}": summary([wb / wa for wa, wb in zip(wall[a], wall[b])])
-        for a, b in (("project", "idc"), ("project", "monolithic"), ("project", "idc_bare"),
-                     ("project_logged", "idc"), ("monolithic", "idc"))
-    }
+    pairs = (("project", "idc"), ("project", "monolithic"), ("project", "idc_bare"), ("project_logged", "idc"),
+             ("project_logged", "monolithic"), ("monolithic", "idc"))
+    # RTF(a) / RTF(b) = time(b) / time(a), per repetition (the paired runs of one round).
+    ratio = {f"{a}_vs_{b}": summary([wb / wa for wa, wb in zip(wall[a], wall[b])]) for a, b in pairs}
+    ratio_cpu = {f"{a}_vs_{b}": summary([cb / ca for ca, cb in zip(cpu[a], cpu[b])]) for a, b in pairs}
 
     log("direct controller ticks (no plant) ...")
     plant = make_controller_plant()
@@ -452,27 +499,33 @@ def main(argv=None) -> int:
     lines.append(f"Closed loop, 1 ms discrete iiwa plant; {reps} interleaved repetitions of {duration:g} s "
                  f"simulated ({steps} steps); median [min-max]")
     lines.append("")
-    lines.append("| case | RTF | us per step | controller us per tick (step - plant) |")
-    lines.append("|---|---|---|---|")
+    lines.append("| case | RTF | RTF in CPU time | us per step | controller us per tick (step - plant) |")
+    lines.append("|---|---|---|---|---|")
     labels = {
         "plant": "plant alone (station, zero command)",
         "idc_bare": "C++ InverseDynamicsController, bare plant",
         "idc": "(a) C++ InverseDynamicsController, station",
+        "python_floor": "one empty Python LeafSystem (reads q, v; zero command)",
+        "python_kinematics": "one Python LeafSystem doing only the kinematics pass (zero command)",
         "project": "(b) EnergyAwareController, scenario 1",
         "project_logged": "(b) with the run loggers",
         "monolithic": "(c) monolithic reference",
     }
-    for n in ("plant", "idc_bare", "idc", "project", "project_logged", "monolithic"):
+    for n in ("plant", "idc_bare", "idc", "python_floor", "python_kinematics", "project", "project_logged",
+              "monolithic"):
         t = "-" if n == "plant" else (fmt_range(tick[n]) if n != "idc_bare" else "n/a (other plant)")
-        lines.append(f"| {labels[n]} | {fmt_range(rtf[n], 2)} | {fmt_range(step_us[n])} | {t} |")
+        lines.append(f"| {labels[n]} | {fmt_range(rtf[n], 2)} | {fmt_range(rtf_cpu[n], 2)} | "
+                     f"{fmt_range(step_us[n])} | {t} |")
     lines.append("")
-    lines.append("| ratio of RTFs (paired repetitions) | median [min-max] | goal |")
-    lines.append("|---|---|---|")
-    lines.append(f"| (b)/(a) project / IDC | {fmt_range(ratio['project_vs_idc'], 3)} | >= {GOAL_VS_IDC} |")
-    lines.append(f"| (b)/(c) project / monolithic | {fmt_range(ratio['project_vs_monolithic'], 3)} | "
-                 f">= {GOAL_VS_MONOLITHIC:.3f} (within 1.3 x) |")
-    lines.append(f"| (b)/IDC on the bare plant | {fmt_range(ratio['project_vs_idc_bare'], 3)} | - |")
-    lines.append(f"| (b) logged / (a) | {fmt_range(ratio['project_logged_vs_idc'], 3)} | - |")
+    lines.append("| ratio of RTFs (paired repetitions) | wall clock | CPU time | goal |")
+    lines.append("|---|---|---|---|")
+    rows = (("project_vs_idc", "(b)/(a) project / IDC", f">= {GOAL_VS_IDC}"),
+            ("project_vs_monolithic", "(b)/(c) project / monolithic", f">= {GOAL_VS_MONOLITHIC:.3f} (within 1.3 x)"),
+            ("project_vs_idc_bare", "(b) / IDC on the bare plant", "-"),
+            ("project_logged_vs_idc", "(b) logged / (a)", "-"),
+            ("project_logged_vs_monolithic", "(b) logged / (c)", "-"))
+    for key, label, goal in rows:
+        lines.append(f"| {label} | {fmt_range(ratio[key], 3)} | {fmt_range(ratio_cpu[key], 3)} | {goal} |")
     lines.append("")
     lines.append("Direct controller tick, no plant (us, median [min-max]):")
     lines.append(f"  EnergyAwareController, torque_commanded: {fmt_range(direct['project'])}; "
@@ -510,6 +563,8 @@ def main(argv=None) -> int:
             "tick_us_100_walls": tick_100,
             "rtf_idc_bare_plant": rtf["idc_bare"]["median"],
             "rtf_plant": rtf["plant"]["median"],
+            "rtf_python_floor": rtf["python_floor"]["median"],
+            "rtf_python_kinematics": rtf["python_kinematics"]["median"],
             "rtf_project_logged": rtf["project_logged"]["median"],
             "tick_us_project_direct": direct["project"]["median"],
             "tick_us_project_all_outputs_direct": direct["project_all_outputs"]["median"],
@@ -520,6 +575,7 @@ def main(argv=None) -> int:
             "step_us": step_us,
             "tick_us": {n: tick[n] for n in names if n not in ("plant", "idc_bare")},
             "ratios": ratio,
+            "ratios_cpu_time": ratio_cpu,
             "direct_tick_us": direct,
             "scaling_tick_us": (
                 {f"{W}x{k}": summary(v) for (W, k), v in scaling.items()} if scaling else None
