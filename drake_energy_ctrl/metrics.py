@@ -46,6 +46,9 @@ Claim kinds (for :func:`evaluate_claims`; every parameter is optional, and
     ``joint_limits`` (joint_limits) joints, touch_tol=1e-3 rad: margin >= 0, no hard stop.
     ``simultaneous_activity`` (simultaneous_walls / simultaneous_joints) links,
         walls | joints, min_duration=4 s.
+    ``freely_movable`` (freely_movable) hands, max_force=20 N, settle=0.3 s,
+        min_duration=1 s, spring_tol=1e-6: manual guidance, the hand force
+        needed to move the robot where no constraint acts.
 
 Failures, not exceptions
     A run that took minutes must still get its ``metrics.json``.  A problem with
@@ -1145,6 +1148,115 @@ def simultaneous_activity(
     return _guard(head, body)
 
 
+def _hand_entries(meta: Mapping, hands: Sequence[str] | None) -> list[Mapping]:
+    """The Cartesian hands of ``meta['hands']`` (all, or those named), LogProblem if none."""
+    entries = [h for h in (meta.get("hands") or []) if h.get("link")]
+    known = [str(h["name"]) for h in entries]
+    if hands is not None:
+        unknown = [h for h in hands if h not in known]
+        if unknown:
+            raise LogProblem(f"unknown Cartesian hand(s) {unknown}; the run has {known}")
+        entries = [h for h in entries if str(h["name"]) in hands]
+    if not entries:
+        raise LogProblem("the run has no Cartesian hand (meta 'hands' with a 'link')")
+    return entries
+
+
+def _any_zone_active(log: Mapping, meta: Mapping) -> np.ndarray:
+    """Per sample: is any constrained (link, wall) pair or any joint inside its activation zone?"""
+    t = _time(log)
+    active = np.zeros(t.size, dtype=bool)
+    if _wall_dicts(meta) and "wall_distance" in log:
+        pairs = select_pairs(log, meta)
+        d = _pair_signal(log, meta, "wall_distance", pairs)
+        x = activation_distances(meta, _names(log, meta, "wall_names"))
+        for l, w in pairs:
+            active |= d[:, l, w] < x[w]
+    _, zone = joint_zones(log, meta)
+    return active | zone.any(axis=1)
+
+
+def freely_movable(
+    log: Mapping,
+    meta: Mapping,
+    *,
+    hands: Sequence[str] | None = None,
+    max_force: float = 20.0,
+    settle: float = 0.3,
+    min_duration: float = 1.0,
+    spring_tol: float = 1e-6,
+    name: str = "freely_movable",
+) -> Claim:
+    """Manual guidance: where no constraint acts, a hand moves the robot with little force (N).
+
+    The samples of *free guiding* are those where a Cartesian hand (``hands``,
+    names; default all hands with a ``link`` in ``meta['hands']``) holds the
+    robot, from ``settle`` s after its contact to its release, while no
+    constrained (link, wall) pair is inside its wall's activation zone and no
+    joint inside its joint-limit zone.  The value is the largest force of those
+    hands there (``hand_force``), passing when <= ``max_force``.  It fails too
+    when the motion spring acts at all (max ``U`` or max ``|tau_motion|`` above
+    ``spring_tol``, J and N m) or when the run guides freely for less than
+    ``min_duration`` s (the claim was not exercised).  A spring that pulls the
+    robot back (automatic mode) makes the hand press up to its force cap.
+    """
+    if not max_force > 0 or not settle >= 0 or not min_duration >= 0 or not spring_tol >= 0:
+        raise ValueError(
+            f"max_force must be > 0 (N), settle, min_duration and spring_tol >= 0, got "
+            f"{max_force}, {settle}, {min_duration}, {spring_tol}"
+        )
+    head = dict(
+        name=name,
+        statement="Under manual guidance the robot is otherwise freely movable: the motion spring "
+        f"stores nothing, and where no wall or joint limit acts a hand moves it with at most "
+        f"{max_force:g} N.",
+        bound=float(max_force),
+        unit="N",
+        relation="<=",
+    )
+
+    def body():
+        t = _time(log)
+        force = _signal(log, "hand_force", 3)
+        names = _names(log, meta, "hand_names")
+        if force.shape[1] != len(names):
+            raise LogProblem(f"hand_force has {force.shape[1]} hands, hand_names {len(names)}")
+        entries = _hand_entries(meta, hands)
+        free = ~_any_zone_active(log, meta)
+        fmag = np.linalg.norm(force, axis=2)
+        guided = np.zeros(t.size, dtype=bool)
+        value = 0.0
+        worst = None
+        for h in entries:
+            k = names.index(str(h["name"]))
+            release = h.get("release")
+            end = float(release) if release is not None else float(t[-1])
+            mine = free & (t >= float(h["contact"]) + settle) & (t <= end)
+            guided |= mine
+            if mine.any():
+                i = int(np.argmax(np.where(mine, fmag[:, k], -np.inf)))
+                if fmag[i, k] >= value:
+                    value, worst = float(fmag[i, k]), (str(h["name"]), float(t[i]))
+        dt = np.diff(t, append=t[-1])
+        duration = float(np.sum(dt[guided]))
+        u_max = float(np.max(np.abs(_signal(log, "U", 1))))
+        tau_max = float(np.max(np.abs(_signal(log, "tau_motion", 2))))
+        spring = max(u_max, tau_max) > spring_tol
+        detail = f"free guiding for {duration:.2f} s"
+        if worst is not None:
+            detail += f"; largest hand force there {value:.1f} N ({worst[0]} at {_fmt_t(worst[1])})"
+        detail += f"; spring: max U {u_max:.3g} J, max |tau_motion| {tau_max:.3g} N m"
+        passed = value <= max_force and not spring and duration >= min_duration
+        if spring:
+            detail += " -- the motion spring ACTS"
+        if duration < min_duration:
+            detail += f" -- not exercised (needs {min_duration:g} s of free guiding)"
+        return dict(value=value if worst is not None else math.nan, passed=passed, detail=detail,
+                    data={"duration": duration, "U_max": u_max, "tau_motion_max": tau_max})
+
+    return _guard(head, body)
+
+
 # ----------------------------------------------------------------------------
 # Claims from a scenario file
 
@@ -1158,6 +1270,7 @@ CLAIM_KINDS: dict[str, Callable[..., Claim]] = {
     "sigma_rises": sigma_rises,
     "joint_limits": joint_limits,
     "simultaneous_activity": simultaneous_activity,
+    "freely_movable": freely_movable,
 }
 
 

@@ -1,0 +1,67 @@
+"""Scenario 4 (manual guidance): walls and joint limits hold while the robot is otherwise free.
+
+The desired pose follows the robot: the spring stores nothing.  A hand moves the
+end effector 0.2 m freely, then into C1; later a hand turns joint 4 towards its
+limit.  With zone damping every claim must hold; the paper's controller must
+keep the wall and the limit and leave the robot freely movable, and its
+reversal counts are recorded.  Cut at 13.0 s, after joint 4 has left its zone.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from drake_energy_ctrl.cli import run_scenario
+from drake_energy_ctrl.reproduce import with_controller
+from drake_energy_ctrl.scenario import load_scenario
+
+SCENARIO = Path(__file__).resolve().parents[1] / "diagrams" / "scenario4_manual_guidance.yaml"
+DURATION = 13.0
+CLAIMS = ["min_wall_distance", "sigma_rises", "joint_limits", "reversals_walls", "reversals_joints", "energy_bound",
+          "freely_movable"]
+
+
+@pytest.fixture(scope="module")
+def zone_damping_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("scenario4")
+    s = with_controller(load_scenario(SCENARIO), "zone_damping")
+    log, claims, _ = run_scenario(s, out, duration=DURATION, progress=False, plots=True)
+    return out, log, {c.name: c for c in claims}
+
+
+@pytest.fixture(scope="module")
+def paper_run():
+    _, claims, _ = run_scenario(load_scenario(SCENARIO), None, duration=DURATION, progress=False, plots=False)
+    return {c.name: c for c in claims}
+
+
+def test_the_scenario_is_manual_guidance():
+    assert load_scenario(SCENARIO).controller.mode == "manual_guidance"
+
+
+@pytest.mark.parametrize("claim", CLAIMS)
+def test_every_claim_holds_with_zone_damping(zone_damping_run, claim):
+    c = zone_damping_run[2][claim]
+    assert c.passed, f"{c.name}: {c.value} vs {c.bound}: {c.detail}"
+
+
+def test_the_hand_really_presses_into_c1_and_the_joint_into_its_zone(zone_damping_run):
+    _, log, claims = zone_damping_run
+    t = log["time"]
+    ee, c1 = list(log["link_names"]).index("iiwa_link_7"), list(log["wall_names"]).index("C1")
+    pressed = (t > 4.5) & (t < 6.4)
+    assert np.all(log["wall_distance"][pressed, ee, c1] < 0.035)  # held inside the zone, by the wall alone
+    assert np.linalg.norm(log["hand_force"][pressed, 0], axis=1).min() > 45.0
+    assert log["joint_limit_distance"][(t > 10.0) & (t < 11.9), 3].max() < 0.11  # joint 4 near its limit
+    # After the hand lets go the robot stays where the wall left it: no spring pulls it back.
+    after = t > 7.5
+    assert np.ptp(log["ee_position"][after & (t < 7.6), 0]) < 0.01
+    assert claims["freely_movable"].data["duration"] > 1.5
+
+
+def test_paper_controller_holds_walls_and_limits_and_is_freely_movable(paper_run, record_property):
+    for name in ("min_wall_distance", "sigma_rises", "joint_limits", "energy_bound", "freely_movable"):
+        assert paper_run[name].passed, f"{name}: {paper_run[name].detail}"
+    record_property("reversals_walls_paper_controller", paper_run["reversals_walls"].value)
+    record_property("reversals_joints_paper_controller", paper_run["reversals_joints"].value)
