@@ -1,4 +1,4 @@
-"""Command line: ``drake-energy-ctrl simulate | diagram | fri-sim``.
+"""Command line: ``drake-energy-ctrl simulate | diagram | reproduce | fri-sim``.
 
 ``simulate SCENARIO --out DIR`` runs a scenario and writes into DIR the logs
 (``log.npz``, ``log.csv``), ``metrics.json``, the plots (PNG) and the diagram
@@ -7,6 +7,10 @@ progress bar and a summary (duration, real-time factor, minimum wall distance,
 maximum E_total, which claims held).
 
 ``diagram SCENARIO --out FILE`` writes the wired diagram as Graphviz.
+
+``reproduce --out DIR`` runs the paper's four scenarios with the paper's
+controller and with zone damping, measures the edge of their constraints and
+writes ``DIR/report.md`` (see :mod:`drake_energy_ctrl.reproduce`).
 
 Exit status: 0 when the run completed (``--strict``: and every claim held), 1
 when a claim failed under ``--strict`` or the run itself failed, 2 for bad
@@ -216,6 +220,35 @@ def _cmd_diagram(args) -> int:
     return EXIT_OK
 
 
+def _cmd_reproduce(args) -> int:
+    from drake_energy_ctrl.reproduce import SCENARIOS, reproduce
+
+    if args.duration is not None and not args.duration > 0:
+        raise _BadInput(f"--duration: must be > 0, got {args.duration}")
+    if args.edge_steps < 1:
+        raise _BadInput(f"--edge-steps: must be >= 1, got {args.edge_steps}")
+    if args.jobs < 1:
+        raise _BadInput(f"--jobs: must be >= 1, got {args.jobs}")
+    keys = [k.strip() for k in args.scenarios.split(",") if k.strip()] if args.scenarios else None
+    known = [s.key for s in SCENARIOS]
+    for k in keys or []:
+        if k not in known:
+            raise _BadInput(f"--scenarios: unknown scenario {k!r}; the paper's scenarios are {', '.join(known)}")
+    out = Path(args.out)
+    data = reproduce(out, scenarios=keys, duration=args.duration, edge=not args.no_edge, edge_steps=args.edge_steps,
+                     jobs=args.jobs, progress=not args.quiet)
+    print(f"wrote {out / 'report.md'} ({data['wall_time_s']:.0f} s)")
+    for run in data["runs"]:
+        failed = [c["name"] for c in run["claims"] if not c["passed"]]
+        verdict = "all claims passed" if not failed else f"FAILED: {', '.join(failed)}"
+        print(f"  scenario {run['key']} ({run['controller']}): {verdict}")
+    if args.strict:
+        zone = [c for run in data["runs"] if run["controller"] == "zone_damping" for c in run["claims"]]
+        if not all(c["passed"] for c in zone):
+            return EXIT_FAILED
+    return EXIT_OK
+
+
 def _cmd_fri_sim(args, rest) -> int:
     from drake_energy_ctrl.fri.simulator import main as fri_sim_main
 
@@ -244,6 +277,15 @@ def _parser() -> argparse.ArgumentParser:
     d = sub.add_parser("diagram", help="write the wired diagram as Graphviz (.dot, .svg, .png)")
     d.add_argument("scenario")
     d.add_argument("--out", required=True, help="output file: .dot, .svg or .png")
+    r = sub.add_parser("reproduce", help="run the paper's four scenarios with both controllers; write report.md")
+    r.add_argument("--out", required=True, help="output folder (one subfolder per scenario and controller)")
+    r.add_argument("--scenarios", default=None, help="comma-separated keys, e.g. 1,3 (default: 1,2,3,4)")
+    r.add_argument("--duration", type=float, default=None, help="cut every run at this many seconds (a quick look)")
+    r.add_argument("--no-edge", action="store_true", help="skip the edge measurement")
+    r.add_argument("--edge-steps", type=int, default=6, help="bisection steps per edge (default 6)")
+    r.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
+    r.add_argument("--quiet", action="store_true", help="no progress lines")
+    r.add_argument("--strict", action="store_true", help="exit 1 unless every claim held with zone damping")
     sub.add_parser("fri-sim", help="run the robot-side FRI simulator (options: fri-sim --help)", add_help=False)
     return p
 
@@ -265,6 +307,8 @@ def main(argv=None) -> int:
             return _cmd_simulate(args)
         if args.command == "diagram":
             return _cmd_diagram(args)
+        if args.command == "reproduce":
+            return _cmd_reproduce(args)
     except (ConfigError, _BadInput) as e:
         print(f"error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -1,0 +1,454 @@
+"""``drake-energy-ctrl reproduce``: the paper's four experiments, two controllers, one report.
+
+Runs every scenario of :data:`SCENARIOS` twice, with the paper's controller
+(zone damping off, as in the scenario files) and with the zone damping of
+controller.md 5b (:data:`ZONE_DAMPING`), each into its own folder
+``DIR/<scenario>/<controller>/`` (logs, ``metrics.json``, every figure, the
+diagram), then measures the edge of every scenario's constraints
+(:mod:`drake_energy_ctrl.edge`) and writes ``DIR/report.md`` (and the same
+data as ``DIR/report.json``): for every claim of every scenario the paper's
+statement, the bound, and the measured value and verdict of both controllers;
+where the physics disagreed with the paper; the measured edge; links to the
+figures.
+
+The zone damping used here (controller.md 5b):
+
+- walls: ``c_wall = 400 N s/m``, about critical for a link of 5-10 kg (the
+  iiwa's end effector with reflected rotor inertia) against the wall field's
+  stiffness where a 50 N push rests (|dF/dd| = 6 kN/m at d = 25 mm);
+- joints: ``c_joint = 50 N m s/rad``, about 0.4 of critical for joint 2 and
+  0.8 for joint 6 against the joint-limit field's stiffness where a 20 N m
+  push rests (|dtau/dq| = 0.8 kN m/rad at 0.09 rad from the limit, joint
+  inertias 5.2 and 1.45 kg m^2 with the drives' rotor inertia).  The paper's
+  B = 5 N m s/rad alone gives 0.05 and 0.09 of critical there.
+
+Scenario runs and edge cases are independent; ``jobs`` > 1 runs them in that
+many processes.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+#: Zone damping of the second controller: wall N s/m, joint N m s/rad.
+ZONE_DAMPING = {"wall": 400.0, "joint": 50.0}
+
+#: The two controllers: name -> what it is.
+CONTROLLERS = {
+    "paper": "the paper's controller (Table I, no zone damping)",
+    "zone_damping": f"with zone damping (controller.md 5b): c_wall = {ZONE_DAMPING['wall']:g} N s/m, "
+    f"c_joint = {ZONE_DAMPING['joint']:g} N m s/rad",
+}
+
+
+@dataclass(frozen=True)
+class PaperScenario:
+    key: str  # "1".."4"
+    file: str  # in drake_energy_ctrl.scenarios (diagrams/)
+    title: str
+
+
+SCENARIOS = (
+    PaperScenario("1", "scenario1_multi_wall.yaml", "Multi Cartesian constraints (Figs. 2-4)"),
+    PaperScenario("2", "scenario2_multi_link.yaml", "Multiple link restriction (Figs. 5-6)"),
+    PaperScenario("3", "scenario3_joint_limits.yaml", "Joint-limit avoidance in a compliant state (Fig. 7)"),
+    PaperScenario("4", "scenario4_manual_guidance.yaml", "Manual guidance (abstract, section V)"),
+)
+
+#: What the paper says, per (scenario, claim name); the metric's own statement otherwise.
+PAPER_STATEMENTS = {
+    ("1", "min_wall_distance"): '"the robot respects all Cartesian constraints" (IV-A1)',
+    ("1", "energy_bound"): '"the energy E_total never exceeding the threshold E_max" (IV-A1, Fig. 4)',
+    ("1", "tracking_offset"): '"the end-effector is only able to track the trajectory with an offset, until the '
+    'trajectory no longer violates the constraint C1" (IV-A1)',
+    ("1", "return_time"): '"the end-effector moves back on the z-component of the trajectory" once it leaves '
+    "C2, and tracks again once it leaves C1 (IV-A1)",
+    ("1", "reversals_walls"): '"thanks to energy scaling, no oscillations occur while moving along the '
+    'constraints of C1 and C2, nor in the transition phase between C1 and C2" (IV-A1)',
+    ("2", "min_wall_distance"): '"even when multiple joints are pulled/pushed against the virtual wall for a '
+    'period of 5.5s, none of the respective links violate the constraint C3" (IV-A2)',
+    ("2", "sigma_rises"): '"When all the respective links have crossed their respective activation distance '
+    '[...] the respective scaling factor sigma of the spring is increased and a repulsive force is generated" (IV-A2)',
+    ("2", "return_time"): '"Once the robot is released, it automatically approaches back on the desired '
+    'trajectory" (IV-A2)',
+    ("2", "energy_bound"): '"[...] while complying with the specified safe energy threshold" (IV-A2)',
+    ("2", "simultaneous_walls"): "setup: links 4, 6, 7 pushed against C3 together \"for a period of 5.5s\" (IV-A2)",
+    ("2", "reversals_walls"): '"multiple links encountered Cartesian constraints. No oscillatory behaviour could '
+    'be monitored" (V)',
+    ("3", "joint_limits"): '"None of these joints violated these limits" (IV-B)',
+    ("3", "simultaneous_joints"): '"all axes where manually pushed into the limit simultaneously over a period '
+    'of 7s" (IV-B)',
+    ("3", "reversals_joints"): '"None of these joints show an oscillatory behaviour" (IV-B)',
+    ("3", "energy_bound"): '"By exceeding the maximal specified energy threshold, the manipulator was brought '
+    'into compliant state" (IV-B): E_total stays at E_max',
+    ("4", "min_wall_distance"): '"avoidance of restricted workspace areas [...] in automatic mode and manual '
+    'guidance" (abstract)',
+    ("4", "sigma_rises"): "the wall's field acts under manual guidance as in automatic mode (abstract)",
+    ("4", "joint_limits"): '"During pHRI, the robot can manually be guided by the human. The presented '
+    'controller keeps the robot from violating its joint limits" (V)',
+    ("4", "reversals_walls"): '"No oscillatory behaviour could be monitored, when approaching the activation '
+    'zone of the potential field" (V)',
+    ("4", "reversals_joints"): '"No oscillatory behaviour could be monitored, when approaching the activation '
+    'zone of the potential field" (V)',
+    ("4", "energy_bound"): '"the presented controller reacts in a compliant manner, without exceeding '
+    'predefined energy thresholds" (V)',
+    ("4", "freely_movable"): '"the stiffness of the spatial spring is decreased and the robot can be freely '
+    'moved" (IV-A2); "the robot can manually be guided by the human" (V)',
+}
+
+#: The edge cases: (scenario key, constraint).  Link 7 (the end effector) at
+#: each wall, link 4 (the elbow) at C3 too, and the three joints of scenario 3.
+EDGE_CASES = (
+    ("1", {"wall": "C1", "link": "iiwa_link_7"}),
+    ("1", {"wall": "C2", "link": "iiwa_link_7"}),
+    ("2", {"wall": "C3", "link": "iiwa_link_7"}),
+    ("2", {"wall": "C3", "link": "iiwa_link_4"}),
+    ("3", {"joint": 2, "side": "upper"}),
+    ("3", {"joint": 4, "side": "upper"}),
+    ("3", {"joint": 6, "side": "upper"}),
+    ("4", {"wall": "C1", "link": "iiwa_link_7"}),
+)
+
+
+def scenario_file(name: str) -> Path:
+    """A scenario file shipped with the package (the repository's ``diagrams/``)."""
+    return Path(str(resources.files("drake_energy_ctrl.scenarios") / name))
+
+
+def with_controller(scenario, controller: str):
+    """A copy of ``scenario`` with the named controller of :data:`CONTROLLERS`."""
+    if controller not in CONTROLLERS:
+        raise ValueError(f"controller must be one of {list(CONTROLLERS)}, got {controller!r}")
+    s = copy.deepcopy(scenario)
+    if controller == "zone_damping":
+        s.wall_field.zone_damping = ZONE_DAMPING["wall"]
+        s.joint_limits.zone_damping = ZONE_DAMPING["joint"]
+    else:
+        s.wall_field.zone_damping = 0.0
+        s.joint_limits.zone_damping = 0.0
+    return s
+
+
+# ----------------------------------------------------------------------------
+# Work items (module-level functions so that worker processes can run them)
+
+
+def _run_scenario(job: dict) -> dict:
+    from drake_energy_ctrl.cli import run_scenario
+    from drake_energy_ctrl.metrics import evaluate_claims
+    from drake_energy_ctrl.plots import FIGURE_FILES
+    from drake_energy_ctrl.scenario import load_scenario
+
+    spec = next(s for s in SCENARIOS if s.key == job["key"])
+    scenario = with_controller(load_scenario(scenario_file(spec.file)), job["controller"])
+    duration = scenario.duration if job["duration"] is None else min(job["duration"], scenario.duration)
+    out = Path(job["out"])
+    log, claims, info = run_scenario(scenario, out, duration=duration, progress=False, plots=True)
+    # Ringing below the claim's hysteresis: the same count with h / 10.
+    fine = []
+    for entry in scenario.claims:
+        if entry.get("kind") != "reversals":
+            continue
+        e = dict(entry)
+        joints = e.get("joints") is not None
+        e["h"] = (0.001 if joints else 0.0001)
+        e["name"] = (e.get("name") or f"reversals_{'joints' if joints else 'walls'}") + "_fine"
+        (c,) = evaluate_claims(log, log.meta, [e])
+        fine.append({"name": c.name, "h": e["h"], "value": c.value, "detail": c.detail})
+    return {
+        "key": spec.key,
+        "controller": job["controller"],
+        "out": str(out),
+        "run": info,
+        "claims": [{**c.to_dict(), "relation": c.relation} for c in claims],
+        "fine_reversals": fine,
+        "figures": [FIGURE_FILES[f] for f in scenario.figures if (out / FIGURE_FILES[f]).exists()],
+    }
+
+
+def _run_edge(job: dict) -> dict:
+    from drake_energy_ctrl.edge import EdgeCase, measure
+    from drake_energy_ctrl.scenario import load_scenario
+
+    spec = next(s for s in SCENARIOS if s.key == job["key"])
+    scenario = with_controller(load_scenario(scenario_file(spec.file)), job["controller"])
+    where = job["case"]
+    label = f"{where['wall']}, {where['link']}" if "wall" in where else f"joint {where['joint']} ({where['side']} limit)"
+    results = measure(EdgeCase(scenario, label, **where), steps=job["steps"])
+    return {"key": spec.key, "controller": job["controller"], "case": where, "label": label,
+            "mode": scenario.controller.mode, "results": [r.to_dict() for r in results]}
+
+
+def _map(fn, jobs: list[dict], workers: int, progress: bool, what: str) -> list[dict]:
+    out = []
+    start = time.perf_counter()
+    if workers <= 1:
+        for i, job in enumerate(jobs):
+            out.append(fn(job))
+            if progress:
+                print(f"  {what} {i + 1}/{len(jobs)} done ({time.perf_counter() - start:.0f} s)", flush=True)
+        return out
+    import multiprocessing
+
+    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        for i, result in enumerate(pool.map(fn, jobs)):
+            out.append(result)
+            if progress:
+                print(f"  {what} {i + 1}/{len(jobs)} done ({time.perf_counter() - start:.0f} s)", flush=True)
+    return out
+
+
+def reproduce(out_dir, *, scenarios=None, duration: float | None = None, edge: bool = True, edge_steps: int = 6,
+              jobs: int = 1, progress: bool = True, edge_cases=EDGE_CASES) -> dict:
+    """Run the paper's scenarios with both controllers, measure the edge, write ``report.md``.
+
+    Args:
+        out_dir: output folder (created).
+        scenarios: keys of :data:`SCENARIOS` to run ("1".."4"); None: all.
+        duration: cap every run at this many seconds (a quick look; claims that
+            need the whole run then fail, and the report says so).
+        edge: measure the edge (:mod:`drake_energy_ctrl.edge`).
+        edge_steps: bisection steps per edge (each a short simulation).
+        jobs: worker processes.
+        progress: print a line per finished run.
+        edge_cases: the (scenario key, constraint) pairs to measure (default
+            :data:`EDGE_CASES`).
+
+    Returns the report's data (also written to ``report.json``).
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    keys = [s.key for s in SCENARIOS] if scenarios is None else [str(k) for k in scenarios]
+    unknown = [k for k in keys if k not in {s.key for s in SCENARIOS}]
+    if unknown:
+        raise ValueError(f"scenarios: unknown {unknown}; the paper's scenarios are 1, 2, 3, 4")
+    if duration is not None and not duration > 0:
+        raise ValueError(f"duration: must be > 0 s, got {duration}")
+    if int(edge_steps) != edge_steps or edge_steps < 1:
+        raise ValueError(f"edge_steps: must be a positive integer, got {edge_steps}")
+    if int(jobs) != jobs or jobs < 1:
+        raise ValueError(f"jobs: must be a positive integer, got {jobs}")
+    start = time.perf_counter()
+    specs = [s for s in SCENARIOS if s.key in keys]
+    run_jobs = [{"key": s.key, "controller": c, "duration": duration, "out": str(out / Path(s.file).stem / c)}
+                for s in specs for c in CONTROLLERS]
+    runs = _map(_run_scenario, run_jobs, jobs, progress, "scenario run")
+    edges = []
+    if edge:
+        edge_jobs = [{"key": k, "controller": c, "case": case, "steps": int(edge_steps)}
+                     for k, case in edge_cases if k in keys for c in CONTROLLERS]
+        edges = _map(_run_edge, edge_jobs, jobs, progress, "edge case")
+    data = {
+        "scenarios": [{"key": s.key, "file": s.file, "title": s.title, "name": Path(s.file).stem} for s in specs],
+        "controllers": CONTROLLERS,
+        "zone_damping": ZONE_DAMPING,
+        "duration_cap_s": duration,
+        "edge_steps": edge_steps if edge else None,
+        "runs": runs,
+        "edges": edges,
+        "wall_time_s": time.perf_counter() - start,
+    }
+    (out / "report.json").write_text(json.dumps(data, indent=2, default=_json_default) + "\n")
+    write_report(data, out / "report.md")
+    return data
+
+
+def _json_default(x):
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    raise TypeError(f"not JSON serialisable: {type(x).__name__}")
+
+
+# ----------------------------------------------------------------------------
+# The report
+
+
+def fmt_value(value, unit: str) -> str:
+    """A measured value as the report shows it."""
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "not measured" if value is None else str(value)
+    if unit == "m":
+        return f"{1e3 * value:.1f} mm"
+    if unit == "E/E_max":
+        return f"{value:.3f} E_max"
+    if unit == "s":
+        return f"{value:.2f} s"
+    if unit == "rad":
+        return f"{value:.4f} rad"
+    if unit in ("samples", "reversals"):
+        return f"{value:g}"
+    if unit == "N":
+        return f"{value:.1f} N"
+    return f"{value:.4g} {unit}"
+
+
+def fmt_bound(claim: dict) -> str:
+    bound = claim.get("bound")
+    if bound is None:
+        return "reported"
+    rel = claim.get("relation", "<=")
+    return f"{rel} {fmt_value(bound, claim['unit'])}"
+
+
+def _claims_by_run(data: dict) -> dict:
+    return {(r["key"], r["controller"]): {c["name"]: c for c in r["claims"]} for r in data["runs"]}
+
+
+#: Words of a claim's detail that say the run did not exercise it (a cut run, a missed setup).
+_NOT_EXERCISED = ("not measured", "not exercised", "never inside", "never all inside", "no approach")
+
+
+def not_exercised(claim: dict) -> bool:
+    """Did the claim fail because the run never got to test it?"""
+    return not claim["passed"] and any(w in claim["detail"] for w in _NOT_EXERCISED)
+
+
+def disagreements(data: dict) -> list[str]:
+    """Sentences on where the runs disagree with the paper (claims the paper's controller fails, and more).
+
+    Claims that failed because the run did not exercise them are left out
+    (:func:`unexercised` lists them).
+    """
+    lines = []
+    by_run = _claims_by_run(data)
+    titles = {s["key"]: s["title"] for s in data["scenarios"]}
+    for s in data["scenarios"]:
+        k = s["key"]
+        paper, zone = by_run.get((k, "paper"), {}), by_run.get((k, "zone_damping"), {})
+        for name, c in paper.items():
+            if not c["passed"] and not not_exercised(c):
+                z = zone.get(name)
+                fix = (" With zone damping it holds" if z and z["passed"] else " It fails with zone damping too") + (
+                    f" ({fmt_value(z['value'], z['unit'])})." if z else ".")
+                lines.append(f"Scenario {k} ({titles[k]}), `{name}`: the paper's controller measures "
+                             f"{fmt_value(c['value'], c['unit'])} against {fmt_bound(c)}: {c['detail']}.{fix}")
+        for name, c in zone.items():
+            if not c["passed"] and not not_exercised(c) and paper.get(name, {}).get("passed", False):
+                lines.append(f"Scenario {k}, `{name}`: fails with zone damping only "
+                             f"({fmt_value(c['value'], c['unit'])}): {c['detail']}.")
+    for r in data["runs"]:
+        if r["controller"] != "paper":
+            continue
+        for f in r["fine_reversals"]:
+            z = next((x for x in data["runs"] if x["key"] == r["key"] and x["controller"] == "zone_damping"), None)
+            zf = next((x for x in (z or {}).get("fine_reversals", []) if x["name"] == f["name"]), None)
+            if f["value"] is not None and math.isfinite(f["value"]) and f["value"] > 2:
+                lines.append(
+                    f"Scenario {r['key']}: below the claim's hysteresis the paper's controller still rings: with "
+                    f"h = {f['h']:g} {'rad' if 'joints' in f['name'] else 'm'} the most reversals of one approach are "
+                    f"{f['value']:g}" + (f" (zone damping: {zf['value']:g})" if zf else "") + "."
+                )
+    return lines
+
+
+def unexercised(data: dict) -> list[str]:
+    """The claims a run failed without testing them (cut short, or a setup that missed)."""
+    return [f"scenario {r['key']} ({r['controller'].replace('_', ' ')}), `{c['name']}`: {c['detail']}"
+            for r in data["runs"] for c in r["claims"] if not_exercised(c)]
+
+
+def write_report(data: dict, path) -> Path:
+    """``report.md`` from the data of :func:`reproduce`."""
+    path = Path(path)
+    by_run = _claims_by_run(data)
+    lines = ["# The paper's experiments, reproduced", ""]
+    cap = data.get("duration_cap_s")
+    lines.append(
+        "Every scenario of the paper (`diagrams/`) run in simulation (Drake, iiwa 7 R800 with reflected rotor "
+        "inertia, 1 ms) with two controllers: **paper** = "
+        f"{data['controllers']['paper']}; **zone damping** = {data['controllers']['zone_damping']}."
+        + (f" Runs were cut at {cap:g} s: claims that need the whole run fail for that reason alone." if cap else "")
+    )
+    lines += ["", "## Claims", "",
+              "| scenario | claim | the paper's statement | bound | paper: measured | paper | zone damping: measured "
+              "| zone damping |",
+              "|---|---|---|---|---|---|---|---|"]
+    for s in data["scenarios"]:
+        k = s["key"]
+        paper, zone = by_run.get((k, "paper"), {}), by_run.get((k, "zone_damping"), {})
+        for name in list(paper) + [n for n in zone if n not in paper]:
+            c = paper.get(name) or zone[name]
+            z = zone.get(name)
+            statement = PAPER_STATEMENTS.get((k, name), c["statement"])
+            row = [f"{k}: {s['title']}", f"`{name}`", statement, fmt_bound(c)]
+            for cc in (paper.get(name), z):
+                row += ["-", "-"] if cc is None else [fmt_value(cc["value"], cc["unit"]),
+                                                      "pass" if cc["passed"] else "**FAIL**"]
+            lines.append("| " + " | ".join(r.replace("|", "/") for r in row) + " |")
+    lines += ["", "Details of every claim (where, when, per link or joint) are in each run's `metrics.json`.", ""]
+
+    lines += ["## Where the physics disagreed with the paper", ""]
+    found = disagreements(data)
+    lines += [f"- {x}" for x in found] or ["- Every claim that was exercised held with the paper's controller."]
+    lines += [
+        "- Wall C3 is at z = 0.2 m, not 0.1 m: link 4's origin cannot go below 0.14 m on the iiwa 7 "
+        "(controller.md section 7).",
+        "- The motion spring holds at most sqrt(2 E_max Kt) = 89 N: beyond that it gives way at once and the "
+        "robot is compliant (lambda about 0.05 in scenarios 2 and 3). The people in scenarios 2-4 are hands "
+        "that move at 0.05-0.25 m/s (rad/s) and press with at most 20-60 N (N m), as experiments.md found "
+        "necessary; constant forces are used only for the edge below.",
+        "",
+    ]
+
+    missed = unexercised(data)
+    if missed:
+        lines += ["## Claims these runs did not exercise", "",
+                  "They fail (a claim that was not tested cannot pass), but say nothing about the paper:", ""]
+        lines += [f"- {x}" for x in missed] + [""]
+
+    lines += ["## The measured edge", ""]
+    if not data.get("edges"):
+        lines += ["Not measured in this run (`--no-edge`).", ""]
+    else:
+        lines += [
+            "For each scenario's wall (and scenario 3's joint limits), with the scenario's own gains (Table I) and "
+            "mode: the largest constant force (torque) on the link (joint) towards the constraint that it holds, "
+            "from rest 5 mm (rad) outside the activation zone with the start pose held, the force ramped over "
+            "0.1 s and held 2 s; and the largest speed at which the link (joint) enters the zone, coasting, that "
+            "it still stops within 1 s. Bisection over short simulations "
+            f"({data['edge_steps']} steps after the top of the range: 400 N, 200 N m, 3 m/s, 3 rad/s); "
+            "\"held\" is the largest value that held, the next one tried crossed.",
+            "",
+            "| scenario | constraint, point | mode | constant force held: paper | zone damping "
+            "| entry speed stopped: paper | zone damping |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        groups = {}
+        for e in data["edges"]:
+            groups.setdefault((e["key"], e["label"]), {})[e["controller"]] = e
+        for (k, label), both in groups.items():
+            mode = next(iter(both.values()))["mode"]
+            row = [k, label, mode.replace("_", " ")]
+            for i in (0, 1):
+                for c in ("paper", "zone_damping"):
+                    e = both.get(c)
+                    row.append(_edge_text(e["results"][i]) if e else "-")
+            lines.append("| " + " | ".join(row) + " |")
+        lines.append("")
+
+    lines += ["## Runs and figures", ""]
+    for r in data["runs"]:
+        info = r["run"]
+        rel = Path(r["out"]).relative_to(path.parent) if Path(r["out"]).is_relative_to(path.parent) else Path(r["out"])
+        figs = ", ".join(f"[{f}]({rel / f})" for f in r["figures"]) or "none"
+        lines.append(
+            f"- scenario {r['key']}, {r['controller'].replace('_', ' ')}: {info['simulated_time_s']:.1f} s simulated "
+            f"in {info['wall_time_s']:.0f} s; `{rel}/`: {figs}, [metrics.json]({rel / 'metrics.json'})"
+        )
+    lines.append("")
+    path.write_text("\n".join(lines))
+    return path
+
+
+def _edge_text(result: dict) -> str:
+    held, failed, unit = result["held"], result["failed"], result["unit"]
+    if failed is None:
+        return f">= {held:.3g} {unit}"
+    return f"{held:.3g} {unit} ({failed:.3g} crossed)"
