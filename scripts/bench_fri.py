@@ -76,7 +76,7 @@ def main(argv=None) -> int:
         robot = subprocess.Popen([
             sys.executable, "-m", "drake_energy_ctrl.fri.simulator",
             "--client-port", str(station.local_port()), "--send-period", str(args.period),
-            "--q0", ",".join(map(str, q0)), "--active-duration", str(args.seconds + 30.0),
+            "--q0", ",".join(map(str, q0)), "--active-duration", str(10.0 * args.seconds + 60.0),
             "--spin", str(args.spin), "--stats-json", str(stats_path), "--log-level", "WARNING",
             # Measure, do not abort: a burst of late replies must not end the run.
             "--command-timeout", "5", "--fair-miss-share", "1.0"])
