@@ -66,6 +66,8 @@ def main(argv=None) -> int:
     parser.add_argument("--scenario", default="", help="drive fri-sim with this scenario's controller")
     parser.add_argument("--spin", type=float, default=0.0003, help="fri-sim busy-poll before each tick, s")
     parser.add_argument("--json", default="", help="also write the figures to this JSON file")
+    parser.add_argument("--realtime-priority", type=int, default=0,
+                        help="SCHED_FIFO priority for both fri-sim and the client (root); 0 = off")
     args = parser.parse_args(argv)
 
     from pydrake.systems.analysis import Simulator
@@ -78,8 +80,13 @@ def main(argv=None) -> int:
             "--client-port", str(station.local_port()), "--send-period", str(args.period),
             "--q0", ",".join(map(str, q0)), "--active-duration", str(10.0 * args.seconds + 60.0),
             "--spin", str(args.spin), "--stats-json", str(stats_path), "--log-level", "WARNING",
+            "--realtime-priority", str(args.realtime_priority),
             # Measure, do not abort: a burst of late replies must not end the run.
             "--command-timeout", "5", "--fair-miss-share", "1.0"])
+        if args.realtime_priority > 0:
+            from drake_energy_ctrl.fri.simulator import set_realtime_priority
+
+            set_realtime_priority(max(1, args.realtime_priority - 1))
         try:
             simulator = Simulator(diagram)
             simulator.Initialize()

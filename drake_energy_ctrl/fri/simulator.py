@@ -40,6 +40,7 @@ import dataclasses
 import json
 import logging
 import math
+import os
 import select
 import signal
 import socket
@@ -548,6 +549,16 @@ def _floats(text: str) -> list:
     return values
 
 
+def set_realtime_priority(priority: int) -> bool:
+    """Put this process under SCHED_FIFO at ``priority``; log and return False if not allowed."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(priority)))
+        return True
+    except (AttributeError, OSError, ValueError) as error:
+        _log.warning("fri-sim: cannot use SCHED_FIFO priority %d (%s); normal scheduling", priority, error)
+        return False
+
+
 def build_parser(prog: str = "drake-energy-ctrl fri-sim") -> argparse.ArgumentParser:
     """The ``fri-sim`` argument parser (defaults from RobotSimConfig and FaultConfig)."""
     d, f = RobotSimConfig(), FaultConfig()
@@ -587,6 +598,9 @@ def build_parser(prog: str = "drake-energy-ctrl fri-sim") -> argparse.ArgumentPa
                        help=f"largest share of late replies in the window for {name.upper()} (default %(default)s)")
     g.add_argument("--time-scale", type=float, default=d.time_scale,
                    help="wall seconds per robot second; >1 runs the robot in slow motion (default %(default)s)")
+    g.add_argument("--realtime-priority", type=int, default=0,
+                   help="run under SCHED_FIFO at this priority (1-99; needs root or CAP_SYS_NICE), "
+                        "as drake-iiwa-driver's --sched_fifo; 0 = normal scheduling")
     g.add_argument("--spin", type=float, default=d.spin,
                    help="busy-poll this long before each tick instead of sleeping, s (default %(default)s)")
     g = p.add_argument_group("faults")
@@ -663,6 +677,9 @@ def main(argv=None) -> int:
 
     def on_signal(signum, frame):
         robot.stop()
+
+    if args.realtime_priority > 0:
+        set_realtime_priority(args.realtime_priority)
 
     previous = {}
     if threading.current_thread() is threading.main_thread():
