@@ -12,13 +12,20 @@ One process, one run, every figure measured against a baseline of the same run
   station compensates gravity itself) -- the baseline (a);
 - ``idc_bare``: the bare discrete plant (no station) driven by the C++
   ``InverseDynamicsController`` with gravity: no Python anywhere in the loop;
-- ``project``: scenario 1 built by ``builder.build_diagram(scenario, log=False)``:
-  ``EnergyAwareController`` (7 links x 2 walls, JLA, every term of eq. 2) on
-  the same station, following the scenario's trajectory -- (b);
-- ``project_logged``: the same with the run loggers (every exported output
-  evaluated each step, as ``drake-energy-ctrl simulate`` runs it);
+- ``project``: the same station with this project's ``EnergyAwareController``
+  on scenario 1's walls (7 links x 2 walls, JLA, every term of eq. 2, the
+  parameters of ``builder.controller_parameters``), holding the start pose from
+  a C++ constant source as (a) does -- (b);
 - ``monolithic``: ``monolithic.MonolithicController``, the same control law in
-  one LeafSystem, on the same station and trajectory -- (c).
+  one LeafSystem, the same parameters and pose -- (c);
+- ``scenario`` and ``scenario_logged``: scenario 1 as ``drake-energy-ctrl
+  simulate`` runs it (``builder.build_diagram``: its Python trajectory source,
+  with and without the run loggers, which evaluate every exported output each
+  step);
+- three floors that say what limits (b): ``python_floor`` (an empty Python
+  LeafSystem as the controller), ``python_kinematics`` (a Python LeafSystem
+  that only runs the controller's kinematics pass) and ``project_wiring``
+  ((b) with its numerical kernels replaced by constants).
 
 Each repetition advances every case by the same simulated time from the same
 initial state; the order of the cases rotates from one repetition to the
@@ -52,6 +59,7 @@ import statistics
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -186,25 +194,56 @@ def case_python_floor(scenario, controller=ZeroController):
     return b.Build(), None
 
 
-def case_project(scenario, log_signals=False):
-    built = build_diagram(scenario, log=log_signals)
-    return built.diagram, built
+def _controller_case(scenario, make_controller):
+    """A controller on the station with scenario 1's walls, holding the start pose (a C++ constant source, as (a))."""
+    b = DiagramBuilder()
+    q0 = np.asarray(scenario.q0, dtype=float)
+    station = add_simulated_iiwa_station(b, q0=q0, time_step=scenario.sim.time_step)
+    plant = make_controller_plant()
+    params = controller_parameters(scenario, plant)
+    ctrl = b.AddNamedSystem("controller", make_controller(plant, params, not station.compensates_gravity))
+    X_WE0 = RobotKinematics(plant, LINK_NAMES, params.end_effector_frame).compute(q0, np.zeros(NUM_JOINTS)).X_WE
+    desired = b.AddNamedSystem("desired_pose", ConstantValueSource(AbstractValue.Make(X_WE0)))
+    b.Connect(station.GetOutputPort(POSITION_MEASURED), ctrl.GetInputPort("position"))
+    b.Connect(station.GetOutputPort(VELOCITY_ESTIMATED), ctrl.GetInputPort("velocity"))
+    b.Connect(desired.get_output_port(), ctrl.GetInputPort("X_WD"))
+    b.Connect(ctrl.GetOutputPort("torque_commanded"), station.GetInputPort(TORQUE_COMMANDED))
+    return b.Build(), (plant, ctrl)
+
+
+def case_project(scenario):
+    return _controller_case(scenario, lambda plant, params, g: EnergyAwareController(plant, params, add_gravity=g))
 
 
 def case_monolithic(scenario):
-    b = DiagramBuilder()
-    station = add_simulated_iiwa_station(b, q0=np.asarray(scenario.q0), time_step=scenario.sim.time_step)
-    plant = make_controller_plant()
-    params = controller_parameters(scenario, plant)
-    ctrl = b.AddNamedSystem(
-        "controller", MonolithicController(plant, params, add_gravity=not station.compensates_gravity)
-    )
-    desired = b.AddNamedSystem("desired_pose", DesiredPoseSource(desired_trajectory(scenario, plant)))
-    b.Connect(station.GetOutputPort(POSITION_MEASURED), ctrl.GetInputPort("position"))
-    b.Connect(station.GetOutputPort(VELOCITY_ESTIMATED), ctrl.GetInputPort("velocity"))
-    b.Connect(desired.GetOutputPort("X_WD"), ctrl.GetInputPort("X_WD"))
-    b.Connect(ctrl.GetOutputPort("torque_commanded"), station.GetInputPort(TORQUE_COMMANDED))
-    return b.Build(), (plant, ctrl)
+    return _controller_case(scenario, lambda plant, params, g: MonolithicController(plant, params, add_gravity=g))
+
+
+def case_project_wiring(scenario):
+    """(b) with its numerical kernels replaced by constants: what the diagram's wiring alone costs.
+
+    Kinematics, spring, wall field and joint-limit field return their values at
+    the start state (instance attributes shadow the methods, so no other case is
+    touched); the ports, caches and the small terms (lambda, beta,
+    compensation, the sum) still run.  No numerics can make (b) faster than this.
+    """
+    diagram, (plant, ctrl) = case_project(scenario)
+    s = ctrl.systems
+    q0 = np.asarray(scenario.q0, dtype=float)
+    kin = s["kinematics"].compute(q0, np.zeros(NUM_JOINTS))
+    spring, walls = s["spring"].evaluate(kin, kin.X_WE), s["walls"].evaluate(kin)
+    tau_jla, d_jla = s["jla"].limits.torque(q0), s["jla"].limits.distance(q0)
+    s["kinematics"].compute = lambda q, v: kin
+    s["spring"].evaluate = lambda k, X: spring
+    s["walls"].evaluate = lambda k: walls
+    s["jla"]._limits = SimpleNamespace(torque=lambda q: tau_jla, distance=lambda q: d_jla)
+    return diagram, (plant, ctrl)
+
+
+def case_scenario(scenario, log_signals=False):
+    """Scenario 1 as ``drake-energy-ctrl simulate`` builds it: its trajectory source, optionally its loggers."""
+    built = build_diagram(scenario, log=log_signals)
+    return built.diagram, built
 
 
 CASES = {
@@ -213,9 +252,11 @@ CASES = {
     "idc_bare": case_idc_bare,
     "python_floor": case_python_floor,
     "python_kinematics": lambda s: case_python_floor(s, KinematicsOnlyController),
+    "project_wiring": case_project_wiring,
     "project": case_project,
-    "project_logged": lambda s: case_project(s, log_signals=True),
     "monolithic": case_monolithic,
+    "scenario": case_scenario,
+    "scenario_logged": lambda s: case_scenario(s, log_signals=True),
 }
 
 
@@ -465,8 +506,9 @@ def main(argv=None) -> int:
     rtf_cpu = {n: summary([duration / c for c in cpu[n]]) for n in names}
     step_us = {n: summary([w / steps * 1e6 for w in wall[n]]) for n in names}
     tick = {n: summary([(w - p) / steps * 1e6 for w, p in zip(wall[n], wall["plant"])]) for n in names}
-    pairs = (("project", "idc"), ("project", "monolithic"), ("project", "idc_bare"), ("project_logged", "idc"),
-             ("project_logged", "monolithic"), ("monolithic", "idc"))
+    pairs = (("project", "idc"), ("project", "monolithic"), ("project", "idc_bare"), ("scenario", "idc"),
+             ("scenario_logged", "idc"), ("monolithic", "idc"), ("project_wiring", "idc"),
+             ("python_kinematics", "idc"))
     # RTF(a) / RTF(b) = time(b) / time(a), per repetition (the paired runs of one round).
     ratio = {f"{a}_vs_{b}": summary([wb / wa for wa, wb in zip(wall[a], wall[b])]) for a, b in pairs}
     ratio_cpu = {f"{a}_vs_{b}": summary([cb / ca for ca, cb in zip(cpu[a], cpu[b])]) for a, b in pairs}
@@ -486,6 +528,15 @@ def main(argv=None) -> int:
         direct["project_all_outputs"].append(timers["project"].tick_us(all_outputs=True))
         direct["monolithic"].append(timers["monolithic"].tick_us())
     direct = {k: summary(v) for k, v in direct.items()}
+    trajectory = desired_trajectory(scenario, plant)
+    sweep = np.linspace(0.0, scenario.duration, ticks)
+    pose_us = []
+    for _ in range(tick_reps):
+        t0 = time.thread_time()
+        for t in sweep:
+            trajectory.value(t)
+        pose_us.append((time.thread_time() - t0) / len(sweep) * 1e6)
+    direct["desired_pose"] = summary(pose_us)
 
     scaling = None
     if not args.no_scaling:
@@ -507,12 +558,14 @@ def main(argv=None) -> int:
         "idc": "(a) C++ InverseDynamicsController, station",
         "python_floor": "one empty Python LeafSystem (reads q, v; zero command)",
         "python_kinematics": "one Python LeafSystem doing only the kinematics pass (zero command)",
-        "project": "(b) EnergyAwareController, scenario 1",
-        "project_logged": "(b) with the run loggers",
+        "project": "(b) EnergyAwareController, scenario 1 walls, holding the start pose",
+        "scenario": "scenario 1 as simulated: (b) following its trajectory",
+        "scenario_logged": "scenario 1 as simulated, with the run loggers",
         "monolithic": "(c) monolithic reference",
+        "project_wiring": "(b) with its numerics replaced by constants (the wiring alone)",
     }
-    for n in ("plant", "idc_bare", "idc", "python_floor", "python_kinematics", "project", "project_logged",
-              "monolithic"):
+    for n in ("plant", "idc_bare", "idc", "python_floor", "python_kinematics", "project_wiring", "project",
+              "monolithic", "scenario", "scenario_logged"):
         t = "-" if n == "plant" else (fmt_range(tick[n]) if n != "idc_bare" else "n/a (other plant)")
         lines.append(f"| {labels[n]} | {fmt_range(rtf[n], 2)} | {fmt_range(rtf_cpu[n], 2)} | "
                      f"{fmt_range(step_us[n])} | {t} |")
@@ -522,15 +575,18 @@ def main(argv=None) -> int:
     rows = (("project_vs_idc", "(b)/(a) project / IDC", f">= {GOAL_VS_IDC}"),
             ("project_vs_monolithic", "(b)/(c) project / monolithic", f">= {GOAL_VS_MONOLITHIC:.3f} (within 1.3 x)"),
             ("project_vs_idc_bare", "(b) / IDC on the bare plant", "-"),
-            ("project_logged_vs_idc", "(b) logged / (a)", "-"),
-            ("project_logged_vs_monolithic", "(b) logged / (c)", "-"))
+            ("scenario_vs_idc", "scenario 1 run / (a)", "-"),
+            ("scenario_logged_vs_idc", "scenario 1 run, logged / (a)", "-"),
+            ("project_wiring_vs_idc", "(b) wiring alone / (a): the bound for any numerics", "-"),
+            ("python_kinematics_vs_idc", "kinematics pass alone / (a)", "-"))
     for key, label, goal in rows:
         lines.append(f"| {label} | {fmt_range(ratio[key], 3)} | {fmt_range(ratio_cpu[key], 3)} | {goal} |")
     lines.append("")
     lines.append("Direct controller tick, no plant (us, median [min-max]):")
     lines.append(f"  EnergyAwareController, torque_commanded: {fmt_range(direct['project'])}; "
                  f"every output (as logged): {fmt_range(direct['project_all_outputs'])}; "
-                 f"monolithic: {fmt_range(direct['monolithic'])}")
+                 f"monolithic: {fmt_range(direct['monolithic'])}; scenario 1's desired pose "
+                 f"(DesiredPoseTrajectory.value, per step of the scenario runs): {fmt_range(direct['desired_pose'])}")
     noise = max(spread_pct(s) for s in step_us.values())
     lines.append(f"Noise: the largest min-max spread of a case's us per step is {noise:.0f}% of its median "
                  f"(2 shared cores; load average {os.getloadavg()[0]:.2f} at the end).")
@@ -565,7 +621,9 @@ def main(argv=None) -> int:
             "rtf_plant": rtf["plant"]["median"],
             "rtf_python_floor": rtf["python_floor"]["median"],
             "rtf_python_kinematics": rtf["python_kinematics"]["median"],
-            "rtf_project_logged": rtf["project_logged"]["median"],
+            "rtf_project_wiring": rtf["project_wiring"]["median"],
+            "rtf_scenario": rtf["scenario"]["median"],
+            "rtf_scenario_logged": rtf["scenario_logged"]["median"],
             "tick_us_project_direct": direct["project"]["median"],
             "tick_us_project_all_outputs_direct": direct["project_all_outputs"]["median"],
             "tick_us_monolithic_direct": direct["monolithic"]["median"],
