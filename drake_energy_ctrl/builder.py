@@ -124,6 +124,11 @@ def desired_trajectory(scenario: Scenario, plant) -> DesiredPoseTrajectory:
     return DesiredPoseTrajectory(waypoints or [PoseWaypoint(0.0, X_WE0)])
 
 
+def control_period(scenario: Scenario) -> float:
+    """The station's update period, s: the plant step, the FRI send period or the LCM period."""
+    return {"sim": scenario.sim.time_step, "fri": scenario.fri.send_period, "lcm": scenario.lcm.period}[scenario.robot]
+
+
 def add_station(builder: DiagramBuilder, scenario: Scenario):
     """Add the station named by ``scenario.robot`` and return it."""
     if scenario.robot == "sim":
@@ -264,7 +269,7 @@ def build_diagram(scenario: Scenario, *, meshcat=None, log: bool = True) -> Buil
         hands=hands, meta=_meta(scenario, params, plant, controller),
     )
     if log:
-        period = scenario.logging.period or scenario.sim.time_step
+        period = scenario.logging.period or control_period(scenario)
         built.loggers = add_loggers(builder, built, period)
     built.diagram = builder.Build()
     built.diagram.set_name(f"scenario_{scenario.name}")
