@@ -6,17 +6,22 @@ name       what it shows
 fig3       end-effector position and desired position per axis (x, y, z), the
            walls that restrict each axis with their activation bands, and the
            interval where the end effector is inside all its walls' zones at
-           once (red, like the paper's red zones)
-fig4       E_total, T, lambda U and E_max over time, lambda on a second axis
+           once (red, like the paper's red zones; when that never happens,
+           orange where each wall acts on it)
+fig4       E_total, T, lambda U and E_max over time, lambda on a second axis;
+           red where the run's constraints act together
 fig6       the position of the links a wall acts on along its normal (z for
            C3) with the wall and its activation distance, and the repelling
-           force on each link; the interval with all of them inside is red
+           force on each link beside the force with which people's hands
+           press it into the wall; the interval with all of them inside is red
 fig7       joint positions against their limits (controller limit, activation
-           boundary, hard stop) and tau_JLA, one row per joint; the interval
-           with all of them inside their zones is red
+           boundary, hard stop) and tau_JLA beside the torque of the hand that
+           turns the joint, one row per joint; the interval with all of them
+           inside their zones is red
 overview   distances to every wall (thin: each link, thick: the closest),
            sigma, joint-limit distances, the torque terms of eq. (2) and the
-           hand forces when the log has them
+           hand forces when the log has them; red where the constraints act
+           together
 =========  ===================================================================
 
 :func:`make_plots` draws the figures asked for.  A figure whose signals the log
@@ -126,6 +131,38 @@ def _intervals(log, meta, **selection) -> list[tuple[float, float]]:
         return []
 
 
+def _together(log, meta) -> tuple[list[tuple[float, float]], str | None]:
+    """The interval where the run's constraints act together, and its label.
+
+    The (link, wall) pairs that enter their zones, all inside at once; else the
+    joints that enter their zones, all inside at once; a single pair or joint
+    gives the intervals where it alone acts.
+    """
+    try:
+        pairs = metrics.select_pairs(log, meta)
+        d = np.asarray(log["wall_distance"], dtype=float)
+        x = metrics.activation_distances(meta, _names(log, meta, "wall_names"))
+        entering = [(l, w) for l, w in pairs if np.nanmin(d[:, l, w], initial=np.inf) < x[w]]
+    except (LogProblem, KeyError, ValueError):
+        entering = []
+    links, walls = _names(log, meta, "link_names"), _names(log, meta, "wall_names")
+    if entering:
+        members = [f"{links[l]}/{walls[w]}" for l, w in entering]
+        t = np.asarray(log["time"], dtype=float)
+        inside = np.all([d[:, l, w] < x[w] for l, w in entering], axis=0)
+        label = "all constraints active together" if len(entering) > 1 else f"{members[0]} active"
+        return [(float(t[a]), float(t[b - 1])) for a, b in metrics.runs(inside)], label
+    try:
+        _, zone = metrics.joint_zones(log, meta)
+    except LogProblem:
+        return [], None
+    joints = [j + 1 for j in range(zone.shape[1]) if zone[:, j].any()]
+    if not joints:
+        return [], None
+    label = "all joint limits active together" if len(joints) > 1 else f"joint {joints[0]}'s limit active"
+    return _intervals(log, meta, joints=joints), label
+
+
 def _legend(ax, handles=None, labels=None) -> None:
     """Legend outside the axes on the right, so that it never hides a curve."""
     if handles is None:
@@ -180,9 +217,11 @@ def plot_fig3(log: Mapping, meta: Mapping, path: Path, *, ee_link: str | None = 
     if link is not None and wall_count >= 1:
         active = [wall_names[w] for _, w in metrics.select_pairs(log, meta, [link], None)]
         together_label = f"{' and '.join(active)} active together" if len(active) > 1 else f"{active[0]} active"
+    manual = meta.get("mode") == "manual_guidance"
+    desired_label = "desired (follows the robot: manual guidance)" if manual else "desired"
     for a, ax in enumerate(axes):
         levels = []
-        ax.plot(t, pd[:, a], color="black", ls="--", lw=1.3, label="desired")
+        ax.plot(t, pd[:, a], color="black", ls="--", lw=1.3, label=desired_label)
         ax.plot(t, pe[:, a], color="tab:blue", lw=1.6, label="end effector")
         for w in walls:
             spec = _wall_axis(w)
@@ -199,6 +238,14 @@ def plot_fig3(log: Mapping, meta: Mapping, path: Path, *, ee_link: str | None = 
                 levels.append(coord + sign * x)
         if together_label:
             _shade(ax, together, together_label)
+        if not together and link is not None:
+            # No two walls at once: show when each wall restricting this axis acts on the end effector.
+            for w in walls:
+                spec = _wall_axis(w)
+                if spec is not None and spec[0] == a and str(w["name"]) in wall_names:
+                    for k, (t0, t1) in enumerate(_intervals(log, meta, links=[link], walls=[str(w["name"])])):
+                        ax.axvspan(t0, t1, color="tab:orange", alpha=0.12, lw=0,
+                                   label=f"{w['name']} acts on the end effector" if k == 0 else None)
         _ylim_with(ax, [pe[:, a], pd[:, a]], levels, min_span=0.02)
         ax.set_ylabel(f"{_AXES[a]} (m)")
         ax.grid(alpha=0.3)
@@ -222,6 +269,8 @@ def plot_fig4(log: Mapping, meta: Mapping, path: Path, *, dpi: int = 120) -> Pat
     ax.plot(t, log["T"], color="tab:green", lw=1.2, label="T (kinetic)")
     ax.plot(t, lam * np.asarray(log["U"], dtype=float), color="tab:orange", lw=1.2, label="lambda U (scaled spring)")
     ax.axhline(e_max, color="tab:red", ls="--", lw=1.5, label=f"E_max = {e_max:g} J")
+    together, together_label = _together(log, meta)
+    _shade(ax, together, together_label)
     ax.set_ylim(bottom=min(0.0, ax.get_ylim()[0]), top=max(1.25 * e_max, ax.get_ylim()[1]))
     ax.set_xlabel("time (s)")
     ax.set_ylabel("energy (J)")
@@ -236,6 +285,22 @@ def plot_fig4(log: Mapping, meta: Mapping, path: Path, *, dpi: int = 120) -> Pat
     ax.legend(h1 + h2, l1 + l2, fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncols=5)
     ax.set_title(_title(meta, "energy and its scaling (Fig. 4)"))
     return _save(fig, path, dpi)
+
+
+def _hands_on(log: Mapping, meta: Mapping, link: str | None = None, joint: int | None = None):
+    """(name, signal) of the hands holding ``link`` (force, N x 3) or turning joint ``joint`` (1-7; torque, N)."""
+    out = []
+    names = _names(log, meta, "hand_names")
+    for h in meta.get("hands") or []:
+        name = str(h.get("name"))
+        if name not in names:
+            continue
+        k = names.index(name)
+        if link is not None and h.get("link") == link and "hand_force" in log:
+            out.append((name, np.asarray(log["hand_force"], dtype=float)[:, k]))
+        if joint is not None and h.get("joint") == f"iiwa_joint_{joint}" and "hand_torque" in log:
+            out.append((name, np.asarray(log["hand_torque"], dtype=float)[:, k]))
+    return out
 
 
 def _pick_wall(log, meta, wall: str | None) -> Mapping:
@@ -326,13 +391,19 @@ def plot_fig6(
         d_min = float(meta.get("wall_d_min", 1e-3))
         sig = np.asarray(log["sigma"], dtype=float)
         fvalues = {l: sig[:, l, wi] * stiffness * np.maximum(np.abs(d[:, l, wi]), d_min) for l, _ in pairs}
-        flabel = f"{wname}'s repelling force (N)\n= sigma l |d|, l = {stiffness:g} N/m"
+        flabel = f"force on the link (N)\nsolid: {wname}'s sigma l |d|, l = {stiffness:g} N/m"
     else:
         force = np.linalg.norm(np.asarray(log["wall_force"], dtype=float), axis=-1)
-        flabel = "repelling force of all walls (N)"
+        flabel = "force on the link (N)\nsolid: repelling force of all walls"
         fvalues = {l: force[:, l] for l, _ in pairs}
     for k, (l, _) in enumerate(pairs):
         axf.plot(t, fvalues[l], color=colors[k % 10], lw=1.5, label=link_names[l])
+    # The people pressing the links against the wall (what the repelling force holds).
+    normal = metrics.wall_normal(w)
+    for k, (l, _) in enumerate(pairs):
+        for name, force in _hands_on(log, meta, link_names[l]):
+            axf.plot(t, -(force @ normal), color=colors[k % 10], lw=1.1, ls="--",
+                     label=f"{name}: push into {wname} (N)")
     _shade(axf, together, None)
     axf.set_ylabel(flabel)
     axf.set_xlabel("time (s)")
@@ -393,9 +464,12 @@ def plot_fig7(
         ax.grid(alpha=0.3)
         _legend(ax)
         axt.plot(t, tau[:, j], color="tab:orange", lw=1.5, label=f"tau_JLA,{j + 1}")
+        for name, torque in _hands_on(log, meta, joint=j + 1):
+            axt.plot(t, torque, color="dimgray", lw=1.1, ls="--", label=f"{name} (pushing)")
         _shade(axt, together, None)
-        axt.set_ylabel(f"tau_JLA,{j + 1} (N m)")
+        axt.set_ylabel(f"torque on joint {j + 1} (N m)")
         axt.grid(alpha=0.3)
+        _legend(axt)
     grid[-1, 0].set_xlabel("time (s)")
     grid[-1, 1].set_xlabel("time (s)")
     fig.suptitle(_title(meta, "joint-limit avoidance (Fig. 7)"))
@@ -512,8 +586,10 @@ def plot_overview(log: Mapping, meta: Mapping, path: Path, *, dpi: int = 120) ->
         raise SkipFigure("overview: the log has none of wall_distance, sigma, joint_limit_distance, tau_commanded")
     fig = Figure(figsize=(12, 2.3 * len(panels) + 1.0), layout="constrained")
     axes = np.atleast_1d(fig.subplots(len(panels), 1, sharex=True))
-    for ax, panel in zip(axes, panels):
+    together, together_label = _together(log, meta)
+    for k, (ax, panel) in enumerate(zip(axes, panels)):
         panel(ax)
+        _shade(ax, together, together_label if k == 0 else None)
         ax.grid(alpha=0.3)
         _legend(ax)
     axes[-1].set_xlabel("time (s)")
