@@ -12,9 +12,12 @@ bisection over short simulations:
     the largest constant force (N) on the link's origin, normal to the wall and
     into it, that the wall holds: the link starts at rest 5 mm outside the
     activation zone (d = x + 5 mm) with the desired pose at the start pose, the
-    force ramps up over ``ramp`` s (1 s: leaning in, so that what gives way is
-    the spring's static limit, not an overshoot) and is held for ``hold`` s;
-    the wall holds when no point it acts on reaches d <= 0.
+    force ramps up over ``ramp`` s and is held for ``hold`` s; the wall holds
+    when no point it acts on reaches d <= 0.  Measured twice: leaning in
+    (``ramp`` = 1 s, slow against the spring's natural period, so what gives
+    way is the spring's static limit and the wall then holds what the drives
+    can) and shoved (a step, ``ramp`` = 0: the spring overshoots and gives
+    way early, the link falls into the zone).
 ``speed``
     the largest entry speed (m/s) of the link into the zone that the wall
     stops: the link starts at the edge of the zone (d = x) moving straight at
@@ -76,7 +79,7 @@ class EdgeResult:
     """The largest value that held, the smallest that did not, and what was tried."""
 
     label: str
-    quantity: str  # "force" or "speed"
+    quantity: str  # "force_lean", "force_step" (torque for joints) or "speed"
     unit: str
     held: float  # the largest value that held (m/s, N, N m, rad/s)
     failed: float  # the smallest value that did not hold (inf: the top of the range held)
@@ -253,7 +256,7 @@ def wall_force_edge(case: EdgeCase, *, steps: int = 6, top: float = 400.0, hold:
                                hold=10.0 * hold, release=0.0)]
         return _trial(s, None, _wall_watch(case.wall))
 
-    return _bisect(case.label, "force", "N", top, steps, held_at)
+    return _bisect(case.label, "force_lean" if ramp > 0 else "force_step", "N", top, steps, held_at)
 
 
 def wall_speed_edge(case: EdgeCase, *, steps: int = 6, top: float = 3.0, watch: float = 1.0) -> EdgeResult:
@@ -308,7 +311,7 @@ def joint_torque_edge(case: EdgeCase, *, steps: int = 6, top: float = 200.0, hol
                                ramp=ramp, hold=10.0 * hold, release=0.0)]
         return _trial(s, None, _joint_watch(case.joint - 1))
 
-    return _bisect(case.label, "torque", "N m", top, steps, held_at)
+    return _bisect(case.label, "force_lean" if ramp > 0 else "force_step", "N m", top, steps, held_at)
 
 
 def joint_speed_edge(case: EdgeCase, *, steps: int = 6, top: float = 3.0, watch: float = 1.0) -> EdgeResult:
@@ -325,7 +328,9 @@ def joint_speed_edge(case: EdgeCase, *, steps: int = 6, top: float = 3.0, watch:
 
 
 def measure(case: EdgeCase, *, steps: int = 6) -> list[EdgeResult]:
-    """Both edges of one case: [force or torque, speed]."""
+    """The edges of one case: [force (torque) leaning in, force (torque) as a step, entry speed]."""
     if case.joint is not None:
-        return [joint_torque_edge(case, steps=steps), joint_speed_edge(case, steps=steps)]
-    return [wall_force_edge(case, steps=steps), wall_speed_edge(case, steps=steps)]
+        return [joint_torque_edge(case, steps=steps), joint_torque_edge(case, steps=steps, ramp=0.0),
+                joint_speed_edge(case, steps=steps)]
+    return [wall_force_edge(case, steps=steps), wall_force_edge(case, steps=steps, ramp=0.0),
+            wall_speed_edge(case, steps=steps)]

@@ -409,16 +409,18 @@ def write_report(data: dict, path) -> Path:
     else:
         lines += [
             "For each scenario's wall (and scenario 3's joint limits), with the scenario's own gains (Table I) and "
-            "mode: the largest constant force (torque) on the link (joint) towards the constraint that it holds, "
-            "from rest 5 mm (rad) outside the activation zone with the start pose held, the force ramped over "
-            "0.1 s and held 2 s; and the largest speed at which the link (joint) enters the zone, coasting, that "
-            "it still stops within 1 s. Bisection over short simulations "
-            f"({data['edge_steps']} steps after the top of the range: 400 N, 200 N m, 3 m/s, 3 rad/s); "
-            "\"held\" is the largest value that held, the next one tried crossed.",
+            "mode, by bisection over short simulations: the largest constant force (torque) on the link's origin "
+            "(the joint) towards the constraint that it holds, from rest 5 mm (0.005 rad) outside the activation "
+            "zone with the start pose held, (a) leaning in: ramped over 1 s, so that what gives way is the spring's "
+            "static limit (89 N) and the wall then holds what the drives can; (b) shoved: applied at once, the "
+            "spring overshoots and gives way early; and (c) the largest speed at which the link (joint) enters the "
+            "zone, coasting, that is still stopped within 1 s. "
+            f"{data['edge_steps']} bisection steps below the top of the range (400 N, 200 N m, 3 m/s, 3 rad/s); each "
+            "cell is the largest value that held and, in brackets, the smallest that crossed.",
             "",
-            "| scenario | constraint, point | mode | constant force held: paper | zone damping "
-            "| entry speed stopped: paper | zone damping |",
-            "|---|---|---|---|---|---|---|",
+            "| scenario | constraint, point | mode | leaning in: paper | zone damping | shoved: paper | zone damping "
+            "| entry speed: paper | zone damping |",
+            "|---|---|---|---|---|---|---|---|---|",
         ]
         groups = {}
         for e in data["edges"]:
@@ -426,7 +428,7 @@ def write_report(data: dict, path) -> Path:
         for (k, label), both in groups.items():
             mode = next(iter(both.values()))["mode"]
             row = [k, label, mode.replace("_", " ")]
-            for i in (0, 1):
+            for i in range(len(next(iter(both.values()))["results"])):
                 for c in ("paper", "zone_damping"):
                     e = both.get(c)
                     row.append(_edge_text(e["results"][i]) if e else "-")
