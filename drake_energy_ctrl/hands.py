@@ -56,8 +56,9 @@ from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 #: Defaults of a Cartesian hand: stiffness N/m, damping N s/m, force cap N.  The
 #: upper end of a person's hand impedance holding a posture (Tsuji et al. 1995:
 #: stiffness 0.1-1 kN/m, viscosity 5-50 N s/m): a firm push.  The person's own
-#: damping is low against the iiwa's link inertia (5-10 kg, mostly reflected
-#: rotor inertia): about 0.1-0.4 of critical, so the hand does not hide ringing.
+#: damping is low against the iiwa's inertia at its end effector (9-45 kg
+#: effective mass, mostly the drives' reflected rotor inertia): 0.1-0.3 of
+#: critical, so the hand does not hide ringing.
 LINK_HAND_DEFAULTS = {"stiffness": 1000.0, "damping": 50.0, "max_force": 50.0}
 #: Defaults of a joint hand: stiffness N m/rad, damping N m s/rad, torque cap N m
 #: (the Cartesian values at a 0.3 m lever arm, rounded).
