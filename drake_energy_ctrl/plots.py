@@ -578,6 +578,8 @@ def plot_overview(log: Mapping, meta: Mapping, path: Path, *, dpi: int = 120) ->
     ):
         if all(k in log for k in keys) and (panel not in (walls_panel, sigma_panel) or pairs):
             panels.append(panel)
+        elif panel in (walls_panel, sigma_panel) and not _walls(meta):
+            continue  # a run without walls: nothing is missing
         else:
             missing.extend(k for k in keys if k not in log)
     if any(np.asarray(log.get(k, np.zeros((0, 0)))).size for k in ("hand_force", "hand_torque", "push_force", "push_torque")):
