@@ -57,6 +57,11 @@ class DesiredPoseTrajectory:
         self._times = times
         self._p = np.array([w.X_WD.translation() for w in waypoints])
         self._quat = np.array([w.X_WD.rotation().ToQuaternion().wxyz() for w in waypoints])
+        self._R = [w.X_WD.rotation() for w in waypoints]
+        # Segments that keep their orientation need no slerp (the common case).
+        self._same_orientation = [
+            abs(float(self._quat[k] @ self._quat[k + 1])) > 1.0 - 1e-15 for k in range(len(waypoints) - 1)
+        ]
 
     @property
     def start_time(self) -> float:
@@ -76,10 +81,13 @@ class DesiredPoseTrajectory:
             k = int(np.searchsorted(times, t, side="right")) - 1
             s = _smoothstep((t - times[k]) / (times[k + 1] - times[k]))
         if len(times) == 1:
-            p, q = self._p[0], self._quat[0]
-        else:
-            p = self._p[k] + s * (self._p[k + 1] - self._p[k])
-            q = _slerp(self._quat[k], self._quat[k + 1], s)
+            return RigidTransform(self._R[0], self._p[0])
+        p = self._p[k] + s * (self._p[k + 1] - self._p[k])
+        if self._same_orientation[k] or s == 0.0:
+            return RigidTransform(self._R[k], p)
+        if s == 1.0:
+            return RigidTransform(self._R[k + 1], p)
+        q = _slerp(self._quat[k], self._quat[k + 1], s)
         return RigidTransform(RotationMatrix(Quaternion(q / np.linalg.norm(q))), p)
 
 
@@ -105,10 +113,12 @@ class DesiredPoseSource(LeafSystem):
         super().__init__()
         self._trajectory = trajectory
         time_only = {self.time_ticket()}
-        self.DeclareAbstractOutputPort(
+        self._pose_port = self.DeclareAbstractOutputPort(
             "X_WD", lambda: AbstractValue.Make(RigidTransform()), self._calc_pose, prerequisites_of_calc=time_only
         )
-        self.DeclareVectorOutputPort("p_WD", 3, self._calc_position, prerequisites_of_calc=time_only)
+        self.DeclareVectorOutputPort(
+            "p_WD", 3, self._calc_position, prerequisites_of_calc=time_only
+        )
 
     @property
     def trajectory(self) -> DesiredPoseTrajectory:
@@ -118,7 +128,7 @@ class DesiredPoseSource(LeafSystem):
         output.set_value(self._trajectory.value(context.get_time()))
 
     def _calc_position(self, context, output):
-        output.SetFromVector(self._trajectory.value(context.get_time()).translation())
+        output.SetFromVector(self._pose_port.Eval(context).translation())
 
 
 class FollowCurrentPose(LeafSystem):

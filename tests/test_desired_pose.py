@@ -55,3 +55,12 @@ def test_source_system_outputs_pose_and_position():
     np.testing.assert_allclose(src.GetOutputPort("p_WD").Eval(ctx), [0.5, 0.0, 0.8])
     X = src.GetOutputPort("X_WD").Eval(ctx)
     np.testing.assert_allclose(X.translation(), [0.5, 0.0, 0.8])
+
+
+def test_segment_with_one_orientation_keeps_it_exactly():
+    R = RotationMatrix(RollPitchYaw(0.3, -0.2, 1.0))
+    tr = DesiredPoseTrajectory([PoseWaypoint(0.0, RigidTransform(R, [0, 0, 0])),
+                                PoseWaypoint(1.0, RigidTransform(R, [1, 0, 0]))])
+    X = tr.value(0.37)
+    np.testing.assert_array_equal(X.rotation().matrix(), R.matrix())
+    assert X.translation()[0] == pytest.approx(0.37**2 * (3 - 2 * 0.37))
