@@ -29,3 +29,15 @@ def random_configuration(rng, plant):
     lo = plant.GetPositionLowerLimits()
     hi = plant.GetPositionUpperLimits()
     return rng.uniform(0.8 * lo, 0.8 * hi)
+
+
+def run_paper_scenario(path, controller: str, out=None, duration=None, plots=False):
+    """Run a shipped scenario with ``controller`` ("paper" or "zone_damping", as
+    ``drake-energy-ctrl reproduce`` runs it); return (log, {claim name: Claim})."""
+    from drake_energy_ctrl.cli import run_scenario
+    from drake_energy_ctrl.reproduce import with_controller
+    from drake_energy_ctrl.scenario import load_scenario
+
+    scenario = with_controller(load_scenario(path), controller)
+    log, claims, _ = run_scenario(scenario, out, duration=duration, progress=False, plots=plots)
+    return log, {c.name: c for c in claims}

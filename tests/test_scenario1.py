@@ -14,6 +14,8 @@ import pytest
 from drake_energy_ctrl.cli import run_scenario
 from drake_energy_ctrl.scenario import load_scenario
 
+from conftest import run_paper_scenario
+
 SCENARIO = Path(__file__).resolve().parents[1] / "diagrams" / "scenario1_multi_wall.yaml"
 
 
@@ -30,11 +32,7 @@ def paper_run(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def zone_damping_run():
-    s = load_scenario(SCENARIO)
-    s.wall_field.zone_damping = 400.0
-    s.joint_limits.zone_damping = 20.0
-    _, claims, _ = run_scenario(s, None, progress=False, plots=False)
-    return _claims(claims)
+    return run_paper_scenario(SCENARIO, "zone_damping")[1]
 
 
 @pytest.mark.parametrize("claim", ["min_wall_distance", "energy_bound", "return_time"])

@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drake_energy_ctrl.cli import run_scenario
-from drake_energy_ctrl.reproduce import with_controller
 from drake_energy_ctrl.scenario import load_scenario
+
+from conftest import run_paper_scenario
 
 SCENARIO = Path(__file__).resolve().parents[1] / "diagrams" / "scenario2_multi_link.yaml"
 DURATION = 12.5
@@ -25,15 +25,13 @@ DURATION = 12.5
 @pytest.fixture(scope="module")
 def zone_damping_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("scenario2")
-    s = with_controller(load_scenario(SCENARIO), "zone_damping")
-    log, claims, _ = run_scenario(s, out, duration=DURATION, progress=False, plots=True)
-    return out, log, {c.name: c for c in claims}
+    log, claims = run_paper_scenario(SCENARIO, "zone_damping", out, duration=DURATION, plots=True)
+    return out, log, claims
 
 
 @pytest.fixture(scope="module")
 def paper_run():
-    _, claims, _ = run_scenario(load_scenario(SCENARIO), None, duration=DURATION, progress=False, plots=False)
-    return {c.name: c for c in claims}
+    return run_paper_scenario(SCENARIO, "paper", duration=DURATION)[1]
 
 
 def test_scenario_lists_the_claims_of_experiments_md():

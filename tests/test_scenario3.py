@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drake_energy_ctrl.cli import run_scenario
-from drake_energy_ctrl.reproduce import with_controller
 from drake_energy_ctrl.scenario import load_scenario
+
+from conftest import run_paper_scenario
 
 SCENARIO = Path(__file__).resolve().parents[1] / "diagrams" / "scenario3_joint_limits.yaml"
 DURATION = 12.5
@@ -24,15 +24,13 @@ DURATION = 12.5
 @pytest.fixture(scope="module")
 def zone_damping_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("scenario3")
-    s = with_controller(load_scenario(SCENARIO), "zone_damping")
-    log, claims, _ = run_scenario(s, out, duration=DURATION, progress=False, plots=True)
-    return out, log, {c.name: c for c in claims}
+    log, claims = run_paper_scenario(SCENARIO, "zone_damping", out, duration=DURATION, plots=True)
+    return out, log, claims
 
 
 @pytest.fixture(scope="module")
 def paper_run():
-    _, claims, _ = run_scenario(load_scenario(SCENARIO), None, duration=DURATION, progress=False, plots=False)
-    return {c.name: c for c in claims}
+    return run_paper_scenario(SCENARIO, "paper", duration=DURATION)[1]
 
 
 @pytest.mark.parametrize("claim", ["joint_limits", "simultaneous_joints", "reversals_joints", "energy_bound"])
