@@ -132,16 +132,12 @@ def _finite_or_none(x):
 
 
 def _min_wall_distance(log) -> float | None:
-    """Smallest signed distance over the (point, wall) pairs on which the wall acts."""
-    d = np.asarray(log.get("wall_distance", np.zeros((0, 0, 0))))
-    if d.size == 0:
+    """Smallest signed distance over the (point, wall) pairs on which a wall acts (metrics' own measure)."""
+    from drake_energy_ctrl.metrics import min_wall_distance
+
+    if not log.meta.get("walls"):
         return None
-    links = list(log.meta["link_names"])
-    mask = np.zeros(d.shape[1:], dtype=bool)
-    for w, wall in enumerate(log.meta["walls"]):
-        for p, name in enumerate(links):
-            mask[p, w] = name.split("/")[0] in wall["links"]
-    return float(np.min(d[:, mask])) if mask.any() else None
+    return min_wall_distance(log, log.meta).value
 
 
 def write_diagram(diagram, out: Path, *, quiet: bool = False) -> list[Path]:

@@ -283,8 +283,6 @@ def _check_schema(data, schema, path: str) -> None:
     args = typing.get_args(schema)
     if schema is typing.Any:
         return
-    if dataclasses.is_dataclass(schema) and schema is Scenario and isinstance(data, dict) and "claims" in data:
-        data = {k: v for k, v in data.items() if k != "claims"}
     if origin is typing.Union:
         if data is None and type(None) in args:
             return

@@ -67,7 +67,7 @@ class EnergyScaler(LeafSystem):
         self._U = self.DeclareVectorInputPort("potential_energy", 1)
         inputs = {self._kin.ticket(), self._U.ticket()}
         self._warned = False
-        self.DeclareVectorOutputPort("lambda", 1, self._calc_lambda, prerequisites_of_calc=inputs)
+        self._lambda_port = self.DeclareVectorOutputPort("lambda", 1, self._calc_lambda, prerequisites_of_calc=inputs)
         self.DeclareVectorOutputPort(
             "kinetic_energy", 1, self._calc_T, prerequisites_of_calc={self._kin.ticket()}
         )
@@ -93,6 +93,6 @@ class EnergyScaler(LeafSystem):
         output.SetAtIndex(0, self._kin.Eval(context).T)
 
     def _calc_E_total(self, context, output):
-        T = self._kin.Eval(context).T
-        U = float(self._U.Eval(context)[0])
-        output.SetAtIndex(0, T + self._lambda_of(context) * U)
+        # lambda is read from its (cached) output port: computed once per tick.
+        lam = self._lambda_port.Eval(context)[0]
+        output.SetAtIndex(0, self._kin.Eval(context).T + lam * float(self._U.Eval(context)[0]))

@@ -23,8 +23,9 @@ from drake_energy_ctrl.validation import check_finite
 
 _log = logging.getLogger(__name__)
 
-#: Terms of eq. (2) with the sign they enter the sum with.
-TERMS = (("motion", +1.0), ("damping", -1.0), ("walls", +1.0), ("jla", +1.0), ("coriolis", +1.0))
+#: Terms of eq. (2), in input-port order; ``_raw`` adds them with these signs:
+#: + motion - damping + walls + jla + coriolis (+ gravity).
+TERMS = ("motion", "damping", "walls", "jla", "coriolis")
 
 
 class TorqueSum(LeafSystem):
@@ -63,8 +64,7 @@ class TorqueSum(LeafSystem):
         self._limits = limits
         self._neg_limits = -limits
         n = limits.shape[0]
-        names = [name for name, _ in TERMS] + (["gravity"] if add_gravity else [])
-        self._signs = np.array([s for _, s in TERMS] + ([1.0] if add_gravity else []))
+        names = list(TERMS) + (["gravity"] if add_gravity else [])
         self._ports = [self.DeclareVectorInputPort(f"tau_{name}", n) for name in names]
         self._add_gravity = bool(add_gravity)
         deps = {p.ticket() for p in self._ports}
