@@ -41,3 +41,16 @@ def run_paper_scenario(path, controller: str, out=None, duration=None, plots=Fal
     scenario = with_controller(load_scenario(path), controller)
     log, claims, _ = run_scenario(scenario, out, duration=duration, progress=False, plots=plots)
     return log, {c.name: c for c in claims}
+
+
+def torque_steps_without_people(log):
+    """Largest change of the commanded torque between two control steps (N m) while no push or hand acts."""
+    tau = np.asarray(log["tau_commanded"])
+    people = np.zeros(len(tau), bool)
+    for key in ("push_force", "push_torque", "hand_force", "hand_torque"):
+        x = np.asarray(log.get(key, np.zeros((len(tau), 0)))).reshape(len(tau), -1)
+        if x.size:
+            people |= np.abs(x).max(axis=1) > 0.0
+    quiet = ~(people[1:] | people[:-1])
+    assert quiet.sum() >= 1000, "the run has less than a second without a person to judge"
+    return np.abs(np.diff(tau, axis=0)).max(axis=1)[quiet].max()

@@ -121,7 +121,7 @@ def test_wall_directions_in_wall_frames(rng):
     p[:5] = [0.5, 0.2, 0.9]  # on an edge
     p[5:10] = [0.5, 0.2, 0.4]  # on the wall
     d, u = walls.distances_and_directions(p)
-    d_C, u_C = walls.planar_distances_and_directions(p)  # (W, N), (3, W, N)
+    d_C, u_C, side = walls.planar_distances_and_directions(p)  # (W, N), (3, W, N), (W, N)
     np.testing.assert_allclose(d_C.T, d, rtol=1e-15, atol=1e-15)
     np.testing.assert_allclose(np.einsum("cwp,wjc->pwj", u_C, walls.R_WC), u, atol=1e-15)
     np.testing.assert_allclose(walls.sum_over_walls_in_world(u_C), u.sum(axis=1), atol=1e-14)

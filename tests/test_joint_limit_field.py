@@ -46,6 +46,10 @@ def test_zone_damping_opposes_motion_towards_the_limit(kinematics, controller_pl
     v[1] = 0.5
     plain = _out(JointLimitField(params), kinematics.compute(q, v), "torque")
     damped = _out(JointLimitField(params, zone_damping=10.0), kinematics.compute(q, v), "torque")
-    assert damped[1] - plain[1] == pytest.approx(-5.0)
+    assert damped[1] - plain[1] == pytest.approx(-5.0)  # half way into the zone: the ramp's full weight
+    q[1] = params.q_upper[1] - 0.15  # a quarter into the zone: half the weight
+    plain = _out(JointLimitField(params), kinematics.compute(q, v), "torque")
+    damped = _out(JointLimitField(params, zone_damping=10.0), kinematics.compute(q, v), "torque")
+    assert damped[1] - plain[1] == pytest.approx(-2.5)
     away = _out(JointLimitField(params, zone_damping=10.0), kinematics.compute(q, -v), "torque")
     assert away[1] == pytest.approx(plain[1])

@@ -14,6 +14,7 @@ from drake_energy_ctrl.constraints import (
     wall_force_magnitude,
     wall_repelling_wrench,
     wall_zone_damping_force,
+    zone_ramp,
 )
 
 # Table I.
@@ -338,18 +339,40 @@ def test_wall_zone_damping_only_removes_energy():
     assert np.all(power <= 0)
     assert np.all(f.sum(axis=1)[:, None, :] @ v[:, :, None] <= 0)  # summed over walls too
     vu = np.einsum("nwk,nk->nw", u, v)
-    active = (d <= X) & (vu < 0)
+    active = (d < X) & (vu < 0)
     assert 0.2 * N * W < active.sum() < 0.8 * N * W
-    np.testing.assert_allclose(f[active], -400.0 * vu[active][:, None] * u[active])
+    w = _smoothstep(2 * (X - d) / X)
+    np.testing.assert_allclose(f[active], -400.0 * (w * vu)[active][:, None] * u[active])
     np.testing.assert_array_equal(f[~active], 0.0)
-    np.testing.assert_allclose(power[active], -400.0 * vu[active] ** 2)
+    np.testing.assert_allclose(power[active], -400.0 * (w * vu**2)[active])
+
+
+def _smoothstep(s):
+    s = np.clip(s, 0.0, 1.0)
+    return s * s * (3.0 - 2.0 * s)
+
+
+def test_zone_damping_rises_smoothly_across_the_zone():
+    """No step at the activation distance: the weight is 0 there, 1 from half way in, and of bounded slope."""
+    d = np.linspace(-0.01, 0.08, 9001)
+    w = zone_ramp(d, X)
+    assert w[d >= X].max() == 0.0 and w[d <= X / 2].min() == 1.0
+    assert np.all(np.diff(w) <= 0)  # rises monotonically towards the wall
+    slope = np.abs(np.diff(w) / np.diff(d))
+    assert slope.max() <= 1.5 / (X / 2) + 1e-9  # smoothstep's steepest slope is 1.5 / width
+    u, towards = np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, -0.2])
+    f = wall_zone_damping_force(d, np.broadcast_to(u, d.shape + (3,)), towards, X, 400.0)[:, 2]
+    assert np.abs(np.diff(f)).max() < 1.0  # N, between samples 10 um apart (80 N at full weight)
+    joint = joint_zone_damping_torque(np.full(1, 1.0) - d[:, None], np.ones(1), -np.ones(1), np.ones(1), QJ, 50.0)
+    assert np.abs(np.diff(joint[:, 0])).max() < 0.1  # N m (10 N m at full weight)
 
 
 def test_wall_zone_damping_cases():
     u = np.array([0.0, 0.0, 1.0])
     towards = np.array([0.1, 0.0, -0.2])
     f = wall_zone_damping_force(0.03, u, towards, X, 400.0)
-    np.testing.assert_allclose(f, [0.0, 0.0, 80.0])  # only the normal approach is damped
+    np.testing.assert_allclose(f, [0.0, 0.0, 80.0 * _smoothstep(2 * 0.02 / 0.05)])  # only the normal approach
+    np.testing.assert_allclose(wall_zone_damping_force(0.0005, u, towards, X, 400.0), [0, 0, 80.0])  # full weight
     np.testing.assert_array_equal(wall_zone_damping_force(0.06, u, towards, X, 400.0), 0.0)  # outside
     np.testing.assert_array_equal(wall_zone_damping_force(0.03, u, -towards, X, 400.0), 0.0)  # moving away
     np.testing.assert_allclose(wall_zone_damping_force(-0.01, u, towards, X, 400.0), [0, 0, 80.0])  # behind
@@ -369,8 +392,9 @@ def test_joint_zone_damping_only_removes_energy():
         tau = joint_zone_damping_torque(q, qdot, lower, upper, QJ, 5.0)
         np.testing.assert_array_equal(params.zone_damping_torque(q, qdot, 5.0), tau)
         assert np.all(tau * qdot <= 0)
-        active = ((q - lower <= QJ) & (qdot < 0)) | ((upper - q <= QJ) & (qdot > 0))
-        np.testing.assert_allclose(tau[active], -5.0 * qdot[active])
+        active = ((q - lower < QJ) & (qdot < 0)) | ((upper - q < QJ) & (qdot > 0))
+        w = np.where(qdot < 0, _smoothstep(2 * (QJ - (q - lower)) / QJ), _smoothstep(2 * (QJ - (upper - q)) / QJ))
+        np.testing.assert_allclose(tau[active], -5.0 * (w * qdot)[active])
         np.testing.assert_array_equal(tau[~active], 0.0)
         active_count += active.sum()
     assert active_count > 100

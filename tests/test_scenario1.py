@@ -14,7 +14,7 @@ import pytest
 from drake_energy_ctrl.cli import run_scenario
 from drake_energy_ctrl.scenario import load_scenario
 
-from conftest import run_paper_scenario
+from conftest import run_paper_scenario, torque_steps_without_people
 
 SCENARIO = Path(__file__).resolve().parents[1] / "diagrams" / "scenario1_multi_wall.yaml"
 
@@ -31,8 +31,18 @@ def paper_run(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def zone_damping_run():
-    return run_paper_scenario(SCENARIO, "zone_damping")[1]
+def zone_damping_both():
+    return run_paper_scenario(SCENARIO, "zone_damping")
+
+
+@pytest.fixture(scope="module")
+def zone_damping_run(zone_damping_both):
+    return zone_damping_both[1]
+
+
+@pytest.fixture(scope="module")
+def zone_damping_run_log(zone_damping_both):
+    return zone_damping_both[0]
 
 
 @pytest.mark.parametrize("claim", ["min_wall_distance", "energy_bound", "return_time"])
@@ -70,3 +80,10 @@ def test_outputs_written(paper_run):
     for name in ("log.npz", "log.csv", "metrics.json", "diagram.dot", "fig3_ee_position.png", "fig4_energy.png"):
         assert (out / name).stat().st_size > 0, name
     assert info["real_time_factor"] > 0
+
+
+@pytest.mark.parametrize("which", ["paper", "zone_damping"])
+def test_no_torque_steps(paper_run, zone_damping_run_log, which):
+    """No step above 5 N m per 1 ms control step, with the paper's controller and with zone damping."""
+    log = paper_run[1] if which == "paper" else zone_damping_run_log
+    assert torque_steps_without_people(log) < 5.0

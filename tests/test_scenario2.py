@@ -16,7 +16,7 @@ import pytest
 
 from drake_energy_ctrl.scenario import load_scenario
 
-from conftest import run_paper_scenario
+from conftest import run_paper_scenario, torque_steps_without_people
 
 SCENARIO = Path(__file__).resolve().parents[1] / "diagrams" / "scenario2_multi_link.yaml"
 DURATION = 12.5
@@ -70,3 +70,8 @@ def test_figures_written(zone_damping_run):
     out = zone_damping_run[0]
     for name in ("fig6_link_walls.png", "fig4_energy.png", "overview.png", "metrics.json"):
         assert (out / name).stat().st_size > 0, name
+
+
+def test_zone_damping_fades_in_without_torque_steps(zone_damping_run):
+    """Zone damping rises smoothly across the zone: no step above 5 N m per 1 ms control step."""
+    assert torque_steps_without_people(zone_damping_run[1]) < 5.0

@@ -14,7 +14,7 @@ import pytest
 
 from drake_energy_ctrl.scenario import load_scenario
 
-from conftest import run_paper_scenario
+from conftest import run_paper_scenario, torque_steps_without_people
 
 SCENARIO = Path(__file__).resolve().parents[1] / "diagrams" / "scenario4_manual_guidance.yaml"
 DURATION = 13.0
@@ -63,3 +63,8 @@ def test_paper_controller_holds_walls_and_limits_and_is_freely_movable(paper_run
         assert paper_run[name].passed, f"{name}: {paper_run[name].detail}"
     record_property("reversals_walls_paper_controller", paper_run["reversals_walls"].value)
     record_property("reversals_joints_paper_controller", paper_run["reversals_joints"].value)
+
+
+def test_zone_damping_fades_in_without_torque_steps(zone_damping_run):
+    """Zone damping rises smoothly across the zone: no step above 5 N m per 1 ms control step."""
+    assert torque_steps_without_people(zone_damping_run[1]) < 5.0

@@ -25,6 +25,7 @@ from drake_energy_ctrl.constraints.potential import (
     wall_force_magnitude,
     wall_repelling_wrench,
     wall_zone_damping_force,
+    zone_ramp,
 )
 from drake_energy_ctrl.constraints.rectangle import CORNER_TOLERANCE, RectangleWall, WallSet
 
@@ -46,4 +47,5 @@ __all__ = [
     "wall_force_magnitude",
     "wall_repelling_wrench",
     "wall_zone_damping_force",
+    "zone_ramp",
 ]

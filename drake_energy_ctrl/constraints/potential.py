@@ -23,10 +23,14 @@ for scalars).  ``WallFieldParameters`` and ``JointLimitParameters`` check them
 once, at construction, and their methods skip the checks: use those in a control
 loop.
 
-Zone damping (controller.md section 5b, not in the paper, off by default) is a
-dissipative option: inside an activation zone and moving towards the wall (or
-limit), a damping force ``-c (v . u) u`` (torque ``-c qdot``).  Its power is
-``-c (v . u)^2 <= 0``, so it only removes energy.
+Zone damping (not in the paper, off by default) is a dissipative option:
+inside an activation zone and moving towards the wall (or limit), a damping
+force ``-c w(d) (v . u) u`` (torque ``-c w(d) qdot``), where the ramp
+``w = zone_ramp(d, x)`` rises smoothly (C1) from 0 at the activation distance
+``x`` to 1 at ``x / 2`` and stays 1 closer in and behind the wall: the damping
+fades in across the outer half of the zone instead of switching on as a step
+at its edge, and has its full strength where the robot comes to rest.  Its power
+is ``-c w (v . u)^2 <= 0``, so it only removes energy.
 """
 
 from __future__ import annotations
@@ -176,16 +180,26 @@ def _joint_limit_torque(q, q_lower, q_upper, qa_l, qa_u, omega, dq_min):
     return omega / dl**2 * (1.0 / dl - 1.0 / qa_l) - omega / du**2 * (1.0 / du - 1.0 / qa_u)
 
 
+def zone_ramp(d, x):
+    """Weight of zone damping at distance ``d``: smoothstep from 0 at ``d >= x`` to 1 at ``d <= x / 2``.
+
+    ``w = s^2 (3 - 2 s)`` with ``s = clip(2 (x - d) / x, 0, 1)``: continuous with a
+    continuous slope (at most 3 / x), so zone damping rises smoothly across the
+    outer half of the zone.
+    """
+    s = np.minimum(np.maximum(2.0 * (x - d) / x, 0.0), 1.0)
+    return s * s * (3.0 - 2.0 * s)
+
+
 def _wall_zone_damping_force(d, u, v_p, x, c_wall):
     vu = np.sum(v_p * u, axis=-1)
-    active = (d <= x) & (vu < 0.0)
-    return np.where(active, -c_wall * vu, 0.0)[..., None] * u
+    return np.where(vu < 0.0, -c_wall * zone_ramp(d, x) * vu, 0.0)[..., None] * u
 
 
 def _joint_zone_damping_torque(q, qdot, q_lower, q_upper, qa_l, qa_u, c_joint):
-    towards_lower = (q - q_lower <= qa_l) & (qdot < 0.0)
-    towards_upper = (q_upper - q <= qa_u) & (qdot > 0.0)
-    return np.where(towards_lower | towards_upper, -c_joint * qdot, 0.0)
+    w_lower = np.where(qdot < 0.0, zone_ramp(q - q_lower, qa_l), 0.0)
+    w_upper = np.where(qdot > 0.0, zone_ramp(q_upper - q, qa_u), 0.0)
+    return -c_joint * (w_lower + w_upper) * qdot
 
 
 # --------------------------------------------------------------------------
@@ -276,9 +290,10 @@ def wall_repelling_wrench(d, u_W, R_WC, R_WE, L, x, gamma, d_min=1e-3) -> tuple[
 
 
 def wall_zone_damping_force(d, u, v_p, x, c_wall) -> np.ndarray:
-    """Zone damping of a wall (controller.md 5b): ``-c_wall (v_p . u) u`` inside the zone, moving in.
+    """Zone damping of a wall: ``-c_wall w(d) (v_p . u) u`` inside the zone, moving in.
 
-    Active where ``d <= x`` (including behind the wall) and ``v_p . u < 0``;
+    Active where ``d < x`` (including behind the wall) and ``v_p . u < 0``, with
+    the weight ``w = zone_ramp(d, x)`` (0 at ``x``, 1 at and below ``x / 2``);
     else 0.
 
     Args:
@@ -379,11 +394,12 @@ def joint_limit_distance(q, q_lower, q_upper) -> np.ndarray:
 def joint_zone_damping_torque(
     q, qdot, q_lower, q_upper, q_activation, c_joint, *, q_activation_upper=None
 ) -> np.ndarray:
-    """Zone damping at the joint limits (controller.md 5b): ``-c_joint qdot_i`` or 0.
+    """Zone damping at the joint limits: ``-c_joint w qdot_i`` or 0.
 
     Active on joint i when it is within ``q_activation`` of its lower limit (or
     beyond it) and ``qdot_i < 0``, or within ``q_activation_upper`` of its upper
-    limit (or beyond it) and ``qdot_i > 0``.
+    limit (or beyond it) and ``qdot_i > 0``; ``w = zone_ramp(distance, q_activation)``
+    fades it in across the outer half of the zone (0 at its edge, 1 from half way in).
 
     Args:
         q, qdot: joint positions (rad) and velocities (rad/s), shape (n,).

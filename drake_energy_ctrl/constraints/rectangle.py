@@ -5,20 +5,37 @@ A rectangle wall C has a frame: origin ``p_WC`` at its centre, orientation
 (pointing into the allowed half-space), and half-extents ``(h1, h2)`` along
 ``a1`` and ``a2``.  In that frame a point has coordinates ``(s, t, z)``; its
 nearest wall point is ``(clip(s, -h1, h1), clip(t, -h2, h2), 0)`` and the offset
-to it is ``(ds, dt, z)``.  Then (controller.md section 4)
+to it is ``(ds, dt, z)``.
 
-- within the extent (``ds = dt = 0``): ``d = z`` (negative behind the wall) and
-  ``u = n``, in front and behind;
-- beyond an edge or corner: ``d = |(ds, dt, z)| > 0`` and ``u`` is that offset,
-  normalised: it points away from the nearest edge point.
+Distance and side (the paper's d: the shortest Euclidean distance between the
+point and the constraint).  A finite wall has two faces, and which one a point
+is on is *state* of each (point, wall) pair, ``side`` = +1 (the allowed face,
+where every point starts) or -1 (the back face):
 
-``u`` is the gradient of ``d`` wherever ``d`` is differentiable.  A plane is the
-same rectangle with infinite half-extents (``ds = dt = 0`` everywhere), so planes
-and rectangles share this one code path (``PlaneWall`` in ``plane.py``).
+- beyond an edge or corner (``(ds, dt) != 0``): ``d = |(ds, dt, z)| > 0``, ``u``
+  is that offset normalised (it points away from the nearest edge point), and
+  the side becomes ``sign(z)``: a point that goes around the edge to the back
+  is on the back face from then on;
+- over the rectangle (``ds = dt = 0``): ``d = side * z`` and ``u = side * n``.
+  The side does not change here, so a point that crosses the plane within the
+  extent has penetrated (``d < 0``) and ``u`` still points back to its own face.
+
+So ``d`` and ``u`` are continuous everywhere a point can go without passing
+through the plate: around edges and corners, and into the extent from behind,
+where the back face repels the point away from the wall, never through it.
+(Taking the side from the plane alone made ``d`` jump from +x to -x when a
+point behind the plane slid into the extent, and the field threw the arm.)
+Without a side (``side=None``) every point is taken to be on the allowed face,
+which is right for any point that has never been around an edge, e.g. a start
+pose.  ``u`` is the gradient of ``d`` wherever ``d`` is differentiable.
+
+A plane is the same rectangle with infinite half-extents (``ds = dt = 0``
+everywhere, so its side is always +1), so planes and rectangles share this
+one code path (``PlaneWall`` in ``plane.py``).
 
 ``WallSet`` stacks the frames of W walls into arrays once, so that N points
 against W walls cost one (N, 3) x (3, 3W) product and a few elementwise
-operations on (N, W) arrays.
+operations on (N, W) arrays; ``sides_after`` is the state update.
 """
 
 from __future__ import annotations
@@ -45,7 +62,7 @@ def _as_points(p_W) -> np.ndarray:
 class _StackedRectangles:
     """Frames of W rectangles as arrays, and the distance kernel on them."""
 
-    __slots__ = ("W", "A", "offset", "axes", "h1", "h2", "A3", "A3_flat", "offset3", "h3", "neg_h3")
+    __slots__ = ("W", "A", "offset", "axes", "h1", "h2", "A3", "A3_flat", "offset3", "h3", "neg_h3", "bounded")
 
     def __init__(self, p_WC: np.ndarray, R_WC: np.ndarray, half_extents: np.ndarray):
         W = p_WC.shape[0]
@@ -63,6 +80,8 @@ class _StackedRectangles:
         self.offset3 = np.ascontiguousarray(self.offset.reshape(W, 3).T[:, :, None])  # (3, W, 1)
         self.h3 = np.ascontiguousarray(np.asarray(half_extents, dtype=float).T[:, :, None])  # (2, W, 1)
         self.neg_h3 = -self.h3
+        # Whether any wall has an edge (a side that can change); planes have none.
+        self.bounded = bool(np.any(np.isfinite(half_extents)))
 
     def offsets(self, p_W: np.ndarray):
         """Offset (ds, dt, z) from the nearest wall point, in wall coordinates."""
@@ -90,23 +109,33 @@ class _StackedRectangles:
         v = v.reshape(-1, self.W, 3).transpose(1, 0, 2)
         return np.matmul(v, self.axes).transpose(1, 0, 2).reshape(shape)
 
-    def distances_and_directions(self, p_W: np.ndarray):
+    def distances_and_directions(self, p_W: np.ndarray, side=None):
+        """(N..., W) distances and (N..., W, 3) directions in W; ``side`` broadcasts to (N..., W)."""
         ds, dt, z = self.offsets(p_W)
         dist = np.sqrt(ds * ds + dt * dt + z * z)
-        # Within the extent; dist == 0 can only be an underflow at an edge.
+        # Over the rectangle; dist == 0 can only be an underflow at an edge.
         on_patch = ((ds == 0.0) & (dt == 0.0)) | (dist == 0.0)
-        d = np.where(on_patch, z, dist)
-        # On the patch ds = dt = 0 (or underflow-small), so u is n there.
+        s = 1.0 if side is None else side
+        d = np.where(on_patch, s * z, dist)
+        # On the patch ds = dt = 0 (or underflow-small), so u is side * n there.
         inv = 1.0 / np.where(on_patch, 1.0, dist)
-        u_W = self.to_world(ds * inv, dt * inv, np.where(on_patch, 1.0, z * inv))
+        u_W = self.to_world(ds * inv, dt * inv, np.where(on_patch, s, z * inv))
         return d, u_W
 
-    def planar_distances_and_directions(self, p_W: np.ndarray):
+    def sides_after(self, p_W: np.ndarray, side) -> np.ndarray:
+        """The side state after a step to ``p_W``: ``sign(z)`` beyond an edge, else unchanged; (N..., W)."""
+        ds, dt, z = self.offsets(p_W)
+        beyond = ((ds != 0.0) | (dt != 0.0)) & (z != 0.0)
+        return np.where(beyond, np.sign(z), side)
+
+    def planar_distances_and_directions(self, p_W: np.ndarray, side=None):
         """``distances_and_directions`` in wall-major planes, ``u`` left in each wall's frame.
 
-        Returns ``d`` (W, N) and ``u_C`` (3, W, N): the components of ``u`` along
-        a1, a2 and n of each wall, one contiguous (W, N) plane per component.  The
-        same numbers (to round-off) in about half the numpy calls, and on
+        ``side`` broadcasts to (W, N).  Returns ``d`` (W, N), ``u_C`` (3, W, N): the
+        components of ``u`` along a1, a2 and n of each wall, one contiguous (W, N)
+        plane per component, and the side state after this step (W, N), which is
+        ``side`` itself for walls without edges.  The same numbers (to round-off)
+        as ``distances_and_directions`` in about half the numpy calls, and on
         contiguous planes (three times faster for 100 walls x 100 points).
         """
         e = self.A3 @ p_W.T  # (3, W, N): (s, t, z) of every point in every wall frame
@@ -114,11 +143,16 @@ class _StackedRectangles:
         st = e[:2]
         st -= np.minimum(np.maximum(st, self.neg_h3), self.h3)  # (ds, dt, z): offset from the nearest point
         dist = np.sqrt(np.vecdot(e, e, axis=0))
-        on_patch = ~np.logical_or(st[0], st[1]) | (dist == 0.0)
-        d = np.where(on_patch, e[2], dist)
+        beyond = np.logical_or(st[0], st[1])
+        z = e[2]
+        s = 1.0 if side is None else side
+        if self.bounded:
+            s = np.where(beyond & (z != 0.0), np.sign(z), s)
+        on_patch = ~beyond | (dist == 0.0)
+        d = np.where(on_patch, s * z, dist)
         e *= 1.0 / np.where(on_patch, 1.0, dist)
-        np.copyto(e[2], 1.0, where=on_patch)
-        return d, e
+        np.copyto(e[2], s, where=on_patch)
+        return d, e, s
 
     def nearest_points(self, p_W: np.ndarray) -> np.ndarray:
         ds, dt, z = self.offsets(p_W)
@@ -347,29 +381,64 @@ class WallSet:
         """Column of the wall called ``name`` in the results."""
         return self._names.index(name)
 
-    def distances_and_directions(self, p_W) -> tuple[np.ndarray, np.ndarray]:
+    def distances_and_directions(self, p_W, side=None) -> tuple[np.ndarray, np.ndarray]:
         """Signed distances and repelling directions of N points to all walls.
 
         Args:
             p_W: points in W, shape (N, 3) (or any (..., 3)), m.
+            side: the side state of each (point, wall) pair, +1 or -1,
+                broadcastable to (N, W); None: every point on the allowed face.
+                See the module docstring and ``sides_after``.
 
         Returns:
             ``d`` of shape (N, W), m, and ``u`` of shape (N, W, 3), unit vectors in W.
         """
-        return self._stack.distances_and_directions(_as_points(p_W))
+        return self._stack.distances_and_directions(_as_points(p_W), side)
 
-    def planar_distances_and_directions(self, p_W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    @property
+    def has_edges(self) -> bool:
+        """Whether any wall is bounded, so that a point's side can change (planes: never)."""
+        return self._stack.bounded
+
+    def sides_after(self, p_W, side) -> np.ndarray:
+        """The side state of N points after a step to ``p_W`` (N, 3): ``sign(z)`` beyond an edge, else ``side``.
+
+        Returns shape (N, W).  Start every pair at +1 (the allowed face) and apply
+        this after every step: that makes ``d`` continuous around edges.
+        """
+        return self._stack.sides_after(_as_points(p_W), side)
+
+    def signed_distance_history(self, p_W) -> np.ndarray:
+        """Signed distances of T samples of N points, (T, N, 3), to all walls, with the side tracked: (T, N, W).
+
+        Every pair starts on the allowed face; its side is the sign of its last
+        sample beyond an edge (the same rule as ``sides_after`` step by step), so
+        a log of positions gives the distances the controller saw.
+        """
+        p = _as_points(p_W)
+        ds, dt, z = self._stack.offsets(p)  # (T, N, W)
+        beyond = ((ds != 0.0) | (dt != 0.0)) & (z != 0.0)
+        T = p.shape[0]
+        idx = np.where(beyond, np.arange(T).reshape((T,) + (1,) * (beyond.ndim - 1)), -1)
+        last = np.maximum.accumulate(idx, axis=0)  # last sample beyond an edge, -1 if none yet
+        signs = np.take_along_axis(np.sign(z), np.maximum(last, 0), axis=0)
+        side = np.where(last >= 0, signs, 1.0)
+        return self._stack.distances_and_directions(p, side)[0]
+
+    def planar_distances_and_directions(self, p_W: np.ndarray, side=None):
         """``distances_and_directions`` transposed to walls x points, ``u`` in the wall frames: the fast path.
 
         Args:
             p_W: points in W, a float array of shape (N, 3), m (not checked).
+            side: side state, broadcastable to (W, N) (note: walls first), or None.
 
         Returns:
-            ``d`` of shape (W, N), m, and ``u_C`` of shape (3, W, N): the components
-            of ``u`` along a1, a2 and n of each wall.  ``sum_over_walls_in_world``
-            and ``in_wall_frames`` convert.
+            ``d`` of shape (W, N), m, ``u_C`` of shape (3, W, N): the components
+            of ``u`` along a1, a2 and n of each wall (``sum_over_walls_in_world``
+            and ``in_wall_frames`` convert), and the side state after this
+            step, (W, N).
         """
-        return self._stack.planar_distances_and_directions(p_W)
+        return self._stack.planar_distances_and_directions(p_W, side)
 
     def sum_over_walls_in_world(self, vectors_C: np.ndarray) -> np.ndarray:
         """``sum_w R_WC[w] @ vectors_C[:, w, k]``: (3, W, N) wall-frame vectors to (N, 3) sums in W (one product)."""

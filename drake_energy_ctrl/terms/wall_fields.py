@@ -8,7 +8,15 @@ repelling direction ``u`` from ``constraints.WallSet`` (controller.md section 4)
     f_P   = sigma(d) l d u                      (isotropic L = l I, eqs. 17-20)
 
 Below ``d_min`` and behind the wall the force is held at its value at
-``d_min``: it keeps pushing out and never divides by zero.  The forces are
+``d_min``: it keeps pushing out and never divides by zero.
+
+Which face of a finite wall each point is on is discrete state of this system
+(``side``, one +1/-1 per wall and point, +1 at the start), updated after every
+simulator step by the rule of ``constraints/rectangle.py``: it follows the point
+around an edge and never changes while the point is over the rectangle.  So a
+point that reaches the back of a wall around its edge is pushed away from the
+back face, and ``d``, sigma and the force are continuous in the configuration.
+Walls without edges (planes) need no state, and a set of planes declares none.  The forces are
 mapped to joints with each point's translational Jacobian and summed over all
 points and walls (eq. 22)::
 
@@ -19,9 +27,10 @@ the translational Jacobian is needed.  The paper writes this term as
 ``-tau_CC`` in eq. (2); here ``tau_walls`` is the torque that pushes away from
 the walls and enters the sum with a plus sign.
 
-Zone damping (controller.md 5b, off by default): ``-c_wall (v_P . u) u`` on a
-point inside an activation zone moving towards the wall.  It only removes
-energy.
+Zone damping (off by default): ``-c_wall w(d) (v_P . u) u`` on a point inside
+an activation zone moving towards the wall, with the ramp ``w`` of
+``constraints.potential.zone_ramp`` rising smoothly from 0 at the activation
+distance to 1 half way in (no step at the zone's edge).  It only removes energy.
 """
 
 from __future__ import annotations
@@ -34,6 +43,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from drake_energy_ctrl.constraints import WallSet
+from drake_energy_ctrl.constraints.potential import zone_ramp
 from drake_energy_ctrl.kinematics import KinematicsData, joint_selection
 from drake_energy_ctrl.validation import ConfigError, check_positive
 
@@ -56,6 +66,7 @@ class WallFieldValues:
     sigma: np.ndarray  # (P, W)
     forces: np.ndarray  # (P, 3) total repelling (+ zone damping) force on each point, N, in W
     p_WP: np.ndarray  # (P, 3) m
+    side: np.ndarray | float = 1.0  # (W, P) side state after this tick (+1 allowed face, -1 back face)
 
 
 class WallFields(LeafSystem):
@@ -122,6 +133,12 @@ class WallFields(LeafSystem):
         )
         self._kin = self.DeclareAbstractInputPort("kinematics", AbstractValue.Make(object()))
         deps = {self._kin.ticket()}
+        # The face each point is on, walls-major (W, P) as the fast path computes it.
+        self._side_state = None
+        if walls.has_edges and P * W > 0:
+            self._side_state = self.DeclareDiscreteState(np.ones(W * P))
+            deps.add(self.discrete_state_ticket(self._side_state))
+            self.DeclarePerStepDiscreteUpdateEvent(self._update_sides)
         self._values = self.DeclareCacheEntry(
             "wall_field_values",
             ValueProducer(allocate=lambda: AbstractValue.Make(self._zero_values()), calc=self._calc_values),
@@ -150,8 +167,12 @@ class WallFields(LeafSystem):
         P, W = self._mask.shape
         return WallFieldValues(np.zeros(self._n), np.zeros((P, W)), np.zeros((P, W)), np.zeros((P, 3)), np.zeros((P, 3)))
 
-    def evaluate(self, kin) -> WallFieldValues:
+    def evaluate(self, kin, side=None) -> WallFieldValues:
         """The field at one kinematic state (the cache entry's calc).
+
+        ``side`` (W, P) is the side state (see the module docstring); None: every
+        point on the allowed face of every wall (right for a state that never
+        went around an edge).  The returned ``side`` is the state after this tick.
 
         With a ``KinematicsData`` (the diagram's case) the directions stay in the
         wall frames, the forces are summed over walls with one product and mapped
@@ -173,8 +194,8 @@ class WallFields(LeafSystem):
             return values
         walls = self._walls
         if fast:
-            return self._evaluate_fast(kin, p_WP)
-        d, u = walls.distances_and_directions(p_WP)  # u in W
+            return self._evaluate_fast(kin, p_WP, side)
+        d, u = walls.distances_and_directions(p_WP, None if side is None else side.T)  # u in W
         x = self._x
         d_eff = np.minimum(np.maximum(d, self._d_min), x)
         active = self._mask & (d < x)
@@ -183,12 +204,14 @@ class WallFields(LeafSystem):
         Jv = kin.translational_jacobians(self._link_index, p_WP)  # (P, 3, n)
         if self._c > 0.0:
             vu = np.einsum("pwk,pk->pw", u, Jv @ kin.v)
-            magnitude = magnitude + np.where(active & (vu < 0.0), -self._c * vu, 0.0)
+            ramp = zone_ramp(d, x)
+            magnitude = magnitude + np.where(active & (vu < 0.0), -self._c * ramp * vu, 0.0)
         forces = np.einsum("pw,pwk->pk", magnitude, u)
         torque = np.einsum("pki,pk->i", Jv, forces)
-        return WallFieldValues(torque, d, sig, forces, p_WP)
+        new_side = walls.sides_after(p_WP, 1.0 if side is None else side.T).T
+        return WallFieldValues(torque, d, sig, forces, p_WP, new_side)
 
-    def _evaluate_fast(self, kin: KinematicsData, p_WP: np.ndarray) -> WallFieldValues:
+    def _evaluate_fast(self, kin: KinematicsData, p_WP: np.ndarray, side=None) -> WallFieldValues:
         """``evaluate`` for a ``KinematicsData``: directions in the wall frames, no point Jacobians.
 
         sigma needs no mask for d >= x: there d_eff = x and 1/d_eff - 1/x is exactly 0.
@@ -196,7 +219,7 @@ class WallFields(LeafSystem):
         ``TorqueSum`` turns into zero torque and a fault.)
         """
         walls = self._walls
-        d, u = walls.planar_distances_and_directions(np.asarray(p_WP, dtype=float))  # (W, P), (3, W, P) in C
+        d, u, new_side = walls.planar_distances_and_directions(np.asarray(p_WP, dtype=float), side)  # (W, P), (3, W, P) in C
         d_eff = np.minimum(np.maximum(d, self._d_min), self._x_col)
         sig = (1.0 / d_eff - self._inv_x_col) ** self._gamma / self._gamma
         if self._partial:
@@ -205,14 +228,24 @@ class WallFields(LeafSystem):
         if self._c > 0.0:
             v_P = kin.point_velocities(self._link_index, p_WP, self._selection)  # (P, 3)
             vu = np.vecdot(u, walls.in_wall_frames(v_P), axis=0)  # (W, P)
-            magnitude += np.where(self._mask_T & (d < self._x_col) & (vu < 0.0), -self._c * vu, 0.0)
+            ramp = zone_ramp(d, self._x_col)
+            magnitude += np.where(self._mask_T & (d < self._x_col) & (vu < 0.0), -self._c * ramp * vu, 0.0)
         u *= magnitude
         forces = walls.sum_over_walls_in_world(u)
         torque = kin.point_forces_to_joint_torques(self._link_index, p_WP, forces, self._selection)
-        return WallFieldValues(torque, d.T, sig.T, forces, p_WP)
+        return WallFieldValues(torque, d.T, sig.T, forces, p_WP, new_side)
+
+    def _side(self, context):
+        if self._side_state is None:
+            return None
+        return context.get_discrete_state(self._side_state).get_value().reshape(self._mask_T.shape)
 
     def _calc_values(self, context, value):
-        value.set_value(self.evaluate(self._kin.Eval(context)))
+        value.set_value(self.evaluate(self._kin.Eval(context), self._side(context)))
+
+    def _update_sides(self, context, discrete_state):
+        side = self._values.Eval(context).side
+        discrete_state.get_mutable_vector(self._side_state).SetFromVector(np.reshape(side, -1))
 
     def _calc_torque(self, context, output):
         output.SetFromVector(self._values.Eval(context).torque)
