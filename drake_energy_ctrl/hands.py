@@ -1,6 +1,6 @@
 """Simulated people: hands that pull a link point (or turn a joint) at a bounded speed and force.
 
-A person is not a constant force source (experiments.md, "People, simulated"):
+A person is not a constant force source (README, "People: hands:"):
 a hand moves at a bounded speed and pushes with a bounded force.  Each hand
 of a scenario (``scenario.HandConfig``) is modelled as a spring-damper between
 the point it holds and a *target*, where the person means the hand to be,

@@ -1,7 +1,7 @@
 """Scripted external forces on the simulated robot: ramp, hold, release.
 
 A tool for tests and simple scenarios (the paper's experiments use hands, a
-bounded-speed spring-damper; see experiments.md).  Each push is either a
+bounded-speed spring-damper; see ``hands.py``).  Each push is either a
 Cartesian force (N, in W) at a point of a link, or a torque (N m) on a joint,
 scaled by the profile::
 

@@ -1,4 +1,4 @@
-"""FRI 1.x codec, field by field against shared/design/fri_protocol.md.
+"""FRI 1.x codec, field by field against KUKA's FRI message definitions.
 
 Expected bytes are built with a tiny hand-written protobuf writer below, not
 with the generated module, so the tests check the schema's field numbers,

@@ -32,7 +32,7 @@ def test_force_on_link7_is_sigma_l_d_along_normal(kinematics):
     acts[6, 0] = True
     fields = WallFields(WallSet([wall]), POINTS, acts)
     forces = _eval(fields, kin, "point_forces").reshape(7, 3)
-    np.testing.assert_allclose(forces[6], [0, 0, 90.0], rtol=1e-9)  # controller.md 8: 90 N at 2 cm
+    np.testing.assert_allclose(forces[6], [0, 0, 90.0], rtol=1e-9)  # Table I gains: 90 N at 2 cm
     np.testing.assert_allclose(forces[:6], 0)
     sigma = _eval(fields, kin, "sigma").reshape(7, 1)
     assert sigma[6, 0] == pytest.approx(0.5 * (1 / 0.02 - 1 / 0.05) ** 2)
@@ -79,7 +79,7 @@ def test_points_behind_the_wall_are_pushed_out_with_the_saturated_force(kinemati
 
 
 def test_two_walls_meeting_at_an_edge_both_push(kinematics):
-    """C1 and C2 of controller.md 7 fence their corner together."""
+    """C1 and C2 of scenario 1 fence their corner together."""
     C1 = RectangleWall.from_corners([[0.5, -1, 0], [0.5, -1, 0.9], [0.5, 1, 0.9], [0.5, 1, 0]], "C1")
     C2 = RectangleWall.from_corners([[0.5, -1, 0.9], [-1, -1, 0.9], [-1, 1, 0.9], [0.5, 1, 0.9]], "C2")
     np.testing.assert_allclose(C1.normal, [-1, 0, 0])

@@ -1,6 +1,6 @@
 """The one thing every wall shape must answer: how far, and which way is out.
 
-Conventions shared by all shapes (controller.md section 4):
+Conventions shared by all shapes (``rectangle.py`` says how a finite wall tracks its side):
 
 - ``d`` is the signed distance, m, from a point to the wall: the Euclidean
   distance to the nearest point of the wall, negative when the point is on the

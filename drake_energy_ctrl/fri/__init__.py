@@ -1,4 +1,4 @@
-"""KUKA Fast Robot Interface (FRI) for the iiwa, written from shared/design/fri_protocol.md.
+"""KUKA Fast Robot Interface (FRI) for the iiwa: the wire protocol as KUKA's client SDK speaks it.
 
 - ``codec``: FRI messages as dataclasses, and the wire codecs (``fri1``, ``fri2.5``, ``fri2.7``).
 - ``fri_messages.proto`` / ``fri_messages_v2.proto``: this project's own schemas
