@@ -22,7 +22,6 @@ import numpy as np
 
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput
 
 from drake_energy_ctrl.constraints import JointLimitParameters, WallSet
 from drake_energy_ctrl.controller import ControllerParameters, EnergyAwareController
@@ -31,6 +30,7 @@ from drake_energy_ctrl.hands import AppliedForceAdder, HumanHands
 from drake_energy_ctrl.kinematics import RobotKinematics
 from drake_energy_ctrl.model import LINK_NAMES, joint_limits, make_controller_plant
 from drake_energy_ctrl.pushes import ExternalPushes
+from drake_energy_ctrl.run_model import RunModel
 from drake_energy_ctrl.scenario import Scenario, wall_shapes
 from drake_energy_ctrl.stations.interface import (
     POSITION_MEASURED,
@@ -52,8 +52,8 @@ class BuiltDiagram:
     desired: DesiredPoseSource | None
     pushes: ExternalPushes | None
     hands: HumanHands | None = None
+    model: RunModel | None = None  # the typed run model metrics and plots read
     loggers: dict = field(default_factory=dict)  # signal name -> VectorLogSink
-    meta: dict = field(default_factory=dict)  # facts for metrics and plots
 
 
 def constrained_points(scenario: Scenario) -> list[ConstrainedPoint]:
@@ -151,58 +151,6 @@ def add_station(builder: DiagramBuilder, scenario: Scenario):
     return station
 
 
-def _meta(scenario: Scenario, params: ControllerParameters, plant, controller: EnergyAwareController) -> dict:
-    model = joint_limits(plant)
-    walls = []
-    for w, shape in zip(scenario.walls, params.walls):
-        entry = {"name": w.name, "links": list(w.links)}
-        if w.corners:
-            entry["corners"] = np.asarray(shape.corners()).tolist()
-        else:
-            entry["point"] = np.asarray(w.point, dtype=float).tolist()
-            entry["normal"] = np.asarray(shape.normal).tolist()
-        walls.append(entry)
-    wall_fields = controller.systems["walls"]
-    x = np.broadcast_to(params.activation_distance, (len(params.walls),))
-    return {
-        "scenario_name": scenario.name,
-        "description": scenario.description,
-        "duration": scenario.duration,
-        "robot": scenario.robot,
-        "mode": scenario.controller.mode,
-        "E_max": params.E_max,
-        "P_max": params.P_max,
-        "walls": walls,
-        "wall_names": list(wall_fields.wall_names),
-        "link_names": list(wall_fields.point_names),
-        "activation_distance": {w["name"]: float(v) for w, v in zip(walls, x)},
-        "wall_stiffness": {
-            w["name"]: float(v) for w, v in zip(walls, np.broadcast_to(params.wall_stiffness, (len(params.walls),)))
-        },
-        "wall_zone_damping": params.wall_zone_damping,
-        "joint_zone_damping": params.joint_zone_damping,
-        "joint_activation": params.joint_limits.q_activation_lower.tolist(),
-        "joint_activation_upper": params.joint_limits.q_activation_upper.tolist(),
-        "joint_lower": params.joint_limits.q_lower.tolist(),
-        "joint_upper": params.joint_limits.q_upper.tolist(),
-        "hard_lower": model.lower.tolist(),
-        "hard_upper": model.upper.tolist(),
-        "effort_limits": model.effort.tolist(),
-        "push_names": [p.name for p in scenario.pushes],
-        "hand_names": [h.name for h in scenario.hands],
-        "hands": [_hand_meta(h) for h in scenario.hands],
-    }
-
-
-def _hand_meta(hand) -> dict:
-    from drake_energy_ctrl.hands import hand_parameter
-
-    entry = {"name": hand.name, "contact": hand.contact, "release": hand.release, "speed": hand.speed,
-             "max_force": hand_parameter(hand, "max_force")}
-    entry.update({"link": hand.link} if hand.link else {"joint": hand.joint})
-    return entry
-
-
 def build_diagram(scenario: Scenario, *, meshcat=None, log: bool = True) -> BuiltDiagram:
     """Wire the scenario's station, controller, desired pose, pushes, hands and loggers.
 
@@ -266,7 +214,7 @@ def build_diagram(scenario: Scenario, *, meshcat=None, log: bool = True) -> Buil
 
     built = BuiltDiagram(
         diagram=None, scenario=scenario, station=station, controller=controller, desired=desired, pushes=pushes,
-        hands=hands, meta=_meta(scenario, params, plant, controller),
+        hands=hands, model=RunModel.from_scenario(scenario, plant, params),
     )
     if log:
         period = scenario.logging.period or control_period(scenario)

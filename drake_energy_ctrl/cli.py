@@ -21,146 +21,13 @@ traceback.
 from __future__ import annotations
 
 import argparse
-import json
 import logging
-import shutil
-import subprocess
 import sys
-import time
 from pathlib import Path
 
-import numpy as np
+from drake_energy_ctrl.run import run_scenario, write_diagram
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
-
-
-class _Progress:
-    """A one-line progress bar on a terminal; sparse lines otherwise."""
-
-    def __init__(self, total: float, stream=sys.stderr, width: int = 30):
-        self._total, self._stream, self._width = total, stream, width
-        self._tty = hasattr(stream, "isatty") and stream.isatty()
-        self._next_line = 0.0
-        self._start = time.perf_counter()
-
-    def update(self, t: float) -> None:
-        frac = min(1.0, t / self._total) if self._total > 0 else 1.0
-        elapsed = time.perf_counter() - self._start
-        rtf = t / elapsed if elapsed > 0 else float("nan")
-        if self._tty:
-            filled = int(round(frac * self._width))
-            bar = "#" * filled + "-" * (self._width - filled)
-            self._stream.write(f"\r[{bar}] {t:6.2f}/{self._total:.2f} s  real-time factor {rtf:5.2f}")
-            self._stream.flush()
-        elif frac >= self._next_line:
-            self._stream.write(f"  simulated {t:6.2f}/{self._total:.2f} s ({100 * frac:3.0f} %)\n")
-            self._next_line += 0.25
-
-    def close(self) -> None:
-        if self._tty:
-            self._stream.write("\n")
-
-
-def run_scenario(scenario, out_dir: Path | None = None, *, duration: float | None = None, progress: bool = True,
-                 plots: bool = True, meshcat=None):
-    """Build, simulate and evaluate one scenario; write the outputs into ``out_dir``.
-
-    Returns ``(log, claims, run_info)``.
-    """
-    from pydrake.systems.analysis import Simulator
-
-    from drake_energy_ctrl.builder import build_diagram
-    from drake_energy_ctrl.logs import collect_log, save_log
-    from drake_energy_ctrl.metrics import evaluate_claims
-
-    built = build_diagram(scenario, meshcat=meshcat)
-    end = float(duration if duration is not None else scenario.duration)
-    simulator = Simulator(built.diagram)
-    simulator.set_target_realtime_rate(scenario.sim.target_realtime_rate if scenario.robot == "sim" else 0.0)
-    if meshcat is not None:
-        meshcat.StartRecording()
-    bar = _Progress(end) if progress else None
-    wall_start = time.perf_counter()
-    simulator.Initialize()
-    chunk = max(0.05, end / 200.0)
-    t = 0.0
-    while t < end:
-        t = min(end, t + chunk)
-        simulator.AdvanceTo(t)
-        if bar:
-            bar.update(t)
-    wall = time.perf_counter() - wall_start
-    if bar:
-        bar.close()
-    if meshcat is not None:
-        meshcat.StopRecording()
-        meshcat.PublishRecording()
-    log = collect_log(built, simulator.get_context())
-    claims = evaluate_claims(log, log.meta, scenario.claims)
-    run_info = {
-        "scenario": scenario.name,
-        "robot": scenario.robot,
-        "simulated_time_s": end,
-        "wall_time_s": wall,
-        "real_time_factor": end / wall if wall > 0 else None,
-        "samples": int(len(log["time"])),
-        "min_wall_distance_m": _finite_or_none(_min_wall_distance(log)),
-        "max_E_total_J": _finite_or_none(float(np.max(log["E_total"])) if len(log["E_total"]) else None),
-        "E_max_J": scenario.controller.E_max,
-        "controller_saturated_samples": int(np.sum(log.get("saturated", np.zeros(0)) > 0.5)),
-        "drive_clipped_samples": int(np.sum(log.get("torque_clipped", np.zeros(0)) > 0.5)),
-        "fault_samples": int(np.sum(log.get("fault", np.zeros(0)) > 0.5)),
-    }
-    if out_dir is not None:
-        out_dir = Path(out_dir)
-        out_dir.mkdir(parents=True, exist_ok=True)
-        save_log(log, out_dir)
-        doc = {"run": run_info, "claims": [c.to_dict() for c in claims], "all_passed": all(c.passed for c in claims)}
-        (out_dir / "metrics.json").write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n")
-        write_diagram(built.diagram, out_dir / "diagram.svg", quiet=True)
-        if meshcat is not None:
-            (out_dir / "replay.html").write_text(meshcat.StaticHtml())
-        if plots:
-            from drake_energy_ctrl.plots import make_plots
-
-            make_plots(log, log.meta, out_dir, figures=scenario.figures)
-    return log, claims, run_info
-
-
-def _finite_or_none(x):
-    return float(x) if x is not None and np.isfinite(x) else None
-
-
-def _min_wall_distance(log) -> float | None:
-    """Smallest signed distance over the (point, wall) pairs on which a wall acts (metrics' own measure)."""
-    from drake_energy_ctrl.metrics import min_wall_distance
-
-    if not log.meta.get("walls"):
-        return None
-    return min_wall_distance(log, log.meta).value
-
-
-def write_diagram(diagram, out: Path, *, quiet: bool = False) -> list[Path]:
-    """Write the diagram's Graphviz source (``.dot``) and, with ``dot`` installed, the picture.
-
-    ``out`` may end in .dot, .svg or .png; the .dot file is always written
-    beside it.
-    """
-    out = Path(out)
-    dot_path = out.with_suffix(".dot")
-    dot_path.parent.mkdir(parents=True, exist_ok=True)
-    dot_path.write_text(diagram.GetGraphvizString(max_depth=2))
-    written = [dot_path]
-    if out.suffix in (".svg", ".png"):
-        exe = shutil.which("dot")
-        if exe is None:
-            if not quiet:
-                print(f"note: Graphviz 'dot' is not installed; wrote {dot_path} only "
-                      f"(install graphviz, e.g. 'apt-get install graphviz', for {out.suffix})", file=sys.stderr)
-        else:
-            subprocess.run([exe, f"-T{out.suffix[1:]}", str(dot_path), "-o", str(out)], check=True)
-            written.append(out)
-    return written
 
 
 def _print_summary(run_info: dict, claims, out_dir: Path | None) -> None:
@@ -199,7 +66,9 @@ def _cmd_simulate(args) -> int:
     _, claims, run_info = run_scenario(scenario, out, duration=args.duration, progress=not args.quiet,
                                        plots=not args.no_plots, meshcat=meshcat)
     _print_summary(run_info, claims, out)
-    if args.strict and not all(c.passed for c in claims):
+    from drake_energy_ctrl.metrics import all_passed
+
+    if args.strict and not all_passed(claims):
         return EXIT_FAILED
     return EXIT_OK
 

@@ -1,6 +1,6 @@
 """The measured edge: how hard and how fast a wall (or a joint limit) can be hit and still hold.
 
-experiments.md: with Table I gains the motion spring holds at most
+With Table I gains the motion spring holds at most
 ``sqrt(2 E_max Kt)`` = 89 N; above that a constant force makes it give way at
 once and the links fall into the walls' zones.  Hands moving at 0.03-0.25 m/s
 with 30-100 N never crossed a wall.  The edge between the two is a property to
@@ -195,11 +195,10 @@ def _wall_watch(wall: str):
     def watch(built, context):
         ctrl = built.controller
         d = ctrl.GetOutputPort("wall_distance").Eval(ctrl.GetMyContextFromRoot(context))
-        P, W = len(built.meta["link_names"]), len(built.meta["wall_names"])
-        d = np.asarray(d).reshape(P, W)
-        w = built.meta["wall_names"].index(wall)
-        acts = built.meta["walls"][w]["links"]
-        mine = [i for i, n in enumerate(built.meta["link_names"]) if n.split("/")[0] in acts]
+        model = built.model
+        d = np.asarray(d).reshape(len(model.point_names), len(model.walls))
+        w = model.wall_names.index(wall)
+        mine = model.acts_on[:, w]
         return float(np.min(d[mine, w]))
 
     return watch
@@ -209,8 +208,9 @@ def _joint_watch(j: int, touch_tol: float = 1e-3):
     def watch(built, context):
         st = built.station
         q = st.GetOutputPort("position_measured").Eval(st.GetMyContextFromRoot(context))
-        lo, hi = built.meta["joint_lower"][j], built.meta["joint_upper"][j]
-        hlo, hhi = built.meta["hard_lower"][j], built.meta["hard_upper"][j]
+        model = built.model
+        lo, hi = model.joint_limits.q_lower[j], model.joint_limits.q_upper[j]
+        hlo, hhi = model.hard_lower[j], model.hard_upper[j]
         margin = min(q[j] - lo, hi - q[j])  # to the controller limit (<= 0: passed it)
         hard = min(q[j] - hlo, hhi - q[j]) - touch_tol  # to the hard stop, less the touch tolerance
         return float(min(margin, hard))

@@ -3,7 +3,9 @@
 Each signal of ``SIGNALS`` gets a ``VectorLogSink`` (``LogVectorOutput``) at
 the scenario's logging period.  After a run, ``collect_log`` turns the sinks
 into a ``RunLog``: a mapping of numpy arrays with the first axis over samples,
-plus ``meta`` (names, limits, walls: everything metrics and plots need).
+plus ``model``, the run's ``RunModel`` (names, limits, walls: everything metrics
+and plots need).  A saved log keeps the scenario's YAML text, and ``load_log``
+re-reads it into the same model.
 
 Signals (N samples; n = 7 joints, P constrained points, W walls, H pushes, G hands):
 
@@ -40,13 +42,13 @@ hand_target            (N, G, 3)     each hand's target in W, m (joint hands: an
 =====================  ============  ==============================================
 
 ``link_names`` (P point names), ``wall_names`` (W), ``push_names`` (H) and
-``hand_names`` (G) are stored in the log beside the arrays.
+``hand_names`` (G) are stored in the log beside the arrays, and
+``scenario_yaml`` (the scenario, ``yaml_dump_typed``) in the ``.npz``.
 """
 
 from __future__ import annotations
 
 import csv
-import json
 from pathlib import Path
 
 import numpy as np
@@ -108,20 +110,19 @@ def add_loggers(builder, built, period: float) -> dict:
 
 
 class RunLog(dict):
-    """Named arrays of one run (see the module table) plus ``meta``."""
+    """Named arrays of one run (see the module table) plus ``model``, its ``RunModel``."""
 
-    def __init__(self, *args, meta=None, **kwargs):
+    def __init__(self, *args, model=None, **kwargs):
         super().__init__(*args, **kwargs)
-        self.meta = dict(meta or {})
+        self.model = model
 
 
 def collect_log(built, root_context) -> RunLog:
     """Read every logger of a finished (or stopped) run into a ``RunLog``."""
-    meta = built.meta
-    P, W = len(meta["link_names"]), len(meta["wall_names"])
-    H = len(meta.get("push_names", []))
-    G = len(meta.get("hand_names", []))
-    log = RunLog(meta=meta)
+    model = built.model
+    P, W = len(model.point_names), len(model.walls)
+    H, G = len(model.push_names), len(model.hands)
+    log = RunLog(model=model)
     time = None
     for name, sink in built.loggers.items():
         data = sink.FindLog(root_context).data()  # (size, N)
@@ -148,15 +149,15 @@ def collect_log(built, root_context) -> RunLog:
                         ("hand_torque", (N, 0)), ("hand_target", (N, 0, 3))):
         if name not in log and getattr(built, SIGNALS[name][0], None) is None:
             log[name] = np.zeros(shape)
-    log["link_names"] = np.array(meta["link_names"], dtype=str)
-    log["wall_names"] = np.array(meta["wall_names"], dtype=str)
-    log["push_names"] = np.array(meta.get("push_names", []), dtype=str)
-    log["hand_names"] = np.array(meta.get("hand_names", []), dtype=str)
+    log["link_names"] = np.array(model.point_names, dtype=str)
+    log["wall_names"] = np.array(model.wall_names, dtype=str)
+    log["push_names"] = np.array(model.push_names, dtype=str)
+    log["hand_names"] = np.array(model.hand_names, dtype=str)
     return log
 
 
 def save_log(log: RunLog, out_dir, stem: str = "log") -> tuple[Path, Path]:
-    """Write ``<stem>.npz`` (all arrays, names, and meta as JSON) and ``<stem>.csv``.
+    """Write ``<stem>.npz`` (all arrays, names, and the scenario as YAML) and ``<stem>.csv``.
 
     The CSV has one row per sample and one column per scalar component, named
     ``q[0]`` ... ``wall_distance[iiwa_link_7,C1]`` ..., so that spreadsheets and
@@ -166,7 +167,8 @@ def save_log(log: RunLog, out_dir, stem: str = "log") -> tuple[Path, Path]:
     out.mkdir(parents=True, exist_ok=True)
     npz = out / f"{stem}.npz"
     arrays = {k: np.asarray(v) for k, v in log.items()}
-    np.savez_compressed(npz, meta_json=np.array(json.dumps(log.meta)), **arrays)
+    scenario_yaml = log.model.scenario_yaml if log.model is not None else ""
+    np.savez_compressed(npz, scenario_yaml=np.array(scenario_yaml), **arrays)
     path_csv = out / f"{stem}.csv"
     columns, headers = [], []
     names = {"link_names": list(log.get("link_names", [])), "wall_names": list(log.get("wall_names", [])),
@@ -209,7 +211,10 @@ def _label(key: str, idx: tuple, names: dict) -> str:
 
 
 def load_log(path) -> RunLog:
-    """Read a ``.npz`` written by ``save_log`` back into a ``RunLog``."""
+    """Read a ``.npz`` written by ``save_log`` back into a ``RunLog``, its model re-read from its scenario."""
+    from drake_energy_ctrl.run_model import RunModel
+
     with np.load(path, allow_pickle=False) as data:
-        meta = json.loads(str(data["meta_json"]))
-        return RunLog({k: data[k] for k in data.files if k != "meta_json"}, meta=meta)
+        text = str(data["scenario_yaml"]) if "scenario_yaml" in data.files else ""
+        arrays = {k: data[k] for k in data.files if k != "scenario_yaml"}
+    return RunLog(arrays, model=RunModel.from_yaml(text) if text else None)

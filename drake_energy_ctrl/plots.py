@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import logging
 from pathlib import Path
-from typing import Callable, Mapping, Sequence
+from typing import TYPE_CHECKING, Callable, Mapping, Sequence
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -43,6 +43,10 @@ from matplotlib.figure import Figure
 
 from drake_energy_ctrl import metrics
 from drake_energy_ctrl.metrics import LogProblem
+
+if TYPE_CHECKING:  # annotations only: read a run model, never build one here
+    from drake_energy_ctrl.run_model import RunModel, WallInfo
+
 
 _logger = logging.getLogger(__name__)
 
@@ -70,16 +74,8 @@ def _need(log: Mapping, figure: str, *keys: str) -> None:
         raise SkipFigure(f"{figure} needs {', '.join(repr(k) for k in missing)}, which the log does not have")
 
 
-def _title(meta: Mapping, what: str) -> str:
-    name = meta.get("scenario_name") or "run"
-    return f"{name}: {what}"
-
-
-def _names(log: Mapping, meta: Mapping, key: str) -> list[str]:
-    for source in (log, meta):
-        if key in source and source[key] is not None:
-            return [str(n) for n in np.atleast_1d(np.asarray(source[key]))]
-    return []
+def _title(model: RunModel, what: str) -> str:
+    return f"{model.name or 'run'}: {what}"
 
 
 def _shade(ax, intervals: Sequence[tuple[float, float]], label: str | None) -> None:
@@ -93,29 +89,21 @@ def _save(fig: Figure, path: Path, dpi: int) -> Path:
     return path
 
 
-def _wall_axis(wall: Mapping) -> tuple[int, float, float] | None:
+def _wall_axis(wall: WallInfo) -> tuple[int, float, float] | None:
     """(axis, coordinate of the plane, sign of the normal along it) if the wall restricts one axis."""
-    n = metrics.wall_normal(wall)
+    n = wall.shape.normal
     axis = int(np.argmax(np.abs(n)))
     if abs(n[axis]) < 0.9:
         return None
-    origin = metrics.wall_point(wall)
-    return axis, float(origin[axis]), float(np.sign(n[axis]))
+    return axis, float(wall.shape.p_WC[axis]), float(np.sign(n[axis]))
 
 
-def _walls(meta: Mapping) -> list[Mapping]:
-    return [w for w in (meta.get("walls") or []) if "name" in w]
+def _activation(model: RunModel) -> dict[str, float]:
+    return {w.name: w.activation_distance for w in model.walls}
 
 
-def _activation(meta: Mapping, wall_names: Sequence[str]) -> dict[str, float]:
-    try:
-        return dict(zip(wall_names, metrics.activation_distances(meta, wall_names)))
-    except LogProblem:
-        return {}
-
-
-def _ee_link(log: Mapping, meta: Mapping, ee_link: str | None) -> str | None:
-    names = _names(log, meta, "link_names")
+def _ee_link(model: RunModel, ee_link: str | None) -> str | None:
+    names = list(model.point_names)
     if ee_link is not None:
         return ee_link
     for candidate in ("iiwa_link_7", "iiwa_link_ee", "iiwa_link_ee_kuka"):
@@ -124,14 +112,14 @@ def _ee_link(log: Mapping, meta: Mapping, ee_link: str | None) -> str | None:
     return names[-1] if names else None
 
 
-def _intervals(log, meta, **selection) -> list[tuple[float, float]]:
+def _intervals(log, model, **selection) -> list[tuple[float, float]]:
     try:
-        return metrics.simultaneous_intervals(log, meta, **selection)
+        return metrics.simultaneous_intervals(log, model, **selection)
     except (LogProblem, ValueError):
         return []
 
 
-def _together(log, meta) -> tuple[list[tuple[float, float]], str | None]:
+def _together(log, model) -> tuple[list[tuple[float, float]], str | None]:
     """The interval where the run's constraints act together, and its label.
 
     The (link, wall) pairs that enter their zones, all inside at once; else the
@@ -139,13 +127,13 @@ def _together(log, meta) -> tuple[list[tuple[float, float]], str | None]:
     gives the intervals where it alone acts.
     """
     try:
-        pairs = metrics.select_pairs(log, meta)
+        pairs = metrics.select_pairs(model)
         d = np.asarray(log["wall_distance"], dtype=float)
-        x = metrics.activation_distances(meta, _names(log, meta, "wall_names"))
+        x = model.activation_distances()
         entering = [(l, w) for l, w in pairs if np.nanmin(d[:, l, w], initial=np.inf) < x[w]]
     except (LogProblem, KeyError, ValueError):
         entering = []
-    links, walls = _names(log, meta, "link_names"), _names(log, meta, "wall_names")
+    links, walls = model.point_names, model.wall_names
     if entering:
         members = [f"{links[l]}/{walls[w]}" for l, w in entering]
         t = np.asarray(log["time"], dtype=float)
@@ -153,14 +141,14 @@ def _together(log, meta) -> tuple[list[tuple[float, float]], str | None]:
         label = "all constraints active together" if len(entering) > 1 else f"{members[0]} active"
         return [(float(t[a]), float(t[b - 1])) for a, b in metrics.runs(inside)], label
     try:
-        _, zone = metrics.joint_zones(log, meta)
+        _, zone = metrics.joint_zones(log, model)
     except LogProblem:
         return [], None
     joints = [j + 1 for j in range(zone.shape[1]) if zone[:, j].any()]
     if not joints:
         return [], None
     label = "all joint limits active together" if len(joints) > 1 else f"joint {joints[0]}'s limit active"
-    return _intervals(log, meta, joints=joints), label
+    return _intervals(log, model, joints=joints), label
 
 
 def _legend(ax, handles=None, labels=None) -> None:
@@ -196,28 +184,28 @@ def _ylim_with(
 # The figures
 
 
-def plot_fig3(log: Mapping, meta: Mapping, path: Path, *, ee_link: str | None = None, dpi: int = 120) -> Path:
+def plot_fig3(log: Mapping, model: RunModel, path: Path, *, ee_link: str | None = None, dpi: int = 120) -> Path:
     """Fig. 3: end-effector and desired position per axis, walls and activation bands."""
     _need(log, "fig3", "time", "ee_position", "ee_desired_position")
     t = np.asarray(log["time"], dtype=float)
     pe = np.asarray(log["ee_position"], dtype=float)
     pd = np.asarray(log["ee_desired_position"], dtype=float)
-    walls = _walls(meta)
-    act = _activation(meta, [str(w["name"]) for w in walls])
-    link = _ee_link(log, meta, ee_link)
-    wall_names = _names(log, meta, "wall_names")
-    together = _intervals(log, meta, links=[link]) if link is not None else []
+    walls = model.walls
+    act = _activation(model)
+    link = _ee_link(model, ee_link)
+    wall_names = model.wall_names
+    together = _intervals(log, model, links=[link]) if link is not None else []
     try:
-        wall_count = len({w for _, w in metrics.select_pairs(log, meta, [link], None)}) if link else 0
+        wall_count = len({w for _, w in metrics.select_pairs(model, [link], None)}) if link else 0
     except LogProblem:
         wall_count = 0
     fig = Figure(figsize=(12, 8.5), layout="constrained")
     axes = fig.subplots(3, 1, sharex=True)
     together_label = None
     if link is not None and wall_count >= 1:
-        active = [wall_names[w] for _, w in metrics.select_pairs(log, meta, [link], None)]
+        active = [wall_names[w] for _, w in metrics.select_pairs(model, [link], None)]
         together_label = f"{' and '.join(active)} active together" if len(active) > 1 else f"{active[0]} active"
-    manual = meta.get("mode") == "manual_guidance"
+    manual = model.manual_guidance
     desired_label = "desired (follows the robot: manual guidance)" if manual else "desired"
     for a, ax in enumerate(axes):
         levels = []
@@ -228,12 +216,12 @@ def plot_fig3(log: Mapping, meta: Mapping, path: Path, *, ee_link: str | None = 
             if spec is None or spec[0] != a:
                 continue
             _, coord, sign = spec
-            ax.axhline(coord, color="dimgray", lw=2.0, label=f"wall {w['name']} ({_AXES[a]} = {coord:g} m)")
+            ax.axhline(coord, color="dimgray", lw=2.0, label=f"wall {w.name} ({_AXES[a]} = {coord:g} m)")
             levels.append(coord)
-            x = act.get(str(w["name"]))
+            x = act.get(w.name)
             if x:
                 lo, hi = sorted((coord, coord + sign * x))
-                ax.axhspan(lo, hi, color="gray", alpha=0.18, lw=0, label=f"{w['name']} activation band ({1e3 * x:g} mm)")
+                ax.axhspan(lo, hi, color="gray", alpha=0.18, lw=0, label=f"{w.name} activation band ({1e3 * x:g} mm)")
                 ax.axhline(coord + sign * x, **_ACTIVATION)
                 levels.append(coord + sign * x)
         if together_label:
@@ -242,34 +230,32 @@ def plot_fig3(log: Mapping, meta: Mapping, path: Path, *, ee_link: str | None = 
             # No two walls at once: show when each wall restricting this axis acts on the end effector.
             for w in walls:
                 spec = _wall_axis(w)
-                if spec is not None and spec[0] == a and str(w["name"]) in wall_names:
-                    for k, (t0, t1) in enumerate(_intervals(log, meta, links=[link], walls=[str(w["name"])])):
+                if spec is not None and spec[0] == a:
+                    for k, (t0, t1) in enumerate(_intervals(log, model, links=[link], walls=[w.name])):
                         ax.axvspan(t0, t1, color="tab:orange", alpha=0.12, lw=0,
-                                   label=f"{w['name']} acts on the end effector" if k == 0 else None)
+                                   label=f"{w.name} acts on the end effector" if k == 0 else None)
         _ylim_with(ax, [pe[:, a], pd[:, a]], levels, min_span=0.02)
         ax.set_ylabel(f"{_AXES[a]} (m)")
         ax.grid(alpha=0.3)
         _legend(ax)
     axes[-1].set_xlabel("time (s)")
-    axes[0].set_title(_title(meta, "end-effector position vs desired (Fig. 3)"))
+    axes[0].set_title(_title(model, "end-effector position vs desired (Fig. 3)"))
     return _save(fig, path, dpi)
 
 
-def plot_fig4(log: Mapping, meta: Mapping, path: Path, *, dpi: int = 120) -> Path:
+def plot_fig4(log: Mapping, model: RunModel, path: Path, *, dpi: int = 120) -> Path:
     """Fig. 4: E_total, T, lambda U and E_max over time, lambda on a second axis."""
     _need(log, "fig4", "time", "E_total", "T", "U", "lambda")
-    if "E_max" not in meta:
-        raise SkipFigure("fig4 needs meta 'E_max'")
     t = np.asarray(log["time"], dtype=float)
     lam = np.asarray(log["lambda"], dtype=float)
-    e_max = float(meta["E_max"])
+    e_max = model.E_max
     fig = Figure(figsize=(12, 5), layout="constrained")
     ax = fig.subplots()
     ax.plot(t, log["E_total"], color="tab:blue", lw=2.4, label="E_total = T + lambda U", zorder=3)
     ax.plot(t, log["T"], color="tab:green", lw=1.2, label="T (kinetic)")
     ax.plot(t, lam * np.asarray(log["U"], dtype=float), color="tab:orange", lw=1.2, label="lambda U (scaled spring)")
     ax.axhline(e_max, color="tab:red", ls="--", lw=1.5, label=f"E_max = {e_max:g} J")
-    together, together_label = _together(log, meta)
+    together, together_label = _together(log, model)
     _shade(ax, together, together_label)
     ax.set_ylim(bottom=min(0.0, ax.get_ylim()[0]), top=max(1.25 * e_max, ax.get_ylim()[1]))
     ax.set_xlabel("time (s)")
@@ -283,43 +269,37 @@ def plot_fig4(log: Mapping, meta: Mapping, path: Path, *, dpi: int = 120) -> Pat
     h2, l2 = ax2.get_legend_handles_labels()
     # Below the axes: the right side holds lambda's scale.
     ax.legend(h1 + h2, l1 + l2, fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncols=5)
-    ax.set_title(_title(meta, "energy and its scaling (Fig. 4)"))
+    ax.set_title(_title(model, "energy and its scaling (Fig. 4)"))
     return _save(fig, path, dpi)
 
 
-def _hands_on(log: Mapping, meta: Mapping, link: str | None = None, joint: int | None = None):
+def _hands_on(log: Mapping, model: RunModel, link: str | None = None, joint: int | None = None):
     """(name, signal) of the hands holding ``link`` (force, N x 3) or turning joint ``joint`` (1-7; torque, N)."""
     out = []
-    names = _names(log, meta, "hand_names")
-    for h in meta.get("hands") or []:
-        name = str(h.get("name"))
-        if name not in names:
-            continue
-        k = names.index(name)
-        if link is not None and h.get("link") == link and "hand_force" in log:
-            out.append((name, np.asarray(log["hand_force"], dtype=float)[:, k]))
-        if joint is not None and h.get("joint") == f"iiwa_joint_{joint}" and "hand_torque" in log:
-            out.append((name, np.asarray(log["hand_torque"], dtype=float)[:, k]))
+    for k, h in enumerate(model.hands):
+        if link is not None and h.link == link and "hand_force" in log:
+            out.append((h.name, np.asarray(log["hand_force"], dtype=float)[:, k]))
+        if joint is not None and h.joint == f"iiwa_joint_{joint}" and "hand_torque" in log:
+            out.append((h.name, np.asarray(log["hand_torque"], dtype=float)[:, k]))
     return out
 
 
-def _pick_wall(log, meta, wall: str | None) -> Mapping:
-    walls = {str(w["name"]): w for w in _walls(meta)}
+def _pick_wall(log, model: RunModel, wall: str | None) -> WallInfo:
+    walls = {w.name: w for w in model.walls}
     if wall is not None:
         if wall not in walls:
-            raise SkipFigure(f"fig6: no wall {wall!r} in meta (walls: {list(walls)})")
+            raise SkipFigure(f"fig6: no wall {wall!r} in the run (walls: {list(walls)})")
         return walls[wall]
     # The wall most links come close to, among those that restrict one axis.
     best, best_score = None, -1
     d = log.get("wall_distance")
-    wall_names = _names(log, meta, "wall_names")
-    act = _activation(meta, wall_names)
+    wall_names = list(model.wall_names)
     for name, w in walls.items():
         if _wall_axis(w) is None:
             continue
         score = 0
-        if d is not None and name in wall_names and name in act:
-            score = int(np.sum(np.nanmin(np.asarray(d)[:, :, wall_names.index(name)], axis=0) < act[name]))
+        if d is not None:
+            score = int(np.sum(np.nanmin(np.asarray(d)[:, :, wall_names.index(name)], axis=0) < w.activation_distance))
         if score > best_score:
             best, best_score = w, score
     if best is None:
@@ -329,7 +309,7 @@ def _pick_wall(log, meta, wall: str | None) -> Mapping:
 
 def plot_fig6(
     log: Mapping,
-    meta: Mapping,
+    model: RunModel,
     path: Path,
     *,
     wall: str | None = None,
@@ -340,25 +320,21 @@ def plot_fig6(
 
     ``wall`` defaults to the axis-aligned wall that most links enter (C3 in
     scenario 2), ``links`` to the links it acts on that enter its zone.  The
-    force is this wall's, sigma * l * |d| with ``meta['wall_stiffness']`` (one
-    number or a dict by wall; default 10, Table I); without ``sigma`` it is
-    the logged ``wall_force``, which sums all walls.
+    force is this wall's, sigma * l * |d| with the wall's stiffness l; without
+    ``sigma`` it is the logged ``wall_force``, which sums all walls.
     """
     _need(log, "fig6", "time", "link_positions", "wall_distance")
     if "wall_force" not in log and "sigma" not in log:
         raise SkipFigure("fig6 needs 'wall_force' or 'sigma' for the repelling forces, the log has neither")
-    w = _pick_wall(log, meta, wall)
-    wname = str(w["name"])
+    w = _pick_wall(log, model, wall)
+    wname = w.name
     axis, coord, sign = _wall_axis(w)
-    link_names = _names(log, meta, "link_names")
-    wall_names = _names(log, meta, "wall_names")
-    if wname not in wall_names:
-        raise SkipFigure(f"fig6: wall {wname!r} is not among the logged walls {wall_names}")
+    link_names, wall_names = model.point_names, list(model.wall_names)
     try:
-        pairs = metrics.select_pairs(log, meta, links, [wname])
+        pairs = metrics.select_pairs(model, links, [wname])
     except LogProblem as exc:
         raise SkipFigure(f"fig6: {exc}") from None
-    x = _activation(meta, wall_names).get(wname)
+    x = w.activation_distance
     t = np.asarray(log["time"], dtype=float)
     pos = np.asarray(log["link_positions"], dtype=float)
     d = np.asarray(log["wall_distance"], dtype=float)
@@ -370,7 +346,7 @@ def plot_fig6(
     fig = Figure(figsize=(12, 7.5), layout="constrained")
     ax, axf = fig.subplots(2, 1, sharex=True)
     colors = [f"C{k}" for k in range(10)]
-    together = _intervals(log, meta, links=[link_names[l] for l, _ in pairs], walls=[wname])
+    together = _intervals(log, model, links=[link_names[l] for l, _ in pairs], walls=[wname])
     for k, (l, _) in enumerate(pairs):
         ax.plot(t, pos[:, l, axis], color=colors[k % 10], lw=1.5, label=link_names[l])
     ax.axhline(coord, color="dimgray", lw=2.0, label=f"wall {wname} ({_AXES[axis]} = {coord:g} m)")
@@ -381,14 +357,10 @@ def plot_fig6(
     ax.set_ylabel(f"link {_AXES[axis]} (m)")
     ax.grid(alpha=0.3)
     _legend(ax)
-    ax.set_title(_title(meta, f"links at wall {wname} (Fig. 6)"))
+    ax.set_title(_title(model, f"links at wall {wname} (Fig. 6)"))
     if "sigma" in log:
         # This wall's own force (the logged wall_force sums all walls).
-        stiffness = meta.get("wall_stiffness", 10.0)
-        if isinstance(stiffness, Mapping):
-            stiffness = stiffness.get(wname, 10.0)
-        stiffness = float(stiffness)
-        d_min = float(meta.get("wall_d_min", 1e-3))
+        stiffness, d_min = w.stiffness, model.d_min
         sig = np.asarray(log["sigma"], dtype=float)
         fvalues = {l: sig[:, l, wi] * stiffness * np.maximum(np.abs(d[:, l, wi]), d_min) for l, _ in pairs}
         flabel = f"force on the link (N)\nsolid: {wname}'s sigma l |d|, l = {stiffness:g} N/m"
@@ -399,9 +371,9 @@ def plot_fig6(
     for k, (l, _) in enumerate(pairs):
         axf.plot(t, fvalues[l], color=colors[k % 10], lw=1.5, label=link_names[l])
     # The people pressing the links against the wall (what the repelling force holds).
-    normal = metrics.wall_normal(w)
+    normal = w.shape.normal
     for k, (l, _) in enumerate(pairs):
-        for name, force in _hands_on(log, meta, link_names[l]):
+        for name, force in _hands_on(log, model, link_names[l]):
             axf.plot(t, -(force @ normal), color=colors[k % 10], lw=1.1, ls="--",
                      label=f"{name}: push into {wname} (N)")
     _shade(axf, together, None)
@@ -413,7 +385,7 @@ def plot_fig6(
 
 
 def plot_fig7(
-    log: Mapping, meta: Mapping, path: Path, *, joints: Sequence[int] | None = None, dpi: int = 120
+    log: Mapping, model: RunModel, path: Path, *, joints: Sequence[int] | None = None, dpi: int = 120
 ) -> Path:
     """Fig. 7: joint positions vs their limits and tau_JLA, one row per joint (numbered 1-7).
 
@@ -421,17 +393,14 @@ def plot_fig7(
     2, 4 and 6 (the paper's) when none does.
     """
     _need(log, "fig7", "time", "q", "tau_jla")
-    for key in ("joint_lower", "joint_upper"):
-        if key not in meta:
-            raise SkipFigure(f"fig7 needs meta {key!r}")
     t = np.asarray(log["time"], dtype=float)
     q = np.asarray(log["q"], dtype=float)
     tau = np.asarray(log["tau_jla"], dtype=float)
-    lo, hi = np.asarray(meta["joint_lower"], dtype=float), np.asarray(meta["joint_upper"], dtype=float)
-    hlo = np.asarray(meta.get("hard_lower", [np.nan] * 7), dtype=float)
-    hhi = np.asarray(meta.get("hard_upper", [np.nan] * 7), dtype=float)
+    limits = model.joint_limits
+    lo, hi = limits.q_lower, limits.q_upper
+    hlo, hhi = model.hard_lower, model.hard_upper
     try:
-        _, zone = metrics.joint_zones(log, meta)
+        _, zone = metrics.joint_zones(log, model)
     except LogProblem:
         zone = None
     if joints is None:
@@ -440,9 +409,8 @@ def plot_fig7(
     jidx = [int(j) - 1 for j in joints]
     if any(not 0 <= j < 7 for j in jidx):
         raise SkipFigure(f"fig7: joints are numbered 1 to 7, got {list(joints)}")
-    qj_lo = metrics.joint_activations(meta) if "joint_activation" in meta else np.full(7, np.nan)
-    qj_hi = metrics.joint_activations(meta, "joint_activation_upper") if "joint_activation_upper" in meta else qj_lo
-    together = _intervals(log, meta, joints=[j + 1 for j in jidx]) if len(jidx) > 1 else []
+    qj_lo, qj_hi = limits.q_activation_lower, limits.q_activation_upper
+    together = _intervals(log, model, joints=[j + 1 for j in jidx]) if len(jidx) > 1 else []
     fig = Figure(figsize=(13, 2.4 * len(jidx) + 1.0), layout="constrained")
     grid = fig.subplots(len(jidx), 2, sharex=True, squeeze=False)
     for row, j in enumerate(jidx):
@@ -464,7 +432,7 @@ def plot_fig7(
         ax.grid(alpha=0.3)
         _legend(ax)
         axt.plot(t, tau[:, j], color="tab:orange", lw=1.5, label=f"tau_JLA,{j + 1}")
-        for name, torque in _hands_on(log, meta, joint=j + 1):
+        for name, torque in _hands_on(log, model, joint=j + 1):
             axt.plot(t, torque, color="dimgray", lw=1.1, ls="--", label=f"{name} (pushing)")
         _shade(axt, together, None)
         axt.set_ylabel(f"torque on joint {j + 1} (N m)")
@@ -472,14 +440,14 @@ def plot_fig7(
         _legend(axt)
     grid[-1, 0].set_xlabel("time (s)")
     grid[-1, 1].set_xlabel("time (s)")
-    fig.suptitle(_title(meta, "joint-limit avoidance (Fig. 7)"))
+    fig.suptitle(_title(model, "joint-limit avoidance (Fig. 7)"))
     return _save(fig, path, dpi)
 
 
 _TORQUE_TERMS = ("tau_commanded", "tau_motion", "tau_damping", "tau_walls", "tau_jla", "tau_coriolis")
 
 
-def plot_overview(log: Mapping, meta: Mapping, path: Path, *, dpi: int = 120) -> Path:
+def plot_overview(log: Mapping, model: RunModel, path: Path, *, dpi: int = 120) -> Path:
     """Overview: wall distances, sigma, joint-limit distances, torque terms, hand forces.
 
     Panels whose signals are missing are left out (their names are listed in the
@@ -487,14 +455,14 @@ def plot_overview(log: Mapping, meta: Mapping, path: Path, *, dpi: int = 120) ->
     """
     _need(log, "overview", "time")
     t = np.asarray(log["time"], dtype=float)
-    link_names, wall_names = _names(log, meta, "link_names"), _names(log, meta, "wall_names")
+    link_names, wall_names = model.point_names, model.wall_names
     panels: list[Callable] = []
     missing: list[str] = []
     try:
-        pairs = metrics.select_pairs(log, meta)
+        pairs = metrics.select_pairs(model)
     except LogProblem:
-        pairs = [(l, w) for l in range(len(link_names)) for w in range(len(wall_names))]
-    act = _activation(meta, wall_names)
+        pairs = []
+    act = _activation(model)
     colors = {w: f"C{k % 10}" for k, w in enumerate(wall_names)}
 
     def walls_panel(ax):
@@ -535,8 +503,7 @@ def plot_overview(log: Mapping, meta: Mapping, path: Path, *, dpi: int = 120) ->
         dist = np.asarray(log["joint_limit_distance"], dtype=float)
         for j in range(dist.shape[1]):
             ax.plot(t, dist[:, j], lw=1.2, label=f"joint {j + 1}")
-        if "joint_activation" in meta:
-            ax.axhline(float(np.min(meta["joint_activation"])), label="activation", **_ACTIVATION)
+        ax.axhline(float(np.min(model.joint_limits.q_activation_lower)), label="activation", **_ACTIVATION)
         ax.axhline(0.0, color="black", lw=1.0)
         near = np.nanmin(dist, initial=np.inf) < 0.6
         top = 0.6 if near else 1.05 * np.nanmax(dist, initial=1.0)
@@ -553,14 +520,14 @@ def plot_overview(log: Mapping, meta: Mapping, path: Path, *, dpi: int = 120) ->
 
     def hands_panel(ax):
         # Cartesian hands and pushes: |force| (N); joint hands and joint pushes: |torque| (N m).
-        joint_hands = {str(h["name"]) for h in (meta.get("hands") or []) if h.get("joint")}
+        joint_hands = {h.name for h in model.hands if h.joint}
         for key, names_key, unit in (("hand_force", "hand_names", "N"), ("push_force", "push_names", "N"),
                                      ("hand_torque", "hand_names", "N m"), ("push_torque", "push_names", "N m")):
             if key not in log or np.asarray(log[key]).size == 0:
                 continue
             a = np.abs(np.asarray(log[key], dtype=float))
             mag = np.linalg.norm(a, axis=-1) if a.ndim == 3 else a
-            names = _names(log, meta, names_key)
+            names = list(model.hand_names if names_key == "hand_names" else model.push_names)
             for h in range(mag.shape[1]):
                 label = names[h] if h < len(names) else f"{key} {h}"
                 if not np.any(mag[:, h] > 0) and (unit == "N m") != (label in joint_hands or key == "push_torque"):
@@ -578,7 +545,7 @@ def plot_overview(log: Mapping, meta: Mapping, path: Path, *, dpi: int = 120) ->
     ):
         if all(k in log for k in keys) and (panel not in (walls_panel, sigma_panel) or pairs):
             panels.append(panel)
-        elif panel in (walls_panel, sigma_panel) and not _walls(meta):
+        elif panel in (walls_panel, sigma_panel) and not model.walls:
             continue  # a run without walls: nothing is missing
         else:
             missing.extend(k for k in keys if k not in log)
@@ -588,14 +555,14 @@ def plot_overview(log: Mapping, meta: Mapping, path: Path, *, dpi: int = 120) ->
         raise SkipFigure("overview: the log has none of wall_distance, sigma, joint_limit_distance, tau_commanded")
     fig = Figure(figsize=(12, 2.3 * len(panels) + 1.0), layout="constrained")
     axes = np.atleast_1d(fig.subplots(len(panels), 1, sharex=True))
-    together, together_label = _together(log, meta)
+    together, together_label = _together(log, model)
     for k, (ax, panel) in enumerate(zip(axes, panels)):
         panel(ax)
         _shade(ax, together, together_label if k == 0 else None)
         ax.grid(alpha=0.3)
         _legend(ax)
     axes[-1].set_xlabel("time (s)")
-    title = _title(meta, "overview")
+    title = _title(model, "overview")
     if missing:
         title += f" (not logged: {', '.join(missing)})"
     fig.suptitle(title)
@@ -616,7 +583,7 @@ FIGURES = tuple(_PLOTTERS)
 
 def make_plots(
     log: Mapping,
-    meta: Mapping | None,
+    model: RunModel | None,
     out_dir: str | Path,
     figures: Sequence[str] | None = None,
     *,
@@ -627,10 +594,11 @@ def make_plots(
     dpi: int = 120,
     skipped: list | None = None,
 ) -> list[Path]:
+
     """Draw the named figures of one run into ``out_dir`` and return the files written.
 
     Args:
-        log, meta: the run log and its metadata (``meta=None`` takes ``log.meta``).
+        log, model: the run log and its ``RunModel`` (``model=None`` takes ``log.model``).
         out_dir: folder for the PNG files (created); names are :data:`FIGURE_FILES`.
         figures: names from :data:`FIGURES`; None draws them all.
         ee_link: the constrained point of the end effector for Fig. 3's red
@@ -645,8 +613,8 @@ def make_plots(
     A figure the log cannot support is skipped with a logged warning, not an
     exception; an unknown figure name raises ValueError.
     """
-    if meta is None:
-        meta = getattr(log, "meta", {})
+    if model is None:
+        model = log.model
     names = list(FIGURES if figures is None else figures)
     unknown = [n for n in names if n not in _PLOTTERS]
     if unknown:
@@ -661,7 +629,7 @@ def make_plots(
     written = []
     for name in names:
         try:
-            written.append(_PLOTTERS[name](log, meta, out / FIGURE_FILES[name], dpi=dpi, **options.get(name, {})))
+            written.append(_PLOTTERS[name](log, model, out / FIGURE_FILES[name], dpi=dpi, **options.get(name, {})))
         except (SkipFigure, LogProblem) as exc:
             reason = str(exc)
             _logger.warning("skipping %s: %s", name, reason)

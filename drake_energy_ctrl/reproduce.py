@@ -2,7 +2,7 @@
 
 Runs every scenario of :data:`SCENARIOS` twice, with the paper's controller
 (zone damping off, as in the scenario files) and with the zone damping of
-controller.md 5b (:data:`ZONE_DAMPING`), each into its own folder
+the README, "Zone damping" (:data:`ZONE_DAMPING`), each into its own folder
 ``DIR/<scenario>/<controller>/`` (logs, ``metrics.json``, every figure, the
 diagram), then measures the edge of every scenario's constraints
 (:mod:`drake_energy_ctrl.edge`) and writes ``DIR/report.md`` (and the same
@@ -11,7 +11,7 @@ statement, the bound, and the measured value and verdict of both controllers;
 where the physics disagreed with the paper; the measured edge; links to the
 figures.
 
-The zone damping used here (controller.md 5b):
+The zone damping used here (README, "Zone damping"):
 
 - walls: ``c_wall = 400 N s/m`` (the prototype's value), 0.4-0.85 of critical
   for the end effector (effective mass 45 kg along x and 9 kg along z at
@@ -45,7 +45,7 @@ ZONE_DAMPING = {"wall": 400.0, "joint": 50.0}
 #: The two controllers: name -> what it is.
 CONTROLLERS = {
     "paper": "the paper's controller (Table I, no zone damping)",
-    "zone_damping": f"with zone damping (controller.md 5b): c_wall = {ZONE_DAMPING['wall']:g} N s/m, "
+    "zone_damping": f"with zone damping: c_wall = {ZONE_DAMPING['wall']:g} N s/m, "
     f"c_joint = {ZONE_DAMPING['joint']:g} N m s/rad",
 }
 
@@ -143,7 +143,7 @@ def with_controller(scenario, controller: str):
 
 
 def _run_scenario(job: dict) -> dict:
-    from drake_energy_ctrl.cli import run_scenario
+    from drake_energy_ctrl.run import run_scenario
     from drake_energy_ctrl.metrics import evaluate_claims
     from drake_energy_ctrl.plots import FIGURE_FILES
     from drake_energy_ctrl.scenario import load_scenario
@@ -162,7 +162,7 @@ def _run_scenario(job: dict) -> dict:
         joints = e.get("joints") is not None
         e["h"] = (0.001 if joints else 0.0001)
         e["name"] = (e.get("name") or f"reversals_{'joints' if joints else 'walls'}") + "_fine"
-        (c,) = evaluate_claims(log, log.meta, [e])
+        (c,) = evaluate_claims(log, log.model, [e])
         fine.append({"name": c.name, "h": e["h"], "value": c.value, "detail": c.detail})
     return {
         "key": spec.key,
@@ -391,11 +391,11 @@ def write_report(data: dict, path) -> Path:
     lines += [f"- {x}" for x in found] or ["- Every claim that was exercised held with the paper's controller."]
     lines += [
         "- Wall C3 is at z = 0.2 m, not 0.1 m: link 4's origin cannot go below 0.14 m on the iiwa 7 "
-        "(controller.md section 7).",
+        "(README, \"Choices and where the physics disagrees with the paper\").",
         "- The motion spring holds at most sqrt(2 E_max Kt) = 89 N: beyond that it gives way at once and the "
         "robot is compliant (lambda about 0.05 in scenarios 2 and 3). The people in scenarios 2-4 are hands "
-        "that move at 0.05-0.25 m/s (rad/s) and press with at most 20-60 N (N m), as experiments.md found "
-        "necessary; constant forces are used only for the edge below.",
+        "that move at 0.05-0.25 m/s (rad/s) and press with at most 20-60 N (N m), as a person "
+        "does; constant forces are used only for the edge below.",
         "",
     ]
 

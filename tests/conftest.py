@@ -34,7 +34,7 @@ def random_configuration(rng, plant):
 def run_paper_scenario(path, controller: str, out=None, duration=None, plots=False):
     """Run a shipped scenario with ``controller`` ("paper" or "zone_damping", as
     ``drake-energy-ctrl reproduce`` runs it); return (log, {claim name: Claim})."""
-    from drake_energy_ctrl.cli import run_scenario
+    from drake_energy_ctrl.run import run_scenario
     from drake_energy_ctrl.reproduce import with_controller
     from drake_energy_ctrl.scenario import load_scenario
 

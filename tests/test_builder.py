@@ -67,8 +67,8 @@ def test_every_signal_is_logged_with_its_shape(hold_run):
     np.testing.assert_allclose(log["E_total"], log["T"] + log["lambda"] * log["U"], atol=1e-12)
     # The commanded torque is the sum of eq. (2).
     total = log["tau_motion"] - log["tau_damping"] + log["tau_walls"] + log["tau_jla"] + log["tau_coriolis"]
-    np.testing.assert_allclose(log["tau_commanded"], np.clip(total, -np.array(built.meta["effort_limits"]),
-                                                            built.meta["effort_limits"]), atol=1e-9)
+    np.testing.assert_allclose(log["tau_commanded"], np.clip(total, -built.model.effort_limits,
+                                                            built.model.effort_limits), atol=1e-9)
 
 
 def test_manual_guidance_has_no_spring_and_keeps_the_fields():

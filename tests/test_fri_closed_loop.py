@@ -76,7 +76,7 @@ def test_scenario1_over_fri_matches_the_simulation(child, tmp_path):
     built, simulator = run(reference)
     simulator.AdvanceTo(DURATION)
     ref = collect_log(built, simulator.get_context())
-    ref_claims = evaluate_claims(ref, ref.meta, reference.claims)
+    ref_claims = evaluate_claims(ref, ref.model, reference.claims)
 
     # The same scenario with one line changed: robot: fri.
     scenario = load_scenario(scenario_path())
@@ -105,7 +105,7 @@ def test_scenario1_over_fri_matches_the_simulation(child, tmp_path):
         states = station.received_log()["session_state"]
     finally:
         station.close()
-    fri_claims = evaluate_claims(fri, fri.meta, scenario.claims)
+    fri_claims = evaluate_claims(fri, fri.model, scenario.claims)
 
     # The robot stayed in COMMANDING_ACTIVE throughout the run.
     assert status["missed"] == 0 and status["malformed"] == 0, status

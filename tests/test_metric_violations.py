@@ -9,12 +9,13 @@ that guards that claim must say so.  (The scenario tests show the same metrics
 passing on the paper's scenarios.)
 """
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from drake_energy_ctrl.cli import run_scenario
+from drake_energy_ctrl.run import run_scenario
 from drake_energy_ctrl.metrics import evaluate_claims
 from drake_energy_ctrl.scenario import load_scenario, loads_scenario
 
@@ -47,8 +48,11 @@ def test_a_wall_with_its_field_off_is_crossed(c3_switched_off):
 def test_sigma_that_starts_late_fails_the_papers_activation_zone(c3_switched_off):
     log, claims = c3_switched_off
     assert claims["sigma_rises"].passed  # against the 20 mm zone the controller used...
-    meta = {**log.meta, "activation_distance": {"C3": 0.05}}  # ...but the paper's zone is 50 mm
-    (c,) = evaluate_claims(log, meta, [{"kind": "sigma_rises", "links": ["iiwa_link_4", "iiwa_link_6", "iiwa_link_7"],
+    model = log.model  # ...but the paper's zone is 50 mm:
+    paper_zone = dataclasses.replace(
+        model, walls=tuple(dataclasses.replace(w, activation_distance=0.05) if w.name == "C3" else w for w in model.walls)
+    )
+    (c,) = evaluate_claims(log, paper_zone, [{"kind": "sigma_rises", "links": ["iiwa_link_4", "iiwa_link_6", "iiwa_link_7"],
                                         "walls": ["C3"]}])
     assert not c.passed and c.value > 100 and "zero inside" in c.detail
 

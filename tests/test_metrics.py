@@ -1,6 +1,6 @@
 """Each claim passes on a run made to satisfy it and fails on one made to break it.
 
-The runs are the synthetic ones of ``metrics.synthetic_run`` (smooth paths, a
+The runs are the synthetic ones of ``tests/synthetic.py`` (smooth paths, a
 soft stop in front of walls and limits, a first-order lag, energy and torques
 computed with Table I gains), changed the way a real failure would change them.
 """
@@ -12,17 +12,24 @@ import numpy as np
 import pytest
 
 from drake_energy_ctrl import metrics as m
+from drake_energy_ctrl.constraints import JointLimitParameters, PlaneWall, RectangleWall
+from drake_energy_ctrl.logs import RunLog
+
+from synthetic import SYNTHETIC_WALLS, refresh_synthetic_walls, synthetic_run, with_changes
+
+RELEASE = {"links": 12.5, "joints": 16.0}  # s, when the synthetic hands let go
 
 
 @pytest.fixture(scope="module")
 def _runs():
-    return {name: m.synthetic_run(name) for name in ("corner", "links", "joints")}
+    return {name: synthetic_run(name) for name in ("corner", "links", "joints")}
 
 
 def fresh(_runs, name):
-    """A deep copy of a synthetic run that a test may change."""
-    log, meta = _runs[name]
-    return {k: np.array(v, copy=True) for k, v in log.items()}, json.loads(json.dumps(meta))
+    """A copy of a synthetic run's log that a test may change, with its (frozen) model."""
+    log, model, release = _runs[name]
+    assert release == RELEASE.get(name)
+    return {k: np.array(v, copy=True) for k, v in log.items()}, model
 
 
 @pytest.fixture
@@ -48,28 +55,35 @@ def link_index(log, name):
 
 
 def test_wall_normals_point_into_the_allowed_side(corner):
-    log, meta = corner
-    walls = {w["name"]: w for w in meta["walls"]}
-    np.testing.assert_allclose(m.wall_normal(walls["C1"]), [-1, 0, 0])
-    np.testing.assert_allclose(m.wall_normal(walls["C2"]), [0, 0, -1])
-    np.testing.assert_allclose(m.wall_normal({"corners": m.SYNTHETIC_WALLS["C3"]}), [0, 0, 1])
+    log, model = corner
+    np.testing.assert_allclose(model.wall("C1").shape.normal, [-1, 0, 0], atol=1e-15)
+    np.testing.assert_allclose(model.wall("C2").shape.normal, [0, 0, -1], atol=1e-15)
+    np.testing.assert_allclose(RectangleWall.from_corners(SYNTHETIC_WALLS["C3"], "C3").normal, [0, 0, 1], atol=1e-15)
 
 
 def test_signed_distance_in_front_behind_and_beyond_an_edge():
-    c1 = {"name": "C1", "corners": m.SYNTHETIC_WALLS["C1"]}
+    c1 = RectangleWall.from_corners(SYNTHETIC_WALLS["C1"], "C1")
     pts = np.array([[0.45, 0.0, 0.5], [0.53, 0.0, 0.5], [0.53, 0.0, 0.94], [0.45, 0.0, 1.0]])
-    d = m.signed_distance_to_wall(pts, c1)
+    d, _ = c1.distance_and_direction(pts)
     np.testing.assert_allclose(d, [0.05, -0.03, 0.05, math.hypot(0.05, 0.1)], atol=1e-12)
-    plane = {"name": "P", "point": [0, 0, 0.2], "normal": [0, 0, 2.0]}
-    np.testing.assert_allclose(m.signed_distance_to_wall(pts, plane), [0.3, 0.3, 0.74, 0.8])
+    plane = PlaneWall([0, 0, 0.2], [0, 0, 2.0], "P")
+    np.testing.assert_allclose(plane.distance_and_direction(pts)[0], [0.3, 0.3, 0.74, 0.8])
+
+
+def test_segments_crossing_a_wall_front_to_back():
+    c1 = RectangleWall.from_corners(SYNTHETIC_WALLS["C1"], "C1")  # x = 0.5, y in [-1, 1], z in [0, 0.9]
+    a = np.array([[0.4, 0.0, 0.5], [0.4, 0.0, 0.5], [0.4, 0.0, 1.0], [0.6, 0.0, 0.5], [0.4, 0.0, 0.5]])
+    b = np.array([[0.6, 0.0, 0.5], [0.45, 0.0, 0.5], [0.6, 0.0, 1.0], [0.4, 0.0, 0.5], [0.6, 0.0, 0.95]])
+    # through; stops short; passes above the top edge; back to front; meets the plane at z = 0.725
+    np.testing.assert_array_equal(c1.segments_cross(a, b), [True, False, False, False, True])
 
 
 def test_desired_point_beyond_the_corner_edge_is_behind_a_wall(corner):
     # (0.56, 0, 0.96) is beyond the edge of both C1 and C2, positive distance to
     # each rectangle, yet the robot would have to pass one of them to reach it.
-    log, meta = corner
+    log, model = corner
     t = log["time"]
-    state = m.desired_wall_state(log, meta)
+    state = m.desired_wall_state(log, model)
     k = np.searchsorted(t, 7.5)
     assert (state["distance"][k] > 0).all()
     assert state["behind"][k].any()
@@ -95,13 +109,13 @@ def test_min_wall_distance_passes_when_every_link_stays_in_front(corner):
 
 
 def test_min_wall_distance_fails_when_a_link_crosses_a_wall(corner):
-    log, meta = corner
+    log, model = corner
     t = log["time"]
     l7 = link_index(log, "iiwa_link_7")
     sel = (t > 6.0) & (t < 6.3)
     log["link_positions"][sel, l7, 0] = 0.503  # 3 mm behind C1
-    m.refresh_synthetic_walls(log, meta)
-    claim = m.min_wall_distance(log, meta)
+    refresh_synthetic_walls(log, model)
+    claim = m.min_wall_distance(log, model)
     assert not claim.passed
     assert claim.value == pytest.approx(-0.003)
     assert "iiwa_link_7/C1" in claim.detail and "6.0" in claim.detail
@@ -120,17 +134,19 @@ def test_unknown_link_name_is_a_failed_claim_that_lists_the_names(corner):
 
 
 def test_wall_that_acts_on_some_links_only_leaves_the_others_out(corner):
-    log, meta = corner
-    meta["walls"][0]["links"] = ["iiwa_link_7"]
+    log, model = corner
+    acts_on = np.array(model.acts_on)
+    acts_on[:, 0] = [n == "iiwa_link_7" for n in model.point_names]  # C1 acts on link 7 only
+    model = with_changes(model, acts_on=acts_on)
     l4 = link_index(log, "iiwa_link_4")
     log["wall_distance"][:, l4, 0] = -1.0  # link 4 is not constrained by C1
-    assert m.min_wall_distance(log, meta).passed
+    assert m.min_wall_distance(log, model).passed
 
 
 def test_nan_in_the_distances_is_a_failed_claim_not_an_exception(corner):
-    log, meta = corner
+    log, model = corner
     log["wall_distance"][1234, 2, 1] = np.nan
-    claim = m.min_wall_distance(log, meta)
+    claim = m.min_wall_distance(log, model)
     assert not claim.passed
     assert "NaN" in claim.detail and "wall_distance" in claim.detail and "12.34 s" in claim.detail
 
@@ -145,36 +161,33 @@ def test_energy_bound_holds_on_the_synthetic_runs(_runs, run):
 
 
 def test_energy_two_percent_above_e_max_fails(corner):
-    log, meta = corner
+    log, model = corner
     k = np.searchsorted(log["time"], 7.0)
-    log["E_total"][k - 5 : k + 5] = 1.02 * meta["E_max"]
-    claim = m.energy_bound(log, meta)
+    log["E_total"][k - 5 : k + 5] = 1.02 * model.E_max
+    claim = m.energy_bound(log, model)
     assert not claim.passed
     assert claim.value == pytest.approx(1.02)
     assert "7.0" in claim.detail or "6.9" in claim.detail
 
 
 def test_energy_within_the_slack_passes(corner):
-    log, meta = corner
-    log["E_total"][100] = 1.009 * meta["E_max"]
-    assert m.energy_bound(log, meta).passed
-    assert not m.energy_bound(log, meta, slack=0.0).passed
+    log, model = corner
+    log["E_total"][100] = 1.009 * model.E_max
+    assert m.energy_bound(log, model).passed
+    assert not m.energy_bound(log, model, slack=0.0).passed
 
 
 def test_energy_with_nan_fails_with_a_clear_detail(corner):
-    log, meta = corner
+    log, model = corner
     log["E_total"][500] = np.nan
-    claim = m.energy_bound(log, meta)
+    claim = m.energy_bound(log, model)
     assert not claim.passed and "E_total" in claim.detail and "NaN" in claim.detail
 
 
-def test_missing_signal_and_missing_meta_are_failed_claims(corner):
-    log, meta = corner
+def test_missing_signal_is_a_failed_claim(corner):
+    log, model = corner
     del log["E_total"]
-    assert "no signal 'E_total'" in m.energy_bound(log, meta).detail
-    log["E_total"] = log["T"] + log["lambda"] * log["U"]
-    del meta["E_max"]
-    assert "no 'E_max'" in m.energy_bound(log, meta).detail
+    assert "no signal 'E_total'" in m.energy_bound(log, model).detail
 
 
 # ---------------------------------------------------------------- reversals
@@ -202,32 +215,32 @@ def test_smooth_approaches_at_a_wall_pass(links):
     assert len(claim.data["approaches"]) == 3  # links 4, 6 and 7 each enter once
 
 
-def add_ring(log, meta, link, axis, t0, amplitude=0.003, freq=2.5, periods=2.5):
+def add_ring(log, model, link, axis, t0, amplitude=0.003, freq=2.5, periods=2.5):
     t = log["time"]
     li = link_index(log, link)
     s = np.clip((t - t0) * freq, 0, periods)
     log["link_positions"][:, li, axis] += amplitude * np.sin(2 * np.pi * s) * ((t >= t0) & (s < periods))
-    m.refresh_synthetic_walls(log, meta)
+    refresh_synthetic_walls(log, model)
 
 
 def test_ringing_at_a_wall_fails(links):
-    log, meta = links
-    add_ring(log, meta, "iiwa_link_7", 2, t0=9.0)  # 3 mm, 2.5 Hz, five extrema
-    claim = m.reversals(log, meta, walls=["C3"])
+    log, model = links
+    add_ring(log, model, "iiwa_link_7", 2, t0=9.0)  # 3 mm, 2.5 Hz, five extrema
+    claim = m.reversals(log, model, walls=["C3"])
     assert not claim.passed
     assert claim.value >= 5
     assert "iiwa_link_7/C3" in claim.detail
 
 
 def test_ringing_while_the_desired_pose_moves_is_not_counted(corner):
-    log, meta = corner
+    log, model = corner
     # The trajectory moves at about 0.1 m/s here: the lag changes the resting
     # distance, which is drift, not oscillation.
-    add_ring(log, meta, "iiwa_link_7", 0, t0=9.5)
-    claim = m.reversals(log, meta, links=["iiwa_link_7"])
+    add_ring(log, model, "iiwa_link_7", 0, t0=9.5)
+    claim = m.reversals(log, model, links=["iiwa_link_7"])
     assert claim.passed and claim.data["ignored"] >= 5
     assert "not counted" in claim.detail
-    unmasked = m.reversals(log, meta, links=["iiwa_link_7"], use_desired_mask=False)
+    unmasked = m.reversals(log, model, links=["iiwa_link_7"], use_desired_mask=False)
     assert not unmasked.passed and unmasked.value >= 5
 
 
@@ -241,23 +254,23 @@ def test_desired_still_mask(corner):
 
 
 def test_joint_approaches_pass_and_a_bouncing_joint_fails(joints):
-    log, meta = joints
-    claim = m.reversals(log, meta, joints=[2, 4, 6])
+    log, model = joints
+    claim = m.reversals(log, model, joints=[2, 4, 6])
     assert claim.passed and len(claim.data["approaches"]) == 3
     t = log["time"]
     burst = (t > 12.0) & (t < 13.0)
     log["q"][:, 1] -= np.where(burst, 0.03 * np.abs(np.sin(2 * np.pi * 2.0 * (t - 12.0))), 0.0)
     log["joint_limit_distance"] = np.minimum(
-        log["q"] - meta["joint_lower"], np.asarray(meta["joint_upper"]) - log["q"]
+        log["q"] - model.joint_limits.q_lower, model.joint_limits.q_upper - log["q"]
     )
-    bounced = m.reversals(log, meta, joints=[2, 4, 6])
+    bounced = m.reversals(log, model, joints=[2, 4, 6])
     assert not bounced.passed and bounced.value >= 4 and "joint 2" in bounced.detail
 
 
 def test_joint_reversals_fall_back_to_q_and_the_limits(joints):
-    log, meta = joints
+    log, model = joints
     del log["joint_limit_distance"]
-    assert m.reversals(log, meta, joints=[2, 4, 6]).passed
+    assert m.reversals(log, model, joints=[2, 4, 6]).passed
 
 
 def test_never_entering_a_zone_is_not_an_exercised_claim(corner):
@@ -286,15 +299,15 @@ def test_return_after_the_trajectory_leaves_the_walls(corner):
 
 
 def test_return_after_a_release(links):
-    log, meta = links
-    claim = m.return_to_desired(log, meta, release_time=meta["release_time"])
+    log, model = links
+    claim = m.return_to_desired(log, model, release_time=RELEASE["links"])
     assert claim.passed and 1.0 < claim.value < 4.0
 
 
-def slow_return(log, meta, seconds):
+def slow_return(log, model, seconds):
     """The end effector creeps back so that it reaches 5 mm only ``seconds`` after the release."""
     t = log["time"]
-    tr = meta["release_time"]
+    tr = RELEASE["links"]
     i = np.searchsorted(t, tr)
     e0 = log["ee_position"][i] - log["ee_desired_position"][i]
     tau = seconds / math.log(np.linalg.norm(e0) / 0.005)
@@ -303,35 +316,35 @@ def slow_return(log, meta, seconds):
 
 
 def test_a_return_that_takes_seven_seconds_fails(links):
-    log, meta = links
-    slow_return(log, meta, 7.0)
-    claim = m.return_to_desired(log, meta, release_time=meta["release_time"])
+    log, model = links
+    slow_return(log, model, 7.0)
+    claim = m.return_to_desired(log, model, release_time=RELEASE["links"])
     assert not claim.passed
     assert claim.value == pytest.approx(7.0, abs=0.05)
 
 
 def test_a_return_that_never_happens_fails_with_inf(links):
-    log, meta = links
-    slow_return(log, meta, 30.0)
-    claim = m.return_to_desired(log, meta, release_time=meta["release_time"])
+    log, model = links
+    slow_return(log, model, 30.0)
+    claim = m.return_to_desired(log, model, release_time=RELEASE["links"])
     assert not claim.passed and math.isinf(claim.value)
     assert "never back within 5 mm" in claim.detail
     assert claim.to_dict()["value"] is None
 
 
 def test_settling_just_before_the_log_ends_is_not_enough(links):
-    log, meta = links
-    tr = meta["release_time"]
-    slow_return(log, meta, log["time"][-1] - tr - 0.2)
-    claim = m.return_to_desired(log, meta, release_time=tr, bound=10.0)
+    log, model = links
+    tr = RELEASE["links"]
+    slow_return(log, model, log["time"][-1] - tr - 0.2)
+    claim = m.return_to_desired(log, model, release_time=tr, bound=10.0)
     assert not claim.passed and "too soon" in claim.detail
 
 
 def test_return_needs_something_to_return_from(links):
-    log, meta = links
-    claim = m.return_to_desired(log, meta)  # the desired pose never nears a wall
+    log, model = links
+    claim = m.return_to_desired(log, model)  # the desired pose never nears a wall
     assert not claim.passed and "no release_time" in claim.detail
-    claim = m.return_to_desired(log, meta, release_time=99.0)
+    claim = m.return_to_desired(log, model, release_time=99.0)
     assert not claim.passed and "outside the log" in claim.detail
 
 
@@ -343,21 +356,21 @@ def test_tracking_with_an_offset_behind_the_walls(corner):
 
 
 def test_tracking_that_stops_following_along_the_wall_fails_a_bound(corner):
-    log, meta = corner
+    log, model = corner
     t = log["time"]
     behind = (t > 5.0) & (t < 9.0)
     log["ee_position"][behind, 1] -= 0.08  # stuck 8 cm off along y, which no wall restricts
-    assert m.tracking_offset(log, meta).passed  # reported only
-    claim = m.tracking_offset(log, meta, max_tangential=0.05)
+    assert m.tracking_offset(log, model).passed  # reported only
+    claim = m.tracking_offset(log, model, max_tangential=0.05)
     assert not claim.passed and claim.value > 0.07 and claim.bound == 0.05
 
 
 def test_tracking_through_the_wall_fails(corner):
-    log, meta = corner
+    log, model = corner
     t = log["time"]
     sel = (t > 7.0) & (t < 8.0)
     log["ee_position"][sel] = log["ee_desired_position"][sel]  # follows the trajectory through C1/C2
-    claim = m.tracking_offset(log, meta)
+    claim = m.tracking_offset(log, model)
     assert not claim.passed and "NOT held back" in claim.detail
     assert claim.to_dict()["bound"] is None  # no bound given: null in metrics.json
 
@@ -377,30 +390,30 @@ def test_sigma_rises_inside_the_zone(links):
 
 
 def test_sigma_zero_inside_the_zone_fails(links):
-    log, meta = links
+    log, model = links
     l6 = link_index(log, "iiwa_link_6")
     inside = np.nonzero(log["wall_distance"][:, l6, 0] < 0.05)[0]
     log["sigma"][inside[:10], l6, 0] = 0.0
-    claim = m.sigma_rises(log, meta)
+    claim = m.sigma_rises(log, model)
     assert not claim.passed and claim.value >= 10 and "iiwa_link_6/C3" in claim.detail
 
 
 def test_sigma_that_falls_as_the_link_nears_the_wall_fails(links):
-    log, meta = links
+    log, model = links
     d = log["wall_distance"]
     log["sigma"] = np.where(d < 0.05, 0.5 * d / 0.05, 0.0)  # wrong way round
-    claim = m.sigma_rises(log, meta)
+    claim = m.sigma_rises(log, model)
     assert not claim.passed and "not monotone" in claim.detail
 
 
 def test_sigma_saturated_below_d_min_still_passes(links):
-    log, meta = links
+    log, model = links
     l7 = link_index(log, "iiwa_link_7")
     t = log["time"]
     sel = (t > 9.0) & (t < 9.5)
     log["link_positions"][sel, l7, 2] = 0.2005  # 0.5 mm from C3: the field saturates at d_min
-    m.refresh_synthetic_walls(log, meta)
-    assert m.sigma_rises(log, meta).passed
+    refresh_synthetic_walls(log, model)
+    assert m.sigma_rises(log, model).passed
 
 
 def test_sigma_named_link_that_never_enters_fails(corner):
@@ -410,9 +423,9 @@ def test_sigma_named_link_that_never_enters_fails(corner):
 
 
 def test_sigma_with_nan_fails(links):
-    log, meta = links
+    log, model = links
     log["sigma"][10, 0, 0] = np.inf
-    claim = m.sigma_rises(log, meta)
+    claim = m.sigma_rises(log, model)
     assert not claim.passed and "'sigma'" in claim.detail
 
 
@@ -425,22 +438,24 @@ def test_joints_stay_inside_their_limits(joints):
 
 
 def test_joint_past_its_controller_limit_fails(joints):
-    log, meta = joints
+    log, model = joints
     t = log["time"]
     sel = (t > 12.0) & (t < 12.5)
-    log["q"][sel, 1] = meta["joint_upper"][1] + 0.01
-    claim = m.joint_limits(log, meta)
+    log["q"][sel, 1] = model.joint_limits.q_upper[1] + 0.01
+    claim = m.joint_limits(log, model)
     assert not claim.passed and claim.value == pytest.approx(-0.01)
     assert "joint 2" in claim.detail and "PAST" in claim.detail
 
 
 def test_joint_touching_the_hard_stop_fails(joints):
-    log, meta = joints
-    meta["joint_upper"] = meta["hard_upper"]  # limits are configurable
+    log, model = joints
+    limits = model.joint_limits
+    model = with_changes(model, joint_limits=JointLimitParameters(  # limits are configurable
+        limits.q_lower, model.hard_upper, limits.q_activation_lower, limits.q_activation_upper))
     t = log["time"]
     sel = (t > 12.0) & (t < 12.5)
-    log["q"][sel, 5] = meta["hard_upper"][5] - 5e-4
-    claim = m.joint_limits(log, meta)
+    log["q"][sel, 5] = model.hard_upper[5] - 5e-4
+    claim = m.joint_limits(log, model)
     assert not claim.passed and claim.value > 0
     assert "TOUCHES the hard stop" in claim.detail and "joint 6" in claim.detail
 
@@ -500,9 +515,9 @@ def test_evaluate_claims_in_order(corner):
 
 
 def test_metrics_json(tmp_path, corner):
-    log, meta = corner
-    log["E_total"][50] = 1.5 * meta["E_max"]
-    claims = m.evaluate_claims(log, meta, SPEC_CORNER)
+    log, model = corner
+    log["E_total"][50] = 1.5 * model.E_max
+    claims = m.evaluate_claims(log, model, SPEC_CORNER)
     path = m.write_metrics_json(claims, tmp_path / "out" / "metrics.json")
     doc = json.loads(path.read_text())
     assert set(doc) == {"claims", "all_passed"} and doc["all_passed"] is False
@@ -514,9 +529,9 @@ def test_metrics_json(tmp_path, corner):
 
 
 def test_summary_lines(corner):
-    log, meta = corner
+    log, model = corner
     log["E_total"][50] = np.nan
-    lines = m.summary_lines(m.evaluate_claims(log, meta, SPEC_CORNER[:3]))
+    lines = m.summary_lines(m.evaluate_claims(log, model, SPEC_CORNER[:3]))
     assert lines[0].startswith("PASS  min_wall_distance")
     assert lines[1].startswith("FAIL  energy_bound") and "NaN" in lines[1]
     assert lines[-1] == "1 of 3 claims FAILED"
@@ -565,35 +580,20 @@ def test_dataclass_spec_entries_are_accepted(corner):
 
 
 def test_separate_upper_activation_distance(joints):
-    log, meta = joints
-    meta["joint_activation_upper"] = 0.05  # joints 2 and 6 are pushed to their upper limits
-    assert m.simultaneous_activity(log, meta, joints=[2, 4, 6]).value < 7.0
-    meta["joint_activation_upper"] = 0.2
-    assert m.simultaneous_activity(log, meta, joints=[2, 4, 6]).value >= 7.0
+    log, model = joints
+    limits = model.joint_limits
+
+    def upper_zone(q_activation_upper):
+        return with_changes(model, joint_limits=JointLimitParameters(
+            limits.q_lower, limits.q_upper, limits.q_activation_lower, q_activation_upper))
+
+    # joints 2 and 6 are pushed to their upper limits
+    assert m.simultaneous_activity(log, upper_zone(0.05), joints=[2, 4, 6]).value < 7.0
+    assert m.simultaneous_activity(log, upper_zone(0.2), joints=[2, 4, 6]).value >= 7.0
 
 
-def test_meta_from_a_runlog_like_mapping(corner):
-    class RunLogLike(dict):
-        pass
-
-    log, meta = corner
-    run = RunLogLike(log)
-    run.meta = meta
-    claims = m.evaluate_claims(run, None, [{"kind": "energy_bound"}])
+def test_the_model_of_a_runlog(corner):
+    log, model = corner
+    claims = m.evaluate_claims(RunLog(log, model=model), None, [{"kind": "energy_bound"}])
     assert claims[0].passed
 
-
-def test_activation_distance_as_a_dict_by_wall_name(corner):
-    log, meta = corner
-    meta["activation_distance"] = {"C1": 0.05, "C2": 0.05}
-    assert m.reversals(log, meta, links=["iiwa_link_7"]).passed
-    meta["activation_distance"] = {"C1": 0.05}
-    claim = m.reversals(log, meta, links=["iiwa_link_7"])
-    assert not claim.passed and "C2" in claim.detail
-
-
-def test_malformed_wall_geometry_in_meta_is_a_failed_claim(corner):
-    log, meta = corner
-    meta["walls"][0]["corners"] = "not corners"
-    claim = m.return_to_desired(log, meta)
-    assert not claim.passed and "corners" in claim.detail and "C1" in claim.detail

@@ -6,17 +6,20 @@ import matplotlib.image
 import numpy as np
 import pytest
 
-from drake_energy_ctrl import metrics, plots
+from drake_energy_ctrl import plots
+from drake_energy_ctrl.logs import RunLog
+
+from synthetic import synthetic_run, with_changes
 
 
 @pytest.fixture(scope="module")
 def _runs():
-    return {name: metrics.synthetic_run(name) for name in ("corner", "links", "joints")}
+    return {name: synthetic_run(name)[:2] for name in ("corner", "links", "joints")}
 
 
 def fresh(_runs, name):
-    log, meta = _runs[name]
-    return {k: np.array(v, copy=True) for k, v in log.items()}, dict(meta)
+    log, model = _runs[name]
+    return {k: np.array(v, copy=True) for k, v in log.items()}, model
 
 
 def assert_png(path, min_width=800):
@@ -29,9 +32,9 @@ def assert_png(path, min_width=800):
 
 @pytest.mark.parametrize("run", ["corner", "links", "joints"])
 def test_every_figure_is_written(tmp_path, _runs, run):
-    log, meta = fresh(_runs, run)
+    log, model = fresh(_runs, run)
     skipped = []
-    paths = plots.make_plots(log, meta, tmp_path / run, skipped=skipped)
+    paths = plots.make_plots(log, model, tmp_path / run, skipped=skipped)
     assert skipped == []
     assert [p.name for p in paths] == [plots.FIGURE_FILES[f] for f in plots.FIGURES]
     for p in paths:
@@ -50,11 +53,11 @@ def test_unknown_figure_name_raises(tmp_path, _runs):
 
 
 def test_missing_signal_skips_that_figure_with_a_message(tmp_path, _runs, caplog):
-    log, meta = fresh(_runs, "joints")
+    log, model = fresh(_runs, "joints")
     del log["tau_jla"]
     skipped = []
     with caplog.at_level(logging.WARNING, logger="drake_energy_ctrl.plots"):
-        paths = plots.make_plots(log, meta, tmp_path, skipped=skipped)
+        paths = plots.make_plots(log, model, tmp_path, skipped=skipped)
     assert "fig7_joint_limits.png" not in [p.name for p in paths]
     assert len(paths) == len(plots.FIGURES) - 1
     assert skipped == [("fig7", "fig7 needs 'tau_jla', which the log does not have")]
@@ -62,84 +65,70 @@ def test_missing_signal_skips_that_figure_with_a_message(tmp_path, _runs, caplog
 
 
 def test_missing_link_positions_skip_fig6_only(tmp_path, _runs):
-    log, meta = fresh(_runs, "links")
+    log, model = fresh(_runs, "links")
     del log["link_positions"]
     skipped = []
-    paths = plots.make_plots(log, meta, tmp_path, skipped=skipped)
+    paths = plots.make_plots(log, model, tmp_path, skipped=skipped)
     assert [name for name, _ in skipped] == ["fig6"] and "link_positions" in skipped[0][1]
     assert len(paths) == len(plots.FIGURES) - 1
 
 
 def test_optional_hand_force_only_changes_the_overview(tmp_path, _runs):
-    log, meta = fresh(_runs, "links")
+    log, model = fresh(_runs, "links")
     del log["hand_force"], log["hand_names"]
     skipped = []
-    paths = plots.make_plots(log, meta, tmp_path, figures=["overview"], skipped=skipped)
+    paths = plots.make_plots(log, model, tmp_path, figures=["overview"], skipped=skipped)
     assert skipped == [] and len(paths) == 1
     assert_png(paths[0])
 
 
 def test_push_force_of_the_run_log_is_drawn_as_hands(tmp_path, _runs):
-    log, meta = fresh(_runs, "links")
+    log, model = fresh(_runs, "links")
     log["push_force"], log["push_names"] = log.pop("hand_force"), log.pop("hand_names")
-    assert_png(plots.make_plots(log, meta, tmp_path, figures=["overview"])[0])
+    assert_png(plots.make_plots(log, model, tmp_path, figures=["overview"])[0])
 
 
 def test_logged_wall_force_is_used_in_fig6(tmp_path, _runs):
-    log, meta = fresh(_runs, "links")
+    log, model = fresh(_runs, "links")
     del log["sigma"]
     n, L = log["link_positions"].shape[:2]
     log["wall_force"] = np.zeros((n, L, 3))
     log["wall_force"][:, :, 2] = 50.0 * (log["wall_distance"][:, :, 0] < 0.05)
-    assert_png(plots.make_plots(log, meta, tmp_path, figures=["fig6"])[0])
+    assert_png(plots.make_plots(log, model, tmp_path, figures=["fig6"])[0])
 
 
 def test_nan_in_a_signal_still_plots(tmp_path, _runs):
-    log, meta = fresh(_runs, "corner")
+    log, model = fresh(_runs, "corner")
     log["E_total"][100:120] = np.nan
     log["ee_position"][300] = np.nan
-    paths = plots.make_plots(log, meta, tmp_path, figures=["fig3", "fig4"])
+    paths = plots.make_plots(log, model, tmp_path, figures=["fig3", "fig4"])
     assert len(paths) == 2
 
 
 def test_a_run_without_walls(tmp_path, _runs):
-    log, meta = fresh(_runs, "joints")
+    log, model = fresh(_runs, "joints")
     n, L = log["link_positions"].shape[:2]
     log["wall_names"] = np.array([], dtype=str)
     log["wall_distance"] = np.zeros((n, L, 0))
     log["sigma"] = np.zeros((n, L, 0))
-    meta["walls"], meta["activation_distance"] = [], []
+    model = with_changes(model, walls=(), acts_on=np.zeros((L, 0), bool))
     skipped = []
-    paths = plots.make_plots(log, meta, tmp_path, skipped=skipped)
+    paths = plots.make_plots(log, model, tmp_path, skipped=skipped)
     assert [name for name, _ in skipped] == ["fig6"] and "restricts one axis" in skipped[0][1]
     assert {p.name for p in paths} == {"fig3_ee_position.png", "fig4_energy.png", "fig7_joint_limits.png", "overview.png"}
 
 
 def test_options_choose_wall_links_and_joints(tmp_path, _runs):
-    log, meta = fresh(_runs, "links")
+    log, model = fresh(_runs, "links")
     skipped = []
     paths = plots.make_plots(
-        log, meta, tmp_path, figures=["fig6", "fig7"], wall="C3", links=["iiwa_link_7"], joints=[1, 2], skipped=skipped
+        log, model, tmp_path, figures=["fig6", "fig7"], wall="C3", links=["iiwa_link_7"], joints=[1, 2], skipped=skipped
     )
     assert len(paths) == 2 and skipped == []
-    plots.make_plots(log, meta, tmp_path, figures=["fig6"], wall="C9", skipped=skipped)
+    plots.make_plots(log, model, tmp_path, figures=["fig6"], wall="C9", skipped=skipped)
     assert skipped and "no wall 'C9'" in skipped[0][1]
 
 
-def test_meta_from_a_runlog_like_mapping(tmp_path, _runs):
-    class RunLogLike(dict):
-        pass
-
-    log, meta = fresh(_runs, "corner")
-    run = RunLogLike(log)
-    run.meta = meta
-    assert len(plots.make_plots(run, None, tmp_path, figures=["fig4"])) == 1
-
-
-def test_malformed_wall_geometry_skips_with_a_message(tmp_path, _runs):
-    log, meta = fresh(_runs, "corner")
-    meta["walls"] = [dict(w) for w in meta["walls"]]
-    meta["walls"][0]["corners"] = [[0.5, 1, 0]]
-    skipped = []
-    plots.make_plots(log, meta, tmp_path, figures=["fig3"], skipped=skipped)
-    assert skipped and "corners" in skipped[0][1]
+def test_the_model_of_a_runlog(tmp_path, _runs):
+    log, model = fresh(_runs, "corner")
+    assert len(plots.make_plots(RunLog(log, model=model), None, tmp_path, figures=["fig4"])) == 1

@@ -48,10 +48,10 @@ def test_zone_damping_is_on_only_in_the_second_controller(short_reproduction):
     out, _ = short_reproduction
     from drake_energy_ctrl.logs import load_log
 
-    paper = load_log(out / "scenario2_multi_link" / "paper" / "log.npz").meta
-    zone = load_log(out / "scenario2_multi_link" / "zone_damping" / "log.npz").meta
-    assert paper["wall_zone_damping"] == 0.0 and paper["joint_zone_damping"] == 0.0
-    assert zone["wall_zone_damping"] == 400.0 and zone["joint_zone_damping"] == 50.0
+    paper = load_log(out / "scenario2_multi_link" / "paper" / "log.npz").model
+    zone = load_log(out / "scenario2_multi_link" / "zone_damping" / "log.npz").model
+    assert paper.wall_zone_damping == 0.0 and paper.joint_zone_damping == 0.0
+    assert zone.wall_zone_damping == 400.0 and zone.joint_zone_damping == 50.0
 
 
 def test_report_has_the_claim_table_for_both_controllers(short_reproduction):
@@ -85,7 +85,7 @@ def test_report_has_the_edge_and_links_the_figures(short_reproduction):
 
 def test_the_spring_alone_holds_at_most_its_static_limit_and_the_wall_more():
     s = load_scenario(scenario_file("scenario1_multi_wall.yaml"))
-    limit = math.sqrt(2 * s.controller.E_max * s.controller.Kt[0][0])  # 89.4 N, controller.md 8
+    limit = math.sqrt(2 * s.controller.E_max * s.controller.Kt[0][0])  # 89.4 N: sqrt(2 E_max Kt)
     steps = 6
     off = load_scenario(scenario_file("scenario1_multi_wall.yaml"))
     off.walls[0].stiffness = 0.0  # C1's field off: only the motion spring resists

@@ -314,6 +314,23 @@ class RectangleWall(Wall):
         signs = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], dtype=float)
         return self._p_WC + signs[:, :1] * h1 * a1 + signs[:, 1:] * h2 * a2
 
+    def plane_distance(self, p_W) -> np.ndarray:
+        """Signed distance (...) of points to the wall's plane, ignoring its extent, m (negative behind)."""
+        return (_as_points(p_W) - self._p_WC) @ self.normal
+
+    def segments_cross(self, pa_W, pb_W, tol: float = 1e-9) -> np.ndarray:
+        """Per segment (...): does the straight segment from ``pa_W`` to ``pb_W`` pass through the wall, front to back?
+
+        True when ``pa_W`` is on or in front of the plane, ``pb_W`` behind it, and the
+        point where the segment meets the plane lies on the rectangle (within ``tol``, m).
+        """
+        pa, pb = _as_points(pa_W), _as_points(pb_W)
+        sa, sb = self.plane_distance(pa), self.plane_distance(pb)
+        through = (sa >= 0) & (sb < 0)
+        f = np.where(through, sa / np.where(through, sa - sb, 1.0), 0.0)
+        hit = (pa + f[..., None] * (pb - pa) - self._p_WC) @ self._R_WC[:, :2]
+        return through & np.all(np.abs(hit) <= self._half_extents + tol, axis=-1)
+
     def distance_and_direction(self, p_W):
         """Signed distance ``d`` (...) in m and direction ``u`` (..., 3) in W; see the module docstring."""
         d, u = self._stack.distances_and_directions(_as_points(p_W))

@@ -1,0 +1,222 @@
+"""The typed model of one run: what the builder, the logs, the metrics and the plots know about it.
+
+A ``RunModel`` is built once, from a validated scenario and the robot model
+(``RunModel.from_scenario``), and handed down the pipeline::
+
+    scenario file -> Scenario -> RunModel -> diagram -> simulator -> RunLog(model) -> claims, figures
+
+Its walls are the shape objects of ``constraints`` (they answer distance and
+normal), its joint limits a ``JointLimitParameters``, its names those of the
+controller's ports, so no consumer parses corners, limits or string keys again.
+The scenario itself is kept as YAML text (``scenario_yaml``); a saved log stores
+it, and ``logs.load_log`` re-reads the log into the same model.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from drake_energy_ctrl.constraints import JointLimitParameters, WallSet
+
+
+@dataclass(frozen=True, eq=False)
+class WallInfo:
+    """One wall of a run: its shape (a ``constraints`` wall), field parameters and links."""
+
+    name: str
+    shape: object  # a constraints.Wall: distance_and_direction, nearest_point, normal
+    links: tuple[str, ...]  # link names the wall acts on
+    stiffness: float  # l, N/m
+    activation_distance: float  # x, m
+
+    @property
+    def bounded(self) -> bool:
+        """Whether the wall has edges (a rectangle), as opposed to an unbounded plane."""
+        return bool(np.all(np.isfinite(getattr(self.shape, "half_extents", np.inf))))
+
+
+@dataclass(frozen=True)
+class HandInfo:
+    """A simulated person's hand: what the metrics and plots need of it."""
+
+    name: str
+    link: str | None  # Cartesian hand: the link it holds
+    joint: str | None  # joint hand: the joint it turns
+    contact: float  # s
+    release: float | None  # s; None: never lets go
+    speed: float  # m/s or rad/s
+    max_force: float  # N or N m
+
+
+def _readonly(a, dtype=float) -> np.ndarray:
+    a = np.array(a, dtype=dtype)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class RunModel:
+    """Everything known about a run before it starts (see the module docstring).
+
+    ``point_names`` are the constrained points of the wall field (each link
+    origin ``iiwa_link_k``, then extra points ``iiwa_link_k/pN``) in the order of
+    the logged ``(N, P, W)`` signals; ``acts_on`` (P, W) says which wall acts on
+    which point.  Joint arrays have one entry per joint (7).
+    """
+
+    name: str
+    point_names: tuple[str, ...]
+    walls: tuple[WallInfo, ...]
+    acts_on: np.ndarray  # (P, W) bool
+    joint_limits: JointLimitParameters  # the controller's limits and activation zones
+    hard_lower: np.ndarray  # the model's limits, rad
+    hard_upper: np.ndarray
+    effort_limits: np.ndarray  # N m
+    E_max: float = 2.0  # J
+    P_max: float = 0.5  # W
+    mode: str = "automatic"  # or "manual_guidance"
+    robot: str = "sim"
+    description: str = ""
+    duration: float = 0.0  # s
+    d_min: float = 1e-3  # m
+    wall_zone_damping: float = 0.0  # N s/m
+    joint_zone_damping: float = 0.0  # N m s/rad
+    push_names: tuple[str, ...] = ()
+    hands: tuple[HandInfo, ...] = ()
+    scenario_yaml: str = ""
+    _wall_set: WallSet = field(init=False, repr=False)
+
+    def __post_init__(self):
+        acts_on = np.asarray(self.acts_on, dtype=bool).reshape(len(self.point_names), len(self.walls))
+        object.__setattr__(self, "acts_on", _readonly(acts_on, bool))
+        for key in ("hard_lower", "hard_upper", "effort_limits"):
+            object.__setattr__(self, key, _readonly(getattr(self, key)))
+        object.__setattr__(self, "_wall_set", WallSet([w.shape for w in self.walls]))
+
+    # ------------------------------------------------------------------ names
+
+    @property
+    def wall_names(self) -> tuple[str, ...]:
+        return tuple(w.name for w in self.walls)
+
+    @property
+    def hand_names(self) -> tuple[str, ...]:
+        return tuple(h.name for h in self.hands)
+
+    @property
+    def wall_set(self) -> WallSet:
+        """The walls' shapes stacked for vectorised distances (``constraints.WallSet``)."""
+        return self._wall_set
+
+    def wall(self, name: str) -> WallInfo:
+        for w in self.walls:
+            if w.name == name:
+                return w
+        raise KeyError(f"no wall {name!r}; the walls are {list(self.wall_names)}")
+
+    def activation_distances(self, names=None) -> np.ndarray:
+        """Activation distance x of each named wall (all walls when None), m."""
+        walls = self.walls if names is None else [self.wall(n) for n in names]
+        return np.array([w.activation_distance for w in walls], dtype=float)
+
+    @property
+    def manual_guidance(self) -> bool:
+        return self.mode == "manual_guidance"
+
+    # ---------------------------------------------------------- construction
+
+    @classmethod
+    def from_scenario(cls, scenario, plant=None, params=None) -> "RunModel":
+        """The model of a validated scenario on the controller's plant.
+
+        Args:
+            scenario: a validated ``scenario.Scenario``.
+            plant: the controller's MultibodyPlant (made from the shipped model when None).
+            params: the scenario's ``ControllerParameters`` when the caller has them already.
+        """
+        from drake_energy_ctrl.builder import controller_parameters
+        from drake_energy_ctrl.model import LINK_NAMES, joint_limits, make_controller_plant
+
+        plant = plant if plant is not None else make_controller_plant()
+        params = params if params is not None else controller_parameters(scenario, plant)
+        model = joint_limits(plant)
+        W = len(params.walls)
+        stiffness = np.broadcast_to(np.asarray(params.wall_stiffness, dtype=float), (W,))
+        activation = np.broadcast_to(np.asarray(params.activation_distance, dtype=float), (W,))
+        acts_on = np.ones((len(params.points), W), bool) if params.acts_on is None else params.acts_on
+        walls = []
+        for w, (shape, links) in enumerate(zip(params.walls, _wall_links(params, acts_on, LINK_NAMES))):
+            walls.append(WallInfo(shape.name, shape, links, float(stiffness[w]), float(activation[w])))
+        return cls(
+            name=scenario.name,
+            description=scenario.description,
+            duration=float(scenario.duration),
+            robot=_robot_kind(scenario),
+            mode="manual_guidance" if params.manual_guidance else "automatic",
+            E_max=float(params.E_max),
+            P_max=float(params.P_max),
+            point_names=tuple(p.name for p in params.points),
+            walls=tuple(walls),
+            acts_on=acts_on,
+            d_min=float(params.d_min),
+            wall_zone_damping=float(params.wall_zone_damping),
+            joint_zone_damping=float(params.joint_zone_damping),
+            joint_limits=params.joint_limits,
+            hard_lower=model.lower,
+            hard_upper=model.upper,
+            effort_limits=model.effort,
+            push_names=tuple(p.name for p in scenario.pushes),
+            hands=tuple(_hand_info(h) for h in scenario.hands),
+            scenario_yaml=scenario_text(scenario),
+        )
+
+    @classmethod
+    def from_yaml(cls, text: str, plant=None) -> "RunModel":
+        """Re-read a model from the scenario YAML it was built from (``scenario_yaml``)."""
+        from drake_energy_ctrl.scenario import loads_scenario
+
+        return cls.from_scenario(loads_scenario(text, source="<log>"), plant)
+
+
+def scenario_text(scenario) -> str:
+    """The scenario as YAML that ``scenario.loads_scenario`` reads back into an equal scenario.
+
+    ``yaml_dump_typed`` writes every typed field; the claims are free-form
+    parameter maps, written after them with ``yaml_dump``.
+    """
+    from pydrake.common.yaml import yaml_dump, yaml_dump_typed
+
+    typed = yaml_dump_typed(dataclasses.replace(scenario, claims=[]))
+    lines = [line for line in typed.splitlines() if line != "claims: []"]
+    return "\n".join(lines) + "\n" + yaml_dump({"claims": [dict(c) for c in scenario.claims]})
+
+
+def _wall_links(params, acts_on, link_names) -> list[tuple[str, ...]]:
+    """The link names each wall acts on, from the points it acts on."""
+    out = []
+    for w in range(acts_on.shape[1]):
+        links = sorted({params.points[p].link_index for p in range(acts_on.shape[0]) if acts_on[p, w]})
+        out.append(tuple(link_names[i] for i in links))
+    return out
+
+
+def _robot_kind(scenario) -> str:
+    robot = scenario.robot
+    return robot if isinstance(robot, str) else type(robot).__name__.lower()
+
+
+def _hand_info(hand) -> HandInfo:
+    from drake_energy_ctrl.hands import hand_parameter
+
+    return HandInfo(
+        name=hand.name,
+        link=getattr(hand, "link", None) or None,
+        joint=getattr(hand, "joint", None) or None,
+        contact=float(hand.contact),
+        release=None if hand.release is None else float(hand.release),
+        speed=float(hand.speed),
+        max_force=float(hand_parameter(hand, "max_force")),
+    )
