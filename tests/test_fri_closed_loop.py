@@ -23,11 +23,14 @@ match.  Tolerance, and why:
   velocity).  Measured on the 2-core development machine: 1.5 mrad and
   0.3-0.5 mm with s < 10; up to 9 mrad with s ~ 20 under load.
 
-fri-sim runs in slow motion (``--time-scale 4``: a robot tick every 4 ms of
-wall time, the physics and timestamps still 1 ms per tick): the Python
-controller needs about 1.2-1.4 ms per cycle on this machine (p99 ~3 ms when
-the machine is shared), more than a 1 kHz robot allows.  Its abort thresholds are relaxed for the same reason;
-the fault tests check the strict behaviour.
+fri-sim runs in lockstep (``--lockstep``: each robot tick lasts until the
+client's reply has arrived, and at least 2 ms of wall time, the physics and
+timestamps still 1 ms per tick), so that a loaded machine slows the run down
+instead of losing cycles: the result does not depend on how busy the machine
+is.  (The Python controller needs about 1.2-1.4 ms per cycle on this machine,
+p99 ~3 ms when it is shared, more than a 1 kHz robot allows;
+``scripts/bench_fri.py`` measures that.)  Its abort thresholds are relaxed for
+the same reason; the fault tests check the strict behaviour.
 """
 
 import subprocess
@@ -92,7 +95,7 @@ def test_scenario1_over_fri_matches_the_simulation(child, tmp_path):
             sys.executable, "-m", "drake_energy_ctrl.fri.simulator",
             "--client-port", str(station.local_port()), "--send-period", str(scenario.fri.send_period),
             "--q0", ",".join(map(str, scenario.q0)), "--active-duration", str(DURATION + 20.0),
-            "--time-scale", "4", "--command-timeout", "0.4", "--fair-miss-share", "0.8",
+            "--lockstep", "--time-scale", "2", "--command-timeout", "0.4", "--fair-miss-share", "0.8",
             "--log-level", "WARNING"]))
         simulator = Simulator(built.diagram)
         simulator.Initialize()

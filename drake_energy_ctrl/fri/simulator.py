@@ -129,6 +129,13 @@ class RobotSimConfig:
     # For dry runs of a client that cannot yet keep up in real time; the reply
     # deadlines (next tick, command_timeout) stretch with it.  1 = real time.
     time_scale: float = 1.0
+    # Lockstep: each tick lasts until the client's reply to its message has
+    # arrived (at least time_scale * send_period, at most that plus
+    # lockstep_timeout), so a slow or loaded client loses no cycle and a run is
+    # the same however busy the machine is.  For tests and dry runs only: a
+    # real robot never waits.
+    lockstep: bool = False
+    lockstep_timeout: float = 2.0
 
 
 @dataclasses.dataclass
@@ -354,6 +361,8 @@ class FriRobotSimulator:
         last_sent = None                 # tick of the last monitoring message
         while not self._stop.is_set():
             now = time.perf_counter()
+            if c.lockstep:
+                T0 = max(T0, now - k * hw)  # the tick starts when the last one ended: none is ever skipped
             if now - (T0 + k * hw) > hw:
                 # The simulator itself stalled (machine load): like a real-time
                 # controller, skip the ticks that are gone instead of sending a
@@ -497,9 +506,10 @@ class FriRobotSimulator:
                         if (state == SessionState.COMMANDING_ACTIVE
                                 and command.joint_torque is not None):
                             torque = command.joint_torque
-                if now >= deadline:
+                if now >= deadline and (not c.lockstep or k in self._answered
+                                        or now >= deadline + c.lockstep_timeout):
                     break
-                wake = deadline
+                wake = deadline if now < deadline else deadline + c.lockstep_timeout  # select wakes on the reply
                 due = faults.next_due()
                 if due is not None:
                     wake = min(wake, due)
@@ -598,6 +608,8 @@ def build_parser(prog: str = "drake-energy-ctrl fri-sim") -> argparse.ArgumentPa
                        help=f"largest share of late replies in the window for {name.upper()} (default %(default)s)")
     g.add_argument("--time-scale", type=float, default=d.time_scale,
                    help="wall seconds per robot second; >1 runs the robot in slow motion (default %(default)s)")
+    g.add_argument("--lockstep", action="store_true",
+                   help="each tick waits for the client's reply (tests and dry runs: no cycle is lost to load)")
     g.add_argument("--realtime-priority", type=int, default=0,
                    help="run under SCHED_FIFO at this priority (1-99; needs root or CAP_SYS_NICE), "
                         "as drake-iiwa-driver's --sched_fifo; 0 = normal scheduling")
@@ -647,7 +659,7 @@ def configs_from_args(args) -> tuple:
         command_delay=args.command_delay, wait_duration=args.wait_duration,
         restart_after=args.restart_after, command_timeout=args.command_timeout,
         quality_window=args.quality_window, receive_multiplier=args.receive_multiplier, spin=args.spin,
-        time_scale=args.time_scale,
+        time_scale=args.time_scale, lockstep=args.lockstep,
         excellent_miss_share=args.excellent_miss_share, good_miss_share=args.good_miss_share,
         fair_miss_share=args.fair_miss_share)
     faults = FaultConfig(
