@@ -4,10 +4,15 @@ Every check raises ``ConfigError`` (a ``ValueError``) whose message is one line
 naming the field and the value, e.g.
 ``controller.Kt: must be symmetric, got [[2000, 1, 0], [0, 2000, 0], [0, 0, 2000]]``.
 The scenario loader and the systems' constructors share these checks, so a
-wrong value is refused before anything runs.
+wrong value is refused before anything runs.  A config dataclass's
+``validate()`` names its own fields; ``within(prefix)`` adds the path of the
+section it sits in.
 """
 
 from __future__ import annotations
+
+import contextlib
+import difflib
 
 import numpy as np
 
@@ -65,3 +70,32 @@ def check_positive_definite(name: str, K, size: int) -> np.ndarray:
     if float(np.min(np.linalg.eigvalsh(K))) <= 0:
         raise ConfigError(f"{name}: must be positive definite, got {_fmt(K)}")
     return K
+
+
+def suggest(value: str, known, label: str = "known") -> str:
+    """`` (did you mean 'x'?)`` for a near match among ``known``, else `` (label: a, b, c)``."""
+    known = [str(k) for k in known]
+    near = difflib.get_close_matches(str(value), known, n=1)
+    return f" (did you mean {near[0]!r}?)" if near else f" ({label}: {', '.join(known)})"
+
+
+def check_choice(name: str, value, choices, what: str = "") -> None:
+    """``value`` is one of ``choices``; else ``name: unknown <what> 'v' (did you mean ...)``."""
+    if value not in choices:
+        if what:
+            raise ConfigError(f"{name}: unknown {what} {value!r}{suggest(value, choices, what + 's')}")
+        raise ConfigError(f"{name}: must be one of {', '.join(map(str, choices))}, got {value!r}")
+
+
+@contextlib.contextmanager
+def within(prefix: str):
+    """Prefix the field path of a ``ConfigError`` raised inside the block.
+
+    A config's ``validate()`` names its own fields (``port: ...``); its owner
+    validates it ``within("robot")`` so the message reads ``robot.port: ...``
+    (``within("walls[1]")``: ``walls[1].name: ...``).
+    """
+    try:
+        yield
+    except ConfigError as e:
+        raise ConfigError(f"{prefix}.{e}" if prefix else str(e)) from None

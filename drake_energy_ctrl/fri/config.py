@@ -1,8 +1,8 @@
-"""Configuration of the FRI client station (the ``fri:`` section of a scenario).
+"""Configuration of the FRI client station (a scenario's ``robot: !Fri {...}``).
 
 Plain types and defaults only, so it loads with
 ``pydrake.common.yaml.yaml_load_typed(schema=FriConfig, ...)``; unknown keys
-fail loudly.  Times are in seconds (the Sunrise app states its send period in
+fail loudly, and ``validate()`` names the first bad field.  Times are in seconds (the Sunrise app states its send period in
 ms: ``send_period: 0.001`` is ``setSendPeriod(1)``).
 """
 
@@ -11,6 +11,7 @@ import ipaddress
 import math
 
 from drake_energy_ctrl.fri.codec import CODECS, ConnectionQuality
+from drake_energy_ctrl.validation import ConfigError
 
 #: iiwa 7 R800 effort limits, N m (the project model's values; fact sheet section 9).
 IIWA7_EFFORT_LIMITS = [176.0, 176.0, 110.0, 110.0, 110.0, 40.0, 40.0]
@@ -114,39 +115,44 @@ class FriConfig:
         self.validate()
 
     def validate(self) -> None:
-        """Raise ValueError with a sentence saying what is allowed."""
+        """Raise ``ConfigError`` (a ValueError) naming the field and saying what is allowed."""
         if not 0 <= self.port <= 65535:
-            raise ValueError(f"fri.port must be in 0..65535, got {self.port}")
+            raise ConfigError(f"port: must be in 0..65535 (0: any free port), got {self.port}")
         if not 0.001 - 1e-12 <= self.send_period <= 0.1 + 1e-12:
-            raise ValueError(f"fri.send_period must be 0.001 to 0.1 s (1 to 100 ms), got {self.send_period}")
+            raise ConfigError(f"send_period: must be 0.001 to 0.1 s (1 to 100 ms), got {self.send_period}")
         if abs(self.send_period * 1000 - round(self.send_period * 1000)) > 1e-9:
-            raise ValueError(f"fri.send_period must be a whole number of ms, got {self.send_period} s")
+            raise ConfigError(f"send_period: must be a whole number of ms, got {self.send_period} s")
         if self.protocol not in CODECS:
-            raise ValueError(f"fri.protocol must be one of {sorted(CODECS)}, got {self.protocol!r}")
+            raise ConfigError(f"protocol: must be one of {', '.join(sorted(CODECS))}, got {self.protocol!r}")
         for name in ("receive_timeout", "startup_timeout", "log_duration"):
-            if not getattr(self, name) > 0.0:
-                raise ValueError(f"fri.{name} must be > 0 s, got {getattr(self, name)}")
-        if not self.late_factor >= 1.0:
-            raise ValueError(f"fri.late_factor must be >= 1, got {self.late_factor}")
-        if not self.torque_ramp_time >= 0.0 or not math.isfinite(self.torque_ramp_time):
-            raise ValueError(f"fri.torque_ramp_time must be >= 0 s, got {self.torque_ramp_time}")
+            value = getattr(self, name)
+            if not (value > 0.0 and math.isfinite(value)):
+                raise ConfigError(f"{name}: must be > 0 s and finite, got {value}")
+        if not (self.late_factor >= 1.0 and math.isfinite(self.late_factor)):
+            raise ConfigError(f"late_factor: must be >= 1, got {self.late_factor}")
+        if not (self.torque_ramp_time >= 0.0 and math.isfinite(self.torque_ramp_time)):
+            raise ConfigError(f"torque_ramp_time: must be >= 0 s, got {self.torque_ramp_time}")
+        if math.isnan(self.velocity_filter_cutoff):
+            raise ConfigError(f"velocity_filter_cutoff: must be a number, Hz (<= 0: no filter), got nan")
         if not 0 <= self.min_quality <= 3:
-            raise ValueError(f"fri.min_quality must be 0 (POOR) to 3 (EXCELLENT), got {self.min_quality}")
-        if self.max_torque and (len(self.max_torque) != 7 or min(self.max_torque) <= 0.0):
-            raise ValueError(f"fri.max_torque must be empty or 7 positive values (N m), got {self.max_torque}")
+            raise ConfigError(f"min_quality: must be 0 (POOR) to 3 (EXCELLENT), got {self.min_quality}")
+        if self.max_torque and (len(self.max_torque) != 7 or not all(0.0 < t < math.inf for t in self.max_torque)):
+            raise ConfigError(f"max_torque: must be empty or 7 positive values (N m), got {self.max_torque}")
         if self.joint_position_command not in JOINT_POSITION_COMMANDS:
-            raise ValueError(
-                f"fri.joint_position_command must be one of {JOINT_POSITION_COMMANDS}, "
+            raise ConfigError(
+                f"joint_position_command: must be one of {', '.join(JOINT_POSITION_COMMANDS)}, "
                 f"got {self.joint_position_command!r}")
         if self.measured_torque_sign not in (1.0, -1.0):
-            raise ValueError(f"fri.measured_torque_sign must be +1 or -1, got {self.measured_torque_sign}")
-        if not self.position_filter_cutoff > 0.0:
-            raise ValueError(f"fri.position_filter_cutoff must be > 0 Hz, got {self.position_filter_cutoff}")
-        if self.host:
-            try:
-                ipaddress.ip_address(self.host)
-            except ValueError:
-                raise ValueError(f"fri.host must be an IPv4 address or empty, got {self.host!r}") from None
+            raise ConfigError(f"measured_torque_sign: must be +1 or -1, got {self.measured_torque_sign}")
+        if not (self.position_filter_cutoff > 0.0 and math.isfinite(self.position_filter_cutoff)):
+            raise ConfigError(f"position_filter_cutoff: must be > 0 Hz, got {self.position_filter_cutoff}")
+        for name in ("host", "bind_host"):
+            value = getattr(self, name)
+            if value:
+                try:
+                    ipaddress.IPv4Address(value)
+                except ValueError:
+                    raise ConfigError(f"{name}: must be an IPv4 address or empty, got {value!r}") from None
 
     def resolved_bind_host(self) -> str:
         """The local address the station binds (see ``bind_host``)."""

@@ -184,8 +184,7 @@ class LcmStation(Diagram):
             startup_timeout: longest wait for the first status message when paced, s.
         """
         super().__init__()
-        if not config.period > 0.0:
-            raise ValueError(f"lcm.period must be > 0 s, got {config.period}")
+        config.validate()
         own = lcm is None
         self._lcm = DrakeLcm(config.url) if own else lcm
         paced = own if paced is None else paced
