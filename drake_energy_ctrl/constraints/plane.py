@@ -6,9 +6,12 @@ the plane) and ``u = n`` everywhere.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import numpy as np
 
 from drake_energy_ctrl.constraints.rectangle import RectangleWall
+from drake_energy_ctrl.validation import ConfigError
 
 
 class PlaneWall(RectangleWall):
@@ -40,3 +43,26 @@ class PlaneWall(RectangleWall):
         a1 /= np.linalg.norm(a1)
         a2 = np.cross(n, a1)
         super().__init__(p, np.column_stack([a1, a2, n]), (np.inf, np.inf), name)
+
+
+@dataclass
+class Plane:
+    """An unbounded plane wall: a scenario's ``shape: !Plane {point, normal}``.
+
+    ``point``: a point of the plane in W, m; ``normal``: towards the allowed
+    side, any nonzero length.
+    """
+
+    point: list[float] = field(default_factory=list)
+    normal: list[float] = field(default_factory=list)
+
+    def validate(self, name: str = "wall") -> None:
+        """Raise ``ConfigError`` naming ``point`` or ``normal``; ``name`` names the wall in the message."""
+        try:
+            self.build(name)
+        except ValueError as e:
+            raise ConfigError(f"{'normal' if 'normal' in str(e) else 'point'}: {e}") from None
+
+    def build(self, name: str) -> PlaneWall:
+        """The wall (``PlaneWall``); ``ValueError`` naming the wall if the point or normal is wrong."""
+        return PlaneWall(self.point, self.normal, name)

@@ -41,10 +41,13 @@ operations on (N, W) arrays; ``sides_after`` is the state update.
 from __future__ import annotations
 
 from collections.abc import Iterable
+from dataclasses import dataclass, field
+from typing import Optional
 
 import numpy as np
 
 from drake_energy_ctrl.constraints.base import Wall
+from drake_energy_ctrl.validation import ConfigError
 
 #: Default tolerance, m, for corner sets: planarity, equal opposite sides and
 #: right angles (measured as how far a corner sits from where a right angle puts
@@ -451,3 +454,29 @@ class WallSet:
     def nearest_points(self, p_W) -> np.ndarray:
         """Nearest point of each wall to each point, shape (N, W, 3), in W, m."""
         return self._stack.nearest_points(_as_points(p_W))
+
+
+@dataclass
+class Rectangle:
+    """A finite rectangular wall: a scenario's ``shape: !Rectangle {corners, allowed_point}``.
+
+    ``corners``: four points in W, m, in order around the rectangle and
+    counter-clockwise seen from the allowed side (the normal, by the
+    right-hand rule, points into it).  ``allowed_point``: optional, a point in
+    W on the allowed side; the normal is oriented towards it, and the corners
+    may then be listed either way round.
+    """
+
+    corners: list[list[float]] = field(default_factory=list)
+    allowed_point: Optional[list[float]] = None
+
+    def validate(self, name: str = "wall") -> None:
+        """Raise ``ConfigError`` naming ``corners`` or ``allowed_point``; ``name`` names the wall in the message."""
+        try:
+            self.build(name)
+        except ValueError as e:
+            raise ConfigError(f"{'allowed_point' if 'allowed_point' in str(e) else 'corners'}: {e}") from None
+
+    def build(self, name: str) -> RectangleWall:
+        """The wall (``RectangleWall.from_corners``); ``ValueError`` naming the wall if the corners are wrong."""
+        return RectangleWall.from_corners(self.corners, name, allowed_point=self.allowed_point)
