@@ -1,7 +1,7 @@
 # Scenario 1 of the paper: multi Cartesian constraints (Figs. 2-4).
 #
 # Every field not written here keeps its default (Table I of the paper); see
-# drake_energy_ctrl/scenario.py for all fields with their units.
+# drake_energy_ctrl/config/scenario.py for all fields with their units.
 name: scenario1_multi_wall
 description: >
   The end effector (the iiwa_link_7 origin) tracks a 20 s pose trajectory that
@@ -14,8 +14,7 @@ description: >
   and the oscillation count (reported; the paper's controller rings at the
   walls in this model, see controller.md 5b).
 duration: 20.0
-robot: sim            # sim | fri | lcm: the same controller on another station
-sim:
+robot: !Sim           # or !Fri {...}, !Lcm {...}: the same controller on another station
   time_step: 0.001    # s, plant step = control period (FRI cycle)
 # Start posture: forearm level, tool pointing forward; every link is outside
 # the activation zones and every joint outside its limit zone.
@@ -34,14 +33,16 @@ wall_field:
   zone_damping: 0.0           # N s/m; 0 = the paper's controller
 
 walls:
-  # Corners counter-clockwise seen from the allowed side (normal points into it);
-  # allowed_point double-checks the side.
+  # A rectangle's corners counter-clockwise seen from the allowed side (normal points
+  # into it); allowed_point double-checks the side.
   - name: C1          # vertical wall at x = 0.5 m: restricts x
-    corners: [[0.5, -1.0, 0.0], [0.5, -1.0, 0.9], [0.5, 1.0, 0.9], [0.5, 1.0, 0.0]]
-    allowed_point: [0.0, 0.0, 0.5]
+    shape: !Rectangle
+      corners: [[0.5, -1.0, 0.0], [0.5, -1.0, 0.9], [0.5, 1.0, 0.9], [0.5, 1.0, 0.0]]
+      allowed_point: [0.0, 0.0, 0.5]
   - name: C2          # horizontal wall at z = 0.9 m: restricts z
-    corners: [[0.5, -1.0, 0.9], [-1.0, -1.0, 0.9], [-1.0, 1.0, 0.9], [0.5, 1.0, 0.9]]
-    allowed_point: [0.0, 0.0, 0.5]
+    shape: !Rectangle
+      corners: [[0.5, -1.0, 0.9], [-1.0, -1.0, 0.9], [-1.0, 1.0, 0.9], [0.5, 1.0, 0.9]]
+      allowed_point: [0.0, 0.0, 0.5]
 
 joint_limits:
   margin: 0.05              # controller limits = model limits - 0.05 rad

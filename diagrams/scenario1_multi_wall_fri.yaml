@@ -1,7 +1,7 @@
 # Scenario 1 of the paper: multi Cartesian constraints (Figs. 2-4).
 #
 # Every field not written here keeps its default (Table I of the paper); see
-# drake_energy_ctrl/scenario.py for all fields with their units.
+# drake_energy_ctrl/config/scenario.py for all fields with their units.
 name: scenario1_multi_wall_fri
 description: >
   Scenario 1 over FRI.
@@ -16,17 +16,14 @@ description: >
   walls in this model, see controller.md 5b).
 duration: 20.0
 # The same run as scenario1_multi_wall.yaml, on a robot over FRI: a real iiwa
-# (set fri.host to the robot controller's address, KONI: 192.170.10.2) or the
+# (set robot.host to the robot controller's address, KONI: 192.170.10.2) or the
 # robot-side simulator: `drake-energy-ctrl fri-sim --scenario THIS_FILE`.
 # A real robot starts where it stands: move it to q0 first (the trajectory
 # is in world coordinates and starts at the q0 pose).
-robot: fri
-fri:
+robot: !Fri
   host: 127.0.0.1     # the robot controller's IP address (fri-sim: loopback)
   port: 30200         # UDP port of the Sunrise app's FRIConfiguration
-  send_period: 0.001  # s: the app's setSendPeriod(1), receive multiplier 1
-sim:
-  time_step: 0.001    # s, used by fri-sim for its plant
+  send_period: 0.001  # s: the app's setSendPeriod(1), receive multiplier 1; fri-sim's plant step
 # Start posture: forearm level, tool pointing forward; every link is outside
 # the activation zones and every joint outside its limit zone.
 q0: [0.0, -0.15, 0.0, -1.7, 0.0, 0.35, 0.0]
@@ -44,14 +41,16 @@ wall_field:
   zone_damping: 0.0           # N s/m; 0 = the paper's controller
 
 walls:
-  # Corners counter-clockwise seen from the allowed side (normal points into it);
-  # allowed_point double-checks the side.
+  # A rectangle's corners counter-clockwise seen from the allowed side (normal points
+  # into it); allowed_point double-checks the side.
   - name: C1          # vertical wall at x = 0.5 m: restricts x
-    corners: [[0.5, -1.0, 0.0], [0.5, -1.0, 0.9], [0.5, 1.0, 0.9], [0.5, 1.0, 0.0]]
-    allowed_point: [0.0, 0.0, 0.5]
+    shape: !Rectangle
+      corners: [[0.5, -1.0, 0.0], [0.5, -1.0, 0.9], [0.5, 1.0, 0.9], [0.5, 1.0, 0.0]]
+      allowed_point: [0.0, 0.0, 0.5]
   - name: C2          # horizontal wall at z = 0.9 m: restricts z
-    corners: [[0.5, -1.0, 0.9], [-1.0, -1.0, 0.9], [-1.0, 1.0, 0.9], [0.5, 1.0, 0.9]]
-    allowed_point: [0.0, 0.0, 0.5]
+    shape: !Rectangle
+      corners: [[0.5, -1.0, 0.9], [-1.0, -1.0, 0.9], [-1.0, 1.0, 0.9], [0.5, 1.0, 0.9]]
+      allowed_point: [0.0, 0.0, 0.5]
 
 joint_limits:
   margin: 0.05              # controller limits = model limits - 0.05 rad

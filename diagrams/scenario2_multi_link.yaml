@@ -1,7 +1,7 @@
 # Scenario 2 of the paper: multiple link restriction (Figs. 5-6).
 #
 # Every field not written here keeps its default (Table I of the paper); see
-# drake_energy_ctrl/scenario.py for all fields with their units, and
+# drake_energy_ctrl/config/scenario.py for all fields with their units, and
 # scripts/design_scenarios.py for how the start pose and the hand paths were
 # picked on the model.
 name: scenario2_multi_link
@@ -25,9 +25,7 @@ description: >
   (all three inside the zone together for at least 5 s) and the paper's
   "no oscillation" (section V; reversals with 1 mm hysteresis).
 duration: 15.0
-robot: sim
-sim:
-  time_step: 0.001
+robot: !Sim {time_step: 0.001}
 # Forearm along joint 2's axis: links 4, 6, 7 at (0.399, 0, 0.349),
 # (0.399, 0.399, 0.349), (0.399, 0.48, 0.349) m; joint 2 is 0.49 rad from its
 # controller limit, outside its zone (it enters it once the links are below
@@ -48,20 +46,21 @@ wall_field:
 
 walls:
   - name: C3          # horizontal wall at z = 0.2 m: restricts z of links 4, 6, 7
-    corners: [[-1.0, -1.0, 0.2], [1.0, -1.0, 0.2], [1.0, 1.0, 0.2], [-1.0, 1.0, 0.2]]
-    allowed_point: [0.0, 0.0, 0.5]
+    shape: !Rectangle
+      corners: [[-1.0, -1.0, 0.2], [1.0, -1.0, 0.2], [1.0, 1.0, 0.2], [-1.0, 1.0, 0.2]]
+      allowed_point: [0.0, 0.0, 0.5]
     links: [iiwa_link_4, iiwa_link_6, iiwa_link_7]
 
 hands:
   # Each target runs from the link's position at contact to where the link
   # would be at q2 = 2.0 (x = 0.363 m), 10 cm behind C3; the hand presses with
   # its force cap once the wall holds the link.
-  - {name: hand_link4, link: iiwa_link_4, path: [[0.363, 0.0, 0.10]], speed: 0.05, max_force: 50.0,
-     contact: 1.0, release: 9.0}
-  - {name: hand_link6, link: iiwa_link_6, path: [[0.363, 0.399, 0.10]], speed: 0.05, max_force: 50.0,
-     contact: 1.2, release: 9.0}
-  - {name: hand_link7, link: iiwa_link_7, path: [[0.363, 0.48, 0.10]], speed: 0.05, max_force: 50.0,
-     contact: 1.4, release: 9.0}
+  - !CartesianHand {name: hand_link4, link: iiwa_link_4, path: [[0.363, 0.0, 0.10]],
+     speed: 0.05, max_force: 50.0, contact: 1.0, release: 9.0}
+  - !CartesianHand {name: hand_link6, link: iiwa_link_6, path: [[0.363, 0.399, 0.10]],
+     speed: 0.05, max_force: 50.0, contact: 1.2, release: 9.0}
+  - !CartesianHand {name: hand_link7, link: iiwa_link_7, path: [[0.363, 0.48, 0.10]],
+     speed: 0.05, max_force: 50.0, contact: 1.4, release: 9.0}
 
 figures: [fig3, fig4, fig6, overview]
 

@@ -1,7 +1,7 @@
 # Scenario 3 of the paper: joint-limit avoidance in a compliant state (Fig. 7).
 #
 # Every field not written here keeps its default (Table I of the paper); see
-# drake_energy_ctrl/scenario.py for all fields with their units, and
+# drake_energy_ctrl/config/scenario.py for all fields with their units, and
 # scripts/design_scenarios.py for how the start pose and the hand paths were
 # picked on the model.
 name: scenario3_joint_limits
@@ -23,9 +23,7 @@ description: >
   oscillation (reversals with 0.01 rad hysteresis, at most 2 per approach).
   Also checked: E_total stays below E_max.
 duration: 14.0
-robot: sim
-sim:
-  time_step: 0.001
+robot: !Sim {time_step: 0.001}
 # Joints 2, 4, 6 0.5 rad from their upper controller limits; the end effector
 # at (0.471, -0.158, 0.722) m.
 q0: [0.0, 1.5444, 0.5, 1.5444, 0.5, 1.5444, 0.0]
@@ -45,14 +43,14 @@ joint_limits:
 
 hands:
   # To where the end effector is with joints 2, 4, 6 0.08 rad inside their limits.
-  - {name: hand_ee, link: iiwa_link_7, path: [[0.4236, -0.1439, 0.5304]], speed: 0.1, max_force: 60.0,
-     contact: 1.0, release: 11.5}
+  - !CartesianHand {name: hand_ee, link: iiwa_link_7, path: [[0.4236, -0.1439, 0.5304]],
+     speed: 0.1, max_force: 60.0, contact: 1.0, release: 11.5}
   # Targets beyond the hard stops (2.094 rad): each hand presses with its cap.
-  - {name: hand_joint2, joint: iiwa_joint_2, joint_path: [2.25], speed: 0.25, max_force: 20.0,
+  - !JointHand {name: hand_joint2, joint: iiwa_joint_2, path: [2.25], speed: 0.25, max_force: 20.0,
      contact: 3.0, release: 11.5}
-  - {name: hand_joint4, joint: iiwa_joint_4, joint_path: [2.25], speed: 0.25, max_force: 20.0,
+  - !JointHand {name: hand_joint4, joint: iiwa_joint_4, path: [2.25], speed: 0.25, max_force: 20.0,
      contact: 3.0, release: 11.5}
-  - {name: hand_joint6, joint: iiwa_joint_6, joint_path: [2.25], speed: 0.25, max_force: 20.0,
+  - !JointHand {name: hand_joint6, joint: iiwa_joint_6, path: [2.25], speed: 0.25, max_force: 20.0,
      contact: 3.0, release: 11.5}
 
 figures: [fig4, fig7, overview]

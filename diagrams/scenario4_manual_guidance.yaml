@@ -1,7 +1,7 @@
 # Scenario 4: manual guidance (the paper's abstract and section V).
 #
 # Every field not written here keeps its default (Table I of the paper); see
-# drake_energy_ctrl/scenario.py for all fields with their units, and
+# drake_energy_ctrl/config/scenario.py for all fields with their units, and
 # scripts/design_scenarios.py for how the hand paths were picked on the model.
 name: scenario4_manual_guidance
 description: >
@@ -24,9 +24,7 @@ description: >
   constraint acts the hand moves the robot with at most 20 N and the spring
   stores nothing.
 duration: 14.0
-robot: sim
-sim:
-  time_step: 0.001
+robot: !Sim {time_step: 0.001}
 q0: [0.0, -0.15, 0.0, -1.7, 0.0, 0.35, 0.0]
 
 controller:
@@ -42,19 +40,21 @@ wall_field:
 
 walls:
   - name: C1          # vertical wall at x = 0.5 m: restricts x
-    corners: [[0.5, -1.0, 0.0], [0.5, -1.0, 0.9], [0.5, 1.0, 0.9], [0.5, 1.0, 0.0]]
-    allowed_point: [0.0, 0.0, 0.5]
+    shape: !Rectangle
+      corners: [[0.5, -1.0, 0.0], [0.5, -1.0, 0.9], [0.5, 1.0, 0.9], [0.5, 1.0, 0.0]]
+      allowed_point: [0.0, 0.0, 0.5]
   - name: C2          # horizontal wall at z = 0.9 m: restricts z
-    corners: [[0.5, -1.0, 0.9], [-1.0, -1.0, 0.9], [-1.0, 1.0, 0.9], [0.5, 1.0, 0.9]]
-    allowed_point: [0.0, 0.0, 0.5]
+    shape: !Rectangle
+      corners: [[0.5, -1.0, 0.9], [-1.0, -1.0, 0.9], [-1.0, 1.0, 0.9], [0.5, 1.0, 0.9]]
+      allowed_point: [0.0, 0.0, 0.5]
 
 joint_limits:
   zone_damping: 0.0       # N m s/rad; 0 = the paper's controller
 
 hands:
-  - {name: hand_ee, link: iiwa_link_7, path: [[0.0, 0.2, 0.0], [0.15, 0.2, 0.0]], relative: true,
-     speed: 0.1, max_force: 50.0, contact: 1.0, release: 6.5, release_ramp: 0.5}
-  - {name: hand_joint4, joint: iiwa_joint_4, joint_path: [-2.3], speed: 0.25, max_force: 20.0,
+  - !CartesianHand {name: hand_ee, link: iiwa_link_7, path: [[0.0, 0.2, 0.0], [0.15, 0.2, 0.0]],
+     relative: true, speed: 0.1, max_force: 50.0, contact: 1.0, release: 6.5, release_ramp: 0.5}
+  - !JointHand {name: hand_joint4, joint: iiwa_joint_4, path: [-2.3], speed: 0.25, max_force: 20.0,
      contact: 7.5, release: 12.0, release_ramp: 0.5}
 
 figures: [fig3, fig4, fig7, overview]

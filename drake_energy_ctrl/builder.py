@@ -9,7 +9,7 @@
           [AppliedForceAdder when both exist] --> station (sim)
 
 and a Drake ``VectorLogSink`` on every signal of ``logs.SIGNALS``.  The station
-is chosen by ``scenario.robot`` (sim, fri, lcm); all export the same ports
+is chosen by ``scenario.robot`` (``!Sim``, ``!Fri``, ``!Lcm``); all export the same ports
 (``stations.interface``), so nothing else changes between simulation and the
 real robot.
 """
@@ -31,7 +31,7 @@ from drake_energy_ctrl.hands import AppliedForceAdder, HumanHands
 from drake_energy_ctrl.kinematics import RobotKinematics
 from drake_energy_ctrl.model import LINK_NAMES, joint_limits, make_controller_plant
 from drake_energy_ctrl.pushes import ExternalPushes
-from drake_energy_ctrl.scenario import Scenario, wall_shapes
+from drake_energy_ctrl.scenario import CartesianHand, Fri, Lcm, Rectangle, Scenario, Sim, wall_shapes
 from drake_energy_ctrl.stations.interface import (
     POSITION_MEASURED,
     TORQUE_COMMANDED,
@@ -39,6 +39,7 @@ from drake_energy_ctrl.stations.interface import (
     check_station_ports,
 )
 from drake_energy_ctrl.terms.wall_fields import ConstrainedPoint
+from drake_energy_ctrl.validation import within
 
 
 @dataclass
@@ -126,27 +127,33 @@ def desired_trajectory(scenario: Scenario, plant) -> DesiredPoseTrajectory:
 
 def control_period(scenario: Scenario) -> float:
     """The station's update period, s: the plant step, the FRI send period or the LCM period."""
-    return {"sim": scenario.sim.time_step, "fri": scenario.fri.send_period, "lcm": scenario.lcm.period}[scenario.robot]
+    return scenario.robot.control_period
 
 
 def add_station(builder: DiagramBuilder, scenario: Scenario):
-    """Add the station named by ``scenario.robot`` and return it."""
-    if scenario.robot == "sim":
+    """Add the station ``scenario.robot`` configures and return it.
+
+    Raises ``ConfigError`` naming ``robot.<field>`` for a bad station setting
+    (a scenario built in code need not have been validated).
+    """
+    robot = scenario.robot
+    with within("robot"):
+        robot.validate()
+    if isinstance(robot, Sim):
         from drake_energy_ctrl.stations.sim_station import add_simulated_iiwa_station
 
-        station = add_simulated_iiwa_station(
-            builder, time_step=scenario.sim.time_step, q0=np.asarray(scenario.q0, dtype=float)
-        )
-    elif scenario.robot == "fri":
+        q0 = np.asarray(scenario.q0, dtype=float)
+        station = add_simulated_iiwa_station(builder, time_step=robot.time_step, q0=q0)
+    elif isinstance(robot, Fri):
         from drake_energy_ctrl.stations.fri_station import add_fri_station
 
-        station = add_fri_station(builder, scenario.fri)
-    elif scenario.robot == "lcm":
+        station = add_fri_station(builder, robot)
+    elif isinstance(robot, Lcm):
         from drake_energy_ctrl.stations.lcm_station import add_lcm_station
 
-        station = add_lcm_station(builder, scenario.lcm)
-    else:  # validated earlier; kept for direct callers
-        raise ValueError(f"robot: must be sim, fri or lcm, got {scenario.robot!r}")
+        station = add_lcm_station(builder, robot)
+    else:
+        raise TypeError(f"robot: must be Sim, Fri or Lcm, got {robot!r}")
     check_station_ports(station)
     return station
 
@@ -156,10 +163,10 @@ def _meta(scenario: Scenario, params: ControllerParameters, plant, controller: E
     walls = []
     for w, shape in zip(scenario.walls, params.walls):
         entry = {"name": w.name, "links": list(w.links)}
-        if w.corners:
+        if isinstance(w.shape, Rectangle):
             entry["corners"] = np.asarray(shape.corners()).tolist()
         else:
-            entry["point"] = np.asarray(w.point, dtype=float).tolist()
+            entry["point"] = np.asarray(w.shape.point, dtype=float).tolist()
             entry["normal"] = np.asarray(shape.normal).tolist()
         walls.append(entry)
     wall_fields = controller.systems["walls"]
@@ -168,7 +175,7 @@ def _meta(scenario: Scenario, params: ControllerParameters, plant, controller: E
         "scenario_name": scenario.name,
         "description": scenario.description,
         "duration": scenario.duration,
-        "robot": scenario.robot,
+        "robot": scenario.robot.kind,
         "mode": scenario.controller.mode,
         "E_max": params.E_max,
         "P_max": params.P_max,
@@ -199,7 +206,7 @@ def _hand_meta(hand) -> dict:
 
     entry = {"name": hand.name, "contact": hand.contact, "release": hand.release, "speed": hand.speed,
              "max_force": hand_parameter(hand, "max_force")}
-    entry.update({"link": hand.link} if hand.link else {"joint": hand.joint})
+    entry.update({"link": hand.link} if isinstance(hand, CartesianHand) else {"joint": hand.joint})
     return entry
 
 
@@ -230,14 +237,14 @@ def build_diagram(scenario: Scenario, *, meshcat=None, log: bool = True) -> Buil
         builder.Connect(desired.GetOutputPort("X_WD"), controller.GetInputPort("X_WD"))
 
     pushes = hands = None
-    if (scenario.pushes or scenario.hands) and scenario.robot != "sim":
-        raise ValueError("pushes, hands: act on the simulated robot only (robot: sim)")
+    if (scenario.pushes or scenario.hands) and not scenario.simulated:
+        raise ValueError("pushes, hands: act on the simulated robot only (robot: !Sim)")
     sources = []
     if scenario.pushes:
         pushes = builder.AddNamedSystem("pushes", ExternalPushes(station.plant, scenario.pushes))
         sources.append(pushes)
     if scenario.hands:
-        hands = builder.AddNamedSystem("hands", HumanHands(station.plant, scenario.hands, scenario.sim.time_step))
+        hands = builder.AddNamedSystem("hands", HumanHands(station.plant, scenario.hands, scenario.robot.time_step))
         for port in ("body_poses", "body_spatial_velocities", "state"):
             builder.Connect(station.GetOutputPort(port), hands.GetInputPort(port))
         sources.append(hands)

@@ -76,7 +76,7 @@ def run_scenario(scenario, out_dir: Path | None = None, *, duration: float | Non
     built = build_diagram(scenario, meshcat=meshcat)
     end = float(duration if duration is not None else scenario.duration)
     simulator = Simulator(built.diagram)
-    simulator.set_target_realtime_rate(scenario.sim.target_realtime_rate if scenario.robot == "sim" else 0.0)
+    simulator.set_target_realtime_rate(scenario.robot.target_realtime_rate if scenario.simulated else 0.0)
     if meshcat is not None:
         meshcat.StartRecording()
     bar = _Progress(end) if progress else None
@@ -99,7 +99,7 @@ def run_scenario(scenario, out_dir: Path | None = None, *, duration: float | Non
     claims = evaluate_claims(log, log.meta, scenario.claims)
     run_info = {
         "scenario": scenario.name,
-        "robot": scenario.robot,
+        "robot": scenario.robot.kind,
         "simulated_time_s": end,
         "wall_time_s": wall,
         "real_time_factor": end / wall if wall > 0 else None,

@@ -52,7 +52,7 @@ from pydrake.systems.framework import EventStatus
 
 from drake_energy_ctrl.kinematics import RobotKinematics
 from drake_energy_ctrl.model import JOINT_NAMES, LINK_NAMES, joint_limits, make_controller_plant
-from drake_energy_ctrl.scenario import PushConfig, Scenario, wall_shapes
+from drake_energy_ctrl.scenario import CartesianPush, JointPush, Scenario, Sim, wall_shapes
 
 #: Start distance outside the zone for the force edge, m (rad for a joint).
 FORCE_START_MARGIN = 0.005
@@ -158,7 +158,8 @@ def _base(case: EdgeCase, q0, duration: float) -> Scenario:
     s.hands = []
     s.pushes = []
     s.claims = []
-    s.robot = "sim"
+    if not s.simulated:
+        s.robot = Sim()
     return s
 
 
@@ -252,8 +253,8 @@ def wall_force_edge(case: EdgeCase, *, steps: int = 6, top: float = 400.0, hold:
 
     def held_at(force):
         s = _base(case, q0, ramp + hold)
-        s.pushes = [PushConfig(name="edge", link=case.link, force=(-force * u).tolist(), start=0.0, ramp=ramp,
-                               hold=10.0 * hold, release=0.0)]
+        s.pushes = [CartesianPush(name="edge", link=case.link, force=(-force * u).tolist(), start=0.0, ramp=ramp,
+                                  hold=10.0 * hold, release=0.0)]
         return _trial(s, None, _wall_watch(case.wall))
 
     return _bisect(case.label, "force_lean" if ramp > 0 else "force_step", "N", top, steps, held_at)
@@ -307,8 +308,8 @@ def joint_torque_edge(case: EdgeCase, *, steps: int = 6, top: float = 200.0, hol
 
     def held_at(torque):
         s = _base(case, q0, ramp + hold)
-        s.pushes = [PushConfig(name="edge", joint=JOINT_NAMES[case.joint - 1], torque=sign * torque, start=0.0,
-                               ramp=ramp, hold=10.0 * hold, release=0.0)]
+        s.pushes = [JointPush(name="edge", joint=JOINT_NAMES[case.joint - 1], torque=sign * torque, start=0.0,
+                              ramp=ramp, hold=10.0 * hold, release=0.0)]
         return _trial(s, None, _joint_watch(case.joint - 1))
 
     return _bisect(case.label, "force_lean" if ramp > 0 else "force_step", "N m", top, steps, held_at)

@@ -2,16 +2,16 @@
 
 A person is not a constant force source (experiments.md, "People, simulated"):
 a hand moves at a bounded speed and pushes with a bounded force.  Each hand
-of a scenario (``scenario.HandConfig``) is modelled as a spring-damper between
-the point it holds and a *target*, where the person means the hand to be,
-that walks along a path::
+of a scenario (``scenario.CartesianHand`` or ``scenario.JointHand``) is
+modelled as a spring-damper between the point it holds and a *target*, where
+the person means the hand to be, that walks along a path::
 
     t < contact            no force; the hand has not touched the robot
     t = contact            the hand grips: the target starts at the held point
                            (p_c, or the joint angle q_c), so the force starts at 0
     contact <= t           the target walks from p_c through the waypoints of
-                           ``path`` (or ``joint_path``) at ``speed`` (m/s,
-                           rad/s) and stays at the last one; it waits while the
+                           ``path`` at ``speed`` (m/s, rad/s) and stays
+                           at the last one; it waits while the
                            spring alone already pulls with ``max_force``
                            (|K (p_target - p)| >= max_force)
     t >= release           the force falls linearly to 0 over ``release_ramp``
@@ -66,11 +66,8 @@ JOINT_HAND_DEFAULTS = {"stiffness": 100.0, "damping": 5.0, "max_force": 20.0}
 
 
 def hand_parameter(hand, key: str) -> float:
-    """The hand's ``stiffness``, ``damping`` or ``max_force``, or its kind's default."""
-    value = getattr(hand, key)
-    if value is not None:
-        return float(value)
-    return (LINK_HAND_DEFAULTS if hand.link else JOINT_HAND_DEFAULTS)[key]
+    """The hand's ``stiffness``, ``damping`` or ``max_force`` (its kind's default unless given)."""
+    return float(getattr(hand, key))
 
 
 class TargetPath:
@@ -184,7 +181,7 @@ class HumanHands(LeafSystem):
 
     Args:
         plant: the simulated (finalized) plant; gives body and joint indices.
-        hands: ``scenario.HandConfig`` entries (validated).
+        hands: ``scenario.CartesianHand`` and ``scenario.JointHand`` entries (validated).
         period: the latch period, s (the plant's time step).
     """
 
@@ -204,7 +201,7 @@ class HumanHands(LeafSystem):
             self._K.append(hand_parameter(hand, "stiffness"))
             self._D.append(hand_parameter(hand, "damping"))
             self._F.append(hand_parameter(hand, "max_force"))
-            if hand.link:
+            if hasattr(hand, "link"):  # a CartesianHand; a JointHand names a joint
                 self._body.append(plant.GetBodyByName(hand.link).index())
                 self._point.append(np.asarray(hand.point, dtype=float))
                 self._q_index.append(None)
@@ -216,7 +213,7 @@ class HumanHands(LeafSystem):
                 self._point.append(None)
                 self._q_index.append(joint.position_start())
                 self._v_index.append(joint.velocity_start())
-                self._waypoints.append(np.asarray(hand.joint_path, dtype=float).reshape(-1, 1))
+                self._waypoints.append(np.asarray(hand.path, dtype=float).reshape(-1, 1))
         self._poses = self.DeclareAbstractInputPort("body_poses", plant.get_body_poses_output_port().Allocate())
         self._velocities = self.DeclareAbstractInputPort(
             "body_spatial_velocities", plant.get_body_spatial_velocities_output_port().Allocate()

@@ -56,7 +56,7 @@ class ExternalPushes(LeafSystem):
 
     Args:
         plant: the simulated plant (for body and joint indices).
-        pushes: ``scenario.PushConfig`` entries.
+        pushes: ``scenario.CartesianPush`` and ``scenario.JointPush`` entries.
     """
 
     def __init__(self, plant, pushes):
@@ -66,7 +66,7 @@ class ExternalPushes(LeafSystem):
         self._bodies = []
         self._dofs = []
         for push in self._pushes:
-            if push.link:
+            if hasattr(push, "link"):  # a CartesianPush; a JointPush names a joint
                 self._bodies.append(plant.GetBodyByName(push.link).index())
                 self._dofs.append(None)
             else:

@@ -113,7 +113,7 @@ def _idc(plant: MultibodyPlant) -> InverseDynamicsController:
 
 def case_plant(scenario):
     b = DiagramBuilder()
-    station = add_simulated_iiwa_station(b, q0=np.asarray(scenario.q0), time_step=scenario.sim.time_step)
+    station = add_simulated_iiwa_station(b, q0=np.asarray(scenario.q0), time_step=scenario.robot.control_period)
     zero = b.AddSystem(ConstantVectorSource(np.zeros(NUM_JOINTS)))
     b.Connect(zero.get_output_port(), station.GetInputPort(TORQUE_COMMANDED))
     return b.Build(), None
@@ -122,7 +122,7 @@ def case_plant(scenario):
 def case_idc(scenario):
     b = DiagramBuilder()
     q0 = np.asarray(scenario.q0, dtype=float)
-    station = add_simulated_iiwa_station(b, q0=q0, time_step=scenario.sim.time_step)
+    station = add_simulated_iiwa_station(b, q0=q0, time_step=scenario.robot.control_period)
     plant = MultibodyPlant(0.0)
     add_iiwa(plant)
     plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, 0.0])  # the station adds gravity itself
@@ -138,7 +138,7 @@ def case_idc(scenario):
 def case_idc_bare(scenario):
     b = DiagramBuilder()
     q0 = np.asarray(scenario.q0, dtype=float)
-    sim_plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=scenario.sim.time_step), b)
+    sim_plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=scenario.robot.control_period), b)
     iiwa = add_iiwa(sim_plant)
     sim_plant.Finalize()
     sim_plant.SetDefaultPositions(iiwa, q0)
@@ -186,7 +186,7 @@ class KinematicsOnlyController(ZeroController):
 
 def case_python_floor(scenario, controller=ZeroController):
     b = DiagramBuilder()
-    station = add_simulated_iiwa_station(b, q0=np.asarray(scenario.q0), time_step=scenario.sim.time_step)
+    station = add_simulated_iiwa_station(b, q0=np.asarray(scenario.q0), time_step=scenario.robot.control_period)
     ctrl = b.AddNamedSystem("controller", controller())
     b.Connect(station.GetOutputPort(POSITION_MEASURED), ctrl.GetInputPort("position"))
     b.Connect(station.GetOutputPort(VELOCITY_ESTIMATED), ctrl.GetInputPort("velocity"))
@@ -198,7 +198,7 @@ def _controller_case(scenario, make_controller):
     """A controller on the station with scenario 1's walls, holding the start pose (a C++ constant source, as (a))."""
     b = DiagramBuilder()
     q0 = np.asarray(scenario.q0, dtype=float)
-    station = add_simulated_iiwa_station(b, q0=q0, time_step=scenario.sim.time_step)
+    station = add_simulated_iiwa_station(b, q0=q0, time_step=scenario.robot.control_period)
     plant = make_controller_plant()
     params = controller_parameters(scenario, plant)
     ctrl = b.AddNamedSystem("controller", make_controller(plant, params, not station.compensates_gravity))
@@ -478,7 +478,7 @@ def main(argv=None) -> int:
     started = time.perf_counter()
 
     scenario = load_scenario(args.scenario)
-    dt = scenario.sim.time_step
+    dt = scenario.robot.control_period
     worst = check_monolithic(scenario)
     out(f"monolithic reference vs diagram: max |torque difference| {worst:.2e} N m on 6 states "
         f"({'ok' if worst <= EQUALITY_TOL else 'FAIL'}, tolerance {EQUALITY_TOL:g})")

@@ -14,7 +14,7 @@ and, from the client's side, the time from receiving a message to sending its
 reply (p50 / p99), plus the station's fault counters.
 
 The client is either the project's controller (``--scenario FILE``: the
-scenario's diagram built with ``robot: fri``; the fri-sim starts at its q0) or
+scenario's diagram built with ``robot: !Fri``; the fri-sim starts at its q0) or
 a zero-torque source (default), which measures the transport and station
 alone.
 
@@ -45,11 +45,10 @@ def build_client(args):
         from drake_energy_ctrl.builder import build_diagram
         from drake_energy_ctrl.scenario import load_scenario
 
+        from drake_energy_ctrl.scenario import Fri
+
         scenario = load_scenario(args.scenario)
-        scenario.robot = "fri"
-        scenario.fri.port = 0
-        scenario.fri.send_period = args.period
-        scenario.fri.startup_timeout = 30.0
+        scenario.robot = Fri(port=0, send_period=args.period, startup_timeout=30.0)
         built = build_diagram(scenario, log=False)
         return built.diagram, built.station, list(scenario.q0)
     builder = DiagramBuilder()

@@ -63,3 +63,80 @@ def test_diagram_command_writes_graphviz(tmp_path):
     assert "digraph" in text and "motion_spring" in text and "wall_fields" in text
     r = _run("diagram", str(SCENARIO), "--out", str(tmp_path / "d.txt"))
     assert r.returncode == 2
+
+
+def _with_robot(tmp_path, robot: str, name: str = "bad.yaml") -> Path:
+    """Scenario 1 with its ``robot:`` section replaced by ``robot``."""
+    text = SCENARIO.read_text()
+    start = text.index("robot: !Sim")
+    end = text.index("\n", text.index("time_step:", start)) + 1
+    path = tmp_path / name
+    path.write_text(text[:start] + robot + "\n" + text[end:])
+    return path
+
+
+def _main_bad_input(capsys, *argv) -> str:
+    """Run the CLI in this process; it must exit 2 with exactly one line on stderr and no traceback."""
+    from drake_energy_ctrl.cli import main
+
+    assert main(list(argv)) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    lines = err.splitlines()
+    assert len(lines) == 1, err
+    return lines[0]
+
+
+@pytest.mark.parametrize(
+    "robot, message",
+    [
+        ("robot: !Fri {port: 99999}", "robot.port: must be in 0..65535 (0: any free port), got 99999"),
+        ("robot: !Fri {port: thirty}", "robot.port: must be an integer, got 'thirty'"),
+        ("robot: !Fri {send_period: 0}", "robot.send_period: must be 0.001 to 0.1 s (1 to 100 ms), got 0.0"),
+        ("robot: !Fri {send_period: -0.001}", "robot.send_period: must be 0.001 to 0.1 s (1 to 100 ms), got -0.001"),
+        ("robot: !Fri {send_period: 0.0015}", "robot.send_period: must be a whole number of ms, got 0.0015 s"),
+        ("robot: !Fri {host: robot.local}", "robot.host: must be an IPv4 address or empty, got 'robot.local'"),
+        ("robot: !Fri {bind_host: '300.1.1.1'}", "robot.bind_host: must be an IPv4 address or empty, got '300.1.1.1'"),
+        ("robot: !Fri {protocol: fri3}", "robot.protocol: must be one of fri1, fri2.5, fri2.7, got 'fri3'"),
+        ("robot: !Fri {receive_timeout: 0}", "robot.receive_timeout: must be > 0 s and finite, got 0.0"),
+        ("robot: !Fri {max_torque: [1, 2]}", "robot.max_torque: must be empty or 7 positive values (N m), got [1.0, 2.0]"),
+        ("robot: !Fri {min_quality: 4}", "robot.min_quality: must be 0 (POOR) to 3 (EXCELLENT), got 4"),
+        ("robot: !Fri {prot: fri1}", "robot.prot: unknown field (did you mean 'port'?)"),
+        ("robot: !Lcm {period: 0}", "robot.period: must be > 0 s, got 0.0"),
+        ("robot: !Lcm {period: -0.005}", "robot.period: must be > 0 s, got -0.005"),
+        ("robot: !Lcm {url: 'http://robot'}",
+         "robot.url: must be an LCM URL udpm://... | memq://... | tcpq://... | file://..., got 'http://robot'"),
+        ("robot: !Lcm {url: 'udpm://239.255.76.67:0'}",
+         "robot.url: udpm:// needs a port in 1..65535 (udpm://ADDRESS:PORT), got '0'"),
+        ("robot: !Lcm {url: 'udpm://192.168.1.2:7667'}",
+         "robot.url: udpm:// needs a multicast IPv4 address (224.0.0.0/4), got '192.168.1.2'"),
+        ("robot: !Lcm {status_channel: 'IIWA STATUS'}",
+         "robot.status_channel: must be a channel name of letters, digits, '_', '-' or '/', got 'IIWA STATUS'"),
+        ("robot: !Lcm {command_channel: IIWA_STATUS}",
+         "robot.command_channel: must differ from status_channel, both are 'IIWA_STATUS'"),
+        ("robot: !Sim {time_step: -0.001}", "robot.time_step: must be > 0, got -0.001"),
+        ("robot: !Kuka {port: 30200}", "robot: unknown type !Kuka (types: !Sim, !Fri, !Lcm)"),
+        ("robot: fri", "robot: must be one of !Sim, !Fri, !Lcm (e.g. !Sim {...}), got 'fri'"),
+        ("robot: !Sim {}\nfri: {port: 99999}", "fri: unknown field"),
+    ],
+)
+def test_bad_station_setting_exits_2_with_one_line(tmp_path, capsys, robot, message):
+    bad = _with_robot(tmp_path, robot)
+    line = _main_bad_input(capsys, "simulate", str(bad), "--out", str(tmp_path / "out"), "--quiet")
+    assert line.startswith(f"error: {bad}: {message}"), line
+    assert not (tmp_path / "out").exists()
+
+
+def test_bad_station_setting_in_the_diagram_and_fri_sim_commands(tmp_path, capsys):
+    bad = _with_robot(tmp_path, "robot: !Fri {port: 99999}")
+    line = _main_bad_input(capsys, "diagram", str(bad), "--out", str(tmp_path / "d.dot"))
+    assert line == f"error: {bad}: robot.port: must be in 0..65535 (0: any free port), got 99999"
+    line = _main_bad_input(capsys, "fri-sim", "--scenario", str(bad))
+    assert line == f"fri-sim: {bad}: robot.port: must be in 0..65535 (0: any free port), got 99999"
+
+
+def test_invalid_utf8_exits_2_with_one_line(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_bytes(SCENARIO.read_bytes().replace(b"name: scenario1_multi_wall", b"name: sc\xe9nario"))
+    line = _main_bad_input(capsys, "simulate", str(bad), "--out", str(tmp_path / "out"))
+    assert line.startswith(f"error: {bad}: not UTF-8 text: byte 0xe9 at offset "), line

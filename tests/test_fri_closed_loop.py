@@ -3,8 +3,8 @@
 Scenario 1 (diagrams/scenario1_multi_wall.yaml), shortened to its first 3 s
 (the end effector rises into the activation zone of C2), runs twice:
 
-- pure simulation (``robot: sim``), and
-- ``robot: fri``: the same diagram with the FRI station, against ``fri-sim``
+- pure simulation (``robot: !Sim``), and
+- ``robot: !Fri``: the same diagram with the FRI station, against ``fri-sim``
   in a child process (the same plant, torque mode, 1 ms send period).
 
 The same claims must hold with the same verdicts, and the trajectories must
@@ -41,7 +41,7 @@ from pydrake.systems.analysis import Simulator
 from drake_energy_ctrl.builder import build_diagram
 from drake_energy_ctrl.logs import collect_log
 from drake_energy_ctrl.metrics import evaluate_claims
-from drake_energy_ctrl.scenario import load_scenario
+from drake_energy_ctrl.scenario import Fri, load_scenario
 
 SCENARIO = "diagrams/scenario1_multi_wall.yaml"
 DURATION = 3.0
@@ -78,19 +78,20 @@ def test_scenario1_over_fri_matches_the_simulation(child, tmp_path):
     ref = collect_log(built, simulator.get_context())
     ref_claims = evaluate_claims(ref, ref.meta, reference.claims)
 
-    # The same scenario with one line changed: robot: fri.
+    # The same scenario with one line changed: robot: !Fri.
     scenario = load_scenario(scenario_path())
     scenario.duration = DURATION
-    scenario.robot = "fri"
-    scenario.fri.port = 0                # a free port; fri-sim is told which
-    scenario.fri.startup_timeout = 30.0  # fri-sim imports Drake first
-    scenario.fri.late_factor = 10.0      # slow motion: a message every 4 ms
+    scenario.robot = Fri(
+        port=0,                # a free port; fri-sim is told which
+        startup_timeout=30.0,  # fri-sim imports Drake first
+        late_factor=10.0,      # slow motion: a message every 4 ms
+    )
     built = build_diagram(scenario)
     station = built.station
     try:
         child.append(subprocess.Popen([
             sys.executable, "-m", "drake_energy_ctrl.fri.simulator",
-            "--client-port", str(station.local_port()), "--send-period", str(scenario.fri.send_period),
+            "--client-port", str(station.local_port()), "--send-period", str(scenario.robot.send_period),
             "--q0", ",".join(map(str, scenario.q0)), "--active-duration", str(DURATION + 20.0),
             "--time-scale", "4", "--command-timeout", "0.4", "--fair-miss-share", "0.8",
             "--log-level", "WARNING"]))
@@ -122,7 +123,7 @@ def test_scenario1_over_fri_matches_the_simulation(child, tmp_path):
     assert fri_min.value == pytest.approx(sim_min.value, abs=1e-3)
 
     # Trajectories.
-    h = scenario.fri.send_period
+    h = scenario.robot.send_period
     shift = status["lost"] + status["skipped"]
     assert shift < 0.1 * DURATION / h, status
     joint_speed = np.abs(ref["v"]).max()

@@ -13,7 +13,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from drake_energy_ctrl.hands import AppliedForceAdder, HumanHands, TargetPath, cap_norm, release_scale
-from drake_energy_ctrl.scenario import HandConfig, ScenarioError, loads_scenario
+from drake_energy_ctrl.scenario import CartesianHand, JointHand, ScenarioError, loads_scenario
 from drake_energy_ctrl.stations.sim_station import add_simulated_iiwa_station
 
 Q0 = np.array([0.0, -0.15, 0.0, -1.7, 0.0, 0.35, 0.0])
@@ -72,7 +72,7 @@ def test_cap_and_release_scale():
 @pytest.fixture(scope="module")
 def drag():
     """A hand drags the free end effector 0.1 m along +y at 0.05 m/s, lets go at 3 s."""
-    hands = [HandConfig(name="ee", link="iiwa_link_7", path=[[0.0, 0.1, 0.0]], relative=True, speed=0.05,
+    hands = [CartesianHand(name="ee", link="iiwa_link_7", path=[[0.0, 0.1, 0.0]], relative=True, speed=0.05,
                         contact=0.5, release=3.0, release_ramp=0.2)]
     return run_hands(hands, 3.5)
 
@@ -126,7 +126,7 @@ def test_force_is_the_spring_damper_from_the_link_to_the_target(drag):
 
 
 def test_force_points_to_the_target_when_the_link_cannot_follow():
-    hands = [HandConfig(name="lift", link="iiwa_link_1", path=[[0.0, 0.0, 0.5]], relative=True, speed=0.2,
+    hands = [CartesianHand(name="lift", link="iiwa_link_1", path=[[0.0, 0.0, 0.5]], relative=True, speed=0.2,
                         max_force=40.0, contact=0.1)]
     out, _, _ = run_hands(hands, 0.6)
     f = out["hand_force"][-1, 0]
@@ -135,7 +135,7 @@ def test_force_points_to_the_target_when_the_link_cannot_follow():
 
 def test_a_blocked_hand_presses_with_the_capped_force_and_waits():
     """A vertical pull on link 1's origin cannot move it (joint 1 turns about z): the force caps."""
-    hands = [HandConfig(name="lift", link="iiwa_link_1", path=[[0.0, 0.0, 0.5]], relative=True, speed=0.2,
+    hands = [CartesianHand(name="lift", link="iiwa_link_1", path=[[0.0, 0.0, 0.5]], relative=True, speed=0.2,
                         stiffness=1000.0, damping=50.0, max_force=40.0, contact=0.1)]
     out, _, _ = run_hands(hands, 1.5)
     t, f = out["time"], np.linalg.norm(out["hand_force"][:, 0], axis=1)
@@ -148,7 +148,7 @@ def test_a_blocked_hand_presses_with_the_capped_force_and_waits():
 
 
 def test_joint_hand_turns_its_joint_only_and_towards_its_goal():
-    hands = [HandConfig(name="j4", joint="iiwa_joint_4", joint_path=[-1.5], speed=0.25, stiffness=100.0,
+    hands = [JointHand(name="j4", joint="iiwa_joint_4", path=[-1.5], speed=0.25, stiffness=100.0,
                         damping=5.0, max_force=10.0, contact=0.2, release=1.5)]
     out, station, _ = run_hands(hands, 1.6)
     t, tau = out["time"], out["applied_generalized_force"]
@@ -171,10 +171,10 @@ duration: 0.6
 q0: [0.0, -0.15, 0.0, -1.7, 0.0, 0.35, 0.0]
 controller: {mode: manual_guidance}
 pushes:
-  - {name: p4, link: iiwa_link_4, force: [0, 0, -10], start: 0.0, ramp: 0.0, hold: 1.0}
+  - !CartesianPush {name: p4, link: iiwa_link_4, force: [0, 0, -10], start: 0.0, ramp: 0.0, hold: 1.0}
 hands:
-  - {name: h7, link: iiwa_link_7, path: [[0, 0.2, 0]], relative: true, speed: 0.1, contact: 0.1}
-  - {name: h2, joint: iiwa_joint_2, joint_path: [0.5], speed: 0.25, contact: 0.1}
+  - !CartesianHand {name: h7, link: iiwa_link_7, path: [[0, 0.2, 0]], relative: true, speed: 0.1, contact: 0.1}
+  - !JointHand {name: h2, joint: iiwa_joint_2, path: [0.5], speed: 0.25, contact: 0.1}
 """
     built = build_diagram(loads_scenario(text))
     assert isinstance(built.hands, HumanHands)
@@ -202,7 +202,14 @@ hands:
 @pytest.mark.parametrize(
     "hand, message",
     [
-        ("{name: h, path: [[0, 0, 0]]}", r"hands\[0\]: give either link"),
+        ("{name: h, path: [[0, 0, 0]]}", r"hands\[0\]\.link: unknown link '' \(links: iiwa_link_1,"),
+        ("!JointHand {name: h, path: [1.0]}", r"hands\[0\]\.joint: unknown joint '' \(joints: iiwa_joint_1,"),
+        ("!JointHand {name: h, joint: iiwa_jiont_2, path: [1.0]}",
+         r"hands\[0\]\.joint: unknown joint 'iiwa_jiont_2' \(did you mean 'iiwa_joint_2'\?\)"),
+        ("{name: h, joint: iiwa_joint_2, path: [1.0]}",
+         r"hands\[0\]\.joint: unknown field of !CartesianHand \(an untagged entry\); tag it !JointHand"),
+        ("!Person {name: h, link: iiwa_link_7, path: [[0, 0, 0]]}",
+         r"hands\[0\]: unknown type !Person \(types: !CartesianHand, !JointHand\)"),
         ("{name: h, link: iiwa_link_9, path: [[0, 0, 0]]}", r"hands\[0\]\.link: unknown link 'iiwa_link_9'"),
         ("{name: h, link: iiwa_link_7}", r"hands\[0\]\.path: must list at least one waypoint"),
         ("{name: h, link: iiwa_link_7, path: [[0, 0]]}", r"hands\[0\]\.path\[0\]: must be 3 values"),
@@ -212,8 +219,13 @@ hands:
         ("{name: h, link: iiwa_link_7, path: [[0, 0, 0]], stiffness: -1}", r"hands\[0\]\.stiffness: must be >= 0"),
         ("{name: h, link: iiwa_link_7, path: [[0, 0, 0]], contact: 2, release: 1}", r"hands\[0\]\.release: must be after"),
         ("{name: h, link: iiwa_link_7, path: [[0, 0, 0]], contact: 50}", r"hands\[0\]\.contact: 50.0 s is not before"),
-        ("{name: h, joint: iiwa_joint_2}", r"hands\[0\]\.joint_path: must list at least one angle"),
-        ("{name: h, joint: iiwa_joint_2, path: [[0, 0, 0]]}", r"hands\[0\]\.path: a joint hand"),
+        ("!JointHand {name: h, joint: iiwa_joint_2}", r"hands\[0\]\.path: must list at least one angle"),
+        ("!JointHand {name: h, joint: iiwa_joint_2, path: [[0, 0, 0]]}",
+         r"hands\[0\]\.path\[0\]: must be a number, got \[0, 0, 0\]"),
+        ("!JointHand {name: h, joint: iiwa_joint_2, path: [1.0], speed: 3}",
+         r"hands\[0\]\.speed: a hand moves at most 2 rad/s, got 3\.0"),
+        ("{name: h, link: iiwa_link_7, path: [[0, 0, 0]], stiffness: 0, damping: 0}",
+         r"hands\[0\]\.stiffness: stiffness and damping are both 0"),
         ("{name: h, link: iiwa_link_7, path: [[0, 0, 0]], poin: [0, 0, 0]}", r"hands\[0\]\.poin: unknown field"),
         ("{name: '', link: iiwa_link_7, path: [[0, 0, 0]]}", r"hands\[0\]\.name: must not be empty"),
     ],
@@ -229,4 +241,4 @@ def test_duplicate_hand_names_and_hands_on_a_real_robot_are_refused():
     with pytest.raises(ScenarioError, match=r"hands\[1\]\.name: duplicate hand name 'h'"):
         loads_scenario(f"name: s\nhands:\n{two}")
     with pytest.raises(ScenarioError, match=r"hands: simulated hands act on the simulated robot only"):
-        loads_scenario("name: s\nrobot: fri\nhands:\n  - {name: h, link: iiwa_link_7, path: [[0, 0, 0]]}\n")
+        loads_scenario("name: s\nrobot: !Fri {}\nhands:\n  - {name: h, link: iiwa_link_7, path: [[0, 0, 0]]}\n")

@@ -20,7 +20,8 @@ from drake_energy_ctrl.scenario import load_scenario, loads_scenario
 
 DIAGRAMS = Path(__file__).resolve().parents[1] / "diagrams"
 Q1 = "[0.0, -0.15, 0.0, -1.7, 0.0, 0.35, 0.0]"
-C1 = "{name: C1, corners: [[0.5, -1.0, 0.0], [0.5, -1.0, 0.9], [0.5, 1.0, 0.9], [0.5, 1.0, 0.0]], allowed_point: [0, 0, 0.5]}"
+C1 = ("{name: C1, shape: !Rectangle {corners: [[0.5, -1.0, 0.0], [0.5, -1.0, 0.9], [0.5, 1.0, 0.9], [0.5, 1.0, 0.0]], "
+      "allowed_point: [0, 0, 0.5]}}")
 
 
 def _run(scenario, duration=None):
@@ -71,7 +72,7 @@ q0: {Q1}
 controller: {{mode: manual_guidance}}
 joint_limits: {{omega: 0.0}}
 hands:
-  - {{name: h, joint: iiwa_joint_4, joint_path: [-2.3], speed: 0.25, max_force: 20, contact: 0.2}}
+  - !JointHand {{name: h, joint: iiwa_joint_4, path: [-2.3], speed: 0.25, max_force: 20, contact: 0.2}}
 claims:
   - {{kind: joint_limits}}
   - {{kind: simultaneous_activity, joints: [2, 4, 6], min_duration: 4.0}}
@@ -92,7 +93,7 @@ name: throw
 duration: 1.0
 q0: {Q1}
 hands:
-  - {{name: h, link: iiwa_link_7, path: [[0, 0.4, 0]], relative: true, speed: 1.5, max_force: 100, contact: 0.2, release: 0.6}}
+  - !CartesianHand {{name: h, link: iiwa_link_7, path: [[0, 0.4, 0]], relative: true, speed: 1.5, max_force: 100, contact: 0.2, release: 0.6}}
 claims:
   - {{kind: energy_bound, slack: 0.01}}
 """)
@@ -109,7 +110,7 @@ duration: 7.0
 q0: {Q1}
 controller: {{E_max: 0.001}}
 hands:
-  - {{name: h, link: iiwa_link_7, path: [[0, 0.1, 0]], relative: true, speed: 0.1, max_force: 50, contact: 0.2, release: 1.5}}
+  - !CartesianHand {{name: h, link: iiwa_link_7, path: [[0, 0.1, 0]], relative: true, speed: 0.1, max_force: 50, contact: 0.2, release: 1.5}}
 claims:
   - {{kind: return_to_desired, release_time: 1.5, tol: 0.005, bound: 5.0}}
 """)
@@ -127,7 +128,7 @@ q0: {Q1}
 controller: {{mode: manual_guidance}}
 walls: [{C1}]
 hands:
-  - {{name: h, link: iiwa_link_7, path: [[0.15, 0, 0]], relative: true, speed: 0.25, max_force: 100, contact: 0.2, release: 1.5, release_ramp: 0.0}}
+  - !CartesianHand {{name: h, link: iiwa_link_7, path: [[0.15, 0, 0]], relative: true, speed: 0.25, max_force: 100, contact: 0.2, release: 1.5, release_ramp: 0.0}}
 claims:
   - {{kind: reversals, walls: [C1], max_per_approach: 2, use_desired_mask: false}}
   - {{kind: min_wall_distance}}
@@ -145,7 +146,7 @@ duration: 2.5
 q0: {Q1}
 controller: {{mode: manual_guidance}}
 hands:
-  - {{name: h, joint: iiwa_joint_4, joint_path: [-2.4], speed: 1.0, max_force: 40, contact: 0.2, release: 2.0, release_ramp: 0.0}}
+  - !JointHand {{name: h, joint: iiwa_joint_4, path: [-2.4], speed: 1.0, max_force: 40, contact: 0.2, release: 2.0, release_ramp: 0.0}}
 claims:
   - {{kind: reversals, joints: [4], max_per_approach: 2, use_desired_mask: false}}
 """)

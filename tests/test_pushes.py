@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from drake_energy_ctrl.pushes import ExternalPushes, push_profile
-from drake_energy_ctrl.scenario import PushConfig
+from drake_energy_ctrl.scenario import CartesianPush, JointPush
 from drake_energy_ctrl.stations.sim_station import SimulatedIiwaStation
 
 
@@ -18,8 +18,8 @@ def test_profile(t, expected):
 def test_forces_on_the_plant():
     station = SimulatedIiwaStation()
     pushes = ExternalPushes(station.plant, [
-        PushConfig(name="a", link="iiwa_link_4", point=[0, 0.1, 0], force=[0, 0, -30], start=0, ramp=1, hold=1),
-        PushConfig(name="b", joint="iiwa_joint_2", torque=5.0, start=0, ramp=1, hold=1),
+        CartesianPush(name="a", link="iiwa_link_4", point=[0, 0.1, 0], force=[0, 0, -30], start=0, ramp=1, hold=1),
+        JointPush(name="b", joint="iiwa_joint_2", torque=5.0, start=0, ramp=1, hold=1),
     ])
     ctx = pushes.CreateDefaultContext()
     ctx.SetTime(0.5)

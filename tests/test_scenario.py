@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drake_energy_ctrl.scenario import Scenario, ScenarioError, load_scenario, loads_scenario
+from drake_energy_ctrl.scenario import Fri, Lcm, ScenarioError, Sim, load_scenario, loads_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = sorted((ROOT / "diagrams").glob("*.yaml"))
@@ -16,7 +16,8 @@ duration: 1.0
 q0: [0.0, -0.15, 0.0, -1.7, 0.0, 0.35, 0.0]
 walls:
   - name: C1
-    corners: [[0.5, -1.0, 0.0], [0.5, -1.0, 0.9], [0.5, 1.0, 0.9], [0.5, 1.0, 0.0]]
+    shape: !Rectangle
+      corners: [[0.5, -1.0, 0.0], [0.5, -1.0, 0.9], [0.5, 1.0, 0.9], [0.5, 1.0, 0.0]]
 """
 
 
@@ -37,7 +38,7 @@ def test_defaults_are_table_one():
     assert (s.wall_field.stiffness, s.wall_field.activation_distance, s.wall_field.gamma) == (10.0, 0.05, 2.0)
     assert (s.joint_limits.activation_lower, s.joint_limits.activation_upper, s.joint_limits.omega) == (0.2, 0.2, 0.025)
     assert s.wall_field.zone_damping == 0.0 and s.joint_limits.zone_damping == 0.0
-    assert s.robot == "sim" and s.sim.time_step == 0.001
+    assert s.robot == Sim(time_step=0.001, target_realtime_rate=0.0) and s.simulated
     assert len(s.walls[0].links) == 7
 
 
@@ -50,6 +51,10 @@ def _with(extra: str) -> str:
     [
         (GOOD + "durration: 3\n", r"durration: unknown field \(did you mean 'duration'\?\)"),
         (GOOD.replace("name: C1", "name: C1\n    cornrs: []"), r"walls\[0\]\.cornrs: unknown field"),
+        (GOOD.replace("corners:", "cornrs:"), r"walls\[0\]\.shape\.cornrs: unknown field \(did you mean 'corners'\?\)"),
+        (GOOD.replace("!Rectangle", "!Sphere"), r"walls\[0\]\.shape: unknown type !Sphere \(types: !Rectangle, !Plane\)"),
+        (GOOD.replace("name: C1", "name: C1\n    corners: []"), r"walls\[0\]\.corners: unknown field"),
+        (GOOD.replace("shape: !Rectangle", "shape: !Plane"), r"walls\[0\]\.shape\.corners: unknown field \(known: point, normal\)"),
         (GOOD + "controller: {E_max: 0}\n", r"controller\.E_max: must be > 0, got 0"),
         (GOOD + "controller: {E_max: -2}\n", r"controller\.E_max: must be > 0"),
         (GOOD + "controller: {P_max: abc}\n", r"controller\.P_max: must be a number, got 'abc'"),
@@ -60,24 +65,51 @@ def _with(extra: str) -> str:
         (GOOD + "controller: {Kt: [2000, 2000, 2000]}\n", r"controller\.Kt\[0\]: must be a list"),
         (GOOD + "controller: {B: [[5]]}\n", r"controller\.B: must be 7x7"),
         (GOOD.replace("[0.0, -0.15, 0.0, -1.7, 0.0, 0.35, 0.0]", "[0.0, 0.1]"), r"q0: must be 7 values, got shape \(2,\)"),
-        (GOOD.replace("[0.5, 1.0, 0.0]]", "[0.5, 1.0, 0.2]]"), r"walls\[0\]\.corners: wall 'C1': corners are not a planar rectangle|walls\[0\]\.corners: .*not a rectangle"),
-        (GOOD.replace("[0.5, 1.0, 0.0]]", "[0.6, 1.0, 0.0]]"), r"walls\[0\]\.corners: wall 'C1': corners are not a planar rectangle"),
-        (GOOD.replace("[0.5, 1.0, 0.0]]", "]"), r"walls\[0\]\.corners: wall 'C1': corners must be 4 points"),
+        (GOOD.replace("[0.5, 1.0, 0.0]]", "[0.5, 1.0, 0.2]]"), r"walls\[0\]\.shape\.corners: wall 'C1': corners are not a rectangle"),
+        (GOOD.replace("[0.5, 1.0, 0.0]]", "[0.6, 1.0, 0.0]]"), r"walls\[0\]\.shape\.corners: wall 'C1': corners are not a planar rectangle"),
+        (GOOD.replace("[0.5, 1.0, 0.0]]", "]"), r"walls\[0\]\.shape\.corners: wall 'C1': corners must be 4 points"),
+        (GOOD.replace("0.0]]\n", "0.0]]\n      allowed_point: [0.5, 0, 0.3]\n"),
+         r"walls\[0\]\.shape\.allowed_point: wall 'C1': allowed_point \[0\.5, 0\.0, 0\.3\] lies in the plane"),
+        (GOOD.replace("corners: [[0.5, -1.0, 0.0], [0.5, -1.0, 0.9], [0.5, 1.0, 0.9], [0.5, 1.0, 0.0]]", "{}"),
+         r"walls\[0\]\.shape\.corners: wall 'C1': corners must be 4 points"),
+        ("name: t\nwalls:\n  - {name: C1, shape: [0, 0, 1]}\n", r"walls\[0\]\.shape: must be one of !Rectangle, !Plane"),
+        (GOOD + "  - name: C1\n    shape: !Plane {point: [0, 0, 0], normal: [0, 0, 1]}\n", r"walls\[1\]\.name: duplicate wall name 'C1'"),
+        (GOOD + "  - name: F\n    shape: !Plane {point: [0, 0, 0], normal: [0, 0, 0]}\n",
+         r"walls\[1\]\.shape\.normal: wall 'F': the plane's normal must be nonzero"),
+        (GOOD + "  - name: F\n    shape: !Plane {normal: [0, 0, 1]}\n", r"walls\[1\]\.shape\.point: wall 'F': the plane's point must be 3"),
         (GOOD.replace("name: C1", "name: C1\n    links: [iiwa_link_77]"), r"walls\[0\]\.links\[0\]: unknown link 'iiwa_link_77'"),
-        (GOOD + "robot: kuka\n", r"robot: must be one of sim, fri, lcm, got 'kuka'"),
+        (GOOD + "robot: kuka\n", r"robot: must be one of !Sim, !Fri, !Lcm \(e\.g\. !Sim \{\.\.\.\}\), got 'kuka'"),
+        (GOOD + "robot: !Kuka {}\n", r"robot: unknown type !Kuka \(types: !Sim, !Fri, !Lcm\)"),
+        (GOOD + "robot: {port: 30200}\n", r"robot\.port: unknown field of !Sim \(an untagged entry\); tag it !Fri"),
+        (GOOD + "sim: {time_step: 0.001}\n", r"sim: unknown field"),
         (GOOD + "controller: {mode: auto}\n", r"controller\.mode: must be one of automatic, manual_guidance"),
         (GOOD + "controller: {end_effector_frame: tool0}\n", r"controller\.end_effector_frame: unknown frame 'tool0'"),
         (GOOD + "trajectory: {waypoints: [{time: 1, position: [0.4, 0, 0.7]}, {time: 0.5, position: [0.4, 0, 0.7]}]}\n",
          r"trajectory\.waypoints\[1\]\.time: waypoint times must increase"),
         (GOOD + "trajectory: {waypoints: [{time: 0, position: [0.4, 0.7]}]}\n", r"trajectory\.waypoints\[0\]\.position: must be 3 values"),
-        (GOOD + "pushes: [{name: p, link: iiwa_link_4, joint: iiwa_joint_2}]\n", r"pushes\[0\]: give either link"),
-        (GOOD + "pushes: [{name: p, joint: iiwa_joint_9, torque: 1}]\n", r"pushes\[0\]\.joint: unknown joint 'iiwa_joint_9'"),
+        (GOOD + "pushes: [{name: p, link: iiwa_link_4, joint: iiwa_joint_2}]\n", r"pushes\[0\]\.joint: unknown field"),
+        (GOOD + "pushes: [!JointPush {name: p, joint: iiwa_joint_9, torque: 1}]\n", r"pushes\[0\]\.joint: unknown joint 'iiwa_joint_9'"),
+        (GOOD + "pushes: [{name: p, link: iiwa_link_44}]\n", r"pushes\[0\]\.link: unknown link 'iiwa_link_44' \(did you mean"),
+        (GOOD + "pushes: [{name: p, link: iiwa_link_4, force: [0, 1]}]\n", r"pushes\[0\]\.force: must be 3 values"),
+        (GOOD + "pushes: [!JointPush {name: p, joint: iiwa_joint_2, ramp: -1}]\n", r"pushes\[0\]\.ramp: must be >= 0"),
+        (GOOD + "robot: !Fri {}\npushes: [{name: p, link: iiwa_link_4}]\n",
+         r"pushes: scripted pushes act on the simulated robot only \(robot: !Sim\), got robot !Fri"),
         (GOOD + "joint_limits: {activation_lower: 0}\n", r"joint_limits\.activation_lower: must be > 0"),
         (GOOD + "joint_limits: {lower: [0, 0, 0]}\n", r"joint_limits\.lower: must be 7 values"),
         (GOOD + "claims: [{kind: no_such_claim}]\n", r"claims: .*unknown kind 'no_such_claim'"),
         (GOOD + "claims: [{kind: energy_bound, slak: 0.01}]\n", r"claims: .*unknown parameter"),
         (GOOD.replace("-0.15, 0.0, -1.7, 0.0, 0.35", "0.5, 0.0, -1.2, 0.0, 0.8"), r"q0: the origin of iiwa_link_\d starts 0\.\d+ m behind wall 'C1'"),
-        (GOOD + "sim: {time_step: 0}\n", r"sim\.time_step: must be > 0"),
+        (GOOD + "robot: !Sim {time_step: 0}\n", r"robot\.time_step: must be > 0"),
+        (GOOD + "robot: !Sim {time_step: 0.02}\n", r"robot\.time_step: must be <= 0\.01 s"),
+        (GOOD + "robot: !Sim {time_step: fast}\n", r"robot\.time_step: must be a number, got 'fast'"),
+        (GOOD + "logging: {period: true}\n", r"logging\.period: must be a number, got True"),
+        (GOOD + "joint_limits: {enabled: 1}\n", r"joint_limits\.enabled: must be true or false, got 1"),
+        (GOOD + "controller: {mode: [automatic]}\n", r"controller\.mode: must be a string, got \['automatic'\]"),
+        (GOOD + "controller: 3\n", r"controller: must be a mapping of fields, got 3"),
+        (GOOD + "controller: !Sim {}\n", r"controller: takes no type tag, got !Sim"),
+        (GOOD.replace("name: C1", "name: C1\n    links: iiwa_link_7"), r"walls\[0\]\.links: must be a list, got 'iiwa_link_7'"),
+        (GOOD + "wall_field: {extra_points: {iiwa_link_9: [[0, 0, 0]]}}\n", r"wall_field\.extra_points\.iiwa_link_9: unknown link"),
+        (GOOD + "wall_field: {extra_points: [[0, 0, 0]]}\n", r"wall_field\.extra_points: must be a mapping"),
         ("- just a list\n", r"must be a mapping of fields"),
         ("name: [unclosed\n", r"not valid YAML"),
     ],
@@ -95,12 +127,77 @@ def test_missing_file_is_a_scenario_error(tmp_path):
         load_scenario(tmp_path / "nope.yaml")
 
 
-def test_plane_wall_and_allowed_point_orient_the_normal():
+def test_plane_wall_keeps_its_normal_and_a_rectangle_is_oriented_by_allowed_point():
+    from drake_energy_ctrl.constraints import PlaneWall, RectangleWall
     from drake_energy_ctrl.scenario import wall_shapes
 
     s = loads_scenario(GOOD.replace(
-        "corners: [[0.5, -1.0, 0.0], [0.5, -1.0, 0.9], [0.5, 1.0, 0.9], [0.5, 1.0, 0.0]]",
-        "point: [0.5, 0, 0]\n    normal: [1, 0, 0]\n    allowed_point: [0, 0, 0.5]",
-    ))
-    (shape, links), = wall_shapes(s)
-    np.testing.assert_allclose(shape.normal, [-1, 0, 0])
+        "      corners: [[0.5, -1.0, 0.0], [0.5, -1.0, 0.9], [0.5, 1.0, 0.9], [0.5, 1.0, 0.0]]\n",
+        "      corners: [[0.5, -1.0, 0.0], [0.5, 1.0, 0.0], [0.5, 1.0, 0.9], [0.5, -1.0, 0.9]]\n"
+        "      allowed_point: [0, 0, 0.5]\n",
+    ) + "  - name: floor\n    shape: !Plane {point: [0, 0, 0.05], normal: [0, 0, 2]}\n    links: [iiwa_link_7]\n")
+    (c1, links1), (floor, links2) = wall_shapes(s)
+    assert type(c1) is RectangleWall and type(floor) is PlaneWall
+    np.testing.assert_allclose(c1.normal, [-1, 0, 0])  # the corners run the other way; allowed_point turns it
+    np.testing.assert_allclose(floor.normal, [0, 0, 1])
+    assert (c1.name, floor.name, links1, links2) == ("C1", "floor", list(s.walls[0].links), ["iiwa_link_7"])
+
+
+def test_the_wall_shape_type_is_the_union_of_the_registry():
+    import typing
+
+    from drake_energy_ctrl.constraints.plane import Plane
+    from drake_energy_ctrl.constraints.rectangle import Rectangle
+    from drake_energy_ctrl.constraints.shapes import SHAPES
+    from drake_energy_ctrl.scenario import WallConfig
+
+    assert SHAPES == (Rectangle, Plane)
+    assert typing.get_args(typing.get_type_hints(WallConfig)["shape"]) == SHAPES
+    for shape in SHAPES:  # every registered shape validates and builds a named wall
+        assert callable(shape.validate) and callable(shape.build)
+    assert isinstance(WallConfig().shape, SHAPES[0])  # an untagged shape: the first one
+
+
+def test_untagged_mappings_are_the_first_member_as_yaml_dump_typed_writes_them():
+    from pydrake.common.yaml import yaml_dump_typed
+
+    s = load_scenario(ROOT / "diagrams" / "scenario4_manual_guidance.yaml")
+    s.claims = []
+    text = yaml_dump_typed(s)
+    assert "!JointHand" in text and "!CartesianHand" not in text and "!Rectangle" not in text
+    again = loads_scenario(text, source="dumped.yaml")
+    again.claims = []
+    assert again == s
+
+
+def test_station_sections_are_typed_by_their_tag():
+    s = loads_scenario(GOOD + "robot: !Fri {host: 192.170.10.2, port: 30201, send_period: 0.002, protocol: fri2.7}\n")
+    assert type(s.robot) is Fri and not s.simulated
+    assert (s.robot.host, s.robot.port, s.robot.send_period, s.robot.protocol) == ("192.170.10.2", 30201, 0.002, "fri2.7")
+    assert s.robot.receive_timeout == 0.05  # not written: FriConfig's default
+    s = loads_scenario(GOOD + "robot: !Lcm {url: 'udpm://239.255.76.67:7667?ttl=0', period: 0.002}\n")
+    assert type(s.robot) is Lcm and (s.robot.url, s.robot.period, s.robot.status_channel) == (
+        "udpm://239.255.76.67:7667?ttl=0", 0.002, "IIWA_STATUS")
+    from drake_energy_ctrl.builder import control_period
+
+    assert control_period(s) == 0.002
+
+
+def test_a_station_set_in_code_is_checked_when_the_diagram_is_built():
+    from drake_energy_ctrl.builder import build_diagram
+    from drake_energy_ctrl.validation import ConfigError
+
+    s = loads_scenario(GOOD)
+    s.robot = Fri()
+    s.robot.port = 99999  # FriConfig checks itself when made, not when a field is set later
+    with pytest.raises(ConfigError, match=r"^robot\.port: must be in 0\.\.65535"):
+        build_diagram(s)
+
+
+def test_invalid_utf8_is_one_line(tmp_path):
+    bad = tmp_path / "latin1.yaml"
+    bad.write_bytes(b"name: t\ndescription: caf\xe9\n")
+    with pytest.raises(ScenarioError, match=r"latin1\.yaml: not UTF-8 text: byte 0xe9 at offset 24$") as info:
+        load_scenario(bad)
+    assert "\n" not in str(info.value)
+

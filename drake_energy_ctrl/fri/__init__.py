@@ -3,7 +3,7 @@
 - ``codec``: FRI messages as dataclasses, and the wire codecs (``fri1``, ``fri2.5``, ``fri2.7``).
 - ``fri_messages.proto`` / ``fri_messages_v2.proto``: this project's own schemas
   (generated ``*_pb2.py`` checked in).
-- ``config``: ``FriConfig``, the ``fri:`` section of a scenario.
+- ``config``: ``FriConfig``, the settings of a scenario's ``robot: !Fri``.
 - ``simulator``: the robot-side simulator, ``drake-energy-ctrl fri-sim``.
 - ``faults``: fault injection for the simulator.
 

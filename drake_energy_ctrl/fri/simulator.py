@@ -566,12 +566,12 @@ def build_parser(prog: str = "drake-energy-ctrl fri-sim") -> argparse.ArgumentPa
         prog=prog, description="Simulated KUKA Sunrise controller for an FRI 1.x client "
         "(iiwa 7 in torque mode, real time, on a local UDP socket).")
     p.add_argument("--scenario", default="",
-                   help="take q0 and the fri: section (port, send period, protocol) from this scenario "
-                        "file; explicit options still win")
+                   help="take q0 and the robot: !Fri settings (port, send period, protocol) from this "
+                        "scenario file; explicit options still win")
     g = p.add_argument_group("link")
     g.add_argument("--client-host", default=d.client_host, help="FRI client IP address (default %(default)s)")
     g.add_argument("--client-port", type=int, default=None,
-                   help=f"FRI client UDP port (default: the scenario's fri.port, else {d.client_port})")
+                   help=f"FRI client UDP port (default: the scenario's robot port, else {d.client_port})")
     g.add_argument("--bind-host", default=d.bind_host, help="local address to send from (default %(default)s)")
     g.add_argument("--port", type=int, default=d.port, help="local UDP port, 0 = any free (default %(default)s)")
     g.add_argument("--send-period", type=float, default=None,
@@ -633,9 +633,11 @@ def configs_from_args(args) -> tuple:
     if args.scenario:
         from drake_energy_ctrl.scenario import load_scenario
 
+        from drake_energy_ctrl.scenario import Fri
+
         scenario = load_scenario(args.scenario)
-        client_port, send_period = scenario.fri.port, scenario.fri.send_period
-        protocol, q0 = scenario.fri.protocol, list(scenario.q0)
+        fri = scenario.robot if isinstance(scenario.robot, Fri) else Fri()  # another station: FRI's defaults
+        client_port, send_period, protocol, q0 = fri.port, fri.send_period, fri.protocol, list(scenario.q0)
     sim = RobotSimConfig(
         client_host=args.client_host,
         client_port=args.client_port if args.client_port is not None else client_port,

@@ -1,4 +1,4 @@
-"""The LCM station: an iiwa behind Drake's LCM driver (``robot: lcm``), torque only.
+"""The LCM station: an iiwa behind Drake's LCM driver (``robot: !Lcm``), torque only.
 
 For Drake users who run RobotLocomotion's drake-iiwa-driver (``kuka_driver
 --torque_only``, Sunrise app ``DrakeFRITorqueOnlyDriver``): the driver talks

@@ -1,0 +1,80 @@
+"""The scenario checks that need the robot model, in one place.
+
+A section's ``validate()`` checks its values alone; here they are checked
+against the iiwa model (``drake_energy_ctrl.model``): every link, joint and
+frame named exists, the joint limits lie within the model's, the start pose
+``q0`` lies within the joint range (and, simulated, within the controller's
+limits), and no constrained point of the start pose is behind a wall.
+Each failure raises ``ConfigError`` naming the field.
+"""
+
+import numpy as np
+
+from drake_energy_ctrl.config.people import CartesianHand, CartesianPush
+from drake_energy_ctrl.model import JOINT_NAMES, LINK_NAMES, joint_limits, make_controller_plant
+from drake_energy_ctrl.validation import ConfigError, check_choice
+
+
+def check_with_model(s, plant=None) -> None:
+    """Raise ``ConfigError`` naming the first field of scenario ``s`` the model contradicts.
+
+    Args:
+        s: a ``Scenario`` whose ``validate()`` passed.
+        plant: the controller plant (default: ``model.make_controller_plant()``).
+    """
+    plant = plant if plant is not None else make_controller_plant()
+    frame = s.controller.end_effector_frame
+    if not plant.HasFrameNamed(frame):
+        raise ConfigError(f"controller.end_effector_frame: unknown frame {frame!r}")
+
+    limits = joint_limits(plant)
+    q0 = np.asarray(s.q0, dtype=float)
+    for i, (lo, hi) in enumerate(zip(limits.lower, limits.upper)):
+        if not lo <= q0[i] <= hi:
+            raise ConfigError(f"q0[{i}]: {q0[i]!r} rad is outside the joint range [{lo}, {hi}]")
+
+    for link in s.wall_field.extra_points:
+        check_choice(f"wall_field.extra_points.{link}", link, LINK_NAMES, "link")
+    for i, wall in enumerate(s.walls):
+        for k, link in enumerate(wall.links):
+            check_choice(f"walls[{i}].links[{k}]", link, LINK_NAMES, "link")
+
+    jl = s.joint_limits
+    lower, upper = jl.bounds(limits.lower, limits.upper)
+    for i in range(7):
+        if not lower[i] < upper[i]:
+            raise ConfigError(f"joint_limits: lower limit {lower[i]} of joint {i + 1} is not below upper {upper[i]}")
+        if lower[i] < limits.lower[i] or upper[i] > limits.upper[i]:
+            raise ConfigError(
+                f"joint_limits: limits of joint {i + 1} [{lower[i]}, {upper[i]}] exceed the model's range "
+                f"[{limits.lower[i]}, {limits.upper[i]}]"
+            )
+    if s.simulated and jl.enabled:
+        for i in range(7):
+            if not lower[i] <= q0[i] <= upper[i]:
+                raise ConfigError(
+                    f"q0[{i}]: {q0[i]!r} rad is beyond the controller limits [{lower[i]:.4f}, {upper[i]:.4f}]")
+
+    for key, cartesian in (("pushes", CartesianPush), ("hands", CartesianHand)):
+        for i, entry in enumerate(getattr(s, key)):
+            if isinstance(entry, cartesian):
+                check_choice(f"{key}[{i}].link", entry.link, LINK_NAMES, "link")
+            else:
+                check_choice(f"{key}[{i}].joint", entry.joint, JOINT_NAMES, "joint")
+
+    # A start pose with a constrained point behind a wall would be pushed
+    # through the robot's own links: refuse it.
+    if s.simulated and s.walls:
+        from drake_energy_ctrl.config.scenario import wall_shapes
+        from drake_energy_ctrl.kinematics import RobotKinematics
+
+        kin = RobotKinematics(plant, LINK_NAMES, frame).compute(q0, np.zeros(7))
+        for wall, links in wall_shapes(s):
+            idx = np.array([LINK_NAMES.index(name) for name in links])
+            d, _ = wall.distance_and_direction(kin.p_WL[idx])
+            for name, dist in zip(links, d):
+                if dist <= 0:
+                    raise ConfigError(
+                        f"q0: the origin of {name} starts {-dist:.3f} m behind wall {wall.name!r}; "
+                        "choose a start pose on the allowed side"
+                    )

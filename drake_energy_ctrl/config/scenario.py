@@ -1,0 +1,403 @@
+"""Scenario files: typed dataclasses, loading and validation.
+
+A scenario file (YAML, see ``diagrams/``) describes one run completely: the
+robot (``robot: !Sim {...}``, ``!Fri {...}`` or ``!Lcm {...}``), the
+controller gains (Table I defaults), the walls (``shape: !Rectangle {...}`` or
+``!Plane {...}``) and the links they act on, the joint limits, the desired
+trajectory, scripted pushes and simulated hands, the duration, logging and the
+claims to check.  It is read with ``pydrake.common.yaml.yaml_load_typed``
+(``config.loading.load_typed``) into ``Scenario``; every field not given keeps
+its default.
+
+Loading checks everything before anything runs: an unknown key or tag, a
+value of the wrong type or length (``load_typed``), a value out of range (each
+section's ``validate()``), an unknown link, joint or frame, joint limits
+beyond the model's, a start pose with a constrained point behind a wall
+(``config.model_checks``), and the claims (``metrics.validate_claim_specs``).
+Each raises ``ScenarioError`` with one line naming the file, the field and the
+value, e.g. ``scenario.yaml: walls[1].shape.corners: wall 'C2': corners are
+not a planar rectangle: ...``.
+"""
+
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pydrake.common.yaml import yaml_load
+
+from drake_energy_ctrl.config.loading import load_typed
+from drake_energy_ctrl.config.people import Hand, Push
+from drake_energy_ctrl.config.robot import Robot, Sim
+from drake_energy_ctrl.constraints.shapes import SHAPES, WallShape
+from drake_energy_ctrl.model import LINK_NAMES
+from drake_energy_ctrl.validation import (
+    ConfigError,
+    check_choice,
+    check_finite,
+    check_positive,
+    check_positive_definite,
+    check_stiffness,
+    within,
+)
+
+
+class ScenarioError(ConfigError):
+    """A scenario file is wrong; the message names the file, the field and the value."""
+
+
+def _eye(n: int, k: float) -> list[list[float]]:
+    return (k * np.eye(n)).tolist()
+
+
+CONTROLLER_MODES = ("automatic", "manual_guidance")
+
+
+@dataclass
+class ControllerConfig:
+    """Gains of the energy-aware impedance controller (Table I defaults)."""
+
+    # Frame E the spring pulls (the paper's H_7): iiwa_link_7 or a frame on it.
+    end_effector_frame: str = "iiwa_link_7"
+    # Translational stiffness Kt (3x3, symmetric PSD), N/m.
+    Kt: list[list[float]] = field(default_factory=lambda: _eye(3, 2000.0))
+    # Rotational stiffness Kr (3x3, symmetric PSD), N m/rad.
+    Kr: list[list[float]] = field(default_factory=lambda: _eye(3, 100.0))
+    # Coupling stiffness Kc (3x3, symmetric).
+    Kc: list[list[float]] = field(default_factory=lambda: _eye(3, 0.0))
+    # Energy the controller may store, J (ISO/TS 15066 range 0.52-2.5 J).
+    E_max: float = 2.0
+    # Power threshold of the damping injection, W.
+    P_max: float = 0.5
+    # Initial damping B (7x7, symmetric positive definite), N m s/rad.
+    B: list[list[float]] = field(default_factory=lambda: _eye(7, 5.0))
+    # "automatic": the spring pulls towards the trajectory; "manual_guidance":
+    # the spring is off (the desired pose follows the robot), walls, joint
+    # limits, damping and compensation stay active.
+    mode: str = "automatic"
+
+    def validate(self) -> None:
+        """Raise ``ConfigError`` naming the field (the frame is checked on the model)."""
+        check_choice("mode", self.mode, CONTROLLER_MODES)
+        check_stiffness("Kt", self.Kt)
+        check_stiffness("Kr", self.Kr)
+        check_stiffness("Kc", self.Kc, psd=False)
+        check_positive("E_max", self.E_max)
+        check_positive("P_max", self.P_max)
+        check_positive_definite("B", self.B, size=7)
+
+
+@dataclass
+class WallFieldConfig:
+    """Defaults shared by all walls (eqs. 16-22 of the paper)."""
+
+    # Wall spring L = stiffness * I3, N/m.
+    stiffness: float = 10.0
+    # Activation distance x, m: the field acts for d <= x.
+    activation_distance: float = 0.05
+    # Exponent gamma of the potential scale sigma (eq. 19).
+    gamma: float = 2.0
+    # Below d_min (m), and behind the wall, the force is held at its value at d_min.
+    d_min: float = 0.001
+    # Zone damping c_wall, N s/m (0 = off, the paper's controller).
+    zone_damping: float = 0.0
+    # Extra constrained points per link, in the link frame, m (the link
+    # origin is always constrained), e.g. {iiwa_link_4: [[0, 0.1, 0]]}.
+    extra_points: dict[str, list[list[float]]] = field(default_factory=dict)
+
+    def validate(self) -> None:
+        """Raise ``ConfigError`` naming the field (the links are checked on the model)."""
+        check_positive("stiffness", self.stiffness, strict=False)
+        check_positive("activation_distance", self.activation_distance)
+        check_positive("gamma", self.gamma)
+        check_positive("d_min", self.d_min)
+        if self.d_min >= self.activation_distance:
+            raise ConfigError(f"d_min: must be below activation_distance {self.activation_distance}, got {self.d_min}")
+        check_positive("zone_damping", self.zone_damping, strict=False)
+        for link, points in self.extra_points.items():
+            for k, p in enumerate(points):
+                check_finite(f"extra_points.{link}[{k}]", p, shape=(3,))
+
+
+@dataclass
+class WallConfig:
+    """A Cartesian virtual wall: its name, its shape, the links it acts on."""
+
+    # Name used in logs and plots (e.g. C1).
+    name: str = ""
+    # The wall's geometry, one of constraints.shapes.SHAPES:
+    # !Rectangle {corners, allowed_point} (the default) or !Plane {point, normal}.
+    shape: WallShape = field(default_factory=SHAPES[0])
+    # Links the wall acts on (default: all seven).
+    links: list[str] = field(default_factory=lambda: list(LINK_NAMES))
+    # Per-wall overrides of wall_field.stiffness / activation_distance.
+    stiffness: typing.Optional[float] = None
+    activation_distance: typing.Optional[float] = None
+
+    def validate(self, defaults: WallFieldConfig) -> None:
+        """Raise ``ConfigError`` naming the field; ``defaults`` is the scenario's ``wall_field``."""
+        if not self.name.strip():
+            raise ConfigError("name: must not be empty")
+        if not self.links:
+            raise ConfigError("links: must list at least one link")
+        if self.stiffness is not None:
+            check_positive("stiffness", self.stiffness, strict=False)
+        if self.activation_distance is not None:
+            check_positive("activation_distance", self.activation_distance)
+            if defaults.d_min >= self.activation_distance:
+                raise ConfigError(f"activation_distance: must exceed wall_field.d_min {defaults.d_min}")
+        with within("shape"):
+            self.shape.validate(self.name)
+
+
+@dataclass
+class JointLimitConfig:
+    """Joint-limit avoidance (eqs. 23-24 of the paper)."""
+
+    # Switch the joint-limit field on or off.
+    enabled: bool = True
+    # Controller limits = model limits less this margin, rad (unless lower/upper given).
+    margin: float = 0.05
+    # Explicit controller limits, rad (7 values each).
+    lower: typing.Optional[list[float]] = None
+    upper: typing.Optional[list[float]] = None
+    # Activation distances from the lower and upper limit, rad.
+    activation_lower: float = 0.2
+    activation_upper: float = 0.2
+    # Gain Omega, N m rad^2.
+    omega: float = 0.025
+    # Below this distance (rad), and beyond the limit, the torque is held.
+    dq_min: float = 0.001
+    # Zone damping c_joint, N m s/rad (0 = off).
+    zone_damping: float = 0.0
+
+    def validate(self) -> None:
+        """Raise ``ConfigError`` naming the field (the model's range is checked on the model)."""
+        check_positive("margin", self.margin, strict=False)
+        for key in ("lower", "upper"):
+            value = getattr(self, key)
+            if value is not None:
+                check_finite(key, value, shape=(7,))
+        check_positive("activation_lower", self.activation_lower)
+        check_positive("activation_upper", self.activation_upper)
+        check_positive("omega", self.omega, strict=False)
+        check_positive("dq_min", self.dq_min)
+        if self.dq_min >= min(self.activation_lower, self.activation_upper):
+            raise ConfigError(f"dq_min: must be below the activation distances, got {self.dq_min}")
+        check_positive("zone_damping", self.zone_damping, strict=False)
+
+    def bounds(self, model_lower: np.ndarray, model_upper: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The controller limits, rad: ``lower``/``upper``, else the model's less ``margin``."""
+        lower = np.asarray(self.lower, dtype=float) if self.lower is not None else model_lower + self.margin
+        upper = np.asarray(self.upper, dtype=float) if self.upper is not None else model_upper - self.margin
+        return lower, upper
+
+
+@dataclass
+class WaypointConfig:
+    """A desired end-effector pose at a time."""
+
+    # Time, s.
+    time: float = 0.0
+    # Position of E in W, m.
+    position: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # Orientation of E in W as roll-pitch-yaw, rad; default: the start orientation.
+    rpy: typing.Optional[list[float]] = None
+
+
+@dataclass
+class TrajectoryConfig:
+    """The desired pose X_WD(t); no waypoints: hold the start pose."""
+
+    waypoints: list[WaypointConfig] = field(default_factory=list)
+
+    def validate(self) -> None:
+        """Raise ``ConfigError`` naming ``waypoints[i].field``."""
+        last = -np.inf
+        for i, wp in enumerate(self.waypoints):
+            where = f"waypoints[{i}]"
+            t = float(check_finite(f"{where}.time", wp.time, shape=()))
+            if t < 0:
+                raise ConfigError(f"{where}.time: must be >= 0, got {t}")
+            if t <= last:
+                raise ConfigError(f"{where}.time: waypoint times must increase, got {t} after {last}")
+            last = t
+            check_finite(f"{where}.position", wp.position, shape=(3,))
+            if wp.rpy is not None:
+                check_finite(f"{where}.rpy", wp.rpy, shape=(3,))
+
+
+@dataclass
+class LoggingConfig:
+    """What the Drake loggers record."""
+
+    # Logging period, s (0: every control step).
+    period: float = 0.0
+
+    def validate(self) -> None:
+        """Raise ``ConfigError`` naming the field."""
+        check_positive("period", self.period, strict=False)
+
+
+@dataclass
+class Scenario:
+    """Everything one run needs."""
+
+    # Short name, used in titles and file names.
+    name: str = "scenario"
+    # What the scenario shows and how it is built.
+    description: str = ""
+    # Simulated duration, s.
+    duration: float = 10.0
+    # The station that drives the robot, with its settings (config.robot):
+    # !Sim {time_step, ...} (the default), !Fri {host, port, ...} or !Lcm {url, ...}.
+    robot: Robot = field(default_factory=Sim)
+    # Start joint positions, rad (simulation only; a real robot starts where it is).
+    q0: list[float] = field(default_factory=lambda: [0.0, 0.5, 0.0, -1.2, 0.0, 0.8, 0.0])
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    walls: list[WallConfig] = field(default_factory=list)
+    wall_field: WallFieldConfig = field(default_factory=WallFieldConfig)
+    joint_limits: JointLimitConfig = field(default_factory=JointLimitConfig)
+    trajectory: TrajectoryConfig = field(default_factory=TrajectoryConfig)
+    # Scripted forces (simulation only): !CartesianPush or !JointPush (config.people).
+    pushes: list[Push] = field(default_factory=list)
+    # Simulated people's hands (simulation only): !CartesianHand or !JointHand.
+    hands: list[Hand] = field(default_factory=list)
+    logging: LoggingConfig = field(default_factory=LoggingConfig)
+    # Figures to draw (drake_energy_ctrl.plots.FIGURES): fig3, fig4, fig6, fig7, overview.
+    figures: list[str] = field(default_factory=lambda: ["fig3", "fig4", "fig6", "fig7", "overview"])
+    # Claims to check from the logs: entries {kind: ..., <parameters>} of
+    # drake_energy_ctrl.metrics (CLAIM_KINDS); checked when the file is loaded.
+    claims: list[dict[str, typing.Any]] = field(default_factory=list)
+
+    @property
+    def simulated(self) -> bool:
+        """The robot is the simulated station (``robot: !Sim``)."""
+        return isinstance(self.robot, Sim)
+
+    def validate(self) -> None:
+        """Check every section's values; raise ``ConfigError`` naming the field.
+
+        The checks that need the robot model and the claims are
+        ``validate_scenario``'s.
+        """
+        if not self.name.strip():
+            raise ConfigError("name: must not be empty")
+        check_positive("duration", self.duration)
+        for key in ("robot", "controller", "wall_field", "joint_limits", "trajectory", "logging"):
+            with within(key):
+                getattr(self, key).validate()
+        check_finite("q0", self.q0, shape=(7,))
+        names = set()
+        for i, wall in enumerate(self.walls):
+            with within(f"walls[{i}]"):
+                if wall.name in names:
+                    raise ConfigError(f"name: duplicate wall name {wall.name!r}")
+                wall.validate(self.wall_field)
+            names.add(wall.name)
+        for key, what in (("pushes", "scripted pushes"), ("hands", "simulated hands")):
+            if getattr(self, key) and not self.simulated:
+                raise ConfigError(f"{key}: {what} act on the simulated robot only (robot: !Sim), "
+                                  f"got robot !{type(self.robot).__name__}")
+        for i, push in enumerate(self.pushes):
+            with within(f"pushes[{i}]"):
+                push.validate()
+        names = set()
+        for i, hand in enumerate(self.hands):
+            with within(f"hands[{i}]"):
+                if hand.name in names:
+                    raise ConfigError(f"name: duplicate hand name {hand.name!r}")
+                hand.validate()
+                if hand.contact >= self.duration:
+                    raise ConfigError(f"contact: {float(hand.contact)!r} s is not before the end of the run "
+                                      f"(duration {self.duration} s)")
+            names.add(hand.name)
+        from drake_energy_ctrl.plots import FIGURES
+
+        for i, name in enumerate(self.figures):
+            if name not in FIGURES:
+                raise ConfigError(f"figures[{i}]: unknown figure {name!r} (figures: {', '.join(FIGURES)})")
+
+
+# ----------------------------------------------------------------------------
+# Loading
+
+
+def load_scenario(path, *, validate: bool = True) -> Scenario:
+    """Load and validate a scenario file; raise ``ScenarioError`` naming the field."""
+    path = Path(path)
+    if not path.is_file():
+        raise ScenarioError(f"{path}: no such scenario file")
+    try:
+        data = path.read_bytes()
+    except OSError as e:
+        raise ScenarioError(f"{path}: cannot read: {e.strerror}") from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ScenarioError(f"{path}: not UTF-8 text: byte 0x{data[e.start]:02x} at offset {e.start}") from None
+    return loads_scenario(text, source=str(path), validate=validate)
+
+
+def loads_scenario(text: str, *, source: str = "<scenario>", validate: bool = True) -> Scenario:
+    """Load and validate a scenario from YAML text."""
+    try:
+        raw = yaml_load(data=text) if text.strip() else {}
+    except Exception as e:  # the YAML parser's own messages are precise but long
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        mark = getattr(e, "problem_mark", None)
+        where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
+        raise ScenarioError(f"{source}: not valid YAML: {first}{where}") from None
+    raw = raw if raw is not None else {}
+    try:
+        if not isinstance(raw, dict):
+            raise ScenarioError(f"must be a mapping of fields, got {raw!r}")
+        claims = raw.pop("claims", None) or []
+        if not isinstance(claims, list) or not all(isinstance(c, dict) for c in claims):
+            raise ScenarioError(f"claims: must be a list of mappings with a 'kind', got {claims!r}")
+        # The claims are free-form parameter maps; everything else is typed.
+        scenario = load_typed(Scenario, raw)
+        scenario.claims = claims
+        if validate:
+            validate_scenario(scenario)
+    except ConfigError as e:
+        raise ScenarioError(f"{source}: {e}") from None
+    return scenario
+
+
+# ----------------------------------------------------------------------------
+# Validation
+
+
+def validate_scenario(s: Scenario) -> None:
+    """Check every value of a scenario; raise ``ConfigError`` naming the field.
+
+    The sections' own ``validate()``, then the checks against the robot model
+    (``config.model_checks``), then the claims.
+    """
+    from drake_energy_ctrl.config.model_checks import check_with_model
+
+    s.validate()
+    check_with_model(s)
+
+    from drake_energy_ctrl.metrics import validate_claim_specs
+
+    try:
+        validate_claim_specs(s.claims)
+    except ValueError as e:
+        raise ConfigError(f"claims: {e}") from None
+
+
+def wall_shapes(s: Scenario) -> list:
+    """The scenario's walls as ``(Wall, link names)`` pairs, built by each wall's shape.
+
+    Raises ``ConfigError`` naming ``walls[i].shape.<field>`` for a shape that
+    does not validate (e.g. corners that are not a planar rectangle).
+    """
+    out = []
+    for i, w in enumerate(s.walls):
+        with within(f"walls[{i}].shape"):
+            w.shape.validate(w.name)
+        out.append((w.shape.build(w.name), list(w.links)))
+    return out
