@@ -27,7 +27,8 @@ def _registered(*shapes: type) -> tuple:
     is a string in a module with ``from __future__ import annotations``.
     """
     for cls in shapes:
-        if not dataclasses.is_dataclass(cls) or not all(callable(getattr(cls, m, None)) for m in ("validate", "build")):
+        methods = all(callable(getattr(cls, m, None)) for m in ("validate", "build"))
+        if not dataclasses.is_dataclass(cls) or not methods:
             raise TypeError(f"wall shape {cls!r} must be a dataclass with validate(name) and build(name)")
         hints = typing.get_type_hints(cls)
         for f in dataclasses.fields(cls):

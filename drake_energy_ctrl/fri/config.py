@@ -2,8 +2,9 @@
 
 Plain types and defaults only, so it loads with
 ``pydrake.common.yaml.yaml_load_typed(schema=FriConfig, ...)``; unknown keys
-fail loudly, and ``validate()`` names the first bad field.  Times are in seconds (the Sunrise app states its send period in
-ms: ``send_period: 0.001`` is ``setSendPeriod(1)``).
+fail loudly, and ``validate()`` names the first bad field.  Times are in
+seconds (the Sunrise app states its send period in ms: ``send_period: 0.001``
+is ``setSendPeriod(1)``).
 """
 
 import dataclasses
@@ -133,7 +134,7 @@ class FriConfig:
         if not (self.torque_ramp_time >= 0.0 and math.isfinite(self.torque_ramp_time)):
             raise ConfigError(f"torque_ramp_time: must be >= 0 s, got {self.torque_ramp_time}")
         if math.isnan(self.velocity_filter_cutoff):
-            raise ConfigError(f"velocity_filter_cutoff: must be a number, Hz (<= 0: no filter), got nan")
+            raise ConfigError("velocity_filter_cutoff: must be a number, Hz (<= 0: no filter), got nan")
         if not 0 <= self.min_quality <= 3:
             raise ConfigError(f"min_quality: must be 0 (POOR) to 3 (EXCELLENT), got {self.min_quality}")
         if self.max_torque and (len(self.max_torque) != 7 or not all(0.0 < t < math.inf for t in self.max_torque)):
