@@ -201,3 +201,40 @@ def test_invalid_utf8_is_one_line(tmp_path):
         load_scenario(bad)
     assert "\n" not in str(info.value)
 
+
+def _readme_section() -> str:
+    readme = (ROOT / "README.md").read_text()
+    return readme[readme.index("## Writing a scenario"):readme.index("## Log signals")]
+
+
+def test_the_readme_example_loads_and_its_error_lines_are_what_the_loader_says():
+    import re
+
+    section = _readme_section()
+    example = re.search(r"```yaml\n(.*?)```", section, re.S).group(1)
+    example = "\n".join(line for line in example.splitlines() if "B: ..." not in line)  # elided in the README
+    s = loads_scenario(example, source="my.yaml")
+    assert [type(w.shape).__name__ for w in s.walls] == ["Rectangle", "Plane"]
+    assert [type(h).__name__ for h in s.hands] == ["CartesianHand", "JointHand"]
+    assert [type(p).__name__ for p in s.pushes] == ["CartesianPush", "JointPush"]
+    assert s.walls[0].stiffness == 20.0 and s.walls[0].links == ["iiwa_link_7"] and len(s.walls[1].links) == 7
+
+    shown = {line.strip()[len("error: "):] for line in section.splitlines() if line.strip().startswith("error: my.yaml: ")}
+    c2 = "  - name: C2\n    shape: !Rectangle {corners: [[0.5, -1, 0.9], [-1, -1, 0.9], [-1, 1, 0.9], [0.5, 1, 0.93]]}\n"
+    bad = {
+        "controller.Kt": example.replace("Kt: [[2000, 0, 0]", "Kt: [[2000, 5, 0]"),
+        "walls[1]": example.replace("  - name: floor\n", c2 + "  - name: floor\n"),
+        "duraton": example.replace("duration:", "duraton:"),
+        "q0": example.replace("q0: [0.0, -0.15, 0.0, -1.7, 0.0, 0.35, 0.0]", "q0: [0.0, 0.5, 0.0, -1.2, 0.0, 0.8, 0.0]"),
+        "robot.port": example.replace("robot: !Sim {time_step: 0.001}", "robot: !Fri {port: 99999}"),
+        "hands[1].joint": example.replace("!JointHand {", "{"),
+        "hands[0].speed": example.replace("relative: true, speed: 0.1", "relative: true, speed: 5.0"),
+        "hands[1].path": example.replace("path: [-2.3]", "path: []"),
+    }
+    said = set()
+    for field_path, text in bad.items():
+        with pytest.raises(ScenarioError) as info:
+            loads_scenario(text, source="my.yaml")
+        assert str(info.value).startswith(f"my.yaml: {field_path}"), str(info.value)
+        said.add(str(info.value))
+    assert shown == said
