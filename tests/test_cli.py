@@ -140,3 +140,16 @@ def test_invalid_utf8_exits_2_with_one_line(tmp_path, capsys):
     bad.write_bytes(SCENARIO.read_bytes().replace(b"name: scenario1_multi_wall", b"name: sc\xe9nario"))
     line = _main_bad_input(capsys, "simulate", str(bad), "--out", str(tmp_path / "out"))
     assert line.startswith(f"error: {bad}: not UTF-8 text: byte 0xe9 at offset "), line
+
+
+def test_fri_sim_takes_port_period_protocol_and_q0_from_the_robot_section(tmp_path):
+    from drake_energy_ctrl.fri.simulator import build_parser, configs_from_args
+
+    fri = _with_robot(tmp_path, "robot: !Fri {port: 30205, send_period: 0.002, protocol: fri2.7}", "fri.yaml")
+    sim, _ = configs_from_args(build_parser().parse_args(["--scenario", str(fri)]))
+    assert (sim.client_port, sim.send_period, sim.protocol) == (30205, 0.002, "fri2.7")
+    assert sim.q0 == [0.0, -0.15, 0.0, -1.7, 0.0, 0.35, 0.0]
+    sim, _ = configs_from_args(build_parser().parse_args(["--scenario", str(fri), "--client-port", "30300"]))
+    assert sim.client_port == 30300  # an explicit option still wins
+    sim, _ = configs_from_args(build_parser().parse_args(["--scenario", str(SCENARIO)]))
+    assert (sim.client_port, sim.send_period, sim.protocol) == (30200, 0.001, "fri1")  # !Sim: FRI's defaults

@@ -168,6 +168,13 @@ def test_untagged_mappings_are_the_first_member_as_yaml_dump_typed_writes_them()
     again = loads_scenario(text, source="dumped.yaml")
     again.claims = []
     assert again == s
+    s = load_scenario(ROOT / "diagrams" / "scenario1_multi_wall_fri.yaml")
+    s.claims = []
+    text = yaml_dump_typed(s)
+    assert "robot: !Fri" in text
+    again = loads_scenario(text, source="dumped.yaml")
+    again.claims = []
+    assert again == s and type(again.robot) is Fri
 
 
 def test_station_sections_are_typed_by_their_tag():
