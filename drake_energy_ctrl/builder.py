@@ -9,7 +9,7 @@
           [AppliedForceAdder when both exist] --> station (sim)
 
 and a Drake ``VectorLogSink`` on every signal of ``logs.SIGNALS``.  The station
-is chosen by ``scenario.robot`` (sim, fri, lcm); all export the same ports
+is chosen by ``scenario.robot`` (``!Sim``, ``!Fri``, ``!Lcm``); all export the same ports
 (``stations.interface``), so nothing else changes between simulation and the
 real robot.
 """
@@ -23,22 +23,21 @@ import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_energy_ctrl.constraints import JointLimitParameters, WallSet
-from drake_energy_ctrl.controller import ControllerParameters, EnergyAwareController
+from drake_energy_ctrl.controller import EnergyAwareController
 from drake_energy_ctrl.desired_pose import DesiredPoseSource, DesiredPoseTrajectory, PoseWaypoint
 from drake_energy_ctrl.hands import AppliedForceAdder, HumanHands
 from drake_energy_ctrl.kinematics import RobotKinematics
-from drake_energy_ctrl.model import LINK_NAMES, joint_limits, make_controller_plant
+from drake_energy_ctrl.model import LINK_NAMES, make_controller_plant
 from drake_energy_ctrl.pushes import ExternalPushes
 from drake_energy_ctrl.run_model import RunModel
-from drake_energy_ctrl.scenario import Scenario, wall_shapes
+from drake_energy_ctrl.scenario import Fri, Lcm, Scenario, Sim
 from drake_energy_ctrl.stations.interface import (
     POSITION_MEASURED,
     TORQUE_COMMANDED,
     VELOCITY_ESTIMATED,
     check_station_ports,
 )
-from drake_energy_ctrl.terms.wall_fields import ConstrainedPoint
+from drake_energy_ctrl.validation import within
 
 
 @dataclass
@@ -54,58 +53,6 @@ class BuiltDiagram:
     hands: HumanHands | None = None
     model: RunModel | None = None  # the typed run model metrics and plots read
     loggers: dict = field(default_factory=dict)  # signal name -> VectorLogSink
-
-
-def constrained_points(scenario: Scenario) -> list[ConstrainedPoint]:
-    """Link-frame origins of all links, then the scenario's extra points."""
-    points = [ConstrainedPoint(name, i) for i, name in enumerate(LINK_NAMES)]
-    for link, extra in scenario.wall_field.extra_points.items():
-        i = LINK_NAMES.index(link)
-        for k, p in enumerate(extra):
-            points.append(ConstrainedPoint(f"{link}/p{k + 1}", i, tuple(float(c) for c in p)))
-    return points
-
-
-def controller_parameters(scenario: Scenario, plant) -> ControllerParameters:
-    """The controller's parameters from a (validated) scenario."""
-    c, f, jl = scenario.controller, scenario.wall_field, scenario.joint_limits
-    shapes = wall_shapes(scenario)
-    walls = WallSet([shape for shape, _ in shapes])
-    points = constrained_points(scenario)
-    acts_on = np.array(
-        [[LINK_NAMES[p.link_index] in links for _, links in shapes] for p in points], dtype=bool
-    ).reshape(len(points), len(shapes))
-    stiffness = np.array([w.stiffness if w.stiffness is not None else f.stiffness for w in scenario.walls])
-    activation = np.array(
-        [w.activation_distance if w.activation_distance is not None else f.activation_distance for w in scenario.walls]
-    )
-    model = joint_limits(plant)
-    lower = np.asarray(jl.lower, dtype=float) if jl.lower is not None else model.lower + jl.margin
-    upper = np.asarray(jl.upper, dtype=float) if jl.upper is not None else model.upper - jl.margin
-    limits = JointLimitParameters(
-        lower, upper, jl.activation_lower, jl.activation_upper, jl.omega if jl.enabled else 0.0, jl.dq_min
-    )
-    return ControllerParameters(
-        Kt=np.asarray(c.Kt, dtype=float),
-        Kr=np.asarray(c.Kr, dtype=float),
-        Kc=np.asarray(c.Kc, dtype=float),
-        E_max=c.E_max,
-        P_max=c.P_max,
-        B=np.asarray(c.B, dtype=float),
-        end_effector_frame=c.end_effector_frame,
-        manual_guidance=c.mode == "manual_guidance",
-        walls=walls,
-        points=points,
-        acts_on=acts_on,
-        wall_stiffness=stiffness if len(stiffness) else f.stiffness,
-        activation_distance=activation if len(activation) else f.activation_distance,
-        gamma=f.gamma,
-        d_min=f.d_min,
-        wall_zone_damping=f.zone_damping,
-        joint_limits=limits,
-        joint_zone_damping=jl.zone_damping if jl.enabled else 0.0,
-        effort_limits=model.effort,
-    )
 
 
 def start_pose(scenario: Scenario, plant) -> RigidTransform:
@@ -126,27 +73,33 @@ def desired_trajectory(scenario: Scenario, plant) -> DesiredPoseTrajectory:
 
 def control_period(scenario: Scenario) -> float:
     """The station's update period, s: the plant step, the FRI send period or the LCM period."""
-    return {"sim": scenario.sim.time_step, "fri": scenario.fri.send_period, "lcm": scenario.lcm.period}[scenario.robot]
+    return scenario.robot.control_period
 
 
 def add_station(builder: DiagramBuilder, scenario: Scenario):
-    """Add the station named by ``scenario.robot`` and return it."""
-    if scenario.robot == "sim":
+    """Add the station ``scenario.robot`` configures and return it.
+
+    Raises ``ConfigError`` naming ``robot.<field>`` for a bad station setting
+    (a scenario built in code need not have been validated).
+    """
+    robot = scenario.robot
+    with within("robot"):
+        robot.validate()
+    if isinstance(robot, Sim):
         from drake_energy_ctrl.stations.sim_station import add_simulated_iiwa_station
 
-        station = add_simulated_iiwa_station(
-            builder, time_step=scenario.sim.time_step, q0=np.asarray(scenario.q0, dtype=float)
-        )
-    elif scenario.robot == "fri":
+        q0 = np.asarray(scenario.q0, dtype=float)
+        station = add_simulated_iiwa_station(builder, time_step=robot.time_step, q0=q0)
+    elif isinstance(robot, Fri):
         from drake_energy_ctrl.stations.fri_station import add_fri_station
 
-        station = add_fri_station(builder, scenario.fri)
-    elif scenario.robot == "lcm":
+        station = add_fri_station(builder, robot)
+    elif isinstance(robot, Lcm):
         from drake_energy_ctrl.stations.lcm_station import add_lcm_station
 
-        station = add_lcm_station(builder, scenario.lcm)
-    else:  # validated earlier; kept for direct callers
-        raise ValueError(f"robot: must be sim, fri or lcm, got {scenario.robot!r}")
+        station = add_lcm_station(builder, robot)
+    else:
+        raise TypeError(f"robot: must be Sim, Fri or Lcm, got {robot!r}")
     check_station_ports(station)
     return station
 
@@ -164,7 +117,8 @@ def build_diagram(scenario: Scenario, *, meshcat=None, log: bool = True) -> Buil
     builder = DiagramBuilder()
     station = add_station(builder, scenario)
     plant = make_controller_plant()
-    params = controller_parameters(scenario, plant)
+    model = RunModel.from_scenario(scenario, plant)
+    params = model.controller
     controller = builder.AddSystem(
         EnergyAwareController(plant, params, add_gravity=not getattr(station, "compensates_gravity", False))
     )
@@ -178,14 +132,14 @@ def build_diagram(scenario: Scenario, *, meshcat=None, log: bool = True) -> Buil
         builder.Connect(desired.GetOutputPort("X_WD"), controller.GetInputPort("X_WD"))
 
     pushes = hands = None
-    if (scenario.pushes or scenario.hands) and scenario.robot != "sim":
-        raise ValueError("pushes, hands: act on the simulated robot only (robot: sim)")
+    if (scenario.pushes or scenario.hands) and not scenario.simulated:
+        raise ValueError("pushes, hands: act on the simulated robot only (robot: !Sim)")
     sources = []
     if scenario.pushes:
         pushes = builder.AddNamedSystem("pushes", ExternalPushes(station.plant, scenario.pushes))
         sources.append(pushes)
     if scenario.hands:
-        hands = builder.AddNamedSystem("hands", HumanHands(station.plant, scenario.hands, scenario.sim.time_step))
+        hands = builder.AddNamedSystem("hands", HumanHands(station.plant, scenario.hands, scenario.robot.time_step))
         for port in ("body_poses", "body_spatial_velocities", "state"):
             builder.Connect(station.GetOutputPort(port), hands.GetInputPort(port))
         sources.append(hands)
@@ -214,7 +168,7 @@ def build_diagram(scenario: Scenario, *, meshcat=None, log: bool = True) -> Buil
 
     built = BuiltDiagram(
         diagram=None, scenario=scenario, station=station, controller=controller, desired=desired, pushes=pushes,
-        hands=hands, model=RunModel.from_scenario(scenario, plant, params),
+        hands=hands, model=model,
     )
     if log:
         period = scenario.logging.period or control_period(scenario)

@@ -56,7 +56,7 @@ def run_scenario(scenario, out_dir: Path | None = None, *, duration: float | Non
     built = build_diagram(scenario, meshcat=meshcat)
     end = float(duration if duration is not None else scenario.duration)
     simulator = Simulator(built.diagram)
-    simulator.set_target_realtime_rate(scenario.sim.target_realtime_rate if scenario.robot == "sim" else 0.0)
+    simulator.set_target_realtime_rate(scenario.robot.target_realtime_rate if scenario.simulated else 0.0)
     if meshcat is not None:
         meshcat.StartRecording()
     bar = _Progress(end) if progress else None

@@ -20,6 +20,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from drake_energy_ctrl.constraints import JointLimitParameters, WallSet
+from drake_energy_ctrl.controller import ControllerParameters
+from drake_energy_ctrl.model import LINK_NAMES, joint_limits
+from drake_energy_ctrl.scenario import wall_shapes
+from drake_energy_ctrl.terms.wall_fields import ConstrainedPoint
 
 
 @dataclass(frozen=True, eq=False)
@@ -87,6 +91,7 @@ class RunModel:
     push_names: tuple[str, ...] = ()
     hands: tuple[HandInfo, ...] = ()
     scenario_yaml: str = ""
+    controller: ControllerParameters | None = None  # what the controller diagram is built from (None: a log-only model)
     _wall_set: WallSet = field(init=False, repr=False)
 
     def __post_init__(self):
@@ -137,8 +142,7 @@ class RunModel:
             plant: the controller's MultibodyPlant (made from the shipped model when None).
             params: the scenario's ``ControllerParameters`` when the caller has them already.
         """
-        from drake_energy_ctrl.builder import controller_parameters
-        from drake_energy_ctrl.model import LINK_NAMES, joint_limits, make_controller_plant
+        from drake_energy_ctrl.model import make_controller_plant
 
         plant = plant if plant is not None else make_controller_plant()
         params = params if params is not None else controller_parameters(scenario, plant)
@@ -154,7 +158,7 @@ class RunModel:
             name=scenario.name,
             description=scenario.description,
             duration=float(scenario.duration),
-            robot=_robot_kind(scenario),
+            robot=scenario.robot.kind,
             mode="manual_guidance" if params.manual_guidance else "automatic",
             E_max=float(params.E_max),
             P_max=float(params.P_max),
@@ -171,6 +175,7 @@ class RunModel:
             push_names=tuple(p.name for p in scenario.pushes),
             hands=tuple(_hand_info(h) for h in scenario.hands),
             scenario_yaml=scenario_text(scenario),
+            controller=params,
         )
 
     @classmethod
@@ -179,6 +184,58 @@ class RunModel:
         from drake_energy_ctrl.scenario import loads_scenario
 
         return cls.from_scenario(loads_scenario(text, source="<log>"), plant)
+
+
+def constrained_points(scenario) -> list[ConstrainedPoint]:
+    """Link-frame origins of all links, then the scenario's extra points."""
+    points = [ConstrainedPoint(name, i) for i, name in enumerate(LINK_NAMES)]
+    for link, extra in scenario.wall_field.extra_points.items():
+        i = LINK_NAMES.index(link)
+        for k, p in enumerate(extra):
+            points.append(ConstrainedPoint(f"{link}/p{k + 1}", i, tuple(float(c) for c in p)))
+    return points
+
+
+def controller_parameters(scenario, plant) -> ControllerParameters:
+    """The controller's parameters from a (validated) scenario."""
+    c, f, jl = scenario.controller, scenario.wall_field, scenario.joint_limits
+    shapes = wall_shapes(scenario)
+    walls = WallSet([shape for shape, _ in shapes])
+    points = constrained_points(scenario)
+    acts_on = np.array(
+        [[LINK_NAMES[p.link_index] in links for _, links in shapes] for p in points], dtype=bool
+    ).reshape(len(points), len(shapes))
+    stiffness = np.array([w.stiffness if w.stiffness is not None else f.stiffness for w in scenario.walls])
+    activation = np.array(
+        [w.activation_distance if w.activation_distance is not None else f.activation_distance for w in scenario.walls]
+    )
+    model = joint_limits(plant)
+    lower = np.asarray(jl.lower, dtype=float) if jl.lower is not None else model.lower + jl.margin
+    upper = np.asarray(jl.upper, dtype=float) if jl.upper is not None else model.upper - jl.margin
+    limits = JointLimitParameters(
+        lower, upper, jl.activation_lower, jl.activation_upper, jl.omega if jl.enabled else 0.0, jl.dq_min
+    )
+    return ControllerParameters(
+        Kt=np.asarray(c.Kt, dtype=float),
+        Kr=np.asarray(c.Kr, dtype=float),
+        Kc=np.asarray(c.Kc, dtype=float),
+        E_max=c.E_max,
+        P_max=c.P_max,
+        B=np.asarray(c.B, dtype=float),
+        end_effector_frame=c.end_effector_frame,
+        manual_guidance=c.mode == "manual_guidance",
+        walls=walls,
+        points=points,
+        acts_on=acts_on,
+        wall_stiffness=stiffness if len(stiffness) else f.stiffness,
+        activation_distance=activation if len(activation) else f.activation_distance,
+        gamma=f.gamma,
+        d_min=f.d_min,
+        wall_zone_damping=f.zone_damping,
+        joint_limits=limits,
+        joint_zone_damping=jl.zone_damping if jl.enabled else 0.0,
+        effort_limits=model.effort,
+    )
 
 
 def scenario_text(scenario) -> str:
@@ -203,14 +260,7 @@ def _wall_links(params, acts_on, link_names) -> list[tuple[str, ...]]:
     return out
 
 
-def _robot_kind(scenario) -> str:
-    robot = scenario.robot
-    return robot if isinstance(robot, str) else type(robot).__name__.lower()
-
-
 def _hand_info(hand) -> HandInfo:
-    from drake_energy_ctrl.hands import hand_parameter
-
     return HandInfo(
         name=hand.name,
         link=getattr(hand, "link", None) or None,
@@ -218,5 +268,5 @@ def _hand_info(hand) -> HandInfo:
         contact=float(hand.contact),
         release=None if hand.release is None else float(hand.release),
         speed=float(hand.speed),
-        max_force=float(hand_parameter(hand, "max_force")),
+        max_force=float(hand.max_force),
     )

@@ -12,7 +12,7 @@ import pytest
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RollPitchYaw
 
-from drake_energy_ctrl.builder import controller_parameters
+from drake_energy_ctrl.run_model import controller_parameters
 from drake_energy_ctrl.constraints import PlaneWall, WallSet
 from drake_energy_ctrl.controller import ControllerParameters, EnergyAwareController
 from drake_energy_ctrl.model import LINK_NAMES

@@ -1,4 +1,4 @@
-"""The LCM station: an iiwa behind Drake's LCM driver (``robot: lcm``), torque only.
+"""The LCM station: an iiwa behind Drake's LCM driver (``robot: !Lcm``), torque only.
 
 For Drake users who run RobotLocomotion's drake-iiwa-driver (``kuka_driver
 --torque_only``, Sunrise app ``DrakeFRITorqueOnlyDriver``): the driver talks
@@ -184,8 +184,7 @@ class LcmStation(Diagram):
             startup_timeout: longest wait for the first status message when paced, s.
         """
         super().__init__()
-        if not config.period > 0.0:
-            raise ValueError(f"lcm.period must be > 0 s, got {config.period}")
+        config.validate()
         own = lcm is None
         self._lcm = DrakeLcm(config.url) if own else lcm
         paced = own if paced is None else paced
