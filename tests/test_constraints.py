@@ -300,7 +300,7 @@ def test_wall_set_edge_cases():
     C1 = RectangleWall.from_corners(C1_CORNERS, "C1")
     with pytest.raises(ValueError, match=r"distinct.*'C1'"):
         WallSet([C1, RectangleWall.from_corners(C2_CORNERS, "C1")])
-    with pytest.raises(TypeError, match="RectangleWall or PlaneWall"):
+    with pytest.raises(TypeError, match="constraints walls"):
         WallSet([C1, "C2"])
 
 

@@ -52,7 +52,7 @@ def _with(extra: str) -> str:
         (GOOD + "durration: 3\n", r"durration: unknown field \(did you mean 'duration'\?\)"),
         (GOOD.replace("name: C1", "name: C1\n    cornrs: []"), r"walls\[0\]\.cornrs: unknown field"),
         (GOOD.replace("corners:", "cornrs:"), r"walls\[0\]\.shape\.cornrs: unknown field \(did you mean 'corners'\?\)"),
-        (GOOD.replace("!Rectangle", "!Sphere"), r"walls\[0\]\.shape: unknown type !Sphere \(types: !Rectangle, !Plane\)"),
+        (GOOD.replace("!Rectangle", "!Cone"), r"walls\[0\]\.shape: unknown type !Cone \(types: !Rectangle, !Plane, !Sphere\)"),
         (GOOD.replace("name: C1", "name: C1\n    corners: []"), r"walls\[0\]\.corners: unknown field"),
         (GOOD.replace("shape: !Rectangle", "shape: !Plane"), r"walls\[0\]\.shape\.corners: unknown field \(known: point, normal\)"),
         (GOOD + "controller: {E_max: 0}\n", r"controller\.E_max: must be > 0, got 0"),
@@ -149,9 +149,10 @@ def test_the_wall_shape_type_is_the_union_of_the_registry():
     from drake_energy_ctrl.constraints.plane import Plane
     from drake_energy_ctrl.constraints.rectangle import Rectangle
     from drake_energy_ctrl.constraints.shapes import SHAPES
+    from drake_energy_ctrl.constraints.sphere import Sphere
     from drake_energy_ctrl.scenario import WallConfig
 
-    assert SHAPES == (Rectangle, Plane)
+    assert SHAPES == (Rectangle, Plane, Sphere)
     assert typing.get_args(typing.get_type_hints(WallConfig)["shape"]) == SHAPES
     for shape in SHAPES:  # every registered shape validates and builds a named wall
         assert callable(shape.validate) and callable(shape.build)

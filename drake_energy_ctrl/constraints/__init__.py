@@ -2,7 +2,9 @@
 
 - ``base.Wall``: what a wall shape answers (signed distance, repelling direction).
 - ``rectangle.RectangleWall`` (from four corners), ``plane.PlaneWall`` (point and
-  normal) and ``rectangle.WallSet`` (many walls on many points at once).
+  normal), ``sphere.SphereWall`` (a keep-out sphere) and ``rectangle.WallSet``
+  (many walls on many points at once); ``shapes.SHAPES`` registers the shapes a
+  scenario can name.
 - ``potential``: eq. 19 and the saturated wall force and wrench (eqs. 17-20),
   joint-limit avoidance (eqs. 23-24) and the optional zone damping.
 
@@ -28,12 +30,14 @@ from drake_energy_ctrl.constraints.potential import (
     zone_ramp,
 )
 from drake_energy_ctrl.constraints.rectangle import CORNER_TOLERANCE, RectangleWall, WallSet
+from drake_energy_ctrl.constraints.sphere import SphereWall
 
 __all__ = [
     "CORNER_TOLERANCE",
     "JointLimitParameters",
     "PlaneWall",
     "RectangleWall",
+    "SphereWall",
     "Wall",
     "WallFieldParameters",
     "WallSet",

@@ -345,36 +345,47 @@ class RectangleWall(Wall):
 
 
 class WallSet:
-    """W rectangle or plane walls evaluated on N points at once.
+    """W walls of any shape evaluated on N points at once.
 
     Args:
-        walls: ``RectangleWall`` or ``PlaneWall`` objects with distinct names
-            (possibly none).
+        walls: ``constraints`` walls (``RectangleWall``, ``PlaneWall``, or any
+            other ``Wall`` with ``R_WC`` and a vectorised
+            ``distance_and_direction``) with distinct names (possibly none).
 
-    The frames are stacked into arrays here, once; evaluation allocates only
-    the numpy result arrays.
+    The frames of the rectangles and planes are stacked into arrays here, once,
+    and evaluated together; other shapes answer for themselves and fill their
+    columns.  Evaluation allocates only the numpy result arrays.
     """
 
-    def __init__(self, walls: Iterable[RectangleWall]):
+    def __init__(self, walls: Iterable[Wall]):
         walls = tuple(walls)
         for wall in walls:
-            if not isinstance(wall, RectangleWall):
-                raise TypeError(f"WallSet takes RectangleWall or PlaneWall objects, got {wall!r}")
+            if not isinstance(wall, Wall):
+                raise TypeError(f"WallSet takes constraints walls (e.g. RectangleWall, PlaneWall), got {wall!r}")
         names = [w.name for w in walls]
         duplicates = sorted({n for n in names if names.count(n) > 1})
         if duplicates:
             raise ValueError(f"wall names must be distinct, but {duplicates} appear more than once")
         self._walls = walls
         self._names = tuple(names)
-        p_WC = np.array([w.p_WC for w in walls], dtype=float).reshape(-1, 3)
+        rect = [i for i, w in enumerate(walls) if isinstance(w, RectangleWall)]
+        self._rect = np.array(rect, dtype=int)
+        self._others = tuple((i, w) for i, w in enumerate(walls) if not isinstance(w, RectangleWall))
+        rects = [walls[i] for i in rect]
+        self._stack = _StackedRectangles(
+            np.array([w.p_WC for w in rects], dtype=float).reshape(-1, 3),
+            np.array([w.R_WC for w in rects], dtype=float).reshape(-1, 3, 3),
+            np.array([w.half_extents for w in rects], dtype=float).reshape(-1, 2),
+        )
         R_WC = np.array([w.R_WC for w in walls], dtype=float).reshape(-1, 3, 3)
-        half = np.array([w.half_extents for w in walls], dtype=float).reshape(-1, 2)
         self._R_WC = R_WC
         self._R_WC.setflags(write=False)
-        self._stack = _StackedRectangles(p_WC, R_WC, half)
+        # Rows a1, a2, n of every wall, component-major, for the wall-frame products.
+        self._A3 = np.ascontiguousarray(np.transpose(R_WC, (2, 0, 1)))  # (3, W, 3): A3[c, w] = R_WC[w][:, c]
+        self._A3_flat = self._A3.reshape(3 * len(walls), 3)
 
     @property
-    def walls(self) -> tuple[RectangleWall, ...]:
+    def walls(self) -> tuple[Wall, ...]:
         return self._walls
 
     @property
@@ -383,12 +394,12 @@ class WallSet:
 
     @property
     def R_WC(self) -> np.ndarray:
-        """Orientations of the wall frames, shape (W, 3, 3); columns a1, a2, n."""
+        """Orientations of the wall frames, shape (W, 3, 3); for a rectangle the columns are a1, a2, n."""
         return self._R_WC
 
     @property
     def normals(self) -> np.ndarray:
-        """Unit normals n in W, shape (W, 3), pointing into the allowed half-spaces."""
+        """The third axis of every wall frame, (W, 3): the unit normal into the allowed side of a rectangle or plane."""
         return self._R_WC[:, :, 2]
 
     def __len__(self) -> int:
@@ -400,6 +411,11 @@ class WallSet:
     def index(self, name: str) -> int:
         """Column of the wall called ``name`` in the results."""
         return self._names.index(name)
+
+    @property
+    def has_edges(self) -> bool:
+        """Whether any wall is a bounded rectangle, so that a point's side can change (planes, spheres: never)."""
+        return self._stack.bounded
 
     def distances_and_directions(self, p_W, side=None) -> tuple[np.ndarray, np.ndarray]:
         """Signed distances and repelling directions of N points to all walls.
@@ -413,12 +429,18 @@ class WallSet:
         Returns:
             ``d`` of shape (N, W), m, and ``u`` of shape (N, W, 3), unit vectors in W.
         """
-        return self._stack.distances_and_directions(_as_points(p_W), side)
-
-    @property
-    def has_edges(self) -> bool:
-        """Whether any wall is bounded, so that a point's side can change (planes: never)."""
-        return self._stack.bounded
+        p = _as_points(p_W)
+        if not self._others:
+            return self._stack.distances_and_directions(p, side)
+        W = len(self._walls)
+        d = np.empty(p.shape[:-1] + (W,))
+        u = np.empty(p.shape[:-1] + (W, 3))
+        if self._rect.size:
+            s = None if side is None else np.broadcast_to(side, d.shape)[..., self._rect]
+            d[..., self._rect], u[..., self._rect, :] = self._stack.distances_and_directions(p, s)
+        for i, wall in self._others:
+            d[..., i], u[..., i, :] = wall.distance_and_direction(p)
+        return d, u
 
     def sides_after(self, p_W, side) -> np.ndarray:
         """The side state of N points after a step to ``p_W`` (N, 3): ``sign(z)`` beyond an edge, else ``side``.
@@ -426,7 +448,11 @@ class WallSet:
         Returns shape (N, W).  Start every pair at +1 (the allowed face) and apply
         this after every step: that makes ``d`` continuous around edges.
         """
-        return self._stack.sides_after(_as_points(p_W), side)
+        p = _as_points(p_W)
+        out = np.array(np.broadcast_to(side, p.shape[:-1] + (len(self._walls),)), dtype=float)
+        if self._rect.size:
+            out[..., self._rect] = self._stack.sides_after(p, out[..., self._rect])
+        return out
 
     def signed_distance_history(self, p_W) -> np.ndarray:
         """Signed distances of T samples of N points, (T, N, 3), to all walls, with the side tracked: (T, N, W).
@@ -436,14 +462,16 @@ class WallSet:
         a log of positions gives the distances the controller saw.
         """
         p = _as_points(p_W)
-        ds, dt, z = self._stack.offsets(p)  # (T, N, W)
+        ds, dt, z = self._stack.offsets(p)  # (T, N, rectangles)
         beyond = ((ds != 0.0) | (dt != 0.0)) & (z != 0.0)
         T = p.shape[0]
         idx = np.where(beyond, np.arange(T).reshape((T,) + (1,) * (beyond.ndim - 1)), -1)
         last = np.maximum.accumulate(idx, axis=0)  # last sample beyond an edge, -1 if none yet
         signs = np.take_along_axis(np.sign(z), np.maximum(last, 0), axis=0)
-        side = np.where(last >= 0, signs, 1.0)
-        return self._stack.distances_and_directions(p, side)[0]
+        side = np.ones(p.shape[:-1] + (len(self._walls),))
+        if self._rect.size:
+            side[..., self._rect] = np.where(last >= 0, signs, 1.0)
+        return self.distances_and_directions(p, side)[0]
 
     def planar_distances_and_directions(self, p_W: np.ndarray, side=None):
         """``distances_and_directions`` transposed to walls x points, ``u`` in the wall frames: the fast path.
@@ -454,23 +482,43 @@ class WallSet:
 
         Returns:
             ``d`` of shape (W, N), m, ``u_C`` of shape (3, W, N): the components
-            of ``u`` along a1, a2 and n of each wall (``sum_over_walls_in_world``
+            of ``u`` along the axes of each wall's frame (``sum_over_walls_in_world``
             and ``in_wall_frames`` convert), and the side state after this
             step, (W, N).
         """
-        return self._stack.planar_distances_and_directions(p_W, side)
+        if not self._others:
+            return self._stack.planar_distances_and_directions(p_W, side)
+        W, N = len(self._walls), p_W.shape[0]
+        d, e = np.empty((W, N)), np.empty((3, W, N))
+        s = np.array(np.broadcast_to(1.0 if side is None else side, (W, N)), dtype=float)
+        if self._rect.size:
+            d[self._rect], e[:, self._rect], s[self._rect] = self._stack.planar_distances_and_directions(
+                p_W, s[self._rect])
+        for i, wall in self._others:
+            d_i, u_i = wall.distance_and_direction(p_W)
+            d[i] = d_i
+            e[:, i] = (u_i @ self._R_WC[i]).T
+        return d, e, s
 
     def sum_over_walls_in_world(self, vectors_C: np.ndarray) -> np.ndarray:
         """``sum_w R_WC[w] @ vectors_C[:, w, k]``: (3, W, N) wall-frame vectors to (N, 3) sums in W (one product)."""
-        return vectors_C.reshape(3 * self._stack.W, -1).T @ self._stack.A3_flat
+        return vectors_C.reshape(3 * len(self._walls), -1).T @ self._A3_flat
 
     def in_wall_frames(self, vectors_W: np.ndarray) -> np.ndarray:
         """(N, 3) vectors in W to their (3, W, N) components in every wall frame (one product)."""
-        return self._stack.A3 @ vectors_W.T
+        return self._A3 @ vectors_W.T
 
     def nearest_points(self, p_W) -> np.ndarray:
         """Nearest point of each wall to each point, shape (N, W, 3), in W, m."""
-        return self._stack.nearest_points(_as_points(p_W))
+        p = _as_points(p_W)
+        if not self._others:
+            return self._stack.nearest_points(p)
+        out = np.empty(p.shape[:-1] + (len(self._walls), 3))
+        if self._rect.size:
+            out[..., self._rect, :] = self._stack.nearest_points(p)
+        for i, wall in self._others:
+            out[..., i, :] = wall.nearest_point(p)
+        return out
 
 
 @dataclass

@@ -1,7 +1,7 @@
-"""The wall shapes a scenario can name: ``shape: !Rectangle {...}`` or ``shape: !Plane {...}``.
+"""The wall shapes a scenario can name: ``shape: !Rectangle {...}``, ``!Plane {...}`` or ``!Sphere {...}``.
 
 Each shape is a config dataclass in the module of the geometry it builds
-(``rectangle.Rectangle``, ``plane.Plane``), with
+(``rectangle.Rectangle``, ``plane.Plane``, ``sphere.Sphere``), with
 
 - fields of plain types, read by pydrake's ``yaml_load_typed``; the YAML tag
   is the class name (``!Rectangle``);
@@ -18,6 +18,7 @@ import typing
 
 from drake_energy_ctrl.constraints.plane import Plane
 from drake_energy_ctrl.constraints.rectangle import Rectangle
+from drake_energy_ctrl.constraints.sphere import Sphere
 
 
 def _registered(*shapes: type) -> tuple:
@@ -40,6 +41,7 @@ def _registered(*shapes: type) -> tuple:
 SHAPES = _registered(
     Rectangle,
     Plane,
+    Sphere,
 )
 
 #: The type of a wall's ``shape`` field: one of :data:`SHAPES`, chosen by its YAML tag.
