@@ -7,9 +7,10 @@ from drake_energy_ctrl.constraints import (
     PlaneWall,
     RectangleWall,
     Wall,
-    WallFieldParameters,
     WallSet,
 )
+
+from field_formulas import WallFieldParameters
 
 # controller.md section 7, our reading of Table I.
 C1_CORNERS = [(0.5, -1, 0), (0.5, -1, 0.9), (0.5, 1, 0.9), (0.5, 1, 0)]  # x = 0.5, allowed x < 0.5

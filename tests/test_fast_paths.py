@@ -5,15 +5,15 @@ paper's matrix form of the spring; each shortcut is checked here against the
 straightforward computation it replaces.
 """
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
-from pydrake.common.value import AbstractValue
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from drake_energy_ctrl.constraints import JointLimitParameters, PlaneWall, RectangleWall, WallSet
-from drake_energy_ctrl.constraints.potential import joint_limit_torque
-from drake_energy_ctrl.kinematics import KinematicsData, cross
+from drake_energy_ctrl.constraints import JointLimitParameters, PlaneWall, RectangleWall, WallSet, wall_field
+from drake_energy_ctrl.kinematics import cross
 from drake_energy_ctrl.model import LINK_NAMES
 from drake_energy_ctrl.terms.motion_spring import (
     co_stiffness,
@@ -24,6 +24,7 @@ from drake_energy_ctrl.terms.motion_spring import (
 from drake_energy_ctrl.terms.wall_fields import ConstrainedPoint, WallFields
 
 from conftest import random_configuration
+from field_formulas import joint_limit_torque, sigma, wall_force, wall_force_magnitude, wall_zone_damping_force
 
 
 def _points(rng, extra=6):
@@ -71,23 +72,28 @@ def test_joint_axes_are_the_spatial_jacobian_about_the_world_origin(controller_p
     np.testing.assert_allclose(kin.joint_axes[3:].T, np.cross(o, z), atol=1e-12)
 
 
-class _Jacobians:
-    """A kinematics object that is not a KinematicsData: WallFields takes its Jacobian path."""
-
-    def __init__(self, kin):
-        self._kin = kin
-        self.q, self.v, self.p_WL, self.R_WL = kin.q, kin.v, kin.p_WL, kin.R_WL
-
-    def point_positions(self, index, p_LP):
-        return self._kin.point_positions(index, p_LP)
-
-    def translational_jacobians(self, index, p_WP):
-        return self._kin.translational_jacobians(index, p_WP)
+def _wall_field_by_the_formulas(plant, ctx, walls, index, p_LP, acts_on, l, x, zone_damping, q, v):
+    """Eqs. 19-22 written out: world-frame directions, the formulas of ``field_formulas`` and Drake's Jacobians."""
+    plant.SetPositionsAndVelocities(ctx, np.concatenate([q, v]))
+    p_WP = np.array([plant.CalcPointsPositions(ctx, plant.GetBodyByName(LINK_NAMES[i]).body_frame(), p,
+                                               plant.world_frame())[:, 0] for i, p in zip(index, p_LP)])
+    J = np.array([_drake_Jv(plant, ctx, i, p) for i, p in zip(index, p_LP)])  # (P, 3, n)
+    d, u = walls.distances_and_directions(p_WP)  # (P, W), (P, W, 3) in W
+    sig = np.where(acts_on, sigma(d, x, 2.0, d_min=1e-3), 0.0)
+    f = np.where(acts_on[..., None], wall_force(d, u, x, 2.0, l, 1e-3), 0.0)
+    if zone_damping > 0.0:
+        v_P = J @ v
+        damp = wall_zone_damping_force(d, u, v_P[:, None, :], x, zone_damping)
+        f = f + np.where(acts_on[..., None], damp, 0.0)
+    forces = f.sum(axis=1)
+    torque = np.einsum("pki,pk->i", J, forces)
+    return SimpleNamespace(distance=d, sigma=sig, forces=forces, p_WP=p_WP, torque=torque)
 
 
 @pytest.mark.parametrize("extra", [0, 6])
 @pytest.mark.parametrize("zone_damping", [0.0, 400.0])
-def test_wall_field_fast_path_equals_jacobian_path(kinematics, controller_plant, rng, extra, zone_damping):
+def test_wall_field_fast_path_equals_the_formulas_with_drake_jacobians(kinematics, controller_plant, rng, extra,
+                                                                       zone_damping):
     walls = WallSet([
         RectangleWall.from_corners([[0.5, -1, 0], [0.5, -1, 0.9], [0.5, 1, 0.9], [0.5, 1, 0]], "C1",
                                    allowed_point=[0, 0, 0.5]),
@@ -98,18 +104,32 @@ def test_wall_field_fast_path_equals_jacobian_path(kinematics, controller_plant,
     index, p_LP = _points(rng, extra)
     points = [ConstrainedPoint(f"p{k}", int(i), tuple(p)) for k, (i, p) in enumerate(zip(index, p_LP))]
     acts_on = rng.uniform(size=(len(points), 3)) < 0.8
-    fields = WallFields(walls, points, acts_on, stiffness=[10.0, 20.0, 5.0], activation_distance=[0.05, 0.1, 0.2],
-                        zone_damping=zone_damping)
-    active = 0
+    l, x = np.array([10.0, 20.0, 5.0]), np.array([0.05, 0.1, 0.2])
+    fields = WallFields(walls, points, acts_on, stiffness=l, activation_distance=x, zone_damping=zone_damping)
+    ctx = controller_plant.CreateDefaultContext()
+    active = damped = 0
     for _ in range(20):
-        kin = kinematics.compute(random_configuration(rng, controller_plant), rng.normal(size=7))
-        fast, slow = fields.evaluate(kin), fields.evaluate(_Jacobians(kin))
-        assert isinstance(kin, KinematicsData)
+        q, v = random_configuration(rng, controller_plant), rng.normal(size=7)
+        fast = fields.evaluate(kinematics.compute(q, v))
+        ref = _wall_field_by_the_formulas(controller_plant, ctx, walls, index, p_LP, acts_on, l, x, zone_damping, q, v)
         for name in ("distance", "sigma", "forces", "p_WP"):
-            np.testing.assert_allclose(getattr(fast, name), getattr(slow, name), rtol=1e-12, atol=1e-12, err_msg=name)
-        np.testing.assert_allclose(fast.torque, slow.torque, rtol=1e-12, atol=1e-10)
+            np.testing.assert_allclose(getattr(fast, name), getattr(ref, name), rtol=1e-12, atol=1e-11, err_msg=name)
+        np.testing.assert_allclose(fast.torque, ref.torque, rtol=1e-12, atol=1e-10)
         active += np.count_nonzero(fast.sigma)
-    assert active > 10
+        damped += np.count_nonzero(acts_on & (ref.distance < x))
+    assert active > 10 and damped > 10
+
+
+def test_wall_field_kernel_equals_the_formulas(rng):
+    d = rng.uniform(-0.02, 0.25, size=(3, 40))
+    x, l = np.array([[0.05], [0.1], [0.2]]), np.array([[10.0], [20.0], [5.0]])
+    mask = rng.uniform(size=d.shape) < 0.7
+    for gamma in (0.5, 2.0, 3.0):
+        sig, magnitude = wall_field(d, x, 1.0 / x, l, gamma, 1e-3, mask)
+        np.testing.assert_allclose(sig, np.where(mask, sigma(d, x, gamma, d_min=1e-3), 0.0), rtol=1e-13, atol=0)
+        np.testing.assert_allclose(magnitude, np.where(mask, wall_force_magnitude(d, x, gamma, l, 1e-3), 0.0),
+                                   rtol=1e-13, atol=0)
+    assert np.count_nonzero(magnitude) > 20
 
 
 def test_wall_directions_in_wall_frames(rng):

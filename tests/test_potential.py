@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from drake_energy_ctrl.constraints import (
-    JointLimitParameters,
+from drake_energy_ctrl.constraints import JointLimitParameters, joint_limit_distance, zone_ramp
+
+from field_formulas import (
     WallFieldParameters,
-    joint_limit_distance,
     joint_limit_torque,
     joint_zone_damping_torque,
     sigma,
@@ -14,7 +14,6 @@ from drake_energy_ctrl.constraints import (
     wall_force_magnitude,
     wall_repelling_wrench,
     wall_zone_damping_force,
-    zone_ramp,
 )
 
 # Table I.
@@ -44,7 +43,7 @@ def expm_so3(w):
     return np.eye(3) + np.sin(theta) * K + (1 - np.cos(theta)) * K @ K
 
 
-# ---------------------------------------------------------------- reference numbers (controller.md 8)
+# ---------------------------------------------------------------- reference numbers (Table I parameters)
 
 
 def test_sigma_reference_numbers():
@@ -68,7 +67,7 @@ def test_joint_limit_reference_numbers_push_away_from_both_limits(distance, magn
 
 
 def test_joint_limit_torque_exceeds_effort_limits_close_to_the_limit():
-    # controller.md 8: 176 N m (joints 1-2) is exceeded about 0.048 rad from the limit,
+    # With Table I's Omega: 176 N m (joints 1-2) is exceeded about 0.048 rad from the limit,
     # 40 N m (joints 6-7) about 0.073 rad from it.
     tau = lambda dist: float(joint_limit_torque(-1.0 + dist, -1.0, 1.0, QJ, OMEGA))  # noqa: E731
     assert tau(0.047) > 176 > tau(0.049)
@@ -323,7 +322,7 @@ def test_unlimited_joints_feel_nothing():
     np.testing.assert_array_equal(tau, 0.0)
 
 
-# ---------------------------------------------------------------- zone damping (controller.md 5b)
+# ---------------------------------------------------------------- zone damping (not in the paper; see constraints/potential.py)
 
 
 def test_wall_zone_damping_only_removes_energy():

@@ -15,9 +15,11 @@ import pytest
 from pydrake.common.value import AbstractValue
 from pydrake.systems.analysis import Simulator
 
-from drake_energy_ctrl.constraints import RectangleWall, WallFieldParameters, WallSet
+from drake_energy_ctrl.constraints import RectangleWall, WallSet
 from drake_energy_ctrl.model import LINK_NAMES
 from drake_energy_ctrl.terms.wall_fields import ConstrainedPoint, WallFields
+
+from field_formulas import WallFieldParameters
 
 from conftest import Q1, run_paper_scenario
 

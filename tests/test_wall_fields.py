@@ -4,8 +4,10 @@ import numpy as np
 import pytest
 
 from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
 
 from drake_energy_ctrl.constraints import PlaneWall, RectangleWall, WallSet
+from drake_energy_ctrl.kinematics import KinematicsData
 from drake_energy_ctrl.model import LINK_NAMES
 from drake_energy_ctrl.terms.wall_fields import ConstrainedPoint, WallFields
 
@@ -32,7 +34,7 @@ def test_force_on_link7_is_sigma_l_d_along_normal(kinematics):
     acts[6, 0] = True
     fields = WallFields(WallSet([wall]), POINTS, acts)
     forces = _eval(fields, kin, "point_forces").reshape(7, 3)
-    np.testing.assert_allclose(forces[6], [0, 0, 90.0], rtol=1e-9)  # controller.md 8: 90 N at 2 cm
+    np.testing.assert_allclose(forces[6], [0, 0, 90.0], rtol=1e-9)  # Table I parameters: 90 N at 2 cm
     np.testing.assert_allclose(forces[:6], 0)
     sigma = _eval(fields, kin, "sigma").reshape(7, 1)
     assert sigma[6, 0] == pytest.approx(0.5 * (1 / 0.02 - 1 / 0.05) ** 2)
@@ -79,27 +81,21 @@ def test_points_behind_the_wall_are_pushed_out_with_the_saturated_force(kinemati
 
 
 def test_two_walls_meeting_at_an_edge_both_push(kinematics):
-    """C1 and C2 of controller.md 7 fence their corner together."""
+    """C1 and C2 of scenario 1 (diagrams/scenario1_multi_wall.yaml) fence their corner together."""
     C1 = RectangleWall.from_corners([[0.5, -1, 0], [0.5, -1, 0.9], [0.5, 1, 0.9], [0.5, 1, 0]], "C1")
     C2 = RectangleWall.from_corners([[0.5, -1, 0.9], [-1, -1, 0.9], [-1, 1, 0.9], [0.5, 1, 0.9]], "C2")
     np.testing.assert_allclose(C1.normal, [-1, 0, 0])
     np.testing.assert_allclose(C2.normal, [0, 0, -1])
 
-    class _Kin:  # one point at the corner, 2 cm in front of both walls
-        p_WL = np.array([[0.48, 0.0, 0.88]])
-        R_WL = np.eye(3)[None]
-        q = np.zeros(1)
-        v = np.zeros(1)
-
-        def point_positions(self, idx, p):
-            return self.p_WL[idx] + p
-
-        def translational_jacobians(self, idx, p):
-            return np.eye(3)[None]
+    # One link (its joint turns about z through the link origin) whose origin sits at the corner, 2 cm in
+    # front of both walls: a hand-built KinematicsData of a one-joint robot.
+    kin = KinematicsData(q=np.zeros(1), v=np.zeros(1), p_WL=np.array([[0.48, 0.0, 0.88]]), R_WL=np.eye(3)[None],
+                         X_WE=RigidTransform(), J_WE=np.zeros((6, 1)), M=np.eye(1), Cv=np.zeros(1),
+                         tau_g=np.zeros(1), T=0.0)
 
     fields = WallFields(WallSet([C1, C2]), [ConstrainedPoint("p", 0)], np.ones((1, 2), bool), num_joints=1)
     ctx = fields.CreateDefaultContext()
-    fields.GetInputPort("kinematics").FixValue(ctx, AbstractValue.Make(_Kin()))
+    fields.GetInputPort("kinematics").FixValue(ctx, AbstractValue.Make(kin))
     f = fields.GetOutputPort("point_forces").Eval(ctx)
     np.testing.assert_allclose(f, [-90.0, 0, -90.0], rtol=1e-9)
 

@@ -3,8 +3,8 @@
 - ``base.Wall``: what a wall shape answers (signed distance, repelling direction).
 - ``rectangle.RectangleWall`` (from four corners), ``plane.PlaneWall`` (point and
   normal) and ``rectangle.WallSet`` (many walls on many points at once).
-- ``potential``: eq. 19 and the saturated wall force and wrench (eqs. 17-20),
-  joint-limit avoidance (eqs. 23-24) and the optional zone damping.
+- ``potential``: the kernels of the saturated wall field (eqs. 19-20), of
+  joint-limit avoidance (eqs. 23-24) and of the optional zone damping.
 
 No Drake systems here: the torque terms in ``drake_energy_ctrl.terms`` wrap
 these in LeafSystems.
@@ -14,17 +14,9 @@ from drake_energy_ctrl.constraints.base import Wall
 from drake_energy_ctrl.constraints.plane import PlaneWall
 from drake_energy_ctrl.constraints.potential import (
     JointLimitParameters,
-    WallFieldParameters,
     joint_limit_distance,
-    joint_limit_torque,
-    joint_zone_damping_torque,
-    sigma,
     validate_joint_limits,
-    validate_wall_field,
-    wall_force,
-    wall_force_magnitude,
-    wall_repelling_wrench,
-    wall_zone_damping_force,
+    wall_field,
     zone_ramp,
 )
 from drake_energy_ctrl.constraints.rectangle import CORNER_TOLERANCE, RectangleWall, WallSet
@@ -35,17 +27,9 @@ __all__ = [
     "PlaneWall",
     "RectangleWall",
     "Wall",
-    "WallFieldParameters",
     "WallSet",
     "joint_limit_distance",
-    "joint_limit_torque",
-    "joint_zone_damping_torque",
-    "sigma",
     "validate_joint_limits",
-    "validate_wall_field",
-    "wall_force",
-    "wall_force_magnitude",
-    "wall_repelling_wrench",
-    "wall_zone_damping_force",
+    "wall_field",
     "zone_ramp",
 ]

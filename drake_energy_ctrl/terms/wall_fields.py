@@ -2,7 +2,7 @@
 
 For every constrained point P (a link-frame origin, optionally more points on
 a link) and every wall C that acts on its link, with signed distance ``d`` and
-repelling direction ``u`` from ``constraints.WallSet`` (controller.md section 4)::
+repelling direction ``u`` from ``constraints.WallSet`` (the paper's eqs. 17-20)::
 
     sigma = (1/gamma) (1/d - 1/x)^gamma          for d <= x, else 0     (eq. 19)
     f_P   = sigma(d) l d u                      (isotropic L = l I, eqs. 17-20)
@@ -43,7 +43,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from drake_energy_ctrl.constraints import WallSet
-from drake_energy_ctrl.constraints.potential import zone_ramp
+from drake_energy_ctrl.constraints.potential import wall_field, zone_ramp
 from drake_energy_ctrl.kinematics import KinematicsData, joint_selection
 from drake_energy_ctrl.validation import ConfigError, check_positive
 
@@ -167,24 +167,26 @@ class WallFields(LeafSystem):
         P, W = self._mask.shape
         return WallFieldValues(np.zeros(self._n), np.zeros((P, W)), np.zeros((P, W)), np.zeros((P, 3)), np.zeros((P, 3)))
 
-    def evaluate(self, kin, side=None) -> WallFieldValues:
+    def evaluate(self, kin: KinematicsData, side=None) -> WallFieldValues:
         """The field at one kinematic state (the cache entry's calc).
 
         ``side`` (W, P) is the side state (see the module docstring); None: every
         point on the allowed face of every wall (right for a state that never
         went around an edge).  The returned ``side`` is the state after this tick.
 
-        With a ``KinematicsData`` (the diagram's case) the directions stay in the
-        wall frames, the forces are summed over walls with one product and mapped
-        to joints without forming the point Jacobians (O(points + joints), see
-        ``kinematics``); any other object with ``point_positions`` and
-        ``translational_jacobians`` takes the Jacobian path.
+        The directions stay in the wall frames, the forces are summed over walls
+        with one product and mapped to joints without forming the point
+        Jacobians (O(points + joints), see ``kinematics``);
+        ``tests/test_fast_paths.py`` checks the result against the formulas with
+        the plant's own point Jacobians.  sigma needs no mask for d >= x: there
+        d_eff = x and 1/d_eff - 1/x is exactly 0.  (A non-finite state gives NaN
+        distances and sigmas, and a NaN torque, which ``TorqueSum`` turns into
+        zero torque and a fault.)
         """
         P, W = self._mask.shape
         if P == 0:
             return self._zero_values()
-        fast = isinstance(kin, KinematicsData)
-        if fast and self._origins_in_order:
+        if self._origins_in_order:
             p_WP = kin.p_WL
         else:
             p_WP = kin.point_positions(self._link_index, self._p_LP)
@@ -193,38 +195,9 @@ class WallFields(LeafSystem):
             values.p_WP = p_WP
             return values
         walls = self._walls
-        if fast:
-            return self._evaluate_fast(kin, p_WP, side)
-        d, u = walls.distances_and_directions(p_WP, None if side is None else side.T)  # u in W
-        x = self._x
-        d_eff = np.minimum(np.maximum(d, self._d_min), x)
-        active = self._mask & (d < x)
-        sig = np.where(active, (1.0 / d_eff - self._inv_x) ** self._gamma / self._gamma, 0.0)
-        magnitude = self._l * d_eff * sig
-        Jv = kin.translational_jacobians(self._link_index, p_WP)  # (P, 3, n)
-        if self._c > 0.0:
-            vu = np.einsum("pwk,pk->pw", u, Jv @ kin.v)
-            ramp = zone_ramp(d, x)
-            magnitude = magnitude + np.where(active & (vu < 0.0), -self._c * ramp * vu, 0.0)
-        forces = np.einsum("pw,pwk->pk", magnitude, u)
-        torque = np.einsum("pki,pk->i", Jv, forces)
-        new_side = walls.sides_after(p_WP, 1.0 if side is None else side.T).T
-        return WallFieldValues(torque, d, sig, forces, p_WP, new_side)
-
-    def _evaluate_fast(self, kin: KinematicsData, p_WP: np.ndarray, side=None) -> WallFieldValues:
-        """``evaluate`` for a ``KinematicsData``: directions in the wall frames, no point Jacobians.
-
-        sigma needs no mask for d >= x: there d_eff = x and 1/d_eff - 1/x is exactly 0.
-        (A non-finite state gives NaN distances and sigmas, and a NaN torque, which
-        ``TorqueSum`` turns into zero torque and a fault.)
-        """
-        walls = self._walls
         d, u, new_side = walls.planar_distances_and_directions(np.asarray(p_WP, dtype=float), side)  # (W, P), (3, W, P) in C
-        d_eff = np.minimum(np.maximum(d, self._d_min), self._x_col)
-        sig = (1.0 / d_eff - self._inv_x_col) ** self._gamma / self._gamma
-        if self._partial:
-            sig *= self._mask_T
-        magnitude = self._l_col * d_eff * sig
+        sig, magnitude = wall_field(d, self._x_col, self._inv_x_col, self._l_col, self._gamma, self._d_min,
+                                    self._mask_T if self._partial else None)
         if self._c > 0.0:
             v_P = kin.point_velocities(self._link_index, p_WP, self._selection)  # (P, 3)
             vu = np.vecdot(u, walls.in_wall_frames(v_P), axis=0)  # (W, P)
@@ -255,3 +228,4 @@ class WallFields(LeafSystem):
             output.SetFromVector(getattr(self._values.Eval(context), attr).reshape(-1))
 
         return calc
+
