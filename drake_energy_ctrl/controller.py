@@ -1,7 +1,9 @@
 """The controller of eq. (2) as one Diagram of its terms.
 
-``EnergyAwareController`` wires the shared kinematics system to the torque
-terms and their sum::
+``EnergyAwareController`` is built from the registry ``terms.TERMS`` (one
+``terms.base.Term`` per system, in the order of eq. 2): it adds each term's
+system, connects the shared kinematics to it, makes the declared couplings and
+feeds each torque, with its sign, to the sum::
 
     position, velocity -> RobotKinematics -> kinematics
     kinematics, X_WD, lambda -> MotionSpring -> tau_motion, U      (eqs. 4-9, 11)
@@ -12,6 +14,9 @@ terms and their sum::
     kinematics               -> Compensation -> tau_coriolis [, tau_gravity]
     all terms                -> TorqueSum -> torque_commanded       (eq. 2)
 
+The loop over the registry runs once, at construction; the diagram it builds is
+the one wired by hand before (README, "Adding a term").
+
 The same controller drives the simulated robot, a real iiwa over FRI or a
 robot behind Drake's LCM driver; the station says whether it compensates
 gravity, and gravity is added here only when it does not.
@@ -19,28 +24,31 @@ gravity, and gravity is added here only when it does not.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
 
 from drake_energy_ctrl.constraints import JointLimitParameters, WallSet
 from drake_energy_ctrl.desired_pose import FollowCurrentPose
 from drake_energy_ctrl.kinematics import RobotKinematics
-from drake_energy_ctrl.model import LINK_NAMES
-from drake_energy_ctrl.terms.compensation import Compensation
-from drake_energy_ctrl.terms.damping_injector import DampingInjector
-from drake_energy_ctrl.terms.energy_scaler import EnergyScaler
-from drake_energy_ctrl.terms.joint_limit_field import JointLimitField
-from drake_energy_ctrl.terms.motion_spring import MotionSpring
+from drake_energy_ctrl.model import LINK_NAMES, joint_limits
+from drake_energy_ctrl.terms import TERMS, TORQUE_TERMS, Signal
 from drake_energy_ctrl.terms.torque_sum import TorqueSum
-from drake_energy_ctrl.terms.wall_fields import ConstrainedPoint, WallFields
+from drake_energy_ctrl.terms.wall_fields import ConstrainedPoint
 
 
 @dataclass
 class ControllerParameters:
-    """Everything the controller needs, in SI units (see ``scenario`` for the file form)."""
+    """Everything the controller needs, in SI units (see ``scenario`` for the file form).
+
+    ``joint_limits`` and ``effort_limits`` None: read from the controller's
+    plant (``model.joint_limits``), the joint limits less 0.05 rad on each side;
+    ``for_plant`` fills them in.
+    """
 
     Kt: np.ndarray = field(default_factory=lambda: 2000.0 * np.eye(3))
     Kr: np.ndarray = field(default_factory=lambda: 100.0 * np.eye(3))
@@ -48,7 +56,7 @@ class ControllerParameters:
     E_max: float = 2.0
     P_max: float = 0.5
     B: np.ndarray = field(default_factory=lambda: 5.0 * np.eye(7))
-    end_effector_frame: str = "iiwa_link_7"
+    end_effector_frame: str = LINK_NAMES[-1]
     manual_guidance: bool = False
     walls: WallSet = field(default_factory=lambda: WallSet([]))
     points: list = field(default_factory=lambda: [ConstrainedPoint(n, i) for i, n in enumerate(LINK_NAMES)])
@@ -58,43 +66,48 @@ class ControllerParameters:
     gamma: float = 2.0
     d_min: float = 1e-3
     wall_zone_damping: float = 0.0
-    # Controller joint limits and field; omega = 0 switches the field off.
-    joint_limits: JointLimitParameters = field(
-        default_factory=lambda: JointLimitParameters.from_model_limits(
-            [-2.96706, -2.0944, -2.96706, -2.0944, -2.96706, -2.0944, -3.05433],
-            [2.96706, 2.0944, 2.96706, 2.0944, 2.96706, 2.0944, 3.05433],
-        )
-    )
+    # Controller joint limits and field; omega = 0 switches the field off.  None: the model's, less 0.05 rad.
+    joint_limits: JointLimitParameters | None = None
     joint_zone_damping: float = 0.0
-    effort_limits: np.ndarray = field(default_factory=lambda: np.array([176, 176, 110, 110, 110, 40, 40.0]))
+    effort_limits: np.ndarray | None = None  # None: the model's actuator effort limits
+
+    def for_plant(self, plant) -> "ControllerParameters":
+        """These parameters with the limits left None read from ``plant`` (a copy; self if none is None)."""
+        if self.joint_limits is not None and self.effort_limits is not None:
+            return self
+        model = joint_limits(plant)
+        return dataclasses.replace(
+            self,
+            joint_limits=(JointLimitParameters.from_model_limits(model.lower, model.upper)
+                          if self.joint_limits is None else self.joint_limits),
+            effort_limits=model.effort if self.effort_limits is None else self.effort_limits,
+        )
 
 
-#: Outputs of the controller diagram: exported name -> (system key, port name).
-EXPORTED_OUTPUTS = {
-    "torque_commanded": ("sum", "torque_commanded"),
-    "saturated": ("sum", "saturated"),
-    "fault": ("sum", "fault"),
-    "tau_motion": ("spring", "torque"),
-    "tau_damping": ("damping", "torque"),
-    "tau_walls": ("walls", "torque"),
-    "tau_jla": ("jla", "torque"),
-    "tau_coriolis": ("compensation", "coriolis"),
-    "ee_position": ("kinematics", "ee_position"),
-    "ee_desired_position": ("spring", "p_WD"),
-    "F_E_W": ("spring", "F_E_W"),
-    "link_positions": ("kinematics", "link_positions"),
-    "T": ("energy", "kinetic_energy"),
-    "U": ("spring", "potential_energy"),
-    "lambda": ("energy", "lambda"),
-    "E_total": ("energy", "E_total"),
-    "beta": ("damping", "beta"),
-    "P_motion": ("damping", "P_motion"),
-    "wall_distance": ("walls", "wall_distance"),
-    "sigma": ("walls", "sigma"),
-    "point_forces": ("walls", "point_forces"),
-    "point_positions": ("walls", "point_positions"),
-    "joint_limit_distance": ("jla", "joint_limit_distance"),
-}
+#: The sum's outputs: (port, exported name, log name).
+_SUM_SIGNALS = (
+    Signal("torque_commanded", "torque_commanded", log="tau_commanded"),
+    Signal("saturated", "saturated"),
+    Signal("fault", "fault"),
+)
+
+
+def _exported_signals() -> list[tuple[str, Signal]]:
+    """(system key, signal) of every exported output, in order: the sum, each term's torque, each term's signals."""
+    out = [("sum", s) for s in _SUM_SIGNALS]
+    out += [(t.key, Signal(t.torque, t.name)) for t in TORQUE_TERMS]
+    for t in TERMS:
+        for s in t.signals:
+            key, port = s.port.split(".", 1) if "." in s.port else (t.key, s.port)
+            out.append((key, Signal(port, s.name, s.log)))
+    return out
+
+
+#: Outputs of the controller diagram: exported name -> (system key, port name), from ``terms.TERMS``.
+EXPORTED_OUTPUTS: dict[str, tuple[str, str]] = {s.name: (key, s.port) for key, s in _exported_signals()}
+
+#: The controller outputs the run log records: log name -> exported name (``logs.SIGNALS``).
+LOGGED_OUTPUTS: dict[str, str] = {s.log_name: s.name for _, s in _exported_signals() if s.log_name is not None}
 
 
 class EnergyAwareController(Diagram):
@@ -137,7 +150,8 @@ class EnergyAwareController(Diagram):
     guidance, where the desired pose follows the robot.  ``torque_commanded``
     (n): eq. (2), clipped to the effort limits, without gravity unless
     ``add_gravity``.  The other outputs are the terms and signals of the
-    individual systems, for logging.
+    individual systems, for logging (``EXPORTED_OUTPUTS``, from ``terms.TERMS``;
+    a term that is off exports zero torque).
 
     Args:
         plant: the controller's own finalized MultibodyPlant (never the
@@ -150,6 +164,7 @@ class EnergyAwareController(Diagram):
     def __init__(self, plant, params: ControllerParameters, add_gravity: bool = False):
         super().__init__()
         self._plant = plant
+        params = params.for_plant(plant)
         n = plant.num_velocities()
         b = DiagramBuilder()
         systems = {}
@@ -160,46 +175,51 @@ class EnergyAwareController(Diagram):
             return systems[key]
 
         kin = add("kinematics", RobotKinematics(plant, LINK_NAMES, params.end_effector_frame), "kinematics")
-        spring = add("spring", MotionSpring(params.Kt, params.Kr, params.Kc, n), "motion_spring")
-        energy = add("energy", EnergyScaler(params.E_max), "energy_scaler")
-        damping = add("damping", DampingInjector(params.B, params.P_max), "damping_injector")
-        P, W = len(params.points), len(params.walls)
-        acts_on = np.ones((P, W), dtype=bool) if params.acts_on is None else params.acts_on
-        walls = add(
-            "walls",
-            WallFields(
-                params.walls, params.points, acts_on, params.wall_stiffness, params.activation_distance,
-                params.gamma, params.d_min, params.wall_zone_damping, n,
-            ),
-            "wall_fields",
-        )
-        jla = add("jla", JointLimitField(params.joint_limits, params.joint_zone_damping), "joint_limit_field")
-        comp = add("compensation", Compensation(n), "compensation")
-        total = add("sum", TorqueSum(params.effort_limits, add_gravity=add_gravity), "torque_sum")
-
-        for system in (spring, energy, damping, walls, jla, comp):
-            b.Connect(kin.GetOutputPort("kinematics"), system.GetInputPort("kinematics"))
-        b.Connect(spring.GetOutputPort("potential_energy"), energy.GetInputPort("potential_energy"))
-        b.Connect(energy.GetOutputPort("lambda"), spring.GetInputPort("lambda"))
-        b.Connect(spring.GetOutputPort("torque"), damping.GetInputPort("tau_motion"))
-        b.Connect(spring.GetOutputPort("torque"), total.GetInputPort("tau_motion"))
-        b.Connect(damping.GetOutputPort("torque"), total.GetInputPort("tau_damping"))
-        b.Connect(walls.GetOutputPort("torque"), total.GetInputPort("tau_walls"))
-        b.Connect(jla.GetOutputPort("torque"), total.GetInputPort("tau_jla"))
-        b.Connect(comp.GetOutputPort("coriolis"), total.GetInputPort("tau_coriolis"))
+        terms = [t for t in TERMS if t.is_enabled(params)]
+        # A term that is off is not built; its torque is exported as a constant zero (not summed).
+        zero = {}
+        for t in TERMS:
+            if t.is_enabled(params):
+                add(t.key, t.make(params, n), t.system_name)
+            elif t.name is not None:
+                zero[t.name] = b.AddNamedSystem(f"{t.system_name}_off", ConstantVectorSource(np.zeros(n)))
+        summed = [(t.name, t.sign) for t in terms if t.name is not None]
         if add_gravity:
-            b.Connect(comp.GetOutputPort("gravity"), total.GetInputPort("tau_gravity"))
+            summed.append(("tau_gravity", +1.0))
+        total = add("sum", TorqueSum(params.effort_limits, summed), "torque_sum")
+
+        desired = []  # input ports that read the desired pose X_WD
+        for t in terms:
+            system = systems[t.key]
+            if system.HasInputPort("kinematics"):
+                b.Connect(kin.GetOutputPort("kinematics"), system.GetInputPort("kinematics"))
+            for port, source in t.inputs.items():
+                if source == "X_WD":
+                    desired.append(system.GetInputPort(port))
+                    continue
+                key, out = source.split(".", 1)
+                b.Connect(systems[key].GetOutputPort(out), system.GetInputPort(port))
+            if t.name is not None:
+                b.Connect(system.GetOutputPort(t.torque), total.GetInputPort(t.name))
+        if add_gravity:
+            b.Connect(systems["compensation"].GetOutputPort("gravity"), total.GetInputPort("tau_gravity"))
 
         b.ExportInput(kin.GetInputPort("position"), "position")
         b.ExportInput(kin.GetInputPort("velocity"), "velocity")
         if params.manual_guidance:
             follow = add("follow", FollowCurrentPose(), "follow_current_pose")
             b.Connect(kin.GetOutputPort("kinematics"), follow.GetInputPort("kinematics"))
-            b.Connect(follow.GetOutputPort("X_WD"), spring.GetInputPort("X_WD"))
-        else:
-            b.ExportInput(spring.GetInputPort("X_WD"), "X_WD")
+            for port in desired:
+                b.Connect(follow.GetOutputPort("X_WD"), port)
+        elif desired:
+            b.ExportInput(desired[0], "X_WD")
+            for port in desired[1:]:
+                b.ConnectInput("X_WD", port)
         for name, (key, port) in EXPORTED_OUTPUTS.items():
-            b.ExportOutput(systems[key].GetOutputPort(port), name)
+            if key in systems:
+                b.ExportOutput(systems[key].GetOutputPort(port), name)
+            elif name in zero:
+                b.ExportOutput(zero[name].get_output_port(), name)
         b.BuildInto(self)
         self.set_name("controller")
         self._systems = systems
@@ -207,11 +227,13 @@ class EnergyAwareController(Diagram):
 
     @property
     def systems(self) -> dict:
-        """The leaf systems by role: kinematics, spring, energy, damping, walls, jla, compensation, sum."""
+        """The leaf systems by role (``Term.key``): kinematics, spring, energy, damping, walls, jla, compensation,
+        sum, and follow in manual guidance."""
         return dict(self._systems)
 
     @property
     def params(self) -> ControllerParameters:
+        """The parameters in use, with the limits read from the plant where they were None."""
         return self._params
 
     @property

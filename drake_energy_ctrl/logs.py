@@ -53,6 +53,8 @@ import numpy as np
 
 from pydrake.systems.primitives import LogVectorOutput
 
+from drake_energy_ctrl.controller import LOGGED_OUTPUTS
+
 #: signal name -> (part of BuiltDiagram, output port name)
 SIGNALS = {
     "q": ("station", "position_measured"),
@@ -60,27 +62,8 @@ SIGNALS = {
     "tau_measured": ("station", "torque_measured"),
     "tau_external": ("station", "torque_external"),
     "torque_clipped": ("station", "torque_clipped"),
-    "tau_commanded": ("controller", "torque_commanded"),
-    "saturated": ("controller", "saturated"),
-    "fault": ("controller", "fault"),
-    "tau_motion": ("controller", "tau_motion"),
-    "tau_damping": ("controller", "tau_damping"),
-    "tau_walls": ("controller", "tau_walls"),
-    "tau_jla": ("controller", "tau_jla"),
-    "tau_coriolis": ("controller", "tau_coriolis"),
-    "ee_position": ("controller", "ee_position"),
-    "ee_desired_position": ("controller", "ee_desired_position"),
-    "T": ("controller", "T"),
-    "U": ("controller", "U"),
-    "lambda": ("controller", "lambda"),
-    "E_total": ("controller", "E_total"),
-    "beta": ("controller", "beta"),
-    "P_motion": ("controller", "P_motion"),
-    "wall_distance": ("controller", "wall_distance"),
-    "sigma": ("controller", "sigma"),
-    "link_positions": ("controller", "point_positions"),
-    "wall_force": ("controller", "point_forces"),
-    "joint_limit_distance": ("controller", "joint_limit_distance"),
+    # The controller's signals follow the term registry (controller.LOGGED_OUTPUTS, from terms.TERMS).
+    **{name: ("controller", port) for name, port in LOGGED_OUTPUTS.items()},
     "push_force": ("pushes", "push_force"),
     "push_torque": ("pushes", "push_torque"),
     "hand_force": ("hands", "hand_force"),

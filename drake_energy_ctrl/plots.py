@@ -43,6 +43,7 @@ from matplotlib.figure import Figure
 
 from drake_energy_ctrl import metrics
 from drake_energy_ctrl.metrics import LogProblem
+from drake_energy_ctrl.terms import TORQUE_TERMS
 
 _logger = logging.getLogger(__name__)
 
@@ -476,7 +477,7 @@ def plot_fig7(
     return _save(fig, path, dpi)
 
 
-_TORQUE_TERMS = ("tau_commanded", "tau_motion", "tau_damping", "tau_walls", "tau_jla", "tau_coriolis")
+_TORQUE_TERMS = ("tau_commanded",) + tuple(t.name for t in TORQUE_TERMS)  # eq. (2)'s terms, from terms.TERMS
 
 
 def plot_overview(log: Mapping, meta: Mapping, path: Path, *, dpi: int = 120) -> Path:

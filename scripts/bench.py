@@ -16,8 +16,10 @@ One process, one run, every figure measured against a baseline of the same run
   on scenario 1's walls (7 links x 2 walls, JLA, every term of eq. 2, the
   parameters of ``builder.controller_parameters``), holding the start pose from
   a C++ constant source as (a) does -- (b);
-- ``monolithic``: ``monolithic.MonolithicController``, the same control law in
-  one LeafSystem, the same parameters and pose -- (c);
+- ``monolithic``: ``MonolithicController`` of ``tests/reference_controller.py``
+  (the test oracle, imported by putting ``tests/`` on ``sys.path``), the same
+  control law in one LeafSystem, from the same term kernels, the same
+  parameters and pose -- (c);
 - ``scenario`` and ``scenario_logged``: scenario 1 as ``drake-energy-ctrl
   simulate`` runs it (``builder.build_diagram``: its Python trajectory source,
   with and without the run loggers, which evaluate every exported output each
@@ -63,6 +65,11 @@ from types import SimpleNamespace
 
 import numpy as np
 
+# This checkout's package, and the monolithic reference, a test oracle that lives in tests/
+# (tests/reference_controller.py), not in the package.
+ROOT = Path(__file__).resolve().parent.parent
+sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
+
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
@@ -75,16 +82,14 @@ from pydrake.trajectories import PiecewisePolynomial
 from drake_energy_ctrl.builder import build_diagram, controller_parameters, desired_trajectory
 from drake_energy_ctrl.constraints import RectangleWall, WallSet
 from drake_energy_ctrl.controller import ControllerParameters, EnergyAwareController
-from drake_energy_ctrl.desired_pose import DesiredPoseSource
 from drake_energy_ctrl.kinematics import RobotKinematics
 from drake_energy_ctrl.model import LINK_NAMES, NUM_JOINTS, add_iiwa, make_controller_plant
-from drake_energy_ctrl.monolithic import MonolithicController
 from drake_energy_ctrl.scenario import load_scenario
 from drake_energy_ctrl.stations.interface import POSITION_MEASURED, TORQUE_COMMANDED, VELOCITY_ESTIMATED
 from drake_energy_ctrl.stations.sim_station import STATE, add_simulated_iiwa_station
 from drake_energy_ctrl.terms.wall_fields import ConstrainedPoint
+from reference_controller import MonolithicController
 
-ROOT = Path(__file__).resolve().parent.parent
 SCENARIO = ROOT / "diagrams" / "scenario1_multi_wall.yaml"
 #: IDC gains: about 1.6 Hz, critically damped, on the joint accelerations.
 IDC_KP, IDC_KD = 100.0, 20.0
@@ -235,7 +240,7 @@ def case_project_wiring(scenario):
     tau_jla, d_jla = s["jla"].limits.torque(q0), s["jla"].limits.distance(q0)
     s["kinematics"].compute = lambda q, v: kin
     s["spring"].evaluate = lambda k, X: spring
-    s["walls"].evaluate = lambda k: walls
+    s["walls"].evaluate = lambda k, side=None: walls
     s["jla"]._limits = SimpleNamespace(torque=lambda q: tau_jla, distance=lambda q: d_jla)
     return diagram, (plant, ctrl)
 

@@ -16,11 +16,11 @@ from drake_energy_ctrl.builder import controller_parameters
 from drake_energy_ctrl.constraints import PlaneWall, WallSet
 from drake_energy_ctrl.controller import ControllerParameters, EnergyAwareController
 from drake_energy_ctrl.model import LINK_NAMES
-from drake_energy_ctrl.monolithic import MonolithicController
 from drake_energy_ctrl.scenario import load_scenario
 from drake_energy_ctrl.terms.wall_fields import ConstrainedPoint
 
 from conftest import Q1, random_configuration
+from reference_controller import MonolithicController
 
 SCENARIO = Path(__file__).resolve().parents[1] / "diagrams" / "scenario1_multi_wall.yaml"
 TOL = 1e-9  # N m

@@ -3,8 +3,8 @@
 ``tau_coriolis = C(q, v) v`` is Drake's bias term; ``tau_gravity`` is the
 holding torque ``-CalcGravityGeneralizedForces``.  A KUKA in FRI torque mode,
 and the simulated station that imitates it, compensates gravity itself: the
-builder then leaves this system's ``gravity`` output unconnected, so gravity is
-never added twice.
+controller (``controller.EnergyAwareController``) then leaves this system's
+``gravity`` output unconnected, so gravity is never added twice.
 
 .. note:: CalcBiasTerm also contains gyroscopic terms; for a fixed-base arm
    they are part of C(q, v) v.
@@ -14,6 +14,8 @@ from __future__ import annotations
 
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
+
+from drake_energy_ctrl.terms.base import Term
 
 
 class Compensation(LeafSystem):
@@ -43,3 +45,15 @@ class Compensation(LeafSystem):
 
     def _calc_gravity(self, context, output):
         output.SetFromVector(-self._kin.Eval(context).tau_g)
+
+
+#: tau_coriolis; the controller adds this system's ``gravity`` output itself, and only when asked.
+TERM = Term(
+    key="compensation",
+    system_name="compensation",
+    make=lambda params, n: Compensation(n),
+    name="tau_coriolis",
+    sign=+1.0,
+    torque="coriolis",
+    kernel=lambda compensation, kin, inputs: kin.Cv,
+)

@@ -20,6 +20,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
+from drake_energy_ctrl.terms.base import Signal, Term
 from drake_energy_ctrl.validation import check_positive, check_positive_definite
 
 #: Below this v^T B v (W) the robot is considered at rest: beta stays 1.
@@ -80,10 +81,13 @@ class DampingInjector(LeafSystem):
         self.DeclareVectorOutputPort("beta", 1, self._calc_beta, prerequisites_of_calc=scalars)
         self.DeclareVectorOutputPort("P_motion", 1, self._calc_power, prerequisites_of_calc=scalars)
 
-    def _scale(self, context):
-        v = self._kin.Eval(context).v
+    def scale(self, v: np.ndarray, tau_motion: np.ndarray):
+        """((beta, P_motion), B v) at joint velocities ``v`` and spring torque ``tau_motion``."""
         Bv = self._B @ v
-        return damping_scale(self._tau.Eval(context), v, self._B, self._P_max, Bv), Bv
+        return damping_scale(tau_motion, v, self._B, self._P_max, Bv), Bv
+
+    def _scale(self, context):
+        return self.scale(self._kin.Eval(context).v, self._tau.Eval(context))
 
     def _calc_scalars(self, context, value):
         value.set_value(self._scale(context)[0])
@@ -97,3 +101,21 @@ class DampingInjector(LeafSystem):
 
     def _calc_power(self, context, output):
         output.SetAtIndex(0, self._scalars.Eval(context)[1])
+
+
+def damping_torque(damping: DampingInjector, kin, inputs) -> np.ndarray:
+    """tau_damping = beta B v (eq. 14) without ports: ``inputs`` holds ``tau_motion``."""
+    (beta, _), Bv = damping.scale(kin.v, inputs["tau_motion"])
+    return beta * Bv
+
+
+TERM = Term(
+    key="damping",
+    system_name="damping_injector",
+    make=lambda params, n: DampingInjector(params.B, params.P_max),
+    name="tau_damping",
+    sign=-1.0,
+    inputs={"tau_motion": "spring.torque"},
+    signals=(Signal("beta", "beta"), Signal("P_motion", "P_motion")),
+    kernel=damping_torque,
+)

@@ -21,6 +21,7 @@ import math
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
+from drake_energy_ctrl.terms.base import Signal, Term
 from drake_energy_ctrl.validation import check_positive
 
 _log = logging.getLogger(__name__)
@@ -96,3 +97,18 @@ class EnergyScaler(LeafSystem):
         # lambda is read from its (cached) output port: computed once per tick.
         lam = self._lambda_port.Eval(context)[0]
         output.SetAtIndex(0, self._kin.Eval(context).T + lam * float(self._U.Eval(context)[0]))
+
+
+#: The energy scaler adds no torque; the spring reads its lambda (``motion_spring.TERM``).
+TERM = Term(
+    key="energy",
+    system_name="energy_scaler",
+    make=lambda params, n: EnergyScaler(params.E_max),
+    inputs={"potential_energy": "spring.potential_energy"},
+    signals=(
+        Signal("kinetic_energy", "T"),
+        Signal("spring.potential_energy", "U"),
+        Signal("lambda", "lambda"),
+        Signal("E_total", "E_total"),
+    ),
+)

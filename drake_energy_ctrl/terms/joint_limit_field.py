@@ -11,8 +11,9 @@ held at its value at ``dq_min`` below that distance and beyond the limit
 model's joint limits less 0.05 rad; the simulated robot keeps the model's own
 limits as hard stops.
 
-Zone damping (controller.md 5b, off by default): ``-c_joint qdot_i`` on a
-joint inside its activation zone moving towards the limit.
+Zone damping (not in the paper, off by default): ``-c_joint w qdot_i`` on a
+joint inside its activation zone moving towards the limit, with the ramp ``w``
+of ``constraints.potential.zone_ramp`` (see ``constraints/potential.py``).
 """
 
 from __future__ import annotations
@@ -23,7 +24,17 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from drake_energy_ctrl.constraints import JointLimitParameters
+from drake_energy_ctrl.terms.base import Signal, Term
 from drake_energy_ctrl.validation import check_positive
+
+
+def joint_limit_field_torque(limits: JointLimitParameters, q: np.ndarray, v: np.ndarray,
+                             zone_damping: float = 0.0) -> np.ndarray:
+    """tau_JLA of eqs. (23)-(24) at (q, v), plus zone damping when ``zone_damping`` (c_joint) > 0, N m."""
+    tau = limits.torque(q)
+    if zone_damping > 0.0:
+        tau = tau + limits.zone_damping_torque(q, v, zone_damping)
+    return tau
 
 
 class JointLimitField(LeafSystem):
@@ -62,12 +73,24 @@ class JointLimitField(LeafSystem):
     def limits(self) -> JointLimitParameters:
         return self._limits
 
+    @property
+    def zone_damping(self) -> float:
+        return self._c
+
     def _calc_torque(self, context, output):
         kin = self._kin.Eval(context)
-        tau = self._limits.torque(kin.q)
-        if self._c > 0.0:
-            tau = tau + self._limits.zone_damping_torque(kin.q, kin.v, self._c)
-        output.SetFromVector(tau)
+        output.SetFromVector(joint_limit_field_torque(self._limits, kin.q, kin.v, self._c))
 
     def _calc_distance(self, context, output):
         output.SetFromVector(self._limits.distance(self._kin.Eval(context).q))
+
+
+TERM = Term(
+    key="jla",
+    system_name="joint_limit_field",
+    make=lambda params, n: JointLimitField(params.joint_limits, params.joint_zone_damping),
+    name="tau_jla",
+    sign=+1.0,
+    signals=(Signal("joint_limit_distance", "joint_limit_distance"),),
+    kernel=lambda jla, kin, inputs: joint_limit_field_torque(jla.limits, kin.q, kin.v, jla.zone_damping),
+)

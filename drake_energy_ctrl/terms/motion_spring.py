@@ -3,7 +3,7 @@
 The spring pulls the end-effector frame E towards the desired frame D.  With
 ``R = R_DE`` and ``p = p_DoEo_D`` (pose of E in D) and the co-stiffnesses
 ``G = 0.5 tr(K) I - K`` (eq. 7), the wrench on E in E coordinates is
-(controller.md section 1)::
+(the paper's eqs. 5-6)::
 
     hat(m) = -2 as(Gr R) - as(Gt R^T hat(p) hat(p) R) - 2 as(Gc hat(p) R)    (eq. 6)
     hat(f) = -R^T as(Gt hat(p)) R - as(Gt R^T hat(p) R) - 2 as(Gc R)         (eq. 5)
@@ -28,6 +28,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
+from drake_energy_ctrl.terms.base import Signal, Term
 from drake_energy_ctrl.validation import check_stiffness
 
 
@@ -220,3 +221,25 @@ class MotionSpring(LeafSystem):
     def _calc_wrench(self, context, output):
         _, _, F = self._unit.Eval(context)
         output.SetFromVector(self._scale(context) * F)
+
+
+def motion_torque(spring: MotionSpring, kin, inputs) -> np.ndarray:
+    """tau_motion = lambda J_WE^T F_E_W without ports: ``inputs`` holds ``X_WD`` and ``lambda``."""
+    return inputs["lambda"] * spring.evaluate(kin, inputs["X_WD"])[0]
+
+
+TERM = Term(
+    key="spring",
+    system_name="motion_spring",
+    make=lambda params, n: MotionSpring(params.Kt, params.Kr, params.Kc, n),
+    name="tau_motion",
+    sign=+1.0,
+    inputs={"X_WD": "X_WD", "lambda": "energy.lambda"},
+    signals=(
+        Signal("kinematics.ee_position", "ee_position"),
+        Signal("p_WD", "ee_desired_position"),
+        Signal("F_E_W", "F_E_W", log=None),
+        Signal("kinematics.link_positions", "link_positions", log=None),
+    ),
+    kernel=motion_torque,
+)

@@ -2,11 +2,13 @@
 
     tau = tau_motion - tau_damping + tau_walls + tau_jla + tau_coriolis [+ tau_gravity]
 
-The command is clipped to the effort limits as a first guard (the robot's
-drives clip command plus gravity compensation again).  If any term is not
-finite (a NaN state, a broken input), the output is zero torque, the
-``fault`` output turns 1 and a warning is logged once: a NaN is never sent to
-the robot.
+works like Drake's ``Adder`` with signs: one input per term, named after the
+term, added left to right with the term's sign (``terms.TERMS`` gives the names,
+signs and order).  The command is clipped to the effort limits as a first
+guard (the robot's drives clip command plus gravity compensation again).  If
+any term is not finite (a NaN state, a broken input), the output is zero
+torque, the ``fault`` output turns 1 and a warning is logged once: a NaN is
+never sent to the robot.
 """
 
 from __future__ import annotations
@@ -23,13 +25,9 @@ from drake_energy_ctrl.validation import check_finite
 
 _log = logging.getLogger(__name__)
 
-#: Terms of eq. (2), in input-port order; ``_raw`` adds them with these signs:
-#: + motion - damping + walls + jla + coriolis (+ gravity).
-TERMS = ("motion", "damping", "walls", "jla", "coriolis")
-
 
 class TorqueSum(LeafSystem):
-    """Adds the terms of eq. (2) and clips the result to the effort limits.
+    """Adds the terms of eq. (2) with their signs and clips the result to the effort limits.
 
     .. pydrake_system::
 
@@ -40,33 +38,42 @@ class TorqueSum(LeafSystem):
         - tau_walls
         - tau_jla
         - tau_coriolis
-        - tau_gravity (only when add_gravity)
+        - tau_gravity (only when the controller adds gravity)
         output_ports:
         - torque_commanded
         - saturated
         - fault
 
-    All torques (n) in N m.  ``tau_damping`` enters with a minus sign.
-    ``saturated`` (1) is 1 when the clip was active on any joint; ``fault``
-    (1) is 1 when a term was not finite and zero torque was commanded.
+    (The inputs are the ``terms`` given, in order; above, those of
+    ``EnergyAwareController``.)  All torques (n) in N m.  ``saturated`` (1)
+    is 1 when the clip was active on any joint; ``fault`` (1) is 1 when a term
+    was not finite and zero torque was commanded.
 
     Args:
         effort_limits: (n,) positive torque limits, N m.
-        add_gravity: include a ``tau_gravity`` input (only for robots that do
-            not compensate gravity themselves).
+        terms: ``(name, sign)`` pairs, one input port each, sign +1 or -1.
     """
 
-    def __init__(self, effort_limits, add_gravity: bool = False):
+    def __init__(self, effort_limits, terms):
         super().__init__()
         limits = check_finite("effort_limits", effort_limits)
         if limits.ndim != 1 or np.any(limits <= 0):
             raise ValueError(f"effort_limits must be positive, got {limits}")
+        terms = [(str(name), float(sign)) for name, sign in terms]
+        if not terms:
+            raise ValueError("TorqueSum needs at least one term")
+        if any(sign not in (1.0, -1.0) for _, sign in terms):
+            raise ValueError(f"TorqueSum signs must be +1 or -1, got {terms}")
         self._limits = limits
         self._neg_limits = -limits
         n = limits.shape[0]
-        names = list(TERMS) + (["gravity"] if add_gravity else [])
-        self._ports = [self.DeclareVectorInputPort(f"tau_{name}", n) for name in names]
-        self._add_gravity = bool(add_gravity)
+        self._terms = tuple(terms)
+        self._ports = [self.DeclareVectorInputPort(name, n) for name, _ in terms]
+        # _raw adds left to right: the first term (negated if its sign is -1), then each
+        # further term added or subtracted, the same floating-point operations as the
+        # written-out sum of eq. (2).
+        self._first, self._first_negative = self._ports[0], terms[0][1] < 0.0
+        self._rest = tuple((port, sign < 0.0) for port, (_, sign) in zip(self._ports[1:], terms[1:]))
         deps = {p.ticket() for p in self._ports}
         self._warned = False
         # torque_commanded (the control loop's output) sums its inputs directly; saturated and fault,
@@ -81,12 +88,20 @@ class TorqueSum(LeafSystem):
         self.DeclareVectorOutputPort("saturated", 1, self._calc_saturated, prerequisites_of_calc=raw)
         self.DeclareVectorOutputPort("fault", 1, self._calc_fault, prerequisites_of_calc=raw)
 
+    @property
+    def terms(self) -> tuple[tuple[str, float], ...]:
+        """The (name, sign) of each input, in order."""
+        return self._terms
+
     def _raw(self, context) -> np.ndarray:
-        """tau_motion - tau_damping + tau_walls + tau_jla + tau_coriolis [+ tau_gravity], unclipped."""
-        p = self._ports
-        tau = p[0].Eval(context) - p[1].Eval(context) + p[2].Eval(context) + p[3].Eval(context) + p[4].Eval(context)
-        if self._add_gravity:
-            tau = tau + p[5].Eval(context)
+        """The signed sum of the inputs, unclipped (always a new array)."""
+        first = self._first.Eval(context)
+        tau = -first if self._first_negative else (first if self._rest else np.array(first))
+        for port, negative in self._rest:
+            if negative:
+                tau = tau - port.Eval(context)
+            else:
+                tau = tau + port.Eval(context)
         return tau
 
     def _calc_raw(self, context, value):

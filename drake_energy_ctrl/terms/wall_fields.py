@@ -45,6 +45,7 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 from drake_energy_ctrl.constraints import WallSet
 from drake_energy_ctrl.constraints.potential import wall_field, zone_ramp
 from drake_energy_ctrl.kinematics import KinematicsData, joint_selection
+from drake_energy_ctrl.terms.base import Signal, Term
 from drake_energy_ctrl.validation import ConfigError, check_positive
 
 
@@ -229,3 +230,25 @@ class WallFields(LeafSystem):
 
         return calc
 
+
+def _make(params, n: int) -> WallFields:
+    P, W = len(params.points), len(params.walls)
+    acts_on = np.ones((P, W), dtype=bool) if params.acts_on is None else params.acts_on
+    return WallFields(params.walls, params.points, acts_on, params.wall_stiffness, params.activation_distance,
+                      params.gamma, params.d_min, params.wall_zone_damping, n)
+
+
+TERM = Term(
+    key="walls",
+    system_name="wall_fields",
+    make=_make,
+    name="tau_walls",
+    sign=+1.0,
+    signals=(
+        Signal("wall_distance", "wall_distance"),
+        Signal("sigma", "sigma"),
+        Signal("point_forces", "point_forces", log="wall_force"),
+        Signal("point_positions", "point_positions", log="link_positions"),
+    ),
+    kernel=lambda walls, kin, inputs: walls.evaluate(kin).torque,
+)
