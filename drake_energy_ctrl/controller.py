@@ -12,6 +12,7 @@ feeds each torque, with its sign, to the sum::
     kinematics               -> WallFields -> tau_walls, d, sigma  (eqs. 16-22)
     kinematics               -> JointLimitField -> tau_jla         (eqs. 23-24)
     kinematics               -> Compensation -> tau_coriolis [, tau_gravity]
+    (off by default)            BiasTorque -> tau_bias
     all terms                -> TorqueSum -> torque_commanded       (eq. 2)
 
 The loop over the registry runs once, at construction; the diagram it builds is
@@ -47,7 +48,7 @@ class ControllerParameters:
 
     ``joint_limits`` and ``effort_limits`` None: read from the controller's
     plant (``model.joint_limits``), the joint limits less 0.05 rad on each side;
-    ``for_plant`` fills them in.
+    ``for_plant`` fills them in.  ``bias_torque`` (n, N m) None: no bias term.
     """
 
     Kt: np.ndarray = field(default_factory=lambda: 2000.0 * np.eye(3))
@@ -70,6 +71,7 @@ class ControllerParameters:
     joint_limits: JointLimitParameters | None = None
     joint_zone_damping: float = 0.0
     effort_limits: np.ndarray | None = None  # None: the model's actuator effort limits
+    bias_torque: np.ndarray | None = None  # tau_bias, N m per joint; None: off
 
     def for_plant(self, plant) -> "ControllerParameters":
         """These parameters with the limits left None read from ``plant`` (a copy; self if none is None)."""
@@ -129,6 +131,7 @@ class EnergyAwareController(Diagram):
         - tau_walls
         - tau_jla
         - tau_coriolis
+        - tau_bias
         - ee_position
         - ee_desired_position
         - F_E_W
@@ -228,7 +231,7 @@ class EnergyAwareController(Diagram):
     @property
     def systems(self) -> dict:
         """The leaf systems by role (``Term.key``): kinematics, spring, energy, damping, walls, jla, compensation,
-        sum, and follow in manual guidance."""
+        the terms switched on (bias), sum, and follow in manual guidance."""
         return dict(self._systems)
 
     @property

@@ -48,7 +48,7 @@ def test_gravity_is_added_only_for_a_robot_that_does_not_compensate_it(controlle
     np.testing.assert_allclose(tau_g, -kinematics.compute(Q1, np.zeros(7)).tau_g, atol=1e-9)
 
 
-#: The exported outputs before eq. (2) was built from the registry, in order.
+#: The exported outputs before eq. (2) was built from the registry, in order (tau_bias is new).
 OUTPUTS_BEFORE = [
     "torque_commanded", "saturated", "fault", "tau_motion", "tau_damping", "tau_walls", "tau_jla", "tau_coriolis",
     "ee_position", "ee_desired_position", "F_E_W", "link_positions", "T", "U", "lambda", "E_total", "beta",
@@ -98,3 +98,8 @@ def test_limits_default_to_the_model(controller_plant):
     assert given.for_plant(controller_plant).effort_limits.tolist() == [30.0] * 7
     assert given.joint_limits is None  # for_plant returns a copy
 
+
+def test_command_is_clipped_to_the_model_effort_limits(controller_plant, kinematics):
+    controller = EnergyAwareController(controller_plant, ControllerParameters(bias_torque=np.full(7, 1e4)))
+    tau = controller.GetOutputPort("torque_commanded").Eval(_context(controller, Q1, np.zeros(7), _X_WE(kinematics, Q1)))
+    np.testing.assert_allclose(tau, joint_limits(controller_plant).effort, rtol=0, atol=1e-9)

@@ -24,6 +24,7 @@ TERMS: tuple[Term, ...] = (
     _term("wall_fields"),  # + tau_walls (eqs. 16-22)
     _term("joint_limit_field"),  # + tau_jla (eqs. 23-24)
     _term("compensation"),  # + tau_coriolis (gravity is added by the controller when asked)
+    _term("bias_torque"),  # + tau_bias, a constant (off by default)
 )
 
 #: The torque terms alone, in the order of the sum.
