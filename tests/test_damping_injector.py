@@ -1,4 +1,4 @@
-"""Checks of controller.md section 3: beta, P_motion and tau_damping."""
+"""The damping injector (eqs. 13-15): beta, P_motion and tau_damping."""
 
 import numpy as np
 import pytest

@@ -1,4 +1,4 @@
-"""Checks of controller.md section 2: lambda and E_total."""
+"""The energy scaler (eqs. 10-12): lambda and E_total."""
 
 import numpy as np
 import pytest

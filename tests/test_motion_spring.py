@@ -1,4 +1,4 @@
-"""Checks of controller.md section 1: the spring's wrench, energy and joint torque."""
+"""The motion spring (eqs. 4-9, 11): its wrench, energy and joint torque."""
 
 import numpy as np
 import pytest
