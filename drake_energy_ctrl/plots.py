@@ -43,6 +43,7 @@ from matplotlib.figure import Figure
 
 from drake_energy_ctrl import metrics
 from drake_energy_ctrl.metrics import LogProblem
+from drake_energy_ctrl.terms import TORQUE_TERMS
 
 if TYPE_CHECKING:  # annotations only: read a run model, never build one here
     from drake_energy_ctrl.run_model import RunModel, WallInfo
@@ -444,7 +445,7 @@ def plot_fig7(
     return _save(fig, path, dpi)
 
 
-_TORQUE_TERMS = ("tau_commanded", "tau_motion", "tau_damping", "tau_walls", "tau_jla", "tau_coriolis")
+_TORQUE_TERMS = ("tau_commanded",) + tuple(t.name for t in TORQUE_TERMS)  # eq. (2)'s terms, from terms.TERMS
 
 
 def plot_overview(log: Mapping, model: RunModel, path: Path, *, dpi: int = 120) -> Path:

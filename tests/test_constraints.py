@@ -7,9 +7,10 @@ from drake_energy_ctrl.constraints import (
     PlaneWall,
     RectangleWall,
     Wall,
-    WallFieldParameters,
     WallSet,
 )
+
+from field_formulas import WallFieldParameters
 
 # Table I of the paper, as the README reads it (C3 at z = 0.2 m).
 C1_CORNERS = [(0.5, -1, 0), (0.5, -1, 0.9), (0.5, 1, 0.9), (0.5, 1, 0)]  # x = 0.5, allowed x < 0.5
