@@ -2,7 +2,7 @@
 
 Runs every scenario of :data:`SCENARIOS` twice, with the paper's controller
 (zone damping off, as in the scenario files) and with the zone damping of
-the README, "Zone damping" (:data:`ZONE_DAMPING`), each into its own folder
+the README, "Choices and where the physics disagrees with the paper" (:data:`ZONE_DAMPING`), each into its own folder
 ``DIR/<scenario>/<controller>/`` (logs, ``metrics.json``, every figure, the
 diagram), then measures the edge of every scenario's constraints
 (:mod:`drake_energy_ctrl.edge`) and writes ``DIR/report.md`` (and the same
@@ -11,7 +11,7 @@ statement, the bound, and the measured value and verdict of both controllers;
 where the physics disagreed with the paper; the measured edge; links to the
 figures.
 
-The zone damping used here (README, "Zone damping"):
+The zone damping used here (README, "Choices and where the physics disagrees with the paper"):
 
 - walls: ``c_wall = 400 N s/m`` (the prototype's value), 0.4-0.85 of critical
   for the end effector (effective mass 45 kg along x and 9 kg along z at

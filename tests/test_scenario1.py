@@ -1,7 +1,7 @@
 """Scenario 1 of the paper (multi Cartesian constraints): its claims, from the logs.
 
 The paper's controller must keep every link out of C1 and C2, keep E_total
-below E_max and return to the trajectory; with zone damping (README, "Zone damping")
+below E_max and return to the trajectory; with zone damping (README, "Choices and where the physics disagrees with the paper")
 the oscillation claim must hold too.  The reversal count of the paper's
 controller alone is measured and reported beside it (``record_property``), not
 asserted: the model lacks the friction of the real robot.
