@@ -115,7 +115,7 @@ def _cmd_reproduce(args) -> int:
 
 
 def _cmd_fri_sim(args, rest) -> int:
-    from drake_energy_ctrl.fri.simulator import main as fri_sim_main
+    from drake_energy_ctrl.fri_sim.cli import main as fri_sim_main
 
     return fri_sim_main(rest)
 

@@ -75,7 +75,7 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         stats_path = Path(tmp) / "stats.json"
         robot = subprocess.Popen([
-            sys.executable, "-m", "drake_energy_ctrl.fri.simulator",
+            sys.executable, "-m", "drake_energy_ctrl.fri_sim",
             "--client-port", str(station.local_port()), "--send-period", str(args.period),
             "--q0", ",".join(map(str, q0)), "--active-duration", str(10.0 * args.seconds + 60.0),
             "--spin", str(args.spin), "--stats-json", str(stats_path), "--log-level", "WARNING",
@@ -83,7 +83,7 @@ def main(argv=None) -> int:
             # Measure, do not abort: a burst of late replies must not end the run.
             "--command-timeout", "5", "--fair-miss-share", "1.0"])
         if args.realtime_priority > 0:
-            from drake_energy_ctrl.fri.simulator import set_realtime_priority
+            from drake_energy_ctrl.fri_sim.cli import set_realtime_priority
 
             set_realtime_priority(max(1, args.realtime_priority - 1))
         try:

@@ -143,7 +143,7 @@ def test_invalid_utf8_exits_2_with_one_line(tmp_path, capsys):
 
 
 def test_fri_sim_takes_port_period_protocol_and_q0_from_the_robot_section(tmp_path):
-    from drake_energy_ctrl.fri.simulator import build_parser, configs_from_args
+    from drake_energy_ctrl.fri_sim.cli import build_parser, configs_from_args
 
     fri = _with_robot(tmp_path, "robot: !Fri {port: 30205, send_period: 0.002, protocol: fri2.7}", "fri.yaml")
     sim, _ = configs_from_args(build_parser().parse_args(["--scenario", str(fri)]))

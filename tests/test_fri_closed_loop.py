@@ -93,7 +93,7 @@ def test_scenario1_over_fri_matches_the_simulation(child, tmp_path):
     station = built.station
     try:
         child.append(subprocess.Popen([
-            sys.executable, "-m", "drake_energy_ctrl.fri.simulator",
+            sys.executable, "-m", "drake_energy_ctrl.fri_sim",
             "--client-port", str(station.local_port()), "--send-period", str(scenario.robot.send_period),
             "--q0", ",".join(map(str, scenario.q0)), "--active-duration", str(DURATION + 20.0),
             "--lockstep", "--time-scale", "2", "--command-timeout", "0.4", "--fair-miss-share", "0.8",

@@ -25,7 +25,7 @@ from drake_energy_ctrl.fri.codec import (
     SessionState,
 )
 from drake_energy_ctrl.fri.config import FriConfig
-from drake_energy_ctrl.fri.faults import MALFORMED_KINDS, FaultConfig, FaultInjector
+from drake_energy_ctrl.fri_sim.faults import MALFORMED_KINDS, FaultConfig, FaultInjector
 from test_fri_station import (  # noqa: E402  (tests/ is on sys.path under pytest)
     CODEC,
     H,

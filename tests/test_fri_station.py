@@ -5,7 +5,7 @@ Two kinds of robot peer:
 - :class:`LockStepRobot`, a scripted robot in a thread that sends one
   hand-made monitoring message, waits for the reply, then sends the next: the
   replies can be checked field by field and timing plays no role;
-- the real ``fri-sim`` (``python -m drake_energy_ctrl.fri.simulator``) in a
+- the real ``fri-sim`` (``python -m drake_energy_ctrl.fri_sim``) in a
   child process, for the handshake and the open-loop physics.
 """
 
@@ -351,7 +351,7 @@ def test_startup_timeout_without_robot_does_not_raise(closing, caplog):
 
 
 def spawn_fri_sim(client_port, *args, stats=None):
-    command = [sys.executable, "-m", "drake_energy_ctrl.fri.simulator", "--client-port", str(client_port),
+    command = [sys.executable, "-m", "drake_energy_ctrl.fri_sim", "--client-port", str(client_port),
                "--log-level", "WARNING", *args]
     if stats is not None:
         command += ["--stats-json", str(stats)]

@@ -1,7 +1,7 @@
 """Robot-side FRI simulator: plays the KUKA Sunrise controller for an FRI client.
 
 Run it as ``drake-energy-ctrl fri-sim ...`` or ``python -m
-drake_energy_ctrl.fri.simulator ...`` (``--help`` lists the options).  It
+drake_energy_ctrl.fri_sim ...`` (``--help`` lists the options; ``fri_sim/cli.py``).  It
 
 - runs the project's iiwa 7 MultibodyPlant (the simulated station of
   :mod:`drake_energy_ctrl.stations.sim_station`: gravity compensation added by
@@ -18,10 +18,9 @@ drake_energy_ctrl.fri.simulator ...`` (``--help`` lists the options).  It
 - drops to that safe state when replies are late or missing, like a real
   controller: COMMANDING_ACTIVE -> MONITORING_WAIT ("abort"), and commands
   again only if ``--restart-after`` allows it;
-- injects faults on the link (see :mod:`drake_energy_ctrl.fri.faults`).
+- injects faults on the link (see :mod:`drake_energy_ctrl.fri_sim.faults`).
 
-The real controller's quality thresholds are not published (fact sheet section
-13); the ones here are this simulator's own and documented on
+The real controller's quality thresholds are not published; the ones here are this simulator's own and documented on
 :class:`RobotSimConfig`.
 
 Loop, tick k at wall time T0 + k h s (h = send period, s = ``time_scale``, 1
@@ -35,16 +34,11 @@ for real time):
 4. Until T0 + (k+1) h s: receive and check replies, release delayed datagrams.
 """
 
-import argparse
 import dataclasses
-import json
 import logging
 import math
-import os
 import select
-import signal
 import socket
-import sys
 import threading
 import time
 from typing import Optional
@@ -66,7 +60,7 @@ from drake_energy_ctrl.fri.codec import (
     SessionState,
     make_codec,
 )
-from drake_energy_ctrl.fri.faults import MALFORMED_KINDS, FaultConfig, FaultInjector
+from drake_energy_ctrl.fri_sim.faults import FaultConfig, FaultInjector
 
 _log = logging.getLogger(__name__)
 
@@ -547,179 +541,3 @@ class FriRobotSimulator:
                 denominator = max(sent, latencies.size)
                 setattr(stats, prefix + "share_within_1ms", float(np.sum(latencies <= 1e-3)) / denominator)
                 setattr(stats, prefix + "share_within_5ms", float(np.sum(latencies <= 5e-3)) / denominator)
-
-
-# ---------------------------------------------------------------------------- CLI
-
-
-def _floats(text: str) -> list:
-    values = [float(v) for v in text.replace(",", " ").split()]
-    if len(values) != NUM_JOINTS:
-        raise argparse.ArgumentTypeError(f"expected {NUM_JOINTS} comma-separated numbers, got {text!r}")
-    return values
-
-
-def set_realtime_priority(priority: int) -> bool:
-    """Put this process under SCHED_FIFO at ``priority``; log and return False if not allowed."""
-    try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(priority)))
-        return True
-    except (AttributeError, OSError, ValueError) as error:
-        _log.warning("fri-sim: cannot use SCHED_FIFO priority %d (%s); normal scheduling", priority, error)
-        return False
-
-
-def build_parser(prog: str = "drake-energy-ctrl fri-sim") -> argparse.ArgumentParser:
-    """The ``fri-sim`` argument parser (defaults from RobotSimConfig and FaultConfig)."""
-    d, f = RobotSimConfig(), FaultConfig()
-    p = argparse.ArgumentParser(
-        prog=prog, description="Simulated KUKA Sunrise controller for an FRI 1.x client "
-        "(iiwa 7 in torque mode, real time, on a local UDP socket).")
-    p.add_argument("--scenario", default="",
-                   help="take q0 and the robot: !Fri settings (port, send period, protocol) from this "
-                        "scenario file; explicit options still win")
-    g = p.add_argument_group("link")
-    g.add_argument("--client-host", default=d.client_host, help="FRI client IP address (default %(default)s)")
-    g.add_argument("--client-port", type=int, default=None,
-                   help=f"FRI client UDP port (default: the scenario's robot port, else {d.client_port})")
-    g.add_argument("--bind-host", default=d.bind_host, help="local address to send from (default %(default)s)")
-    g.add_argument("--port", type=int, default=d.port, help="local UDP port, 0 = any free (default %(default)s)")
-    g.add_argument("--send-period", type=float, default=None,
-                   help=f"FRI send period and plant step, s (default: the scenario's, else {d.send_period})")
-    g.add_argument("--protocol", default=None,
-                   help=f"wire generation fri1 | fri2.5 | fri2.7 (default: the scenario's, else {d.protocol})")
-    g.add_argument("--receive-multiplier", type=int, default=d.receive_multiplier)
-    g = p.add_argument_group("session")
-    g.add_argument("--q0", type=_floats, default=None,
-                   help="initial joint positions, rad, 7 comma-separated (default: the scenario's, else zeros)")
-    g.add_argument("--duration", type=float, default=d.duration, help="session length, s; 0 = until stopped")
-    g.add_argument("--active-duration", type=float, default=d.active_duration,
-                   help="stop this long after commanding starts, s; 0 = no limit")
-    g.add_argument("--command-delay", type=float, default=d.command_delay,
-                   help="time in MONITORING_READY before the overlay starts, s")
-    g.add_argument("--wait-duration", type=float, default=d.wait_duration, help="time in COMMANDING_WAIT, s")
-    g.add_argument("--restart-after", type=float, default=d.restart_after,
-                   help="after an abort, command again this long after quality is GOOD, s; <0 never")
-    g.add_argument("--command-timeout", type=float, default=d.command_timeout,
-                   help="abort commanding after this long without a valid reply, s")
-    g.add_argument("--quality-window", type=int, default=d.quality_window, help="quality window, cycles")
-    for name in ("excellent", "good", "fair"):
-        g.add_argument(f"--{name}-miss-share", type=float, default=getattr(d, f"{name}_miss_share"),
-                       help=f"largest share of late replies in the window for {name.upper()} (default %(default)s)")
-    g.add_argument("--time-scale", type=float, default=d.time_scale,
-                   help="wall seconds per robot second; >1 runs the robot in slow motion (default %(default)s)")
-    g.add_argument("--lockstep", action="store_true",
-                   help="each tick waits for the client's reply (tests and dry runs: no cycle is lost to load)")
-    g.add_argument("--realtime-priority", type=int, default=0,
-                   help="run under SCHED_FIFO at this priority (1-99; needs root or CAP_SYS_NICE), "
-                        "as drake-iiwa-driver's --sched_fifo; 0 = normal scheduling")
-    g.add_argument("--spin", type=float, default=d.spin,
-                   help="busy-poll this long before each tick instead of sleeping, s (default %(default)s)")
-    g = p.add_argument_group("faults")
-    g.add_argument("--seed", type=int, default=f.seed)
-    g.add_argument("--faults-from", type=float, default=f.start_at,
-                   help="inject the random faults only from this session time on, s")
-    g.add_argument("--loss-rate", type=float, default=f.loss_rate, help="monitoring message loss probability")
-    g.add_argument("--reply-loss-rate", type=float, default=f.reply_loss_rate, help="reply loss probability")
-    g.add_argument("--delay", type=float, default=f.delay, help="extra monitoring latency, s")
-    g.add_argument("--jitter", type=float, default=f.jitter, help="uniform extra latency 0..jitter, s")
-    g.add_argument("--reply-delay", type=float, default=f.reply_delay, help="extra reply latency, s")
-    g.add_argument("--duplicate-rate", type=float, default=f.duplicate_rate)
-    g.add_argument("--reorder-rate", type=float, default=f.reorder_rate)
-    g.add_argument("--malformed-rate", type=float, default=f.malformed_rate)
-    g.add_argument("--malformed-kinds", default=",".join(MALFORMED_KINDS),
-                   help="comma-separated subset of " + ",".join(MALFORMED_KINDS))
-    g.add_argument("--disconnect-at", type=float, default=f.disconnect_at, help="cut the link at, s; <0 never")
-    g.add_argument("--reconnect-at", type=float, default=f.reconnect_at, help="restore the link at, s; <0 never")
-    g = p.add_argument_group("output")
-    g.add_argument("--stats-json", default="", help="write the run statistics to this JSON file")
-    g.add_argument("--record-npz", default="", help="write t, q, state, torque per tick to this .npz file")
-    g.add_argument("--log-level", default="INFO")
-    return p
-
-
-def configs_from_args(args) -> tuple:
-    """(RobotSimConfig, FaultConfig) from parsed arguments."""
-    d = RobotSimConfig()
-    client_port, send_period, protocol, q0 = d.client_port, d.send_period, d.protocol, d.q0
-    if args.scenario:
-        from drake_energy_ctrl.scenario import load_scenario
-
-        from drake_energy_ctrl.scenario import Fri
-
-        scenario = load_scenario(args.scenario)
-        fri = scenario.robot if isinstance(scenario.robot, Fri) else Fri()  # another station: FRI's defaults
-        client_port, send_period, protocol, q0 = fri.port, fri.send_period, fri.protocol, list(scenario.q0)
-    sim = RobotSimConfig(
-        client_host=args.client_host,
-        client_port=args.client_port if args.client_port is not None else client_port,
-        bind_host=args.bind_host, port=args.port,
-        send_period=args.send_period if args.send_period is not None else send_period,
-        protocol=args.protocol if args.protocol is not None else protocol,
-        q0=list(args.q0) if args.q0 is not None else list(q0),
-        duration=args.duration, active_duration=args.active_duration,
-        command_delay=args.command_delay, wait_duration=args.wait_duration,
-        restart_after=args.restart_after, command_timeout=args.command_timeout,
-        quality_window=args.quality_window, receive_multiplier=args.receive_multiplier, spin=args.spin,
-        time_scale=args.time_scale, lockstep=args.lockstep,
-        excellent_miss_share=args.excellent_miss_share, good_miss_share=args.good_miss_share,
-        fair_miss_share=args.fair_miss_share)
-    faults = FaultConfig(
-        seed=args.seed, start_at=args.faults_from, loss_rate=args.loss_rate, reply_loss_rate=args.reply_loss_rate,
-        delay=args.delay, jitter=args.jitter, reply_delay=args.reply_delay,
-        duplicate_rate=args.duplicate_rate, reorder_rate=args.reorder_rate,
-        malformed_rate=args.malformed_rate,
-        malformed_kinds=[k for k in args.malformed_kinds.split(",") if k],
-        disconnect_at=args.disconnect_at, reconnect_at=args.reconnect_at)
-    return sim, faults
-
-
-def main(argv=None) -> int:
-    """Entry point of ``drake-energy-ctrl fri-sim``; returns the exit code."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    logging.basicConfig(level=getattr(logging, str(args.log_level).upper(), logging.INFO),
-                        format="%(asctime)s %(levelname)s %(message)s")
-    try:
-        sim_config, fault_config = configs_from_args(args)
-        fault_config.validate()
-        robot = FriRobotSimulator(sim_config, fault_config)
-    except Exception as error:  # bad options, a bad scenario file, a port in use
-        print(f"fri-sim: {str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__}",
-              file=sys.stderr)
-        return 2
-
-    def on_signal(signum, frame):
-        robot.stop()
-
-    if args.realtime_priority > 0:
-        set_realtime_priority(args.realtime_priority)
-
-    previous = {}
-    if threading.current_thread() is threading.main_thread():
-        for signum in (signal.SIGINT, signal.SIGTERM):
-            previous[signum] = signal.signal(signum, on_signal)
-    try:
-        host, port = robot.address
-        _log.info("fri-sim: sending from %s:%d to %s:%d every %.1f ms",
-                  host, port, sim_config.client_host, sim_config.client_port, 1e3 * sim_config.send_period)
-        stats = robot.run()
-        summary = dataclasses.asdict(stats)
-        _log.info("fri-sim: sent %d, replies %d, on time %d, missed %d, aborts %d, p50 %.3f ms, p99 %.3f ms",
-                  stats.sent, stats.replies, stats.on_time, stats.missed, stats.aborts,
-                  1e3 * stats.latency_p50, 1e3 * stats.latency_p99)
-        if args.stats_json:
-            with open(args.stats_json, "w") as file:
-                json.dump(summary, file, indent=1, default=float)
-        if args.record_npz:
-            t, q, state, torque = robot.recorded()
-            np.savez(args.record_npz, t=t, q=q, state=state, torque=torque)
-    finally:
-        robot.close()
-        for signum, handler in previous.items():
-            signal.signal(signum, handler)
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

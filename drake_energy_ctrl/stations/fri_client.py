@@ -1,0 +1,563 @@
+"""The FRI client: the LeafSystem that talks to the robot controller over UDP, one exchange per tick.
+
+``FriClient`` receives the robot's monitoring message, checks it, answers it
+with the torque command, and keeps the gate, counters and log of the session;
+``stations/fri_station.py`` wraps it as a station with the common ports and
+lists its safe reactions to every fault.
+"""
+
+from __future__ import annotations
+
+import collections
+import logging
+import math
+import socket
+import time
+from typing import Optional
+
+import numpy as np
+
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from drake_energy_ctrl.fri.codec import (
+    NUM_JOINTS,
+    CommandMessage,
+    ConnectionQuality,
+    FriDecodeError,
+    MonitoringMessage,
+    SessionState,
+    make_codec,
+)
+from drake_energy_ctrl.fri.config import FriConfig
+from drake_energy_ctrl.stations.interface import (
+    POSITION_MEASURED,
+    TORQUE_COMMANDED,
+    TORQUE_EXTERNAL,
+    TORQUE_MEASURED,
+    VELOCITY_ESTIMATED,
+)
+
+_log = logging.getLogger("drake_energy_ctrl.stations.fri_station")
+
+#: FRI-only output port names (beyond stations.interface).
+SESSION_STATE = "session_state"
+CONNECTION_QUALITY = "connection_quality"
+TORQUE_SCALE = "torque_scale"
+TORQUE_SENT = "torque_sent"
+FRI_STATUS = "fri_status"
+
+#: Entries of the ``fri_status`` output, in order (counts since construction,
+#: except ``fault`` which is 1.0 while a fault condition closes the gate).
+FRI_STATUS_FIELDS = (
+    "received",    # monitoring messages decoded (used or not)
+    "used",        # messages whose measurement was used
+    "sent",        # command messages sent
+    "missed",      # updates without any new message within receive_timeout
+    "late",        # messages arriving more than late_factor periods after the previous
+    "lost",        # sequence-counter gaps (robot messages never seen)
+    "stale",       # duplicates / reordered (not newer than the last used)
+    "skipped",     # older messages superseded by a newer queued one
+    "malformed",   # datagrams rejected by the codec or incomplete
+    "foreign",     # datagrams from an address other than FriConfig.host
+    "bad_input",   # updates with a non-finite torque_commanded
+    "fault",       # 1.0 while a fault condition holds the gate closed
+)
+
+# Discrete state layout.
+_J = NUM_JOINTS
+_Q, _V, _TAU, _TAU_EXT, _IPO, _QF, _TAU_SENT = (slice(i * _J, (i + 1) * _J) for i in range(7))
+_SESSION = 7 * _J
+_QUALITY = _SESSION + 1
+_GATE = _SESSION + 2
+_TS_SEC = _SESSION + 3
+_TS_NSEC = _SESSION + 4
+_HAVE = _SESSION + 5      # 1.0 once a measurement was used
+_SEQ = _SESSION + 6       # sequence counter of the last used message
+_STATUS0 = _SESSION + 7
+_STATUS = {name: _STATUS0 + i for i, name in enumerate(FRI_STATUS_FIELDS)}
+_STATE_SIZE = _STATUS0 + len(FRI_STATUS_FIELDS)
+
+_COMMANDING = (SessionState.COMMANDING_WAIT, SessionState.COMMANDING_ACTIVE)
+
+#: Columns of :meth:`FriClient.received_log` (scalars first, then 7-vectors).
+LOG_SCALARS = ("wall_time", "context_time", "sequence_counter", "reflected_sequence_counter",
+               "session_state", "quality", "robot_time", "disposition",
+               "reply_sequence_counter", "reply_wall_time")
+LOG_VECTORS = ("position_measured", "torque_measured", "torque_external", "ipo_position",
+               "torque_commanded_robot", "torque_sent")
+#: ``disposition`` values of the log.
+USED, SKIPPED, STALE = 0, 1, 2
+
+
+class _RateLimited:
+    """Log a repeated condition at most once per ``interval`` seconds, with a count."""
+
+    def __init__(self, interval: float = 1.0):
+        self._interval = interval
+        self._last = {}
+        self._suppressed = collections.Counter()
+
+    def __call__(self, level, key, message, *args):
+        now = time.monotonic()
+        last = self._last.get(key)
+        if last is not None and now - last < self._interval:
+            self._suppressed[key] += 1
+            return
+        self._last[key] = now
+        suppressed = self._suppressed.pop(key, 0)
+        if suppressed:
+            message += f" ({suppressed} more since the last report)"
+        _log.log(level, message, *args)
+
+
+class ReceivedLog:
+    """A bounded-in-time but complete record of received monitoring messages.
+
+    Rows are kept in chunks; once more than ``max_rows`` are stored, the oldest
+    whole chunk is dropped.  One row per decoded monitoring message.
+    """
+
+    _CHUNK = 4096
+
+    def __init__(self, max_rows: int):
+        self._columns = len(LOG_SCALARS) + _J * len(LOG_VECTORS)
+        self._max_rows = max(int(max_rows), self._CHUNK)
+        self._chunks = collections.deque()
+        self._fill = self._CHUNK  # rows used in the last chunk
+        self.dropped = 0
+
+    def append(self, row: np.ndarray):
+        if self._fill == self._CHUNK:
+            self._chunks.append(np.full((self._CHUNK, self._columns), np.nan))
+            self._fill = 0
+            while (len(self._chunks) - 1) * self._CHUNK > self._max_rows:
+                self._chunks.popleft()
+                self.dropped += self._CHUNK
+        chunk = self._chunks[-1]
+        chunk[self._fill] = row
+        self._fill += 1
+        return chunk, self._fill - 1
+
+    def __len__(self):
+        if not self._chunks:
+            return 0
+        return (len(self._chunks) - 1) * self._CHUNK + self._fill
+
+    def as_dict(self) -> dict:
+        if not self._chunks:
+            data = np.zeros((0, self._columns))
+        else:
+            data = np.concatenate(list(self._chunks)[:-1] + [self._chunks[-1][:self._fill]])
+        out = {name: data[:, i].copy() for i, name in enumerate(LOG_SCALARS)}
+        base = len(LOG_SCALARS)
+        for i, name in enumerate(LOG_VECTORS):
+            out[name] = data[:, base + i * _J: base + (i + 1) * _J].copy()
+        return out
+
+
+def _seq_diff(new: int, old: int) -> int:
+    """new - old as a signed difference of uint32 counters."""
+    d = (int(new) - int(old)) & 0xFFFFFFFF
+    return d - (1 << 32) if d >= (1 << 31) else d
+
+
+class FriClient(LeafSystem):
+    """The FRI client: receives monitoring messages, answers with torque commands.
+
+    See the module docstring for the timing, what is sent, the velocity filter
+    and the safe reactions.
+
+    .. pydrake_system::
+
+        name: FriClient
+        input_ports:
+        - torque_commanded
+        output_ports:
+        - position_measured
+        - velocity_estimated
+        - torque_measured
+        - torque_external
+        - session_state
+        - connection_quality
+        - torque_scale
+        - torque_sent
+        - fri_status
+
+    - ``torque_commanded`` (7): superposed joint torque (no gravity), N m.
+      Unconnected = zero.
+    - ``position_measured`` (7, rad), ``torque_measured`` (7, N m, the robot's
+      measured joint torque times ``measured_torque_sign``), ``torque_external``
+      (7, N m, the robot's external torque estimate): the last used monitoring
+      message.  (The received log keeps the wire values.)
+    - ``velocity_estimated`` (7, rad/s): filtered finite difference.
+    - ``session_state`` (1): the robot's FRISessionState value (0..4).
+    - ``connection_quality`` (1): FRIConnectionQuality value (0..3).
+    - ``torque_scale`` (1): the torque gate, 0..1.
+    - ``torque_sent`` (7, N m): jointTorque of the last command sent.
+    - ``fri_status`` (len(FRI_STATUS_FIELDS)): counters, see
+      :data:`FRI_STATUS_FIELDS`.
+
+    All outputs depend only on the discrete state (no direct feedthrough).
+    """
+
+    def __init__(self, config: FriConfig):
+        super().__init__()
+        config.validate()
+        self._config = config
+        self._h = float(config.send_period)
+        self._codec = make_codec(config.protocol)
+        self._max_torque = np.array(config.max_torque, dtype=float) if config.max_torque else None
+        self._host = config.host or None
+        self._rate = _RateLimited()
+        self._log = ReceivedLog(math.ceil(config.log_duration / self._h))
+        self._malformed = collections.deque(maxlen=32)
+
+        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            self._sock.bind((config.resolved_bind_host(), int(config.port)))
+        except OSError as error:
+            self._sock.close()
+            raise OSError(error.errno, f"FRI station cannot listen on {config.resolved_bind_host()}:"
+                          f"{config.port}: {error.strerror}") from None
+        self._closed = False
+
+        # I/O bookkeeping (not in the Context; see the module docstring).
+        self._pending = None          # (MonitoringMessage, address, log slot) awaiting a reply
+        self._client_seq = 0          # client's own counter: +1 per command sent
+        self._send_counter = 0        # receiveMultiplier bookkeeping, as the SDK
+        self._last_rx_wall = None     # perf_counter of the last used message
+        self._last_good_input = np.zeros(_J)
+
+        self._input = self.DeclareVectorInputPort(TORQUE_COMMANDED, _J)
+        self._state_index = self.DeclareDiscreteState(_STATE_SIZE)
+        self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._update)
+
+        xd = {self.xd_ticket()}
+        for name, part in ((POSITION_MEASURED, _Q), (VELOCITY_ESTIMATED, _V),
+                           (TORQUE_MEASURED, _TAU), (TORQUE_EXTERNAL, _TAU_EXT),
+                           (TORQUE_SENT, _TAU_SENT)):
+            self.DeclareVectorOutputPort(name, _J, self._make_calc(part), prerequisites_of_calc=xd)
+        for name, index in ((SESSION_STATE, _SESSION), (CONNECTION_QUALITY, _QUALITY),
+                            (TORQUE_SCALE, _GATE)):
+            self.DeclareVectorOutputPort(name, 1, self._make_calc(slice(index, index + 1)),
+                                         prerequisites_of_calc=xd)
+        self.DeclareVectorOutputPort(FRI_STATUS, len(FRI_STATUS_FIELDS),
+                                     self._make_calc(slice(_STATUS0, _STATE_SIZE)),
+                                     prerequisites_of_calc=xd)
+
+    # ------------------------------------------------------------------ public
+    @property
+    def config(self) -> FriConfig:
+        return self._config
+
+    def local_address(self):
+        """(host, port) the client listens on."""
+        return self._sock.getsockname()
+
+    def received_log(self) -> dict:
+        """Every received monitoring message of the last ``log_duration`` s.
+
+        A dict of arrays, one row per message in arrival order: the scalar
+        columns :data:`LOG_SCALARS` (wall_time is ``time.perf_counter()``;
+        ``disposition`` is USED 0, SKIPPED 1 or STALE 2; the reply columns are
+        NaN for messages not answered) and the (N, 7) columns
+        :data:`LOG_VECTORS` (NaN where the message lacked the field).
+        """
+        return self._log.as_dict()
+
+    def malformed_samples(self) -> list:
+        """The last 32 rejected datagrams, as (perf_counter time, bytes, reason)."""
+        return list(self._malformed)
+
+    def close(self) -> None:
+        """Close the socket (idempotent); the station stops talking to the robot."""
+        if not self._closed:
+            self._closed = True
+            self._sock.close()
+
+    # ------------------------------------------------------------------ ports
+    def _make_calc(self, part):
+        def calc(context, output: BasicVector):
+            output.SetFromVector(context.get_discrete_state(self._state_index).value()[part])
+        return calc
+
+    # ------------------------------------------------------------------ receive
+    def _receive(self, x: np.ndarray, context_time: float, timeout: float):
+        """Wait up to ``timeout`` for a newer monitoring message; return (message, address, slot).
+
+        Drains whatever else is queued and keeps the newest.  Updates the
+        counters in ``x``; returns None when nothing usable came.
+        """
+        if self._closed:
+            return None
+        deadline = time.perf_counter() + timeout
+        best = None
+        while True:
+            remaining = 0.0 if best is not None else deadline - time.perf_counter()
+            if remaining > 0.0:
+                self._sock.settimeout(remaining)
+            else:
+                self._sock.setblocking(False)
+            try:
+                data, address = self._sock.recvfrom(2048)
+            except (socket.timeout, BlockingIOError, InterruptedError):
+                if best is not None or time.perf_counter() >= deadline:
+                    return best
+                continue
+            except OSError as error:  # e.g. an ICMP error surfaced on recvfrom
+                self._rate(logging.WARNING, "oserror", "FRI receive failed: %s", error)
+                if time.perf_counter() >= deadline:
+                    return best
+                continue
+            now = time.perf_counter()
+            if self._host is not None and address[0] != self._host:
+                x[_STATUS["foreign"]] += 1
+                self._rate(logging.WARNING, "foreign", "FRI: dropped a datagram from %s:%d (expected %s)",
+                           address[0], address[1], self._host)
+                continue
+            try:
+                message = self._codec.decode_monitoring(data)
+                if message.session_state is None:
+                    raise FriDecodeError("no connectionInfo")
+                if (message.session_state != SessionState.IDLE
+                        and message.measured_joint_position is None):
+                    raise FriDecodeError("no measuredJointPosition")
+            except FriDecodeError as error:
+                x[_STATUS["malformed"]] += 1
+                self._malformed.append((now, bytes(data), str(error)))
+                self._rate(logging.WARNING, "malformed", "FRI: dropped a malformed datagram of %d bytes: %s",
+                           len(data), error)
+                continue
+            x[_STATUS["received"]] += 1
+            reference = best[0].sequence_counter if best is not None else (
+                int(x[_SEQ]) if x[_HAVE] else None)
+            newer, diff = True, 0
+            if reference is not None:
+                diff = _seq_diff(message.sequence_counter, reference)
+                # A large backward jump is a new session (robot restarted), not reordering.
+                newer = diff > 0 or diff < -1000
+                if diff < -1000:
+                    self._rate(logging.WARNING, "restart", "FRI: sequence counter restarted (%d -> %d)",
+                               reference, message.sequence_counter)
+            slot = self._log.append(self._log_row(message, now, context_time, STALE))
+            if not newer:
+                x[_STATUS["stale"]] += 1
+                self._rate(logging.WARNING, "stale", "FRI: ignored a duplicate/reordered message %d "
+                           "(last %d)", message.sequence_counter, reference)
+                continue
+            if best is not None:
+                x[_STATUS["skipped"]] += 1
+                best[2][0][best[2][1], LOG_SCALARS.index("disposition")] = SKIPPED
+                self._rate(logging.WARNING, "skipped", "FRI: message %d superseded by %d before it "
+                           "was answered (client too slow)", best[0].sequence_counter,
+                           message.sequence_counter)
+            if reference is not None and 1 < diff < 1000:
+                x[_STATUS["lost"]] += diff - 1
+                self._rate(logging.WARNING, "lost", "FRI: %d monitoring message(s) lost before %d",
+                           diff - 1, message.sequence_counter)
+            slot[0][slot[1], LOG_SCALARS.index("disposition")] = USED
+            best = (message, address, slot)
+
+    def _log_row(self, m: MonitoringMessage, now, context_time, disposition) -> np.ndarray:
+        row = np.full(len(LOG_SCALARS) + _J * len(LOG_VECTORS), np.nan)
+        row[:8] = (now, context_time, m.sequence_counter, m.reflected_sequence_counter,
+                   m.session_state, m.quality, m.time if m.time is not None else np.nan, disposition)
+        base = len(LOG_SCALARS)
+        for i, values in enumerate((m.measured_joint_position, m.measured_torque, m.external_torque,
+                                    m.ipo_joint_position, m.commanded_torque)):
+            if values is not None:
+                row[base + i * _J: base + (i + 1) * _J] = values
+        return row
+
+    def _use(self, x: np.ndarray, message: MonitoringMessage, now: float) -> None:
+        """Store a new measurement in ``x``: positions, filtered velocity, torques, state."""
+        config = self._config
+        x[_STATUS["used"]] += 1
+        old_state, old_quality = int(x[_SESSION]), int(x[_QUALITY])
+        have = x[_HAVE] > 0
+        gap = _seq_diff(message.sequence_counter, x[_SEQ]) if have else 1
+        if self._last_rx_wall is not None and now - self._last_rx_wall > config.late_factor * self._h:
+            x[_STATUS["late"]] += 1
+            self._rate(logging.WARNING, "late", "FRI: monitoring message %d arrived %.1f ms after the "
+                       "previous one", message.sequence_counter, 1e3 * (now - self._last_rx_wall))
+        self._last_rx_wall = now
+
+        if message.measured_joint_position is not None:
+            q = message.measured_joint_position
+            dt = None
+            if have and message.timestamp is not None:
+                dt = (message.timestamp[0] - x[_TS_SEC]) + 1e-9 * (message.timestamp[1] - x[_TS_NSEC])
+            if dt is None or not dt > 0.0:
+                period = 1e-3 * message.send_period_ms if message.send_period_ms else self._h
+                dt = max(gap, 1) * period
+            if have:
+                v_raw = (q - x[_Q]) / dt
+                fc = config.velocity_filter_cutoff
+                a = 1.0 - math.exp(-2.0 * math.pi * fc * dt) if fc > 0 else 1.0
+                x[_V] += a * (v_raw - x[_V])
+                b = 1.0 - math.exp(-2.0 * math.pi * config.position_filter_cutoff * dt)
+                x[_QF] += b * (q - x[_QF])
+            else:
+                x[_V] = 0.0
+                x[_QF] = q
+            x[_Q] = q
+            x[_HAVE] = 1.0
+        if message.measured_torque is not None:
+            x[_TAU] = config.measured_torque_sign * message.measured_torque
+        if message.external_torque is not None:
+            x[_TAU_EXT] = message.external_torque
+        if message.ipo_joint_position is not None:
+            x[_IPO] = message.ipo_joint_position
+        if message.timestamp is not None:
+            x[_TS_SEC], x[_TS_NSEC] = message.timestamp
+        x[_SEQ] = message.sequence_counter
+        x[_SESSION] = message.session_state
+        x[_QUALITY] = message.quality
+
+        state, quality = SessionState(message.session_state), ConnectionQuality(message.quality)
+        if state != old_state or not have:
+            level = (logging.WARNING if old_state == SessionState.COMMANDING_ACTIVE and have
+                     else logging.INFO)
+            _log.log(level, "FRI session state %s -> %s", SessionState(old_state).name if have else "(none)",
+                     state.name)
+        if quality != old_quality and have:
+            level = logging.WARNING if quality < config.min_quality <= old_quality else logging.INFO
+            _log.log(level, "FRI connection quality %s -> %s", ConnectionQuality(old_quality).name,
+                     quality.name)
+
+    # ------------------------------------------------------------------ reply
+    def _position_command(self, x: np.ndarray, message: MonitoringMessage) -> np.ndarray:
+        state = message.session_state
+        if state in _COMMANDING:
+            if self._config.joint_position_command == "measured":
+                return x[_QF].copy()
+            if message.ipo_joint_position is not None:
+                return message.ipo_joint_position
+            self._rate(logging.WARNING, "noipo", "FRI: no ipoData.jointPosition while commanding; "
+                       "sending the measured position")
+            return x[_Q].copy()
+        if message.commanded_joint_position is not None:
+            return message.commanded_joint_position
+        return x[_Q].copy()
+
+    def _step_gate(self, x: np.ndarray, open_: bool) -> None:
+        ramp = self._config.torque_ramp_time
+        step = 1.0 if ramp <= 0 else self._h / ramp
+        x[_GATE] = min(1.0, x[_GATE] + step) if open_ else max(0.0, x[_GATE] - step)
+
+    def _reply(self, x: np.ndarray, torque_in: Optional[np.ndarray]) -> None:
+        """Answer the pending message (if any), moving the torque gate first."""
+        pending, self._pending = self._pending, None
+        bad_input = torque_in is not None and not np.all(np.isfinite(torque_in))
+        if bad_input:
+            x[_STATUS["bad_input"]] += 1
+            self._rate(logging.ERROR, "badinput", "FRI: torque_commanded is not finite; using the last "
+                       "finite command and fading it out")
+            torque_in = np.where(np.isfinite(torque_in), torque_in, self._last_good_input)
+        if torque_in is None:
+            torque_in = np.zeros(_J)
+        self._last_good_input = np.array(torque_in, dtype=float)
+        if self._max_torque is not None:
+            torque_in = np.clip(torque_in, -self._max_torque, self._max_torque)
+
+        if pending is None:
+            # A missed cycle: nothing to answer, so nothing to fade; the gate is
+            # held and, once messages come back, faded out and in again.
+            if x[_HAVE]:
+                self._outage = True
+                x[_STATUS["fault"]] = 1.0
+            return
+        message = pending[0]
+        if message.session_state != SessionState.COMMANDING_ACTIVE:
+            # The robot applies no FRI torque outside COMMANDING_ACTIVE: start
+            # from zero when it comes back.
+            x[_GATE] = 0.0
+            self._outage = False
+            x[_STATUS["fault"]] = 1.0 if (self._was_active or bad_input) else 0.0
+        else:
+            self._was_active = True
+            healthy = message.quality >= self._config.min_quality and not bad_input and not self._outage
+            self._step_gate(x, healthy)
+            if self._outage and x[_GATE] == 0.0:
+                self._outage = False  # faded out after the outage: may fade in again
+            x[_STATUS["fault"]] = 0.0 if healthy else 1.0
+        message, address, slot = pending
+        if message.session_state == SessionState.IDLE:
+            return
+        multiplier = message.receive_multiplier or 0
+        self._send_counter += 1
+        if self._send_counter < multiplier:
+            return
+        self._send_counter = 0
+
+        command = CommandMessage(sequence_counter=self._client_seq,
+                                 reflected_sequence_counter=message.sequence_counter)
+        if message.session_state in _COMMANDING or self._codec.mirrors_commanded_position:
+            command.joint_position = self._position_command(x, message)
+        sent_torque = None
+        if message.session_state == SessionState.COMMANDING_WAIT:
+            sent_torque = np.zeros(_J)
+        elif message.session_state == SessionState.COMMANDING_ACTIVE:
+            sent_torque = x[_GATE] * torque_in
+        command.joint_torque = sent_torque
+        try:
+            datagram = self._codec.encode_command(command)
+            self._sock.sendto(datagram, address)
+        except (OSError, ValueError) as error:
+            self._rate(logging.WARNING, "send", "FRI: could not send the command: %s", error)
+            return
+        x[_TAU_SENT] = sent_torque if sent_torque is not None else 0.0
+        x[_STATUS["sent"]] += 1
+        chunk, row = slot
+        chunk[row, LOG_SCALARS.index("reply_sequence_counter")] = self._client_seq
+        chunk[row, LOG_SCALARS.index("reply_wall_time")] = time.perf_counter()
+        base = len(LOG_SCALARS) + LOG_VECTORS.index("torque_sent") * _J
+        chunk[row, base:base + _J] = x[_TAU_SENT]
+        self._client_seq = (self._client_seq + 1) & 0xFFFFFFFF
+
+    # ------------------------------------------------------------------ events
+    _was_active = False   # a COMMANDING_ACTIVE message was answered once
+    _outage = False       # cycles were missed; fade out before fading in again
+
+    def _initialize(self, context, discrete_state):
+        x = np.array(context.get_discrete_state(self._state_index).value(), copy=True)
+        self._pending = None
+        deadline = time.perf_counter() + self._config.startup_timeout
+        _log.info("FRI: waiting up to %.1f s on %s:%d for the robot to reach COMMANDING_ACTIVE",
+                  self._config.startup_timeout, *self.local_address())
+        while True:
+            remaining = deadline - time.perf_counter()
+            if remaining <= 0.0 or self._closed:
+                _log.error("FRI: the robot did not reach COMMANDING_ACTIVE within %.1f s (last state %s); "
+                           "the station keeps listening, torque gate closed",
+                           self._config.startup_timeout,
+                           SessionState(int(x[_SESSION])).name if x[_HAVE] else "no message")
+                break
+            received = self._receive(x, context.get_time(), min(remaining, self._config.receive_timeout))
+            if received is None:
+                continue
+            self._use(x, received[0], time.perf_counter())
+            self._pending = received
+            if received[0].session_state == SessionState.COMMANDING_ACTIVE:
+                break  # answered by the first periodic update, with the controller's torque
+            self._reply(x, np.zeros(_J))
+        discrete_state.get_mutable_vector(self._state_index).SetFromVector(x)
+
+    def _update(self, context, discrete_state):
+        x = np.array(context.get_discrete_state(self._state_index).value(), copy=True)
+        torque_in = None
+        if self._input.HasValue(context):
+            torque_in = np.array(self._input.Eval(context), copy=True)
+        self._reply(x, torque_in)
+        received = self._receive(x, context.get_time(), self._config.receive_timeout)
+        if received is None:
+            x[_STATUS["missed"]] += 1
+            if x[_HAVE]:
+                x[_STATUS["fault"]] = 1.0
+            self._rate(logging.WARNING, "missed", "FRI: no monitoring message within %.0f ms; holding "
+                       "the last measurement", 1e3 * self._config.receive_timeout)
+        else:
+            self._use(x, received[0], time.perf_counter())
+            self._pending = received
+        discrete_state.get_mutable_vector(self._state_index).SetFromVector(x)
