@@ -29,5 +29,5 @@ trajectory:
     - {time: 15.0, position: [0.416, 0.0, 0.718]}
 figures: [fig3, fig4, overview]
 claims:
-  - {kind: min_wall_distance}
-  - {kind: energy_bound, slack: 0.01}
+  - !MinWallDistance {}
+  - !EnergyBound {slack: 0.01}

@@ -78,8 +78,8 @@ logging:
   period: 0.0         # s; 0 = every control step
 
 claims:
-  - {kind: min_wall_distance}
-  - {kind: energy_bound, slack: 0.01}
-  - {kind: tracking_offset, walls: [C1, C2]}
-  - {kind: return_to_desired, walls: [C1, C2], tol: 0.005, bound: 5.0}
-  - {kind: reversals, walls: [C1, C2], max_per_approach: 2}
+  - !MinWallDistance {}
+  - !EnergyBound {slack: 0.01}
+  - !TrackingOffset {walls: [C1, C2]}
+  - !ReturnToDesired {walls: [C1, C2], tol: 0.005, bound: 5.0}
+  - !Reversals {walls: [C1, C2], max_per_approach: 2}

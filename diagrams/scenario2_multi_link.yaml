@@ -65,11 +65,11 @@ hands:
 figures: [fig3, fig4, fig6, overview]
 
 claims:
-  - {kind: min_wall_distance, links: [iiwa_link_4, iiwa_link_6, iiwa_link_7], walls: [C3]}
-  - {kind: sigma_rises, links: [iiwa_link_4, iiwa_link_6, iiwa_link_7], walls: [C3]}
-  - {kind: return_to_desired, release_time: 9.0, tol: 0.005, bound: 5.0}
-  - {kind: energy_bound, slack: 0.01}
+  - !MinWallDistance {links: [iiwa_link_4, iiwa_link_6, iiwa_link_7], walls: [C3]}
+  - !SigmaRises {links: [iiwa_link_4, iiwa_link_6, iiwa_link_7], walls: [C3]}
+  - !ReturnToDesired {release_time: 9.0, tol: 0.005, bound: 5.0}
+  - !EnergyBound {slack: 0.01}
   # The setup: all three links inside C3's zone together (the paper: 5.5 s).
-  - {kind: simultaneous_activity, links: [iiwa_link_4, iiwa_link_6, iiwa_link_7], walls: [C3], min_duration: 5.0}
+  - !SimultaneousActivity {links: [iiwa_link_4, iiwa_link_6, iiwa_link_7], walls: [C3], min_duration: 5.0}
   # The paper's conclusion (section V): no oscillation at the wall.
-  - {kind: reversals, links: [iiwa_link_4, iiwa_link_6, iiwa_link_7], walls: [C3], max_per_approach: 2}
+  - !Reversals {links: [iiwa_link_4, iiwa_link_6, iiwa_link_7], walls: [C3], max_per_approach: 2}

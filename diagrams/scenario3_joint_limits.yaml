@@ -56,7 +56,7 @@ hands:
 figures: [fig4, fig7, overview]
 
 claims:
-  - {kind: joint_limits}
-  - {kind: simultaneous_activity, joints: [2, 4, 6], min_duration: 4.0}
-  - {kind: reversals, joints: [2, 4, 6], max_per_approach: 2}
-  - {kind: energy_bound, slack: 0.01}
+  - !JointLimits {}
+  - !SimultaneousActivity {joints: [2, 4, 6], min_duration: 4.0}
+  - !Reversals {joints: [2, 4, 6], max_per_approach: 2}
+  - !EnergyBound {slack: 0.01}

@@ -60,10 +60,10 @@ hands:
 figures: [fig3, fig4, fig7, overview]
 
 claims:
-  - {kind: min_wall_distance}
-  - {kind: sigma_rises, links: [iiwa_link_7], walls: [C1]}
-  - {kind: joint_limits}
-  - {kind: reversals, walls: [C1, C2], max_per_approach: 2, use_desired_mask: false}
-  - {kind: reversals, joints: [4], max_per_approach: 2, use_desired_mask: false}
-  - {kind: energy_bound, slack: 0.01}
-  - {kind: freely_movable, hands: [hand_ee], max_force: 20.0}
+  - !MinWallDistance {}
+  - !SigmaRises {links: [iiwa_link_7], walls: [C1]}
+  - !JointLimits {}
+  - !Reversals {walls: [C1, C2], max_per_approach: 2, use_desired_mask: false}
+  - !Reversals {joints: [4], max_per_approach: 2, use_desired_mask: false}
+  - !EnergyBound {slack: 0.01}
+  - !FreelyMovable {hands: [hand_ee], max_force: 20.0}

@@ -30,6 +30,8 @@ many processes.
 
 from __future__ import annotations
 
+import dataclasses
+
 import copy
 import json
 import math
@@ -145,6 +147,7 @@ def with_controller(scenario, controller: str):
 def _run_scenario(job: dict) -> dict:
     from drake_energy_ctrl.run import run_scenario
     from drake_energy_ctrl.metrics import evaluate_claims
+    from drake_energy_ctrl.metrics.specs import Reversals
     from drake_energy_ctrl.plots import FIGURE_FILES
     from drake_energy_ctrl.scenario import load_scenario
 
@@ -156,14 +159,13 @@ def _run_scenario(job: dict) -> dict:
     # Ringing below the claim's hysteresis: the same count with h / 10.
     fine = []
     for entry in scenario.claims:
-        if entry.get("kind") != "reversals":
+        if not isinstance(entry, Reversals):
             continue
-        e = dict(entry)
-        joints = e.get("joints") is not None
-        e["h"] = (0.001 if joints else 0.0001)
-        e["name"] = (e.get("name") or f"reversals_{'joints' if joints else 'walls'}") + "_fine"
+        joints = entry.joints is not None
+        e = dataclasses.replace(entry, h=0.001 if joints else 0.0001,
+                                name=(entry.name or f"reversals_{'joints' if joints else 'walls'}") + "_fine")
         (c,) = evaluate_claims(log, log.model, [e])
-        fine.append({"name": c.name, "h": e["h"], "value": c.value, "detail": c.detail})
+        fine.append({"name": c.name, "h": e.h, "value": c.value, "detail": c.detail})
     return {
         "key": spec.key,
         "controller": job["controller"],

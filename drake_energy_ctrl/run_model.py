@@ -14,7 +14,6 @@ it, and ``logs.load_log`` re-reads the log into the same model.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -239,16 +238,10 @@ def controller_parameters(scenario, plant) -> ControllerParameters:
 
 
 def scenario_text(scenario) -> str:
-    """The scenario as YAML that ``scenario.loads_scenario`` reads back into an equal scenario.
+    """The scenario as YAML (``yaml_dump_typed``) that ``scenario.loads_scenario`` reads back into an equal one."""
+    from pydrake.common.yaml import yaml_dump_typed
 
-    ``yaml_dump_typed`` writes every typed field; the claims are free-form
-    parameter maps, written after them with ``yaml_dump``.
-    """
-    from pydrake.common.yaml import yaml_dump, yaml_dump_typed
-
-    typed = yaml_dump_typed(dataclasses.replace(scenario, claims=[]))
-    lines = [line for line in typed.splitlines() if line != "claims: []"]
-    return "\n".join(lines) + "\n" + yaml_dump({"claims": [dict(c) for c in scenario.claims]})
+    return yaml_dump_typed(scenario)
 
 
 def _wall_links(params, acts_on, link_names) -> list[tuple[str, ...]]:

@@ -87,7 +87,8 @@ def test_scenario1_over_fri_matches_the_simulation(child, tmp_path):
     scenario.robot = Fri(
         port=0,                # a free port; fri-sim is told which
         startup_timeout=30.0,  # fri-sim imports Drake first
-        late_factor=10.0,      # slow motion: a message every 4 ms
+        late_factor=10.0,      # lockstep: the robot waits for the client, so messages come late
+        receive_timeout=5.0,   # lockstep: a loaded machine delays a message, it never loses one
     )
     built = build_diagram(scenario)
     station = built.station

@@ -17,6 +17,7 @@ import pytest
 
 from drake_energy_ctrl.run import run_scenario
 from drake_energy_ctrl.metrics import evaluate_claims
+from drake_energy_ctrl.metrics.specs import FreelyMovable, MinWallDistance, TrackingOffset
 from drake_energy_ctrl.scenario import load_scenario, loads_scenario
 
 DIAGRAMS = Path(__file__).resolve().parents[1] / "diagrams"
@@ -61,7 +62,7 @@ def test_sigma_that_starts_late_fails_the_papers_activation_zone(c3_switched_off
 def test_tracking_through_a_wall_with_its_field_off_fails():
     s = load_scenario(DIAGRAMS / "scenario1_multi_wall.yaml")
     s.walls[1].stiffness = 0.0  # C2: the trajectory rises 8 cm behind it at 4 s
-    s.claims = [{"kind": "tracking_offset", "walls": ["C1", "C2"]}, {"kind": "min_wall_distance", "walls": ["C2"]}]
+    s.claims = [TrackingOffset(walls=["C1", "C2"]), MinWallDistance(walls=["C2"])]
     _, claims = _run(s, duration=5.5)
     c = claims["tracking_offset"]
     assert not c.passed and "NOT held back" in c.detail
@@ -78,8 +79,8 @@ joint_limits: {{omega: 0.0}}
 hands:
   - !JointHand {{name: h, joint: iiwa_joint_4, path: [-2.3], speed: 0.25, max_force: 20, contact: 0.2}}
 claims:
-  - {{kind: joint_limits}}
-  - {{kind: simultaneous_activity, joints: [2, 4, 6], min_duration: 4.0}}
+  - !JointLimits {{}}
+  - !SimultaneousActivity {{joints: [2, 4, 6], min_duration: 4.0}}
 """)
     log, claims = _run(s)
     c = claims["joint_limits"]
@@ -99,7 +100,7 @@ q0: {Q1}
 hands:
   - !CartesianHand {{name: h, link: iiwa_link_7, path: [[0, 0.4, 0]], relative: true, speed: 1.5, max_force: 100, contact: 0.2, release: 0.6}}
 claims:
-  - {{kind: energy_bound, slack: 0.01}}
+  - !EnergyBound {{slack: 0.01}}
 """)
     log, claims = _run(s)
     c = claims["energy_bound"]
@@ -116,7 +117,7 @@ controller: {{E_max: 0.001}}
 hands:
   - !CartesianHand {{name: h, link: iiwa_link_7, path: [[0, 0.1, 0]], relative: true, speed: 0.1, max_force: 50, contact: 0.2, release: 1.5}}
 claims:
-  - {{kind: return_to_desired, release_time: 1.5, tol: 0.005, bound: 5.0}}
+  - !ReturnToDesired {{release_time: 1.5, tol: 0.005, bound: 5.0}}
 """)
     log, claims = _run(s)
     c = claims["return_time"]
@@ -134,8 +135,8 @@ walls: [{C1}]
 hands:
   - !CartesianHand {{name: h, link: iiwa_link_7, path: [[0.15, 0, 0]], relative: true, speed: 0.25, max_force: 100, contact: 0.2, release: 1.5, release_ramp: 0.0}}
 claims:
-  - {{kind: reversals, walls: [C1], max_per_approach: 2, use_desired_mask: false}}
-  - {{kind: min_wall_distance}}
+  - !Reversals {{walls: [C1], max_per_approach: 2, use_desired_mask: false}}
+  - !MinWallDistance {{}}
 """)
     _, claims = _run(s)
     c = claims["reversals_walls"]
@@ -152,7 +153,7 @@ controller: {{mode: manual_guidance}}
 hands:
   - !JointHand {{name: h, joint: iiwa_joint_4, path: [-2.4], speed: 1.0, max_force: 40, contact: 0.2, release: 2.0, release_ramp: 0.0}}
 claims:
-  - {{kind: reversals, joints: [4], max_per_approach: 2, use_desired_mask: false}}
+  - !Reversals {{joints: [4], max_per_approach: 2, use_desired_mask: false}}
 """)
     _, claims = _run(s)
     c = claims["reversals_joints"]
@@ -163,7 +164,7 @@ def test_a_robot_that_pulls_back_is_not_freely_movable():
     """Scenario 4's free drag, but in automatic mode: the spring resists and the hand presses to its cap."""
     s = load_scenario(DIAGRAMS / "scenario4_manual_guidance.yaml")
     s.controller.mode = "automatic"
-    s.claims = [{"kind": "freely_movable", "hands": ["hand_ee"], "max_force": 20.0}]
+    s.claims = [FreelyMovable(hands=["hand_ee"], max_force=20.0)]
     _, claims = _run(s, duration=3.0)
     c = claims["freely_movable"]
     assert not c.passed and c.value > 40.0 and "spring ACTS" in c.detail

@@ -597,3 +597,29 @@ def test_the_model_of_a_runlog(corner):
     claims = m.evaluate_claims(RunLog(log, model=model), None, [{"kind": "energy_bound"}])
     assert claims[0].passed
 
+
+
+def test_each_claim_dataclass_lists_exactly_its_functions_parameters():
+    import dataclasses
+    import inspect
+
+    from drake_energy_ctrl.metrics.specs import CLAIM_SPECS, SPEC_OF_KIND
+
+    assert set(SPEC_OF_KIND) == set(m.CLAIM_KINDS)
+    for cls in CLAIM_SPECS:
+        params = [p for p, par in inspect.signature(cls.function).parameters.items()
+                  if par.kind is inspect.Parameter.KEYWORD_ONLY]
+        assert [f.name for f in dataclasses.fields(cls)] == params, cls.__name__
+        assert all(f.default is None for f in dataclasses.fields(cls)), cls.__name__  # None: the function's default
+
+
+def test_typed_claim_entries_measure_what_their_mappings_do(corner):
+    from drake_energy_ctrl.metrics.specs import EnergyBound, MinWallDistance, Reversals
+
+    typed = m.evaluate_claims(*corner, [MinWallDistance(links=["iiwa_link_7"]), EnergyBound(slack=0.02),
+                                        Reversals(walls=["C1"], name="rev_C1")])
+    mapped = m.evaluate_claims(*corner, [{"kind": "min_wall_distance", "links": ["iiwa_link_7"]},
+                                         {"kind": "energy_bound", "slack": 0.02},
+                                         {"kind": "reversals", "walls": ["C1"], "name": "rev_C1"}])
+    assert [c.to_dict() for c in typed] == [c.to_dict() for c in mapped]
+    assert typed[1].bound == pytest.approx(1.02) and typed[2].name == "rev_C1"

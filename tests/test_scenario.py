@@ -96,8 +96,10 @@ def _with(extra: str) -> str:
          r"pushes: scripted pushes act on the simulated robot only \(robot: !Sim\), got robot !Fri"),
         (GOOD + "joint_limits: {activation_lower: 0}\n", r"joint_limits\.activation_lower: must be > 0"),
         (GOOD + "joint_limits: {lower: [0, 0, 0]}\n", r"joint_limits\.lower: must be 7 values"),
-        (GOOD + "claims: [{kind: no_such_claim}]\n", r"claims: .*unknown kind 'no_such_claim'"),
-        (GOOD + "claims: [{kind: energy_bound, slak: 0.01}]\n", r"claims: .*unknown parameter"),
+        (GOOD + "claims: [!NoSuchClaim {}]\n", r"claims\[0\]: unknown type !NoSuchClaim"),
+        (GOOD + "claims: [!EnergyBound {slak: 0.01}]\n", r"claims\[0\]\.slak: unknown field \(did you mean 'slack'\?\)"),
+        (GOOD + "claims: [{kind: energy_bound}]\n", r"claims\[0\]: write the claim kind as a tag, e\.g\. !EnergyBound"),
+        (GOOD + "claims: [!EnergyBound {slack: 2.0}]\n", r"claims: .*slack is a fraction of E_max"),
         (GOOD.replace("-0.15, 0.0, -1.7, 0.0, 0.35", "0.5, 0.0, -1.2, 0.0, 0.8"), r"q0: the origin of iiwa_link_\d starts 0\.\d+ m behind wall 'C1'"),
         (GOOD + "robot: !Sim {time_step: 0}\n", r"robot\.time_step: must be > 0"),
         (GOOD + "robot: !Sim {time_step: 0.02}\n", r"robot\.time_step: must be <= 0\.01 s"),
@@ -163,18 +165,15 @@ def test_untagged_mappings_are_the_first_member_as_yaml_dump_typed_writes_them()
     from pydrake.common.yaml import yaml_dump_typed
 
     s = load_scenario(ROOT / "diagrams" / "scenario4_manual_guidance.yaml")
-    s.claims = []
     text = yaml_dump_typed(s)
     assert "!JointHand" in text and "!CartesianHand" not in text and "!Rectangle" not in text
+    assert "!FreelyMovable" in text and "!MinWallDistance" not in text  # claims too: tagged, the first untagged
     again = loads_scenario(text, source="dumped.yaml")
-    again.claims = []
     assert again == s
     s = load_scenario(ROOT / "diagrams" / "scenario1_multi_wall_fri.yaml")
-    s.claims = []
     text = yaml_dump_typed(s)
     assert "robot: !Fri" in text
     again = loads_scenario(text, source="dumped.yaml")
-    again.claims = []
     assert again == s and type(again.robot) is Fri
 
 

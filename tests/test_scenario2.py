@@ -35,7 +35,7 @@ def paper_run():
 
 
 def test_scenario_lists_the_claims_of_experiments_md():
-    kinds = [c["kind"] for c in load_scenario(SCENARIO).claims]
+    kinds = [type(c).function.__name__ for c in load_scenario(SCENARIO).claims]
     assert kinds[:4] == ["min_wall_distance", "sigma_rises", "return_to_desired", "energy_bound"]
 
 

@@ -88,8 +88,8 @@ trajectory:
     - {time: 1.0, position: [0.416, 0.0, 0.718]}
     - {time: 4.0, position: [0.60, 0.0, 0.718]}
 claims:
-  - {kind: min_wall_distance}
-  - {kind: energy_bound, slack: 0.01}
+  - !MinWallDistance {}
+  - !EnergyBound {slack: 0.01}
 """
 
 

@@ -32,6 +32,7 @@ from drake_energy_ctrl.config.model_checks import check_with_model
 from drake_energy_ctrl.config.people import Hand, Push
 from drake_energy_ctrl.config.robot import Robot, Sim
 from drake_energy_ctrl.constraints.shapes import SHAPES, WallShape
+from drake_energy_ctrl.metrics.specs import SPEC_OF_KIND, ClaimSpec
 from drake_energy_ctrl.model import LINK_NAMES
 from drake_energy_ctrl.validation import (
     ConfigError,
@@ -268,9 +269,9 @@ class Scenario:
     logging: LoggingConfig = field(default_factory=LoggingConfig)
     # Figures to draw (drake_energy_ctrl.plots.FIGURES): fig3, fig4, fig6, fig7, overview.
     figures: list[str] = field(default_factory=lambda: ["fig3", "fig4", "fig6", "fig7", "overview"])
-    # Claims to check from the logs: entries {kind: ..., <parameters>} of
-    # drake_energy_ctrl.metrics (CLAIM_KINDS); checked when the file is loaded.
-    claims: list[dict[str, typing.Any]] = field(default_factory=list)
+    # Claims to check from the logs, one tagged entry per claim
+    # (drake_energy_ctrl/metrics/specs.py: !MinWallDistance {}, !EnergyBound {slack: 0.01}, ...).
+    claims: list[ClaimSpec] = field(default_factory=list)
 
     @property
     def simulated(self) -> bool:
@@ -354,12 +355,14 @@ def loads_scenario(text: str, *, source: str = "<scenario>", validate: bool = Tr
     try:
         if not isinstance(raw, dict):
             raise ScenarioError(f"must be a mapping of fields, got {raw!r}")
-        claims = raw.pop("claims", None) or []
-        if not isinstance(claims, list) or not all(isinstance(c, dict) for c in claims):
-            raise ScenarioError(f"claims: must be a list of mappings with a 'kind', got {claims!r}")
-        # The claims are free-form parameter maps; everything else is typed.
+        for i, entry in enumerate(raw.get("claims") or []):
+            if isinstance(entry, dict) and "kind" in entry and "_tag" not in entry:
+                tag = SPEC_OF_KIND.get(str(entry["kind"]))
+                example = f"!{tag.__name__}" if tag else "a tag such as !EnergyBound"
+                raise ScenarioError(
+                    f"claims[{i}]: write the claim kind as a tag, e.g. {example} {{...}}, not kind: {entry['kind']}"
+                )
         scenario = load_typed(Scenario, raw)
-        scenario.claims = claims
         if validate:
             validate_scenario(scenario)
     except ConfigError as e:

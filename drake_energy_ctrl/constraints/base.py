@@ -18,6 +18,14 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 
+def as_points(p_W) -> np.ndarray:
+    """Points as a float array of shape (..., 3); ValueError for any other shape."""
+    p = np.asarray(p_W, dtype=float)
+    if p.ndim == 0 or p.shape[-1] != 3:
+        raise ValueError(f"points must have shape (..., 3), got shape {p.shape}")
+    return p
+
+
 class Wall(ABC):
     """A virtual wall (a Cartesian constraint C_j of the paper).
 

@@ -46,20 +46,13 @@ from typing import Optional
 
 import numpy as np
 
-from drake_energy_ctrl.constraints.base import Wall
+from drake_energy_ctrl.constraints.base import Wall, as_points
 from drake_energy_ctrl.validation import ConfigError
 
 #: Default tolerance, m, for corner sets: planarity, equal opposite sides and
 #: right angles (measured as how far a corner sits from where a right angle puts
 #: it).  A virtual wall accurate to a millimetre is what a scenario means.
 CORNER_TOLERANCE = 1e-3
-
-
-def _as_points(p_W) -> np.ndarray:
-    p = np.asarray(p_W, dtype=float)
-    if p.ndim == 0 or p.shape[-1] != 3:
-        raise ValueError(f"points must have shape (..., 3), got shape {p.shape}")
-    return p
 
 
 class _StackedRectangles:
@@ -319,7 +312,7 @@ class RectangleWall(Wall):
 
     def plane_distance(self, p_W) -> np.ndarray:
         """Signed distance (...) of points to the wall's plane, ignoring its extent, m (negative behind)."""
-        return (_as_points(p_W) - self._p_WC) @ self.normal
+        return (as_points(p_W) - self._p_WC) @ self.normal
 
     def segments_cross(self, pa_W, pb_W, tol: float = 1e-9) -> np.ndarray:
         """Per segment (...): does the straight segment from ``pa_W`` to ``pb_W`` pass through the wall, front to back?
@@ -327,7 +320,7 @@ class RectangleWall(Wall):
         True when ``pa_W`` is on or in front of the plane, ``pb_W`` behind it, and the
         point where the segment meets the plane lies on the rectangle (within ``tol``, m).
         """
-        pa, pb = _as_points(pa_W), _as_points(pb_W)
+        pa, pb = as_points(pa_W), as_points(pb_W)
         sa, sb = self.plane_distance(pa), self.plane_distance(pb)
         through = (sa >= 0) & (sb < 0)
         f = np.where(through, sa / np.where(through, sa - sb, 1.0), 0.0)
@@ -336,12 +329,12 @@ class RectangleWall(Wall):
 
     def distance_and_direction(self, p_W):
         """Signed distance ``d`` (...) in m and direction ``u`` (..., 3) in W; see the module docstring."""
-        d, u = self._stack.distances_and_directions(_as_points(p_W))
+        d, u = self._stack.distances_and_directions(as_points(p_W))
         return d[..., 0], u[..., 0, :]
 
     def nearest_point(self, p_W):
         """Nearest point of the rectangle to each point, shape (..., 3), in W."""
-        return self._stack.nearest_points(_as_points(p_W))[..., 0, :]
+        return self._stack.nearest_points(as_points(p_W))[..., 0, :]
 
 
 class WallSet:
@@ -429,7 +422,7 @@ class WallSet:
         Returns:
             ``d`` of shape (N, W), m, and ``u`` of shape (N, W, 3), unit vectors in W.
         """
-        p = _as_points(p_W)
+        p = as_points(p_W)
         if not self._others:
             return self._stack.distances_and_directions(p, side)
         W = len(self._walls)
@@ -448,7 +441,7 @@ class WallSet:
         Returns shape (N, W).  Start every pair at +1 (the allowed face) and apply
         this after every step: that makes ``d`` continuous around edges.
         """
-        p = _as_points(p_W)
+        p = as_points(p_W)
         out = np.array(np.broadcast_to(side, p.shape[:-1] + (len(self._walls),)), dtype=float)
         if self._rect.size:
             out[..., self._rect] = self._stack.sides_after(p, out[..., self._rect])
@@ -461,7 +454,7 @@ class WallSet:
         sample beyond an edge (the same rule as ``sides_after`` step by step), so
         a log of positions gives the distances the controller saw.
         """
-        p = _as_points(p_W)
+        p = as_points(p_W)
         ds, dt, z = self._stack.offsets(p)  # (T, N, rectangles)
         beyond = ((ds != 0.0) | (dt != 0.0)) & (z != 0.0)
         T = p.shape[0]
@@ -510,7 +503,7 @@ class WallSet:
 
     def nearest_points(self, p_W) -> np.ndarray:
         """Nearest point of each wall to each point, shape (N, W, 3), in W, m."""
-        p = _as_points(p_W)
+        p = as_points(p_W)
         if not self._others:
             return self._stack.nearest_points(p)
         out = np.empty(p.shape[:-1] + (len(self._walls), 3))

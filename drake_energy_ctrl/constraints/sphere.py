@@ -21,15 +21,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from drake_energy_ctrl.constraints.base import Wall
+from drake_energy_ctrl.constraints.base import Wall, as_points
 from drake_energy_ctrl.validation import ConfigError
-
-
-def _as_points(p_W) -> np.ndarray:
-    p = np.asarray(p_W, dtype=float)
-    if p.ndim == 0 or p.shape[-1] != 3:
-        raise ValueError(f"points must have shape (..., 3), got shape {p.shape}")
-    return p
 
 
 class SphereWall(Wall):
@@ -68,7 +61,7 @@ class SphereWall(Wall):
 
     def distance_and_direction(self, p_W, side=None):
         """Signed distance ``d`` (...) to the surface, m, and the outward direction ``u`` (..., 3); ``side`` is unused."""
-        offset = _as_points(p_W) - self._c
+        offset = as_points(p_W) - self._c
         dist = np.sqrt(np.sum(offset * offset, axis=-1))
         at_centre = dist == 0.0
         u = offset / np.where(at_centre, 1.0, dist)[..., None]
@@ -78,11 +71,11 @@ class SphereWall(Wall):
     def nearest_point(self, p_W) -> np.ndarray:
         """The point of the sphere's surface nearest to each point, (..., 3), m."""
         d, u = self.distance_and_direction(p_W)
-        return _as_points(p_W) - d[..., None] * u
+        return as_points(p_W) - d[..., None] * u
 
     def segments_cross(self, pa_W, pb_W, tol: float = 0.0) -> np.ndarray:
         """Per segment: does the straight segment from ``pa_W`` (outside) to ``pb_W`` enter the sphere?"""
-        pa, pb = _as_points(pa_W), _as_points(pb_W)
+        pa, pb = as_points(pa_W), as_points(pb_W)
         ab = pb - pa
         length2 = np.sum(ab * ab, axis=-1)
         s = np.clip(np.sum((self._c - pa) * ab, axis=-1) / np.where(length2 > 0, length2, 1.0), 0.0, 1.0)

@@ -1,29 +1,34 @@
 """Claims from a scenario file: the claim kinds, checking a specification, measuring it, writing the verdicts.
 
-A scenario lists the claims it checks as data::
+A scenario lists the claims it checks as tagged entries, one dataclass per
+kind (``metrics.specs``)::
 
     claims:
-      - {kind: min_wall_distance, links: [iiwa_link_7], walls: [C1, C2]}
-      - {kind: energy_bound, slack: 0.01}
+      - !MinWallDistance {links: [iiwa_link_7], walls: [C1, C2]}
+      - !EnergyBound {slack: 0.01}
 
-Claim kinds, each with its parameters (every one optional; ``name`` overrides
-the default name shown first):
+Code may also pass mappings with a ``kind`` (``{"kind": "energy_bound",
+"slack": 0.01}``).  Claim kinds (tag, then snake-case kind), each with its
+parameters (every one optional; ``name`` overrides the default name shown first):
 
-    ``min_wall_distance`` (min_wall_distance) links, walls: min signed distance > 0 m.
-    ``energy_bound`` (energy_bound) slack=0.01: max E_total / E_max <= 1 + slack.
-    ``reversals`` (reversals_walls / reversals_joints) links, walls | joints,
+    ``!MinWallDistance`` ``min_wall_distance`` (min_wall_distance) links, walls:
+        min signed distance > 0 m.
+    ``!EnergyBound`` ``energy_bound`` (energy_bound) slack=0.01: max E_total / E_max <= 1 + slack.
+    ``!Reversals`` ``reversals`` (reversals_walls / reversals_joints) links, walls | joints,
         h (1 mm / 0.01 rad), max_per_approach=2, still_window=0.5 s,
         use_desired_mask=True, require_approach=True.
-    ``return_to_desired`` (return_time) tol=0.005 m, bound=5 s, release_time,
-        walls, min_hold=0.5 s.
-    ``tracking_offset`` (tracking_offset) walls, max_tangential (m, None = reported).
-    ``sigma_rises`` (sigma_rises) links, walls, rel_tol=1e-6, require_entry=True.
-    ``joint_limits`` (joint_limits) joints, touch_tol=1e-3 rad: margin >= 0, no hard stop.
-    ``simultaneous_activity`` (simultaneous_walls / simultaneous_joints) links,
-        walls | joints, min_duration=4 s.
-    ``freely_movable`` (freely_movable) hands, max_force=20 N, settle=0.3 s,
-        min_duration=1 s, spring_tol=1e-6: manual guidance, the hand force
-        needed to move the robot where no constraint acts.
+    ``!ReturnToDesired`` ``return_to_desired`` (return_time) tol=0.005 m, bound=5 s,
+        release_time, walls, min_hold=0.5 s.
+    ``!TrackingOffset`` ``tracking_offset`` (tracking_offset) walls, max_tangential
+        (m, None = reported).
+    ``!SigmaRises`` ``sigma_rises`` (sigma_rises) links, walls, rel_tol=1e-6, require_entry=True.
+    ``!JointLimits`` ``joint_limits`` (joint_limits) joints, touch_tol=1e-3 rad: margin >= 0,
+        no hard stop.
+    ``!SimultaneousActivity`` ``simultaneous_activity`` (simultaneous_walls /
+        simultaneous_joints) links, walls | joints, min_duration=4 s.
+    ``!FreelyMovable`` ``freely_movable`` (freely_movable) hands, max_force=20 N,
+        settle=0.3 s, min_duration=1 s, spring_tol=1e-6: manual guidance, the hand
+        force needed to move the robot where no constraint acts.
 
 A problem with the *specification* raises ``ValueError``; call
 :func:`validate_claim_specs` when the scenario file is loaded to find it before
@@ -40,6 +45,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping, Sequence
 
 from drake_energy_ctrl.metrics.core import Claim
+from drake_energy_ctrl.metrics.specs import CLAIM_SPECS, claim_function, spec_arguments
 from drake_energy_ctrl.metrics.robot import energy_bound, freely_movable, joint_limits, simultaneous_activity
 from drake_energy_ctrl.metrics.walls import (
     min_wall_distance,
@@ -73,7 +79,9 @@ def _spec_entries(spec: Iterable[Any]) -> list[tuple[str, dict]]:
         raise ValueError("the claim specification must be a list of entries, each with a 'kind'")
     out = []
     for n, entry in enumerate(spec):
-        if dataclasses.is_dataclass(entry) and not isinstance(entry, type):
+        if isinstance(entry, CLAIM_SPECS):  # a scenario's typed entry: !EnergyBound {slack: 0.01}
+            entry = {"kind": claim_function(entry).__name__, **spec_arguments(entry)}
+        elif dataclasses.is_dataclass(entry) and not isinstance(entry, type):
             entry = dataclasses.asdict(entry)
         if not isinstance(entry, Mapping):
             raise ValueError(f"claim entry {n} must be a mapping with a 'kind', got {entry!r}")
