@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 from pathlib import Path
 
@@ -52,17 +53,38 @@ def _load(path: str):
     return load_scenario(path)
 
 
+def _check_duration(duration, scenario_duration=None) -> None:
+    """``--duration``: a finite number of seconds > 0 (and not longer than the scenario's limit)."""
+    from drake_energy_ctrl.config.scenario import MAX_DURATION
+
+    if duration is not None and not 0 < duration <= MAX_DURATION:
+        raise _BadInput(f"--duration: must be > 0 and at most {MAX_DURATION:g} s, got {duration}")
+
+
+def _check_out_dir(out: Path) -> Path:
+    """``--out``: a folder that exists or can be made and written, checked before anything runs."""
+    if out.exists() and not out.is_dir():
+        raise _BadInput(f"--out: {out} is a file, not a folder")
+    parent = out
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise _BadInput(f"--out: {parent} is a file, so {out} cannot be made")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise _BadInput(f"--out: cannot write in {parent}")
+    return out
+
+
 def _cmd_simulate(args) -> int:
     scenario = _load(args.scenario)
-    if args.duration is not None and not args.duration > 0:
-        raise _BadInput(f"--duration: must be > 0, got {args.duration}")
+    _check_duration(args.duration)
+    out = _check_out_dir(Path(args.out))
     meshcat = None
     if args.meshcat:
         from pydrake.geometry import Meshcat, MeshcatParams
 
         meshcat = Meshcat(MeshcatParams(host="localhost"))
         print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr)
-    out = Path(args.out)
     _, claims, run_info = run_scenario(scenario, out, duration=args.duration, progress=not args.quiet,
                                        plots=not args.no_plots, meshcat=meshcat)
     _print_summary(run_info, claims, out)
@@ -88,8 +110,7 @@ def _cmd_diagram(args) -> int:
 def _cmd_reproduce(args) -> int:
     from drake_energy_ctrl.reproduce import SCENARIOS, reproduce
 
-    if args.duration is not None and not args.duration > 0:
-        raise _BadInput(f"--duration: must be > 0, got {args.duration}")
+    _check_duration(args.duration)
     if args.edge_steps < 1:
         raise _BadInput(f"--edge-steps: must be >= 1, got {args.edge_steps}")
     if args.jobs < 1:
@@ -99,7 +120,7 @@ def _cmd_reproduce(args) -> int:
     for k in keys or []:
         if k not in known:
             raise _BadInput(f"--scenarios: unknown scenario {k!r}; the paper's scenarios are {', '.join(known)}")
-    out = Path(args.out)
+    out = _check_out_dir(Path(args.out))
     data = reproduce(out, scenarios=keys, duration=args.duration, edge=not args.no_edge, edge_steps=args.edge_steps,
                      jobs=args.jobs, progress=not args.quiet)
     print(f"wrote {out / 'report.md'} ({data['wall_time_s']:.0f} s)")
@@ -124,8 +145,15 @@ class _BadInput(Exception):
     pass
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors: the message and where to look, not the usage block."""
+
+    def error(self, message):
+        self.exit(EXIT_BAD_INPUT, f"error: {self.prog}: {message} (see {self.prog} --help)\n")
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="drake-energy-ctrl",
         description="Energy-aware impedance control with virtual walls and joint-limit avoidance (KUKA LBR iiwa 7).",
     )

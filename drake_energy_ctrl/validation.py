@@ -58,8 +58,9 @@ def check_stiffness(name: str, K, psd: bool = True, size: int = 3) -> np.ndarray
     if not np.allclose(K, K.T, rtol=1e-9, atol=1e-9):
         raise ConfigError(f"{name}: must be symmetric, got {_fmt(K)}")
     if psd:
-        lo = float(np.min(np.linalg.eigvalsh(0.5 * (K + K.T))))
-        if lo < -1e-9 * max(1.0, float(np.max(np.abs(K)))):
+        scale = max(1.0, float(np.max(np.abs(K))))  # eigenvalues of K / scale: no overflow for huge entries
+        lo = scale * float(np.min(np.linalg.eigvalsh(0.5 * (K / scale + K.T / scale))))
+        if lo < -1e-9 * scale:
             raise ConfigError(f"{name}: must be positive semi-definite (smallest eigenvalue {lo:.6g}), got {_fmt(K)}")
     return K
 

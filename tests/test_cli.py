@@ -153,3 +153,87 @@ def test_fri_sim_takes_port_period_protocol_and_q0_from_the_robot_section(tmp_pa
     assert sim.client_port == 30300  # an explicit option still wins
     sim, _ = configs_from_args(build_parser().parse_args(["--scenario", str(SCENARIO)]))
     assert (sim.client_port, sim.send_period, sim.protocol) == (30200, 0.001, "fri1")  # !Sim: FRI's defaults
+
+
+def _one_line_error(capsys, argv) -> str:
+    from drake_energy_ctrl.cli import main
+
+    code = main(argv)
+    err = capsys.readouterr().err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert code == 2, err
+    assert len(lines) == 1 and "Traceback" not in err, err
+    return lines[0]
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ("Kt: [[2000, 0, 0], [0, 2000, 0], [0, 0, 2000]]", None),  # the shipped value: no error (control)
+        ("Kt: [[1e308, 0, 0], [0, 1e308, 0], [0, 0, 1e308]]", "controller.Kt: its largest eigenvalue"),
+        ("Kt: [[1e7, 0, 0], [0, 1e7, 0], [0, 0, 1e7]]", "controller.Kt: its largest eigenvalue 1e+07 N/m exceeds"),
+        ("Kc: [[5000, 0, 0], [0, 5000, 0], [0, 0, 5000]]", "controller.Kc: its largest eigenvalue 5000 N m/rad exceeds"),
+        ("Kt: [[10, 0, 0], [0, 10, 0], [0, 0, 10]]\n  Kr: [[1, 0, 0], [0, 1, 0], [0, 0, 1]]\n"
+         "  Kc: [[1000, 0, 0], [0, 1000, 0], [0, 0, 1000]]", "controller.Kc: the spatial stiffness [[Kt, Kc], [Kc, Kr]] must be"),
+        ("Kt: [[10, 0, 0], [0, 10, 0], [0, 0, 10]]\n  Kr: [[1, 0, 0], [0, 1, 0], [0, 0, 1]]\n"
+         "  Kc: [[50, 0, 0], [0, 50, 0], [0, 0, 50]]", "controller.Kc: the spatial stiffness [[Kt, Kc], [Kc, Kr]] must be"),
+        ("E_max: 1000.0", "controller.E_max: must be at most 20 J"),
+        ("end_effector_frame: world", "controller.end_effector_frame: 'world' does not move with the arm"),
+        ("end_effector_frame: iiwa_link_0", "controller.end_effector_frame: 'iiwa_link_0' does not move with the arm"),
+    ],
+)
+def test_bad_controller_settings_exit_2_with_one_line(tmp_path, capsys, change, message):
+    text = SCENARIO.read_text()
+    assert "  Kt: [[2000, 0, 0], [0, 2000, 0], [0, 0, 2000]]" in text
+    key = change.split(":")[0]
+    bad = tmp_path / "bad.yaml"
+    if key == "E_max":
+        bad.write_text(text.replace("  E_max: 2.0", f"  {change}"))
+    elif key == "end_effector_frame":
+        bad.write_text(text.replace("  Kt: [[2000", f"  {change}\n  Kt: [[2000"))
+    else:
+        bad.write_text(text.replace("  Kt: [[2000, 0, 0], [0, 2000, 0], [0, 0, 2000]]", f"  {change}"))
+    if message is None:
+        from drake_energy_ctrl.scenario import load_scenario
+
+        load_scenario(bad)
+        return
+    assert message in _one_line_error(capsys, ["simulate", str(bad), "--out", str(tmp_path / "out")])
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_run_that_could_not_be_written_is_refused_before_it_runs(tmp_path, capsys):
+    a_file = tmp_path / "a_file"
+    a_file.write_text("")
+    for out, message in ((a_file, "is a file, not a folder"), (a_file / "sub", "is a file, so")):
+        line = _one_line_error(capsys, ["simulate", str(SCENARIO), "--out", str(out)])
+        assert line.startswith("error: --out: ") and message in line
+    line = _one_line_error(capsys, ["reproduce", "--out", str(a_file)])
+    assert "--out:" in line
+
+
+def test_durations_are_bounded(tmp_path, capsys):
+    for value in ("inf", "nan", "1e9", "0"):
+        line = _one_line_error(capsys, ["simulate", str(SCENARIO), "--out", str(tmp_path), "--duration", value])
+        assert "--duration: must be > 0 and at most 3600 s" in line
+    bad = tmp_path / "long.yaml"
+    bad.write_text(SCENARIO.read_text().replace("duration: 20.0", "duration: 1e9"))
+    assert "duration: must be at most 3600 s" in _one_line_error(capsys, ["simulate", str(bad), "--out", str(tmp_path)])
+
+
+def test_a_hand_that_never_acts_is_refused(tmp_path, capsys):
+    text = (ROOT / "diagrams" / "scenario2_multi_link.yaml").read_text()
+    bad = tmp_path / "late_hand.yaml"
+    bad.write_text(text.replace("duration: ", "duration: 0.5  # cut\n_old_duration: ", 1))
+    # the cut file has an unknown field; write it properly instead
+    import re
+
+    bad.write_text(re.sub(r"^duration: .*$", "duration: 0.5", text, count=1, flags=re.M))
+    line = _one_line_error(capsys, ["simulate", str(bad), "--out", str(tmp_path / "o")])
+    assert re.search(r"hands\[0\]\.contact: .* s is not before the end of the run \(duration 0.5 s\)", line), line
+
+
+@pytest.mark.parametrize("argv", [["simulat", "x"], ["simulate"], ["reproduce", "--jobs", "two", "--out", "x"]])
+def test_argument_errors_are_one_line_with_a_help_hint(capsys, argv):
+    line = _one_line_error(capsys, argv)
+    assert line.startswith("error: drake-energy-ctrl") and "--help)" in line

@@ -26,6 +26,16 @@ def check_with_model(s, plant=None) -> None:
     frame = s.controller.end_effector_frame
     if not plant.HasFrameNamed(frame):
         raise ConfigError(f"controller.end_effector_frame: unknown frame {frame!r}")
+    body = plant.GetFrameByName(frame).body()
+    if body.index() == plant.world_body().index() or plant.IsAnchored(body):
+        raise ConfigError(
+            f"controller.end_effector_frame: {frame!r} does not move with the arm (it is fixed to the world); "
+            f"name a frame on a moving link, e.g. 'iiwa_link_7'"
+        )
+    for i, hand in enumerate(s.hands):
+        if hand.contact >= s.duration:
+            raise ConfigError(f"hands[{i}].contact: {hand.contact!r} s is not before the end of the run "
+                              f"(duration {s.duration!r} s), so the hand never acts")
 
     limits = joint_limits(plant)
     q0 = np.asarray(s.q0, dtype=float)

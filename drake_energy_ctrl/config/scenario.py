@@ -55,6 +55,25 @@ def _eye(n: int, k: float) -> list[list[float]]:
 
 CONTROLLER_MODES = ("automatic", "manual_guidance")
 
+#: Largest gains a scenario may set (the largest eigenvalue): beyond them a 1 ms
+#: loop on the iiwa's inertia is no longer a spring but a chatter between the
+#: effort limits.  KUKA's own Cartesian impedance stops at 5000 N/m and
+#: 300 N m/rad; these bounds leave room above Table I (2000, 100, B = 5) for
+#: experiments in simulation.
+MAX_GAINS = {"Kt": 2e4, "Kr": 1e3, "Kc": 1e3, "B": 500.0}
+#: Largest energy budget, J (ISO/TS 15066 body regions allow 0.52-2.5 J).
+MAX_E_MAX = 20.0
+#: Longest run, s (a scenario file describes an experiment, not a service).
+MAX_DURATION = 3600.0
+
+
+def _check_at_most(name: str, K, bound: float, unit: str) -> None:
+    K = np.asarray(K, dtype=float)
+    scale = max(1.0, float(np.max(np.abs(K))))  # eigenvalues of K / scale: no overflow for huge entries
+    largest = scale * float(np.max(np.abs(np.linalg.eigvalsh(0.5 * (K / scale + K.T / scale)))))
+    if largest > bound:
+        raise ConfigError(f"{name}: its largest eigenvalue {largest:.6g} {unit} exceeds {bound:g} {unit}")
+
 
 @dataclass
 class ControllerConfig:
@@ -82,12 +101,25 @@ class ControllerConfig:
     def validate(self) -> None:
         """Raise ``ConfigError`` naming the field (the frame is checked on the model)."""
         check_choice("mode", self.mode, CONTROLLER_MODES)
-        check_stiffness("Kt", self.Kt)
-        check_stiffness("Kr", self.Kr)
-        check_stiffness("Kc", self.Kc, psd=False)
+        Kt = check_stiffness("Kt", self.Kt)
+        Kr = check_stiffness("Kr", self.Kr)
+        Kc = check_stiffness("Kc", self.Kc, psd=False)
         check_positive("E_max", self.E_max)
+        if self.E_max > MAX_E_MAX:
+            raise ConfigError(f"E_max: must be at most {MAX_E_MAX:g} J, got {self.E_max!r}")
         check_positive("P_max", self.P_max)
-        check_positive_definite("B", self.B, size=7)
+        B = check_positive_definite("B", self.B, size=7)
+        for name, K, unit in (("Kt", Kt, "N/m"), ("Kr", Kr, "N m/rad"), ("Kc", Kc, "N m/rad"), ("B", B, "N m s/rad")):
+            _check_at_most(name, K, MAX_GAINS[name], unit)
+        # The spatial spring is the 6x6 stiffness [[Kt, Kc], [Kc, Kr]] (eqs. 4-9): each block can be
+        # fine while the whole is indefinite, and then U < 0 and the spring pushes away from the target.
+        K6 = np.block([[Kt, Kc], [Kc.T, Kr]])
+        lowest = float(np.min(np.linalg.eigvalsh(K6)))
+        if lowest < -1e-9 * float(np.max(np.abs(K6))):
+            raise ConfigError(
+                f"Kc: the spatial stiffness [[Kt, Kc], [Kc, Kr]] must be positive semi-definite "
+                f"(smallest eigenvalue {lowest:.6g}); lower Kc or raise Kt, Kr"
+            )
 
 
 @dataclass
@@ -287,6 +319,8 @@ class Scenario:
         if not self.name.strip():
             raise ConfigError("name: must not be empty")
         check_positive("duration", self.duration)
+        if self.duration > MAX_DURATION:
+            raise ConfigError(f"duration: must be at most {MAX_DURATION:g} s, got {self.duration!r}")
         for key in ("robot", "controller", "wall_field", "joint_limits", "trajectory", "logging"):
             with within(key):
                 getattr(self, key).validate()
