@@ -237,3 +237,49 @@ def test_a_hand_that_never_acts_is_refused(tmp_path, capsys):
 def test_argument_errors_are_one_line_with_a_help_hint(capsys, argv):
     line = _one_line_error(capsys, argv)
     assert line.startswith("error: drake-energy-ctrl") and "--help)" in line
+
+
+def test_wall_potential_is_the_work_of_the_wall_force():
+    import numpy as np
+
+    from drake_energy_ctrl.constraints.potential import wall_field, wall_potential
+
+    l, x, d_min = 10.0, 0.05, 1e-3
+    for d in (0.002, 0.005, 0.01, 0.03):  # gamma = 2 in closed form
+        closed = l / 2 * (np.log(x / d) - 2 * (x - d) / x + (x * x - d * d) / (2 * x * x))
+        assert wall_potential(d, x, l, 2.0, d_min) == pytest.approx(closed, rel=1e-6)
+    for gamma in (1.0, 2.0, 3.5):  # any gamma: -dV/dd is the force
+        d, h = 0.01, 1e-6
+        slope = (wall_potential(d + h, x, l, gamma, d_min) - wall_potential(d - h, x, l, gamma, d_min)) / (2 * h)
+        assert -slope == pytest.approx(float(wall_field(np.array(d), x, 1 / x, l, gamma, d_min)[1]), rel=1e-4)
+    assert wall_potential(x, x, l, 2.0, d_min) == 0.0
+
+
+@pytest.mark.parametrize("gap_mm, refused", [(5.0, True), (11.0, True), (13.0, False)])
+def test_a_start_pose_whose_wall_fields_hold_more_than_e_max_is_refused(tmp_path, capsys, gap_mm, refused):
+    """Link 7 starts at x = 0.416 m: a plane at x = 0.416 + gap pushes it with V(gap) (E_max = 2 J at 11.6 mm)."""
+    from drake_energy_ctrl.scenario import load_scenario
+
+    text = SCENARIO.read_text()
+    start = text.index("walls:")
+    end = text.index("joint_limits:")
+    plane = f"walls:\n  - {{name: P, links: [iiwa_link_7], shape: !Plane {{point: [{0.416 + gap_mm / 1000}, 0, 0], normal: [-1, 0, 0]}}}}\n\n"
+    bad = tmp_path / "close.yaml"
+    bad.write_text(text[:start] + plane + text[end:])
+    if not refused:
+        load_scenario(bad)
+        return
+    line = _one_line_error(capsys, ["simulate", str(bad), "--out", str(tmp_path / "o")])
+    assert "q0: the wall fields hold" in line and "more than E_max = 2 J" in line
+    assert "iiwa_link_7 starts" in line and "start it at least 11.6 mm away" in line
+
+
+def test_a_push_no_person_could_apply_is_refused(tmp_path, capsys):
+    text = (ROOT / "diagrams" / "scenario1_multi_wall.yaml").read_text()
+    bad = tmp_path / "push.yaml"
+    bad.write_text(text + "pushes:\n  - !CartesianPush {name: p, link: iiwa_link_4, force: [0, 0, -1e9], start: 1.0}\n")
+    line = _one_line_error(capsys, ["simulate", str(bad), "--out", str(tmp_path / "o")])
+    assert "pushes[0].force: 1e+09 N is more than a scripted push may apply (1000 N)" in line
+    bad.write_text(text + "pushes:\n  - !JointPush {name: p, joint: iiwa_joint_2, torque: 1e6, start: 1.0}\n")
+    line = _one_line_error(capsys, ["simulate", str(bad), "--out", str(tmp_path / "o")])
+    assert "pushes[0].torque: 1000000.0 N m is more than a scripted push may apply (200 N m)" in line

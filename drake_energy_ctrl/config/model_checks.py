@@ -87,6 +87,40 @@ def check_with_model(s, plant=None) -> None:
                         f"q0: the origin of {name} starts {-dist:.3f} m behind wall {wall.name!r}; "
                         "choose a start pose on the allowed side"
                     )
+        _check_start_energy(s, kin)
+
+
+def _check_start_energy(s, kin) -> None:
+    """Refuse a start pose so close to walls that their fields alone would hand the robot more than E_max.
+
+    The fields are outside the energy bound (eq. 10 scales the spring only): a
+    link that starts 5 mm from a Table I wall is kicked out with about 5 J,
+    2.5 x E_max.  The message says how far each link must start.
+    """
+    from drake_energy_ctrl.constraints.potential import wall_potential
+
+    f, e_max = s.wall_field, s.controller.E_max
+    total, worst = 0.0, None
+    for wall, (shape, links) in zip(s.walls, wall_shapes(s)):
+        l = wall.stiffness if wall.stiffness is not None else f.stiffness
+        x = wall.activation_distance if wall.activation_distance is not None else f.activation_distance
+        idx = np.array([LINK_NAMES.index(name) for name in links])
+        d, _ = shape.distance_and_direction(kin.p_WL[idx])
+        for name, dist in zip(links, d):
+            v = wall_potential(dist, x, l, f.gamma, f.d_min)
+            total += v
+            if v > 0 and (worst is None or v > worst[0]):
+                worst = (v, name, shape.name, float(dist), l, x)
+    if total > e_max:
+        v, name, wall_name, dist, l, x = worst
+        lo, hi = dist, x  # the distance where this pair alone holds E_max, by bisection
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if wall_potential(mid, x, l, f.gamma, f.d_min) > e_max else (lo, mid)
+        raise ConfigError(
+            f"q0: the wall fields hold {total:.3g} J at the start pose, more than E_max = {e_max:g} J "
+            f"({name} starts {1e3 * dist:.1f} mm from wall {wall_name!r}); start it at least {1e3 * hi:.1f} mm away"
+        )
 
 
 def wall_shapes(s) -> list:

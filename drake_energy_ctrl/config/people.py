@@ -19,11 +19,19 @@ the scenario (``config.model_checks``).
 import typing
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from drake_energy_ctrl.hands import JOINT_HAND_DEFAULTS, LINK_HAND_DEFAULTS
 from drake_energy_ctrl.validation import ConfigError, check_finite, check_positive
 
 #: Upper bound on a hand's target speed: a person's hand, m/s or rad/s.
 MAX_HAND_SPEED = 2.0
+
+
+#: Largest scripted push: well above what a person or a collision test applies
+#: (ISO/TS 15066 quasi-static limits are 65-210 N), far below what only a typo writes.
+MAX_PUSH_FORCE = 1000.0  # N
+MAX_PUSH_TORQUE = 200.0  # N m, above every iiwa 7 effort limit (176 N m)
 
 
 @dataclass
@@ -153,6 +161,9 @@ class CartesianPush:
         """Raise ``ConfigError`` naming the field."""
         check_finite("point", self.point, shape=(3,))
         check_finite("force", self.force, shape=(3,))
+        magnitude = float(np.linalg.norm(self.force))
+        if magnitude > MAX_PUSH_FORCE:
+            raise ConfigError(f"force: {magnitude:.6g} N is more than a scripted push may apply ({MAX_PUSH_FORCE:g} N)")
         _check_profile(self)
 
 
@@ -171,6 +182,9 @@ class JointPush:
     def validate(self) -> None:
         """Raise ``ConfigError`` naming the field."""
         check_finite("torque", self.torque, shape=())
+        if abs(self.torque) > MAX_PUSH_TORQUE:
+            raise ConfigError(f"torque: {self.torque!r} N m is more than a scripted push may apply "
+                              f"({MAX_PUSH_TORQUE:g} N m)")
         _check_profile(self)
 
 
@@ -184,4 +198,7 @@ Hand = typing.Union[CartesianHand, JointHand]
 #: The type of a ``pushes:`` entry; untagged: a Cartesian push.
 Push = typing.Union[CartesianPush, JointPush]
 
-__all__ = ["CartesianHand", "CartesianPush", "Hand", "JointHand", "JointPush", "MAX_HAND_SPEED", "Push"]
+__all__ = [
+    "CartesianHand", "CartesianPush", "Hand", "JointHand", "JointPush", "MAX_HAND_SPEED", "MAX_PUSH_FORCE",
+    "MAX_PUSH_TORQUE", "Push",
+]

@@ -148,6 +148,24 @@ def wall_field(d, x, inv_x, l, gamma: float, d_min: float, mask=None):
     return sig, l * d_eff * sig
 
 
+def wall_potential(d, x: float, l: float, gamma: float, d_min: float, samples: int = 4001) -> float:
+    """Energy a wall's field releases pushing a point from distance ``d`` (m, > 0) out to ``x``, J.
+
+    The work of the force magnitude of :func:`wall_field` from ``d`` to the
+    activation distance (0 for ``d >= x``), by the trapezoidal rule on a grid
+    that is geometric in the distance (fine where the force is steep); the
+    saturated force below ``d_min`` is constant.  A start pose this close to a
+    wall hands the field this much energy at once, outside the energy bound.
+    """
+    d = float(d)
+    if d >= x:
+        return 0.0
+    s = np.geomspace(max(d, d_min), x, samples)
+    _, f = wall_field(s, x, 1.0 / x, l, gamma, d_min)
+    saturated = f[0] * max(0.0, d_min - d)
+    return float(np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(s))) + saturated
+
+
 # --------------------------------------------------------------------------
 # Joint limits
 # --------------------------------------------------------------------------
