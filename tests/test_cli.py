@@ -283,3 +283,17 @@ def test_a_push_no_person_could_apply_is_refused(tmp_path, capsys):
     bad.write_text(text + "pushes:\n  - !JointPush {name: p, joint: iiwa_joint_2, torque: 1e6, start: 1.0}\n")
     line = _one_line_error(capsys, ["simulate", str(bad), "--out", str(tmp_path / "o")])
     assert "pushes[0].torque: 1000000.0 N m is more than a scripted push may apply (200 N m)" in line
+
+
+def test_a_key_written_twice_is_refused_not_silently_overwritten(tmp_path, capsys):
+    bad = tmp_path / "dup.yaml"
+    bad.write_text(SCENARIO.read_text().replace("  E_max: 2.0", "  E_max: 2.0\n  E_max: 20.0"))
+    line = _one_line_error(capsys, ["simulate", str(bad), "--out", str(tmp_path / "o")])
+    assert "controller.E_max: written twice (lines" in line and "keep one" in line
+
+
+def test_a_nan_allowed_point_is_named_as_such(tmp_path, capsys):
+    bad = tmp_path / "nan.yaml"
+    bad.write_text(SCENARIO.read_text().replace("allowed_point: [0.0, 0.0, 0.5]", "allowed_point: [.nan, 0.0, 0.5]", 1))
+    line = _one_line_error(capsys, ["simulate", str(bad), "--out", str(tmp_path / "o")])
+    assert "walls[0].shape.allowed_point: wall 'C1': allowed_point must be 3 finite numbers" in line

@@ -387,6 +387,7 @@ def loads_scenario(text: str, *, source: str = "<scenario>", validate: bool = Tr
         raise ScenarioError(f"{source}: not valid YAML: {first}{where}") from None
     raw = raw if raw is not None else {}
     try:
+        _refuse_duplicate_keys(text)
         if not isinstance(raw, dict):
             raise ScenarioError(f"must be a mapping of fields, got {raw!r}")
         for i, entry in enumerate(raw.get("claims") or []):
@@ -402,6 +403,32 @@ def loads_scenario(text: str, *, source: str = "<scenario>", validate: bool = Tr
     except ConfigError as e:
         raise ScenarioError(f"{source}: {e}") from None
     return scenario
+
+
+def _refuse_duplicate_keys(text: str) -> None:
+    """A key written twice in one mapping: YAML parsers keep the last silently, so the first is lost; refuse it."""
+    import yaml  # PyYAML, which pydrake's YAML tools are built on
+
+    def walk(node, path):
+        if isinstance(node, yaml.MappingNode):
+            seen = {}
+            for key, value in node.value:
+                name = key.value if isinstance(key, yaml.ScalarNode) else str(key.value)
+                here = f"{path}.{name}" if path else name
+                if name in seen:
+                    raise ConfigError(f"{here}: written twice (lines {seen[name]} and {key.start_mark.line + 1}); "
+                                      "keep one")
+                seen[name] = key.start_mark.line + 1
+                walk(value, here)
+        elif isinstance(node, yaml.SequenceNode):
+            for i, item in enumerate(node.value):
+                walk(item, f"{path}[{i}]")
+
+    try:
+        root = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.YAMLError:
+        return  # not YAML: yaml_load has already said so
+    walk(root, "")
 
 
 # ----------------------------------------------------------------------------
