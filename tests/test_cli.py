@@ -192,6 +192,8 @@ def test_bad_controller_settings_exit_2_with_one_line(tmp_path, capsys, change, 
     elif key == "end_effector_frame":
         bad.write_text(text.replace("  Kt: [[2000", f"  {change}\n  Kt: [[2000"))
     else:
+        if "Kr:" in change:  # the change sets Kr too: drop the file's own Kr line (a key written twice is refused)
+            text = "\n".join(line for line in text.splitlines() if not line.startswith("  Kr:")) + "\n"
         bad.write_text(text.replace("  Kt: [[2000, 0, 0], [0, 2000, 0], [0, 0, 2000]]", f"  {change}"))
     if message is None:
         from drake_energy_ctrl.scenario import load_scenario
