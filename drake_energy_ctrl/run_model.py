@@ -5,8 +5,8 @@ A ``RunModel`` is built once, from a validated scenario and the robot model
 
     scenario file -> Scenario -> RunModel -> diagram -> simulator -> RunLog(model) -> claims, figures
 
-Its walls are the shape objects of ``constraints`` (they answer distance and
-normal), its joint limits a ``JointLimitParameters``, its names those of the
+Its walls are the shape objects of ``constraints`` (they answer distance,
+normal and crossing), its joint limits a ``JointLimitParameters``, its names those of the
 controller's ports, so no consumer parses corners, limits or string keys again.
 The scenario itself is kept as YAML text (``scenario_yaml``); a saved log stores
 it, and ``logs.load_log`` re-reads the log into the same model.
@@ -20,8 +20,8 @@ import numpy as np
 
 from drake_energy_ctrl.constraints import JointLimitParameters, WallSet
 from drake_energy_ctrl.controller import ControllerParameters
-from drake_energy_ctrl.model import LINK_NAMES, joint_limits
-from drake_energy_ctrl.scenario import wall_shapes
+from drake_energy_ctrl.model import LINK_NAMES, joint_limits, make_controller_plant
+from drake_energy_ctrl.scenario import loads_scenario, wall_shapes
 from drake_energy_ctrl.terms.wall_fields import ConstrainedPoint
 
 
@@ -141,8 +141,6 @@ class RunModel:
             plant: the controller's MultibodyPlant (made from the shipped model when None).
             params: the scenario's ``ControllerParameters`` when the caller has them already.
         """
-        from drake_energy_ctrl.model import make_controller_plant
-
         plant = plant if plant is not None else make_controller_plant()
         params = params if params is not None else controller_parameters(scenario, plant)
         model = joint_limits(plant)
@@ -180,8 +178,6 @@ class RunModel:
     @classmethod
     def from_yaml(cls, text: str, plant=None) -> "RunModel":
         """Re-read a model from the scenario YAML it was built from (``scenario_yaml``)."""
-        from drake_energy_ctrl.scenario import loads_scenario
-
         return cls.from_scenario(loads_scenario(text, source="<log>"), plant)
 
 

@@ -130,8 +130,14 @@ def test_paced_station_follows_the_driver_messages():
     published = []
 
     def driver():
+        # Like the real driver, answer-paced: status k + 1 only once the station has sent
+        # its command to status k (or after 5 s), so machine load cannot make the station
+        # see two statuses at once (it would take the newest) and the test is not timing-dependent.
         k = 0
         while not stop.is_set() and k < 400:
+            deadline = time.monotonic() + 5.0
+            while k > 0 and len(commands) < k and not stop.is_set() and time.monotonic() < deadline:
+                time.sleep(1e-4)
             k += 1
             m = lcmt_iiwa_status()
             m.utime, m.num_joints = k * 1000, 7
@@ -141,7 +147,6 @@ def test_paced_station_follows_the_driver_messages():
                 setattr(m, field, [0.0] * 7)
             station.lcm.Publish("IIWA_STATUS", m.encode())
             published.append(k)
-            time.sleep(0.001)
 
     thread = threading.Thread(target=driver, daemon=True)
     thread.start()
