@@ -89,7 +89,7 @@ def add_station(builder: DiagramBuilder, scenario: Scenario):
         from drake_energy_ctrl.stations.sim_station import add_simulated_iiwa_station
 
         q0 = np.asarray(scenario.q0, dtype=float)
-        station = add_simulated_iiwa_station(builder, time_step=robot.time_step, q0=q0)
+        station = add_simulated_iiwa_station(builder, time_step=robot.time_step, q0=q0, friction=robot.friction.law())
     elif isinstance(robot, Fri):
         from drake_energy_ctrl.stations.fri_station import add_fri_station
 

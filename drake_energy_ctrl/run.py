@@ -80,6 +80,8 @@ def run_scenario(scenario, out_dir: Path | None = None, *, duration: float | Non
     run_info = {
         "scenario": scenario.name,
         "robot": built.model.robot,
+        # The simulated joints' friction model (stations.friction), or the real robot's own.
+        "friction": scenario.robot.friction.kind if scenario.simulated else "robot's own",
         "simulated_time_s": end,
         "wall_time_s": wall,
         "real_time_factor": end / wall if wall > 0 else None,

@@ -3,18 +3,99 @@
 One tagged section instead of a name beside three sections: the tag picks
 the station and the mapping is that station's configuration, checked when
 the scenario loads.  No ``robot:`` (or an untagged mapping) is ``!Sim``.
+
+The simulated robot's joint friction is a tagged entry too:
+``friction: !PublishedFriction {}`` (the default), ``!NoFriction {}`` or
+``!CustomFriction {viscous: [7 values], coulomb: [7 values]}``; see
+``stations.friction`` for the law and its regularisation speed.
 """
 
 import dataclasses
 import typing
 
 from drake_energy_ctrl.fri.config import FriConfig
+from drake_energy_ctrl.stations.friction import (
+    PUBLISHED_COULOMB,
+    PUBLISHED_VISCOUS,
+    REGULARISATION_SPEED,
+    FrictionLaw,
+)
 from drake_energy_ctrl.stations.lcm_config import LcmConfig
-from drake_energy_ctrl.validation import ConfigError, check_positive
+from drake_energy_ctrl.validation import ConfigError, check_finite, check_positive, within
 
 #: Longest simulated plant step, s: the controller runs once per step and its
 #: gains (Table I) are tuned for a 1 kHz-class loop.
 MAX_TIME_STEP = 0.01
+
+
+@dataclasses.dataclass
+class PublishedFriction:
+    """Viscous and Coulomb joint friction identified on the LBR iiwa 14 R820.
+
+    Stuerz, Affolter and Smith, "Parameter identification of the KUKA LBR iiwa
+    robot including constraints on physical feasibility", IFAC-PapersOnLine
+    50(1), 2017, Table 3; used for the iiwa 7 until its own values are known.
+    """
+
+    kind: typing.ClassVar[str] = "published"
+
+    # Speed v_s of the Coulomb term's tanh(v / v_s) regularisation, rad/s.
+    regularisation_speed: float = REGULARISATION_SPEED
+
+    def validate(self) -> None:
+        """Raise ``ConfigError`` naming the field."""
+        check_positive("regularisation_speed", self.regularisation_speed)
+
+    def law(self) -> FrictionLaw:
+        """The friction law the station applies."""
+        return FrictionLaw(PUBLISHED_VISCOUS, PUBLISHED_COULOMB, self.regularisation_speed)
+
+
+@dataclasses.dataclass
+class NoFriction:
+    """Frictionless joints: the worst case for safety checks (nothing dissipates but the controller)."""
+
+    kind: typing.ClassVar[str] = "none"
+
+    def validate(self) -> None:
+        """Nothing to check."""
+
+    def law(self) -> None:
+        """None: the station applies no friction."""
+        return None
+
+
+@dataclasses.dataclass
+class CustomFriction:
+    """Viscous and Coulomb joint friction of one's own."""
+
+    kind: typing.ClassVar[str] = "custom"
+
+    # Viscous friction Fv per joint, N m s/rad (7 values >= 0).
+    viscous: list[float] = dataclasses.field(default_factory=lambda: list(PUBLISHED_VISCOUS))
+    # Coulomb friction Fs per joint, N m (7 values >= 0).
+    coulomb: list[float] = dataclasses.field(default_factory=lambda: list(PUBLISHED_COULOMB))
+    # Speed v_s of the Coulomb term's tanh(v / v_s) regularisation, rad/s.
+    regularisation_speed: float = REGULARISATION_SPEED
+
+    def validate(self) -> None:
+        """Raise ``ConfigError`` naming the field."""
+        for name in ("viscous", "coulomb"):
+            a = check_finite(name, getattr(self, name), shape=(7,))
+            if (a < 0).any():
+                raise ConfigError(f"{name}: must be 7 values >= 0, got {a.tolist()}")
+        check_positive("regularisation_speed", self.regularisation_speed)
+
+    def law(self) -> FrictionLaw:
+        """The friction law the station applies."""
+        return FrictionLaw(tuple(self.viscous), tuple(self.coulomb), self.regularisation_speed)
+
+
+#: The friction models of ``robot: !Sim {friction: ...}``; the first is the default.
+FRICTIONS = (PublishedFriction, NoFriction, CustomFriction)
+
+#: The type of ``Sim.friction``.
+Friction = typing.Union[FRICTIONS]
 
 
 @dataclasses.dataclass
@@ -27,6 +108,10 @@ class Sim:
     time_step: float = 0.001
     # Simulator target real-time rate (0: as fast as possible).
     target_realtime_rate: float = 0.0
+    # Joint friction of the simulated robot (the controller does not know it):
+    # !PublishedFriction {} (default), !NoFriction {} or
+    # !CustomFriction {viscous: [7], coulomb: [7]}.
+    friction: Friction = dataclasses.field(default_factory=FRICTIONS[0])
 
     def validate(self) -> None:
         """Raise ``ConfigError`` naming the field."""
@@ -35,6 +120,8 @@ class Sim:
             raise ConfigError(
                 f"time_step: must be <= {MAX_TIME_STEP} s for a stable 1 kHz-class controller, got {self.time_step!r}")
         check_positive("target_realtime_rate", self.target_realtime_rate, strict=False)
+        with within("friction"):
+            self.friction.validate()
 
     @property
     def control_period(self) -> float:
@@ -72,4 +159,16 @@ ROBOTS = (Sim, Fri, Lcm)
 #: The type of ``Scenario.robot``.
 Robot = typing.Union[ROBOTS]
 
-__all__ = ["Fri", "Lcm", "MAX_TIME_STEP", "ROBOTS", "Robot", "Sim"]
+__all__ = [
+    "CustomFriction",
+    "FRICTIONS",
+    "Fri",
+    "Friction",
+    "Lcm",
+    "MAX_TIME_STEP",
+    "NoFriction",
+    "PublishedFriction",
+    "ROBOTS",
+    "Robot",
+    "Sim",
+]

@@ -9,7 +9,11 @@ The station is a Diagram holding
   ``torque_only`` mode) to the commanded torque and clamps the *total* motor
   torque to the effort limits, as the real drives do;
 - :class:`ExternalTorqueEstimator`, an exact "external torque" signal;
-- a demultiplexer splitting the iiwa state into positions and velocities.
+- a demultiplexer splitting the iiwa state into positions and velocities;
+- optionally :class:`~drake_energy_ctrl.stations.friction.JointFriction`, the
+  joints' viscous and (regularised) Coulomb friction, applied to the plant as a
+  generalized force. The controller never sees it (its plant is frictionless,
+  as a controller's model of a real robot is).
 
 Why not ``pydrake.manipulation.SimIiwaDriver``: in pydrake 1.51 it adds gravity
 compensation but does not clamp, reports the *unclamped* sum as
@@ -27,6 +31,8 @@ needed for the physics; it makes the clamping explicit, gives
 ``torque_measured`` and ``torque_clipped`` exactly what the plant applies, and
 stays right if the plant's clamping ever changes. Generalized forces applied
 through ``applied_generalized_force`` are *not* actuation and are never clamped.
+The model's ``<dynamics><damping>`` is 0 and Drake 1.51 ignores
+``<dynamics><friction>``, so all joint friction is the JointFriction system's.
 The discrete plant also enforces the joint position limits (as constraints).
 
 Frames: W is the world; ``iiwa_link_0`` is welded to W at identity.
@@ -42,6 +48,7 @@ from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, Leaf
 from pydrake.systems.primitives import Demultiplexer
 
 from drake_energy_ctrl.model import NUM_JOINTS, add_iiwa, joint_limits, make_controller_plant
+from drake_energy_ctrl.stations.friction import FrictionLaw, JointFriction
 from drake_energy_ctrl.stations.interface import (
     POSITION_MEASURED,
     TORQUE_COMMANDED,
@@ -291,6 +298,14 @@ class SimulatedIiwaStation(Diagram):
       (indexed by the plant's BodyIndex), for hand models and visualisation.
     - ``query_object``: the SceneGraph's, for visualisers.
 
+    Friction: with a ``friction`` law the joints feel ``law.torque(v)``
+    (:mod:`~drake_energy_ctrl.stations.friction`) on top of the applied
+    generalized force; it is not part of ``torque_external`` (the environment's
+    force) nor of ``torque_measured`` (the drives'). Without one (the
+    default of this class; scenarios default to the published values) the
+    joints are frictionless and the wiring is exactly that of a station without
+    the friction system.
+
     The station compensates gravity itself (``compensates_gravity``), so the
     controller must not add it. The discrete plant uses Drake's default
     MultibodyPlantConfig apart from the time step (SAP solver, lagged contact
@@ -301,10 +316,11 @@ class SimulatedIiwaStation(Diagram):
     #: The station adds gravity compensation itself (like a KUKA in FRI torque mode).
     compensates_gravity = True
 
-    def __init__(self, *, time_step: float = 1e-3, q0=None):
+    def __init__(self, *, time_step: float = 1e-3, q0=None, friction: FrictionLaw | None = None):
         """Args:
             time_step: the plant's discrete time step, s (> 0).
             q0: default joint positions, rad (7 values; default zeros).
+            friction: the joints' friction law; None: frictionless.
         """
         super().__init__()
         time_step = float(time_step)
@@ -346,7 +362,18 @@ class SimulatedIiwaStation(Diagram):
         builder.ExportInput(drive.GetInputPort(TORQUE_COMMANDED), TORQUE_COMMANDED)
         builder.ExportInput(plant.get_applied_spatial_force_input_port(), APPLIED_SPATIAL_FORCE)
         builder.ConnectInput(APPLIED_SPATIAL_FORCE, estimator.GetInputPort(APPLIED_SPATIAL_FORCE))
-        builder.ExportInput(plant.get_applied_generalized_force_input_port(), APPLIED_GENERALIZED_FORCE)
+        friction_system = None
+        if friction is None:
+            builder.ExportInput(plant.get_applied_generalized_force_input_port(), APPLIED_GENERALIZED_FORCE)
+        else:
+            if not isinstance(friction, FrictionLaw):
+                raise TypeError(f"friction must be a FrictionLaw or None, got {friction!r}")
+            friction_system = builder.AddNamedSystem("joint_friction", JointFriction(friction))
+            builder.Connect(state, friction_system.GetInputPort(STATE))
+            builder.ExportInput(friction_system.GetInputPort(APPLIED_GENERALIZED_FORCE), APPLIED_GENERALIZED_FORCE)
+            builder.Connect(
+                friction_system.GetOutputPort("generalized_force"), plant.get_applied_generalized_force_input_port()
+            )
         builder.ConnectInput(APPLIED_GENERALIZED_FORCE, estimator.GetInputPort(APPLIED_GENERALIZED_FORCE))
 
         builder.ExportOutput(demux.get_output_port(0), POSITION_MEASURED)
@@ -366,6 +393,7 @@ class SimulatedIiwaStation(Diagram):
         self._iiwa = iiwa
         self._controller_plant = controller_plant  # keep alive: the drives hold it by reference
         self._drive = drive
+        self._friction = friction_system
         self._time_step = time_step
 
     @property
@@ -398,9 +426,15 @@ class SimulatedIiwaStation(Diagram):
         """The drives' effort limits, N m (one per joint of JOINT_NAMES)."""
         return self._drive.effort_limits
 
+    @property
+    def friction(self) -> JointFriction | None:
+        """The joint-friction system (its ``law``), or None for a frictionless station."""
+        return self._friction
+
 
 def add_simulated_iiwa_station(
-    builder: DiagramBuilder, *, time_step: float = 1e-3, q0=None, name: str = "station"
+    builder: DiagramBuilder, *, time_step: float = 1e-3, q0=None, friction: FrictionLaw | None = None,
+    name: str = "station",
 ) -> SimulatedIiwaStation:
     """Build a :class:`SimulatedIiwaStation`, add it to ``builder`` as ``name`` and return it.
 
@@ -408,9 +442,10 @@ def add_simulated_iiwa_station(
         builder: the DiagramBuilder to add the station to.
         time_step: the plant's discrete time step, s.
         q0: the plant's default joint positions, rad (7 values, default zeros).
+        friction: the joints' friction law; None: frictionless.
         name: the station's system name.
     """
-    station = SimulatedIiwaStation(time_step=time_step, q0=q0)
+    station = SimulatedIiwaStation(time_step=time_step, q0=q0, friction=friction)
     station.set_name(name)
     builder.AddSystem(station)
     return station
