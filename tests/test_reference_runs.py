@@ -1,9 +1,12 @@
 """Short runs of the shipped scenarios reproduce the stored reference to 1e-9.
 
-The reference (``tests/data/reference_runs.npz``) was written by
-``scripts/make_reference_runs.py``; a change that is meant to keep behaviour
-must pass this unchanged, and one that is meant to change it regenerates the
-file and says so.
+The references were written by ``scripts/make_reference_runs.py``, one per
+friction model of the simulated joints: ``reference_runs.npz`` frictionless
+(``!NoFriction``; the file of the station before it had friction, unchanged, so
+``friction: none`` is exactly the frictionless station of before) and
+``reference_runs_published.npz`` with the default published friction. A change
+that is meant to keep behaviour must pass this unchanged, and one that is meant
+to change it regenerates the files and says so.
 """
 
 import sys
@@ -15,16 +18,13 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
 
-from make_reference_runs import OUT, reference_runs  # noqa: E402
+from make_reference_runs import OUTS, reference_runs  # noqa: E402
 
 
-@pytest.fixture(scope="module")
-def runs():
-    return reference_runs()
-
-
-def test_every_stored_signal_matches(runs):
-    with np.load(OUT) as stored:
+@pytest.mark.parametrize("friction", sorted(OUTS))
+def test_every_stored_signal_matches(friction):
+    runs = reference_runs(friction)
+    with np.load(OUTS[friction]) as stored:
         assert sorted(stored.files) == sorted(runs)
         for key in stored.files:
             assert stored[key].shape == runs[key].shape, key
