@@ -234,6 +234,9 @@ def test_the_readme_example_loads_and_its_error_lines_are_what_the_loader_says()
         "duraton": example.replace("duration:", "duraton:"),
         "q0": example.replace("q0: [0.0, -0.15, 0.0, -1.7, 0.0, 0.35, 0.0]", "q0: [0.0, 0.5, 0.0, -1.2, 0.0, 0.8, 0.0]"),
         "robot.port": example.replace("robot: !Sim {time_step: 0.001}", "robot: !Fri {port: 99999}"),
+        "robot.friction.coulomb": example.replace(
+            "robot: !Sim {time_step: 0.001}",
+            "robot: !Sim {time_step: 0.001, friction: !CustomFriction {coulomb: [0.3, 0.2, 0.1, 0.2, 0.05, 0.1, -0.1]}}"),
         "hands[1].joint": example.replace("!JointHand {", "{"),
         "hands[0].speed": example.replace("relative: true, speed: 0.1", "relative: true, speed: 5.0"),
         "hands[1].path": example.replace("path: [-2.3]", "path: []"),

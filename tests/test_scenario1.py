@@ -1,10 +1,13 @@
 """Scenario 1 of the paper (multi Cartesian constraints): its claims, from the logs.
 
 The paper's controller must keep every link out of C1 and C2, keep E_total
-below E_max and return to the trajectory; with zone damping (README, "Choices and where the physics disagrees with the paper")
-the oscillation claim must hold too.  The reversal count of the paper's
-controller alone is measured and reported beside it (``record_property``), not
-asserted: the model lacks the friction of the real robot.
+below E_max, return to the trajectory and not oscillate (at most 2 reversals per
+approach) on the default simulated robot, whose joints have the published
+friction (README, "Writing a scenario").  Zone damping (README, "Choices and
+where the physics disagrees with the paper") is checked on the worst case, a
+frictionless plant (``friction: !NoFriction {}``), where the paper's controller
+alone rings at C1 (3 reversals): with it every claim must hold without help
+from friction.
 """
 
 from pathlib import Path
@@ -14,7 +17,10 @@ import pytest
 from drake_energy_ctrl.run import run_scenario
 from drake_energy_ctrl.scenario import load_scenario
 
-from conftest import run_paper_scenario, torque_steps_without_people
+from drake_energy_ctrl.config.robot import NoFriction
+from drake_energy_ctrl.reproduce import with_controller
+
+from conftest import torque_steps_without_people
 
 SCENARIO = Path(__file__).resolve().parents[1] / "diagrams" / "scenario1_multi_wall.yaml"
 
@@ -32,7 +38,11 @@ def paper_run(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def zone_damping_both():
-    return run_paper_scenario(SCENARIO, "zone_damping")
+    scenario = with_controller(load_scenario(SCENARIO), "zone_damping")
+    scenario.robot.friction = NoFriction()  # the worst case: nothing but the controller dissipates
+    log, claims, info = run_scenario(scenario, None, progress=False, plots=False)
+    assert info["friction"] == "none"
+    return log, _claims(claims)
 
 
 @pytest.fixture(scope="module")
@@ -45,7 +55,7 @@ def zone_damping_run_log(zone_damping_both):
     return zone_damping_both[0]
 
 
-@pytest.mark.parametrize("claim", ["min_wall_distance", "energy_bound", "return_time"])
+@pytest.mark.parametrize("claim", ["min_wall_distance", "energy_bound", "return_time", "reversals_walls"])
 def test_paper_controller_claims_hold(paper_run, claim):
     _, _, claims, _ = paper_run
     c = claims[claim]
