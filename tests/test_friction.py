@@ -286,3 +286,16 @@ def test_run_info_and_summary_say_which_friction_model_ran(capsys):
         assert info["friction"] == kind
         _print_summary(info, claims, None)
         assert f"  joint friction     {kind}\n" in capsys.readouterr().out
+
+
+def test_the_friction_station_exports_the_same_ports():
+    plain, with_friction = SimulatedIiwaStation(), SimulatedIiwaStation(friction=FrictionLaw.published())
+
+    def ports(station):
+        return ([station.get_input_port(i).get_name() for i in range(station.num_input_ports())],
+                [station.get_output_port(i).get_name() for i in range(station.num_output_ports())])
+
+    assert ports(with_friction) == ports(plain)
+    assert plain.friction is None and with_friction.friction.law == FrictionLaw.published()
+    with pytest.raises(TypeError, match="FrictionLaw"):
+        SimulatedIiwaStation(friction=PublishedFriction())
