@@ -33,6 +33,7 @@ p99 ~3 ms when it is shared, more than a 1 kHz robot allows;
 the same reason; the fault tests check the strict behaviour.
 """
 
+import dataclasses
 import subprocess
 import sys
 
@@ -44,6 +45,7 @@ from pydrake.systems.analysis import Simulator
 from drake_energy_ctrl.builder import build_diagram
 from drake_energy_ctrl.logs import collect_log
 from drake_energy_ctrl.metrics import evaluate_claims
+from drake_energy_ctrl.config.robot import NoFriction
 from drake_energy_ctrl.scenario import Fri, load_scenario
 
 SCENARIO = "diagrams/scenario1_multi_wall.yaml"
@@ -73,9 +75,10 @@ def child():
 
 
 def test_scenario1_over_fri_matches_the_simulation(child, tmp_path):
-    # Pure simulation.
+    # Pure simulation, on fri-sim's plant: the simulated station without joint friction.
     reference = load_scenario(scenario_path())
     reference.duration = DURATION
+    reference.robot = dataclasses.replace(reference.robot, friction=NoFriction())
     built, simulator = run(reference)
     simulator.AdvanceTo(DURATION)
     ref = collect_log(built, simulator.get_context())
