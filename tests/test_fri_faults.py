@@ -193,7 +193,7 @@ def test_malformed_datagrams_are_counted_and_skipped():
 
 
 def test_missing_messages_hold_the_measurement_and_fade_the_torque():
-    q_moved = np.full(7, 0.1)
+    q_moved = np.full(7, 0.001)  # 1 rad/s: within every joint's speed limit
     script = [(mon(k, S.COMMANDING_ACTIVE, q=q_moved * k), True) for k in range(8)]
     script += [(0.2, False)]  # silence: ~6 updates of 30 ms without a message
     script += [(mon(k, S.COMMANDING_ACTIVE, q=q_moved * k), True) for k in range(8, 16)]
@@ -217,7 +217,7 @@ def test_missing_messages_hold_the_measurement_and_fade_the_torque():
     assert final["status"]["lost"] == 0 and final["status"]["malformed"] == 0
     assert_no_torque_jump(replies, 0.25)
     # After the gap the velocity is the mean over it (dt from the timestamps), no spike.
-    assert np.all(np.abs(final["velocity_estimated"]) <= 0.1 / H * 1.001)
+    assert np.all(np.abs(final["velocity_estimated"]) <= 0.001 / H * 1.001)
 
 
 def test_leaving_commanding_active_fades_torque_and_reentry_ramps_up():
@@ -277,7 +277,7 @@ def test_duplicates_reordering_bursts_and_foreign_senders():
         send(2, 2)
         simulator.AdvanceTo(2 * H)       # answers 1, takes 2; the duplicate is stale
         send(4, 3)
-        simulator.AdvanceTo(3 * H)       # answers 2, takes 4 (3 lost so far); 3 then stale
+        simulator.AdvanceTo(3 * H)       # answers 2, takes 4 (3 lost so far); 3 then reordered
         send(50, sock=other)
         send(5, 6, 7)
         simulator.AdvanceTo(4 * H)       # answers 4; drops the foreign one; 5, 6 skipped, takes 7
@@ -298,7 +298,9 @@ def test_duplicates_reordering_bursts_and_foreign_senders():
         other.close()
     assert answered == [0, 1, 2, 4, 7, 8]
     status = final["status"]
-    assert (status["stale"], status["skipped"], status["foreign"], status["lost"]) == (2, 2, 1, 1)
+    # 3 after 4: counted once, as reordered (not lost, not stale); the second 2 is a duplicate.
+    assert (status["stale"], status["reordered"], status["skipped"], status["foreign"], status["lost"]) == (
+        1, 1, 2, 1, 0)
     assert status["received"] == 10 and status["used"] == 6 and status["missed"] == 1
     assert log["sequence_counter"].tolist() == [0, 1, 2, 2, 4, 3, 5, 6, 7, 8]
     assert log["disposition"].tolist() == [0, 0, 0, 2, 0, 2, 1, 1, 0, 0]

@@ -281,7 +281,7 @@ def test_receive_multiplier_and_measured_position_option(closing):
     diagram, station, _ = build(config)
     closing.append(station)
     S = SessionState
-    q1 = Q0 + 0.1
+    q1 = Q0 + 0.001  # 1 rad/s: within every joint's speed limit
     script = [(mon(0, S.COMMANDING_WAIT, receive_multiplier=2), False),  # counter 1 < 2: silent
               (mon(1, S.COMMANDING_WAIT, receive_multiplier=2, q=q1), True),
               (mon(2, S.COMMANDING_ACTIVE, receive_multiplier=2, q=q1), False),

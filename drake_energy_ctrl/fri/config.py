@@ -112,6 +112,34 @@ class FriConfig:
     # station (received_log()), s of robot time; older samples are dropped.
     log_duration: float = 120.0
 
+    # Largest change of the sent jointTorque from one command the robot
+    # applies to the next, N m per cycle, every joint (a rate limit on top of
+    # the gate and max_torque): whatever the controller asks for, the robot
+    # sees its torque move by at most this much per send period.  Default
+    # 2 N m per cycle (2000 N m/s at 1 ms: 0 to the 176 N m of joint 1 in
+    # 88 ms); the controller's own largest step in the reference scenarios is
+    # well below it.
+    max_torque_step: float = 2.0
+
+    # Plausibility of the received measurement: a measured joint position
+    # that moved farther than speed_limit_factor times the joint's velocity
+    # limit (the iiwa 7 model's, model.joint_limits) allows in the robot time
+    # elapsed since the last used message is implausible (dropped like a
+    # malformed message and counted).  > 1 leaves room for the robot's own
+    # overshoot; it also bounds the raw velocity estimate to this multiple of
+    # the limit.
+    speed_limit_factor: float = 1.5
+
+    # A measured joint position more than this beyond the model's position
+    # limits (rad) is implausible.
+    joint_range_margin: float = 0.05
+
+    # At the end of a run (FriStation.close()) the client answers this many
+    # more COMMANDING_ACTIVE messages with the last sent torque faded
+    # linearly to zero (more cycles if max_torque_step needs them), so the
+    # robot never keeps the last torque.  0: no fade-out.
+    fade_out_cycles: int = 50
+
     def __post_init__(self):
         self.validate()
 
@@ -147,6 +175,15 @@ class FriConfig:
             raise ConfigError(f"measured_torque_sign: must be +1 or -1, got {self.measured_torque_sign}")
         if not (self.position_filter_cutoff > 0.0 and math.isfinite(self.position_filter_cutoff)):
             raise ConfigError(f"position_filter_cutoff: must be > 0 Hz, got {self.position_filter_cutoff}")
+        if not (self.max_torque_step > 0.0 and math.isfinite(self.max_torque_step)):
+            raise ConfigError(f"max_torque_step: must be > 0 N m per cycle and finite, got {self.max_torque_step}")
+        if not (self.speed_limit_factor >= 1.0 and math.isfinite(self.speed_limit_factor)):
+            raise ConfigError(f"speed_limit_factor: must be >= 1 and finite, got {self.speed_limit_factor}")
+        if not (0.0 <= self.joint_range_margin < math.inf):
+            raise ConfigError(f"joint_range_margin: must be >= 0 rad and finite, got {self.joint_range_margin}")
+        if isinstance(self.fade_out_cycles, bool) or not (isinstance(self.fade_out_cycles, int)
+                                                          and 0 <= self.fade_out_cycles <= 100000):
+            raise ConfigError(f"fade_out_cycles: must be a whole number 0 to 100000, got {self.fade_out_cycles}")
         for name in ("host", "bind_host"):
             value = getattr(self, name)
             if value:

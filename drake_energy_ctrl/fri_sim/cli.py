@@ -84,6 +84,8 @@ def build_parser(prog: str = "drake-energy-ctrl fri-sim") -> argparse.ArgumentPa
                    help="wall seconds per robot second; >1 runs the robot in slow motion (default %(default)s)")
     g.add_argument("--lockstep", action="store_true",
                    help="each tick waits for the client's reply (tests and dry runs: no cycle is lost to load)")
+    g.add_argument("--lockstep-timeout", type=float, default=d.lockstep_timeout,
+                   help="lockstep: longest wait for a reply beyond the tick, s (default %(default)s)")
     g.add_argument("--realtime-priority", type=int, default=0,
                    help="run under SCHED_FIFO at this priority (1-99; needs root or CAP_SYS_NICE), "
                         "as drake-iiwa-driver's --sched_fifo; 0 = normal scheduling")
@@ -135,7 +137,7 @@ def configs_from_args(args) -> tuple:
         command_delay=args.command_delay, wait_duration=args.wait_duration,
         restart_after=args.restart_after, command_timeout=args.command_timeout,
         quality_window=args.quality_window, receive_multiplier=args.receive_multiplier, spin=args.spin,
-        time_scale=args.time_scale, lockstep=args.lockstep,
+        time_scale=args.time_scale, lockstep=args.lockstep, lockstep_timeout=args.lockstep_timeout,
         excellent_miss_share=args.excellent_miss_share, good_miss_share=args.good_miss_share,
         fair_miss_share=args.fair_miss_share)
     faults = FaultConfig(

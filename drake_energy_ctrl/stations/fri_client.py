@@ -9,6 +9,7 @@ lists its safe reactions to every fault.
 from __future__ import annotations
 
 import collections
+import functools
 import logging
 import math
 import socket
@@ -54,13 +55,16 @@ FRI_STATUS_FIELDS = (
     "sent",        # command messages sent
     "missed",      # updates without any new message within receive_timeout
     "late",        # messages arriving more than late_factor periods after the previous
-    "lost",        # sequence-counter gaps (robot messages never seen)
-    "stale",       # duplicates / reordered (not newer than the last used)
+    "lost",        # sequence-counter gaps (robot messages never seen, less the reordered ones)
+    "stale",       # duplicates and other messages not newer than the last used
     "skipped",     # older messages superseded by a newer queued one
     "malformed",   # datagrams rejected by the codec or incomplete
     "foreign",     # datagrams from an address other than FriConfig.host
     "bad_input",   # updates with a non-finite torque_commanded
     "fault",       # 1.0 while a fault condition holds the gate closed
+    "implausible", # decoded messages dropped by the plausibility checks
+    "reordered",   # messages that arrived after a newer one (once each; not lost, not stale)
+    "restarts",    # new robot sessions recognised (counter back to a small value while monitoring)
 )
 
 # Discrete state layout.
@@ -86,7 +90,7 @@ LOG_SCALARS = ("wall_time", "context_time", "sequence_counter", "reflected_seque
 LOG_VECTORS = ("position_measured", "torque_measured", "torque_external", "ipo_position",
                "torque_commanded_robot", "torque_sent")
 #: ``disposition`` values of the log.
-USED, SKIPPED, STALE = 0, 1, 2
+USED, SKIPPED, STALE, IMPLAUSIBLE = 0, 1, 2, 3
 
 
 class _RateLimited:
@@ -155,6 +159,19 @@ class ReceivedLog:
         return out
 
 
+@functools.lru_cache(maxsize=1)
+def _iiwa_limits():
+    """The iiwa 7 joint limits, as parsed from the project's model (rad, rad/s)."""
+    from drake_energy_ctrl.model import joint_limits, make_controller_plant
+
+    limits = joint_limits(make_controller_plant())
+    return limits.lower.copy(), limits.upper.copy(), limits.velocity.copy()
+
+
+def _timestamp_diff(new, old_sec, old_nsec) -> float:
+    return (new[0] - old_sec) + 1e-9 * (new[1] - old_nsec)
+
+
 def _seq_diff(new: int, old: int) -> int:
     """new - old as a signed difference of uint32 counters."""
     d = (int(new) - int(old)) & 0xFFFFFFFF
@@ -211,6 +228,12 @@ class FriClient(LeafSystem):
         self._rate = _RateLimited()
         self._log = ReceivedLog(math.ceil(config.log_duration / self._h))
         self._malformed = collections.deque(maxlen=32)
+        self._lower, self._upper, self._speed = _iiwa_limits()
+        self._lower = self._lower - config.joint_range_margin
+        self._upper = self._upper + config.joint_range_margin
+        self._speed = self._speed * config.speed_limit_factor
+        self._missing = collections.OrderedDict()  # counters seen missing (lost), newest last
+        self._last_x = None           # discrete state after the last update (for the fade-out)
 
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
@@ -270,9 +293,17 @@ class FriClient(LeafSystem):
         """The last 32 rejected datagrams, as (perf_counter time, bytes, reason)."""
         return list(self._malformed)
 
-    def close(self) -> None:
-        """Close the socket (idempotent); the station stops talking to the robot."""
+    def close(self, fade_out: bool = True) -> None:
+        """Fade the torque out (:meth:`fade_out`), then close the socket (idempotent).
+
+        After it the station no longer talks to the robot.
+        """
         if not self._closed:
+            if fade_out:
+                try:
+                    self.fade_out()
+                except OSError as error:
+                    _log.warning("FRI: fade-out failed: %s", error)
             self._closed = True
             self._sock.close()
 
@@ -330,21 +361,40 @@ class FriClient(LeafSystem):
                            len(data), error)
                 continue
             x[_STATUS["received"]] += 1
-            reference = best[0].sequence_counter if best is not None else (
-                int(x[_SEQ]) if x[_HAVE] else None)
-            newer, diff = True, 0
-            if reference is not None:
-                diff = _seq_diff(message.sequence_counter, reference)
-                # A large backward jump is a new session (robot restarted), not reordering.
-                newer = diff > 0 or diff < -1000
-                if diff < -1000:
-                    self._rate(logging.WARNING, "restart", "FRI: sequence counter restarted (%d -> %d)",
-                               reference, message.sequence_counter)
+            have = x[_HAVE] > 0
+            reference = best[0] if best is not None else None
+            ref_seq = reference.sequence_counter if reference is not None else (int(x[_SEQ]) if have else None)
+            diff = _seq_diff(message.sequence_counter, ref_seq) if ref_seq is not None else 1
             slot = self._log.append(self._log_row(message, now, context_time, STALE))
-            if not newer:
-                x[_STATUS["stale"]] += 1
-                self._rate(logging.WARNING, "stale", "FRI: ignored a duplicate/reordered message %d "
-                           "(last %d)", message.sequence_counter, reference)
+            if diff <= 0 and self._is_restart(x, message, reference):
+                x[_STATUS["restarts"]] += 1
+                self._rate(logging.WARNING, "restart", "FRI: new robot session recognised (sequence counter "
+                           "%d -> %d, state %s)", ref_seq, message.sequence_counter,
+                           SessionState(message.session_state).name)
+                x[_HAVE] = 0.0
+                self._missing.clear()
+                if best is not None:
+                    x[_STATUS["skipped"]] += 1
+                    best[2][0][best[2][1], LOG_SCALARS.index("disposition")] = SKIPPED
+                best, have, diff = None, False, 1
+            elif diff <= 0:
+                if self._missing.pop(message.sequence_counter & 0xFFFFFFFF, None) is not None:
+                    # It was counted lost when the newer one came: it is reordered instead.
+                    x[_STATUS["lost"]] -= 1
+                    x[_STATUS["reordered"]] += 1
+                    self._rate(logging.WARNING, "reordered", "FRI: ignored message %d, reordered "
+                               "(after %d)", message.sequence_counter, ref_seq)
+                else:
+                    x[_STATUS["stale"]] += 1
+                    self._rate(logging.WARNING, "stale", "FRI: ignored a duplicate/old message %d "
+                               "(last %d)", message.sequence_counter, ref_seq)
+                continue
+            reason = self._implausible(x, message, have)
+            if reason is not None:
+                x[_STATUS["implausible"]] += 1
+                slot[0][slot[1], LOG_SCALARS.index("disposition")] = IMPLAUSIBLE
+                self._rate(logging.WARNING, "implausible", "FRI: dropped implausible message %d: %s",
+                           message.sequence_counter, reason)
                 continue
             if best is not None:
                 x[_STATUS["skipped"]] += 1
@@ -352,12 +402,78 @@ class FriClient(LeafSystem):
                 self._rate(logging.WARNING, "skipped", "FRI: message %d superseded by %d before it "
                            "was answered (client too slow)", best[0].sequence_counter,
                            message.sequence_counter)
-            if reference is not None and 1 < diff < 1000:
+            if ref_seq is not None and 1 < diff < 1000:
                 x[_STATUS["lost"]] += diff - 1
+                for missing in range(ref_seq + 1, ref_seq + diff):
+                    self._missing[missing & 0xFFFFFFFF] = True
+                while len(self._missing) > 256:
+                    self._missing.popitem(last=False)
                 self._rate(logging.WARNING, "lost", "FRI: %d monitoring message(s) lost before %d",
                            diff - 1, message.sequence_counter)
             slot[0][slot[1], LOG_SCALARS.index("disposition")] = USED
             best = (message, address, slot)
+
+    def _is_restart(self, x: np.ndarray, message: MonitoringMessage, reference) -> bool:
+        """Is a message whose counter is not newer than the reference the start of a new session?
+
+        Yes if the robot is monitoring (a session starts in MONITORING_WAIT or
+        MONITORING_READY) and its time stamp is later than the reference's: a
+        reordered or duplicated message is older in both counter and time.
+        Without time stamps, a counter more than 1000 back.
+        """
+        if message.session_state not in (SessionState.MONITORING_WAIT, SessionState.MONITORING_READY):
+            return False
+        if reference is not None:
+            ref_ts = reference.timestamp
+        elif x[_HAVE]:
+            ref_ts = (x[_TS_SEC], x[_TS_NSEC]) if x[_TS_SEC] or x[_TS_NSEC] else None
+        else:
+            return False
+        if message.timestamp is None or ref_ts is None:
+            ref_seq = reference.sequence_counter if reference is not None else int(x[_SEQ])
+            return _seq_diff(message.sequence_counter, ref_seq) < -1000
+        return _timestamp_diff(message.timestamp, *ref_ts) > 0.0
+
+    def _implausible(self, x: np.ndarray, message: MonitoringMessage, have: bool) -> Optional[str]:
+        """Why a decoded message newer than the last used one cannot be a real measurement, or None.
+
+        Checked against the last used message (the robot's own clock): the
+        measured position finite and within the joint range (plus
+        ``joint_range_margin``); the time stamp later than the last one and
+        consistent with the sequence counter (robot time advanced by the
+        counter's step times the send period, within half a period); the
+        position moved no farther than ``speed_limit_factor`` x the joint's
+        velocity limit allows in the elapsed robot time.
+        """
+        q = message.measured_joint_position
+        if q is not None:
+            q = np.asarray(q, dtype=float)
+            if not np.all(np.isfinite(q)):
+                return "measuredJointPosition is not finite"
+            outside = (q < self._lower) | (q > self._upper)
+            if np.any(outside):
+                j = int(np.argmax(outside))
+                return f"joint {j + 1} at {q[j]:.4f} rad is outside its range"
+        if not have:
+            return None
+        diff = _seq_diff(message.sequence_counter, x[_SEQ])
+        period = 1e-3 * message.send_period_ms if message.send_period_ms else self._h
+        dt = diff * period
+        if message.timestamp is not None and (x[_TS_SEC] or x[_TS_NSEC]):
+            dt = _timestamp_diff(message.timestamp, x[_TS_SEC], x[_TS_NSEC])
+            if not dt > 0.0:
+                return f"time stamp not later than the last one ({1e3 * dt:.3f} ms)"
+            if abs(dt - diff * period) > 0.5 * period:
+                return (f"time stamp advanced {1e3 * dt:.3f} ms for a counter step of {diff} "
+                        f"({1e3 * period:.0f} ms each)")
+        if q is not None:
+            jump = np.abs(q - x[_Q])
+            allowed = self._speed * dt + 1e-9
+            if np.any(jump > allowed):
+                j = int(np.argmax(jump - allowed))
+                return (f"joint {j + 1} moved {jump[j]:.5f} rad in {1e3 * dt:.3f} ms "
+                        f"(at most {allowed[j]:.5f} rad)")
+        return None
 
     def _log_row(self, m: MonitoringMessage, now, context_time, disposition) -> np.ndarray:
         row = np.full(len(LOG_SCALARS) + _J * len(LOG_VECTORS), np.nan)
@@ -482,31 +598,40 @@ class FriClient(LeafSystem):
             if self._outage and x[_GATE] == 0.0:
                 self._outage = False  # faded out after the outage: may fade in again
             x[_STATUS["fault"]] = 0.0 if healthy else 1.0
+        message = pending[0]
+        sent_torque = None
+        if message.session_state == SessionState.COMMANDING_WAIT:
+            sent_torque = np.zeros(_J)
+        elif message.session_state == SessionState.COMMANDING_ACTIVE:
+            # Rate limit: the robot applies the last command sent (zero after
+            # any other state), so step from there by at most max_torque_step.
+            step = self._config.max_torque_step
+            previous = x[_TAU_SENT]
+            sent_torque = np.clip(x[_GATE] * torque_in, previous - step, previous + step)
+        self._send_command(x, pending, sent_torque)
+
+    def _send_command(self, x: np.ndarray, pending, sent_torque: Optional[np.ndarray]) -> bool:
+        """Send the reply to ``pending`` with ``sent_torque`` (None: no torque field); True if sent."""
         message, address, slot = pending
         if message.session_state == SessionState.IDLE:
-            return
+            return False
         multiplier = message.receive_multiplier or 0
         self._send_counter += 1
         if self._send_counter < multiplier:
-            return
+            return False
         self._send_counter = 0
 
         command = CommandMessage(sequence_counter=self._client_seq,
                                  reflected_sequence_counter=message.sequence_counter)
         if message.session_state in _COMMANDING or self._codec.mirrors_commanded_position:
             command.joint_position = self._position_command(x, message)
-        sent_torque = None
-        if message.session_state == SessionState.COMMANDING_WAIT:
-            sent_torque = np.zeros(_J)
-        elif message.session_state == SessionState.COMMANDING_ACTIVE:
-            sent_torque = x[_GATE] * torque_in
         command.joint_torque = sent_torque
         try:
             datagram = self._codec.encode_command(command)
             self._sock.sendto(datagram, address)
         except (OSError, ValueError) as error:
             self._rate(logging.WARNING, "send", "FRI: could not send the command: %s", error)
-            return
+            return False
         x[_TAU_SENT] = sent_torque if sent_torque is not None else 0.0
         x[_STATUS["sent"]] += 1
         chunk, row = slot
@@ -515,10 +640,47 @@ class FriClient(LeafSystem):
         base = len(LOG_SCALARS) + LOG_VECTORS.index("torque_sent") * _J
         chunk[row, base:base + _J] = x[_TAU_SENT]
         self._client_seq = (self._client_seq + 1) & 0xFFFFFFFF
+        return True
+
+    # ------------------------------------------------------------------ fade-out
+    def fade_out(self) -> int:
+        """Answer the robot's next COMMANDING_ACTIVE messages with the last sent torque faded to zero.
+
+        Called by :meth:`close` at the end of a run (after the last
+        ``AdvanceTo``): without it the robot keeps applying the last torque it
+        received until it gives up on the missing replies.  The torque goes
+        linearly from the last sent value to zero over
+        ``FriConfig.fade_out_cycles`` replies (more if ``max_torque_step``
+        needs them); it stops early when no message comes within
+        ``receive_timeout`` or the robot leaves COMMANDING_ACTIVE (it then
+        applies no FRI torque).  Returns the number of replies sent.
+        """
+        x = self._last_x
+        if self._closed or x is None or not self._was_active or self._config.fade_out_cycles <= 0:
+            return 0
+        x = x.copy()
+        tau0 = x[_TAU_SENT].copy()
+        cycles = max(int(self._config.fade_out_cycles),
+                     math.ceil(float(np.max(np.abs(tau0))) / self._config.max_torque_step))
+        sent = 0
+        for i in range(1, cycles + 1):
+            pending, self._pending = self._pending, None
+            if pending is None:
+                pending = self._receive(x, self._last_time, self._config.receive_timeout)
+                if pending is None:
+                    break
+                self._use(x, pending[0], time.perf_counter())
+            if pending[0].session_state != SessionState.COMMANDING_ACTIVE:
+                break
+            sent += self._send_command(x, pending, tau0 * (1.0 - i / cycles))
+        _log.info("FRI: torque faded out over %d replies", sent)
+        self._last_x = x
+        return sent
 
     # ------------------------------------------------------------------ events
     _was_active = False   # a COMMANDING_ACTIVE message was answered once
     _outage = False       # cycles were missed; fade out before fading in again
+    _last_time = 0.0      # context time of the last update
 
     def _initialize(self, context, discrete_state):
         x = np.array(context.get_discrete_state(self._state_index).value(), copy=True)
@@ -542,6 +704,7 @@ class FriClient(LeafSystem):
             if received[0].session_state == SessionState.COMMANDING_ACTIVE:
                 break  # answered by the first periodic update, with the controller's torque
             self._reply(x, np.zeros(_J))
+        self._last_x, self._last_time = x.copy(), context.get_time()
         discrete_state.get_mutable_vector(self._state_index).SetFromVector(x)
 
     def _update(self, context, discrete_state):
@@ -560,4 +723,5 @@ class FriClient(LeafSystem):
         else:
             self._use(x, received[0], time.perf_counter())
             self._pending = received
+        self._last_x, self._last_time = x.copy(), context.get_time()
         discrete_state.get_mutable_vector(self._state_index).SetFromVector(x)

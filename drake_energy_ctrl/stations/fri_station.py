@@ -190,8 +190,13 @@ class FriStation(Diagram):
         values = np.asarray(context_or_vector).reshape(-1)
         return {name: float(v) for name, v in zip(FRI_STATUS_FIELDS, values)}
 
-    def close(self) -> None:
-        self._client.close()
+    def close(self, fade_out: bool = True) -> None:
+        """Fade the sent torque out to zero (:meth:`FriClient.fade_out`), then close the socket.
+
+        Call it after the run: without it the robot keeps the last torque
+        until it aborts on the missing replies.
+        """
+        self._client.close(fade_out=fade_out)
 
 
 def add_fri_station(builder: DiagramBuilder, config: FriConfig, *, name: str = "station") -> FriStation:
