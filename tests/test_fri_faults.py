@@ -29,6 +29,7 @@ from drake_energy_ctrl.fri_sim.faults import MALFORMED_KINDS, FaultConfig, Fault
 from test_fri_station import (  # noqa: E402  (tests/ is on sys.path under pytest)
     CODEC,
     H,
+    Q0,
     LockStepRobot,
     build,
     mon,
@@ -462,3 +463,135 @@ def test_jitter_reorders_and_delays_without_harm(processes, tmp_path):
     assert status["malformed"] == 0
     assert np.all(np.isfinite(trace[-1]["velocity_estimated"]))
     assert len(log["sequence_counter"]) == status["received"]
+
+
+# --------------------------------------------------------------------------- plausibility, rate limit, fade-out, sessions
+
+
+def lockstep_config(**kw):
+    """Scripted robot: a long receive timeout, so a dropped message never turns into a missed cycle."""
+    fields = dict(port=0, receive_timeout=0.5, startup_timeout=3.0, torque_ramp_time=0.004)
+    fields.update(kw)
+    return FriConfig(**fields)
+
+
+def test_implausible_samples_are_dropped_counted_and_the_measurement_held():
+    step = np.full(7, 0.001)  # 1 rad/s: within every joint's speed limit
+    script = [(mon(k, S.COMMANDING_ACTIVE, q=Q0 + step * k), True) for k in range(6)]
+    bad = [
+        mon(6, S.COMMANDING_ACTIVE, q=Q0 + step * 6 + np.array([0, 0.031, 0, 0, 0, 0, 0])),  # jump
+        mon(7, S.COMMANDING_ACTIVE, q=np.array([0.0, 2.5, 0, -1, 0, 1, 0])),                  # range
+        mon(8, S.COMMANDING_ACTIVE, q=Q0 + step * 5, t=4.5 * H),                              # time back
+        mon(9, S.COMMANDING_ACTIVE, q=Q0 + step * 6, t=6 * H),                                # t vs counter
+        mon(2, S.COMMANDING_ACTIVE, q=Q0 + step * 6, t=6 * H),                                # counter back
+    ]
+    script += [(message, False) for message in bad]
+    script += [(mon(k, S.COMMANDING_ACTIVE, q=Q0 + step * k), True) for k in range(10, 14)]
+    replies, trace, final, log, station = run_lockstep(script, config=lockstep_config())
+    # Message 10 is measured against 5, the last good one (dt 5 ms from the time stamps).
+    after = [out for out in trace if out["status"]["used"] == 7][0]
+    np.testing.assert_allclose(after["position_measured"], Q0 + step * 10)
+    assert all(r is None for r in replies[6:6 + len(bad)])  # never answered
+    answered = [r.reflected_sequence_counter for r in replies if r is not None]
+    assert answered == [0, 1, 2, 3, 4, 5, 10, 11, 12, 13]
+    status = final["status"]
+    assert status["implausible"] == len(bad), status
+    assert status["stale"] == 0 and status["malformed"] == 0
+    assert status["received"] == 6 + len(bad) + 4
+    assert all(np.all(np.abs(out["velocity_estimated"]) <= 1.0 + 1e-6) for out in trace)
+    assert log["disposition"].tolist() == [0] * 6 + [3] * len(bad) + [0] * 4
+
+
+def test_torque_rate_limit():
+    tau = np.array([20.0, -20.0, 9.0, 3.0, -1.0, 0.5, 0.0])
+    script = [(mon(k, S.COMMANDING_ACTIVE), True) for k in range(14)]
+    config = lockstep_config(torque_ramp_time=0.0, max_torque_step=2.0, fade_out_cycles=0)
+    replies, trace, final, log, station = run_lockstep(script, config=config, torque=tau)
+    torques = [r.joint_torque for r in replies if r is not None]
+    assert len(torques) == 14
+    for k, torque in enumerate(torques[:12]):
+        np.testing.assert_allclose(torque, np.clip(tau, -2.0 * (k + 1), 2.0 * (k + 1)), rtol=1e-12)
+    np.testing.assert_allclose(torques[-1], tau)
+    assert_no_torque_jump(replies, 1.0, scale=np.full(7, 2.0))  # |step| <= 2 N m
+    with pytest.raises(ValueError, match="^max_torque_step: "):
+        FriConfig(max_torque_step=0.0)
+    with pytest.raises(ValueError, match="^max_torque_step: "):
+        FriConfig(max_torque_step=math.inf)
+    with pytest.raises(ValueError, match="^fade_out_cycles: "):
+        FriConfig(fade_out_cycles=-1)
+    with pytest.raises(ValueError, match="^speed_limit_factor: "):
+        FriConfig(speed_limit_factor=0.5)
+    with pytest.raises(ValueError, match="^joint_range_margin: "):
+        FriConfig(joint_range_margin=-0.1)
+
+
+@pytest.mark.parametrize("tau, cycles", [(TAU, 5), (TAU * 10.0, 10)])  # 20 N m at 2 N m per cycle: 10
+def test_close_fades_the_torque_out(tau, cycles):
+    n = 12  # full torque reached (20 N m at 2 N m per cycle: 10 cycles)
+    script = [(mon(k, S.COMMANDING_ACTIVE), True) for k in range(n + cycles + 1)]
+    script += [(mon(n + cycles + 1, S.COMMANDING_ACTIVE), False)]  # after the fade: no reply
+    config = lockstep_config(torque_ramp_time=0.0, max_torque_step=2.0, fade_out_cycles=5)
+    diagram, station, _ = build(config, torque=tau)
+    robot = LockStepRobot(station.local_port(), script, silence=0.05).start()
+    simulator = Simulator(diagram)
+    try:
+        simulator.Initialize()
+        simulator.AdvanceTo(n * H)   # updates 0..n: replies 0..n-1 sent, message n pending
+    finally:
+        t0 = time.perf_counter()
+        station.close()              # answers n.. with the torque faded out, then stops
+        closed_in = time.perf_counter() - t0
+    robot.join()
+    torques = [r.joint_torque for r in robot.replies if r is not None]
+    assert len(torques) == n + cycles and robot.replies[-1] is None
+    np.testing.assert_allclose(torques[n - 1], tau)
+    for i in range(1, cycles + 1):
+        np.testing.assert_allclose(torques[n - 1 + i], tau * (1.0 - i / cycles), rtol=1e-12, atol=1e-12)
+    assert_no_torque_jump(robot.replies, 1.0, scale=np.full(7, 2.0))
+    assert closed_in < 5.0
+    # The robot gone: close returns after one receive timeout.
+    diagram, station, _ = build(lockstep_config(receive_timeout=0.05), torque=tau)
+    robot = LockStepRobot(station.local_port(), [(mon(k, S.COMMANDING_ACTIVE), True) for k in range(3)]).start()
+    simulator = Simulator(diagram)
+    simulator.Initialize()
+    simulator.AdvanceTo(2 * H)
+    robot.join()
+    t0 = time.perf_counter()
+    station.close()
+    assert time.perf_counter() - t0 < 1.0
+
+
+def test_new_session_after_a_restart_is_recognised_at_once():
+    t_restart = 1.0  # the new session's time stamps are later, its counter starts again at 0
+    script = [(mon(k, S.COMMANDING_ACTIVE), True) for k in range(500, 510)]
+    script += [(mon(0, S.MONITORING_WAIT, t=t_restart), True),
+               (mon(1, S.MONITORING_READY, t=t_restart + H), True),
+               (mon(2, S.COMMANDING_WAIT, t=t_restart + 2 * H), True)]
+    script += [(mon(k, S.COMMANDING_ACTIVE, t=t_restart + k * H), True) for k in range(3, 9)]
+    # A delayed message of the old session (larger counter, older time stamp):
+    # neither a restart nor used, but implausible.
+    script += [(mon(505, S.MONITORING_READY), False)]
+    script += [(mon(9, S.COMMANDING_ACTIVE, t=t_restart + 9 * H), True)]
+    replies, trace, final, log, station = run_lockstep(script, config=lockstep_config())
+    answered = [r.reflected_sequence_counter for r in replies if r is not None]
+    assert answered == list(range(500, 510)) + list(range(10)), answered
+    states = [int(out["session_state"][0]) for out in trace]
+    assert S.MONITORING_WAIT in states and states[-1] == S.COMMANDING_ACTIVE
+    status = final["status"]
+    assert status["restarts"] == 1 and status["stale"] == 0 and status["implausible"] == 1
+    assert status["lost"] == 0 and status["missed"] <= 1  # (the last update waits in vain)
+    by_seq = {r.reflected_sequence_counter: r for r in replies[10:] if r is not None}
+    assert by_seq[0].joint_torque is None and np.all(by_seq[2].joint_torque == 0)
+    for k, gate in zip(range(3, 8), (0.25, 0.5, 0.75, 1.0, 1.0)):  # fades in again from 0
+        np.testing.assert_allclose(by_seq[k].joint_torque, gate * TAU, rtol=1e-12)
+
+
+def test_reordered_pair_is_counted_once():
+    script = [(mon(k, S.COMMANDING_ACTIVE), True) for k in range(4)]
+    script += [([mon(5, S.COMMANDING_ACTIVE)], True), (mon(4, S.COMMANDING_ACTIVE), False)]
+    script += [(mon(k, S.COMMANDING_ACTIVE), True) for k in range(6, 9)]
+    replies, trace, final, log, station = run_lockstep(script, config=lockstep_config())
+    answered = [r.reflected_sequence_counter for r in replies if r is not None]
+    assert answered == [0, 1, 2, 3, 5, 6, 7, 8]
+    status = final["status"]
+    assert (status["reordered"], status["lost"], status["stale"]) == (1, 0, 0), status

@@ -384,6 +384,13 @@ class FriClient(LeafSystem):
                     x[_STATUS["reordered"]] += 1
                     self._rate(logging.WARNING, "reordered", "FRI: ignored message %d, reordered "
                                "(after %d)", message.sequence_counter, ref_seq)
+                elif self._later(message, x, reference):
+                    # Older counter, later time: no reordering, and no new session either.
+                    x[_STATUS["implausible"]] += 1
+                    slot[0][slot[1], LOG_SCALARS.index("disposition")] = IMPLAUSIBLE
+                    self._rate(logging.WARNING, "implausible", "FRI: dropped implausible message %d: "
+                               "sequence counter went back (last %d) without a new session",
+                               message.sequence_counter, ref_seq)
                 else:
                     x[_STATUS["stale"]] += 1
                     self._rate(logging.WARNING, "stale", "FRI: ignored a duplicate/old message %d "
@@ -423,15 +430,23 @@ class FriClient(LeafSystem):
         """
         if message.session_state not in (SessionState.MONITORING_WAIT, SessionState.MONITORING_READY):
             return False
-        if reference is not None:
-            ref_ts = reference.timestamp
-        elif x[_HAVE]:
-            ref_ts = (x[_TS_SEC], x[_TS_NSEC]) if x[_TS_SEC] or x[_TS_NSEC] else None
-        else:
+        if reference is None and not x[_HAVE]:
             return False
-        if message.timestamp is None or ref_ts is None:
+        later = self._later(message, x, reference)
+        if later is None:
             ref_seq = reference.sequence_counter if reference is not None else int(x[_SEQ])
             return _seq_diff(message.sequence_counter, ref_seq) < -1000
+        return later
+
+    @staticmethod
+    def _later(message: MonitoringMessage, x: np.ndarray, reference) -> Optional[bool]:
+        """Is the message's time stamp later than the reference's (or the last used)?  None: unknown."""
+        if reference is not None:
+            ref_ts = reference.timestamp
+        else:
+            ref_ts = (x[_TS_SEC], x[_TS_NSEC]) if x[_HAVE] and (x[_TS_SEC] or x[_TS_NSEC]) else None
+        if message.timestamp is None or ref_ts is None:
+            return None
         return _timestamp_diff(message.timestamp, *ref_ts) > 0.0
 
     def _implausible(self, x: np.ndarray, message: MonitoringMessage, have: bool) -> Optional[str]:
