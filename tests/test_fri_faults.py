@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
 from drake_energy_ctrl.fri.codec import (
     ConnectionQuality,
@@ -26,6 +27,7 @@ from drake_energy_ctrl.fri.codec import (
 )
 from drake_energy_ctrl.fri.config import FriConfig
 from drake_energy_ctrl.fri_sim.faults import MALFORMED_KINDS, FaultConfig, FaultInjector
+from drake_energy_ctrl.stations.fri_station import add_fri_station
 from test_fri_station import (  # noqa: E402  (tests/ is on sys.path under pytest)
     CODEC,
     H,
@@ -595,3 +597,87 @@ def test_reordered_pair_is_counted_once():
     assert answered == [0, 1, 2, 3, 5, 6, 7, 8]
     status = final["status"]
     assert (status["reordered"], status["lost"], status["stale"]) == (1, 0, 0), status
+
+
+class _PD(LeafSystem):
+    """tau = kp (q_target - q) - kd v: a torque that follows the measurement, as the controller's does."""
+
+    def __init__(self, q_target, kp, kd):
+        super().__init__()
+        self._q_target, self._kp, self._kd = np.asarray(q_target, float), kp, kd
+        self._q = self.DeclareVectorInputPort("q", 7)
+        self._v = self.DeclareVectorInputPort("v", 7)
+        self.DeclareVectorOutputPort("tau", 7, self._calc)
+
+    def _calc(self, context, output):
+        q, v = self._q.Eval(context), self._v.Eval(context)
+        output.SetFromVector(self._kp * (self._q_target - q) - self._kd * v)
+
+
+def test_bit_flips_from_fri_sim_are_dropped_and_the_torque_never_steps(processes, tmp_path):
+    """fri-sim's bitflip fault over 127.0.0.1, in lockstep: no implausible sample reaches the controller.
+
+    A PD law on the measured position and velocity (kp 400 N m/rad, kd 20 N m s/rad)
+    makes a 0.03 rad error a 12 N m step and the velocity spike it causes a
+    larger one; the station must drop such samples (counted ``implausible``),
+    keep the velocity estimate within speed_limit_factor x the joint limits,
+    and never step the sent torque by more than ``max_torque_step``.
+    """
+    from drake_energy_ctrl.stations.fri_client import _iiwa_limits
+
+    h, cycles, q0 = 0.001, 600, np.array([0.0, 0.5, 0.0, -1.0, 0.0, 1.0, 0.0])
+    config = FriConfig(port=0, send_period=h, startup_timeout=30.0, receive_timeout=5.0, late_factor=10.0,
+                       torque_ramp_time=0.02, max_torque_step=1.0, fade_out_cycles=20)
+    builder = DiagramBuilder()
+    station = add_fri_station(builder, config)
+    pd = builder.AddSystem(_PD(q0 + 0.05, kp=400.0, kd=20.0))
+    builder.Connect(station.GetOutputPort("position_measured"), pd.get_input_port(0))
+    builder.Connect(station.GetOutputPort("velocity_estimated"), pd.get_input_port(1))
+    builder.Connect(pd.get_output_port(), station.GetInputPort("torque_commanded"))
+    diagram = builder.Build()
+    stats_path = tmp_path / "stats.json"
+    # Lockstep: the robot waits for each reply (at most 50 ms more for the
+    # replies the client rightly never sends to a dropped message).
+    processes.append(spawn_fri_sim(
+        station.local_port(), "--send-period", str(h), "--q0", ",".join(map(str, q0)),
+        "--lockstep", "--lockstep-timeout", "0.05", "--time-scale", "2", "--command-timeout", "0.4",
+        "--fair-miss-share", "0.8", "--quality-window", "40", "--command-delay", "0.02",
+        "--active-duration", "60", "--seed", "3", "--faults-from", "0.05", "--malformed-rate", "0.1",
+        "--malformed-kinds", "bitflip", stats=stats_path))
+    simulator = Simulator(diagram)
+    trace = []
+    try:
+        simulator.Initialize()
+        assert outputs(station, simulator)["session_state"][0] == S.COMMANDING_ACTIVE
+        t0 = time.perf_counter()
+        for k in range(1, cycles + 1):
+            simulator.AdvanceTo(k * h)
+            trace.append(outputs(station, simulator))
+            assert time.perf_counter() - t0 < 120.0
+        processes[-1].terminate()
+        assert processes[-1].wait(timeout=20) == 0
+    finally:
+        station.close()
+    log = station.received_log()
+    stats = json.loads(stats_path.read_text())
+    status = trace[-1]["status"]
+    injected = stats["faults"]["malformed"]
+    assert injected >= 30, stats["faults"]
+    # Most flips either break the encoding or make the sample implausible.
+    assert status["implausible"] >= 5 and status["malformed"] >= 5, status
+    assert status["implausible"] + status["malformed"] <= injected
+    assert stats["aborts"] == 0, stats["transitions"]
+    # The velocity estimate stays within the speed limits times the factor.
+    _, _, v_max = _iiwa_limits()
+    v_bound = config.speed_limit_factor * v_max
+    assert all(np.all(np.abs(out["velocity_estimated"]) <= v_bound + 1e-9) for out in trace)
+    # Used samples move no faster than that between their robot time stamps.
+    # (robot_time is a float of Unix seconds: 0.2 us resolution, 2e-4 of a period.)
+    used = (log["disposition"] == 0) & np.isfinite(log["robot_time"])
+    q_used, t_used = log["position_measured"][used], log["robot_time"][used]
+    speeds = np.abs(np.diff(q_used, axis=0)) / np.diff(t_used)[:, None]
+    assert np.all(speeds <= v_bound * (1 + 1e-3)), speeds.max(axis=0)
+    # The sent torque never steps by more than max_torque_step (fade-out included).
+    assert_no_torque_jump_log(log, 1.0, scale=np.full(7, config.max_torque_step))
+    sent = log["torque_sent"][np.isfinite(log["reply_sequence_counter"])]
+    assert np.abs(sent).max() > 5.0  # the PD did command torque
