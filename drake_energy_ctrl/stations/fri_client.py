@@ -283,7 +283,8 @@ class FriClient(LeafSystem):
 
         A dict of arrays, one row per message in arrival order: the scalar
         columns :data:`LOG_SCALARS` (wall_time is ``time.perf_counter()``;
-        ``disposition`` is USED 0, SKIPPED 1 or STALE 2; the reply columns are
+        ``disposition`` is USED 0, SKIPPED 1, STALE 2 (also reordered) or
+        IMPLAUSIBLE 3; the reply columns are
         NaN for messages not answered) and the (N, 7) columns
         :data:`LOG_VECTORS` (NaN where the message lacked the field).
         """

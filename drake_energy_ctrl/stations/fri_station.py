@@ -31,7 +31,9 @@ MONITORING_WAIT/READY ``jointPosition`` = the robot's
 ``commandedJointPosition`` (mirror, FRI 1.x) or a header only (FRI 2.x); in
 COMMANDING_WAIT ``jointPosition`` and a zero ``jointTorque``; in
 COMMANDING_ACTIVE ``jointPosition`` and
-``jointTorque = gate * clamp(torque_commanded)``.  ``jointPosition`` while
+``jointTorque = gate * clamp(torque_commanded)``, rate-limited: it moves by at
+most ``max_torque_step`` (N m, every joint) from the last command sent (zero
+after any other state).  ``jointPosition`` while
 commanding is the interpolator's ``ipoData.jointPosition`` (or, with
 ``joint_position_command: measured``, the low-passed measured position).  The
 header carries the client's own counter (from 0, +1 per command sent) and the
@@ -62,8 +64,29 @@ message late (gap >             counted, answered normally (at once).
 ``late_factor`` periods)
 sequence gap (lost messages)    counted as lost; the velocity difference uses
                                 the true dt.
-duplicate / reordered (not      ignored: not used, not answered.
-newer than the last accepted)
+reordered (arrives after a      counted once, as reordered (taken off the lost
+newer one)                      count); ignored: not used, not answered.
+duplicate (counter and time     counted stale; ignored.
+stamp not newer)
+implausible sample: measured    dropped exactly like a malformed message (the
+position non-finite or more     last good measurement is held, the update
+than ``joint_range_margin``     keeps waiting for a good one), counted
+(0.05 rad) outside the joint    ``implausible``, logged (disposition 3).  So
+range; moved farther than       the raw velocity estimate never exceeds
+``speed_limit_factor`` (1.5) x  ``speed_limit_factor`` x the joint limits.
+the joint's velocity limit      A sample is checked against the last used
+(the iiwa 7 model's) allows in  one only: if samples stay implausible (the
+the robot time since the last   robot's clock or counter corrupted for good),
+used sample; time stamp not     no reply goes out and the robot stops on its
+later, or not advanced by the   own; a new session (below) starts afresh.
+counter step x send period
+within half a period; counter
+back with a later time stamp
+outside a new session
+new session: counter not newer  recognised at once (counted ``restarts``):
+than the last, state            the new session's first message is used as a
+MONITORING_WAIT/READY, time     first sample (velocity 0), the gate is 0 until
+stamp later (robot restarted)   it reaches COMMANDING_ACTIVE, then fades in.
 several messages queued         the newest is used and answered, the older
                                 ones counted as skipped (no stale replies).
 malformed (undecodable,         dropped, counted, raw bytes kept
@@ -85,7 +108,12 @@ any ``sendto`` error            logged; the next cycle tries again.
 
 The gate moves by ``send_period / torque_ramp_time`` per answered message, so
 the sent torque is ``gate * command`` and never jumps because of a fault:
-between two commands the robot applies, the gate changes by at most one step.
+between two commands the robot applies, the gate changes by at most one step,
+and the torque by at most ``max_torque_step`` (default 2 N m per cycle),
+whatever the controller asks for.  At the end of a run, :meth:`FriStation.close`
+fades the last sent torque linearly to zero over ``fade_out_cycles`` (50)
+more replies (more if ``max_torque_step`` needs them) before it closes the
+socket, so the robot does not keep the last torque until it aborts.
 ``fri_status[fault]`` is 1 while a fault holds the gate down.  The record of
 every received monitoring message (used or not) is kept for ``log_duration``
 seconds of robot time: :meth:`FriStation.received_log`.
