@@ -681,3 +681,56 @@ def test_bit_flips_from_fri_sim_are_dropped_and_the_torque_never_steps(processes
     assert_no_torque_jump_log(log, 1.0, scale=np.full(7, config.max_torque_step))
     sent = log["torque_sent"][np.isfinite(log["reply_sequence_counter"])]
     assert np.abs(sent).max() > 5.0  # the PD did command torque
+
+
+def test_fri_sim_restart_is_a_new_session_at_once(processes, tmp_path):
+    """fri-sim ends its session and a new fri-sim starts on the same client port (counter from 0)."""
+    h, q0 = 0.001, "0,0.5,0,-1,0,1,0"
+    config = FriConfig(port=0, send_period=h, startup_timeout=30.0, receive_timeout=1.0, late_factor=10.0,
+                       torque_ramp_time=0.02)
+    diagram, station, _ = build(config, torque=TAU)
+    lockstep = ["--send-period", str(h), "--q0", q0, "--lockstep", "--time-scale", "2",
+                "--command-timeout", "0.4", "--fair-miss-share", "0.8", "--quality-window", "40",
+                "--command-delay", "0.02"]
+    first_stats, second_stats = tmp_path / "first.json", tmp_path / "second.json"
+    processes.append(spawn_fri_sim(station.local_port(), *lockstep, "--active-duration", "0.3",
+                                   stats=first_stats))
+    simulator = Simulator(diagram)
+    trace = []
+    try:
+        simulator.Initialize()
+        assert outputs(station, simulator)["session_state"][0] == S.COMMANDING_ACTIVE
+        t0, k = time.perf_counter(), 0
+        while k < 5000 and time.perf_counter() - t0 < 120.0:
+            k += 1
+            simulator.AdvanceTo(k * h)
+            trace.append(outputs(station, simulator))
+            if len(processes) == 1 and processes[0].poll() is not None:
+                processes.append(spawn_fri_sim(station.local_port(), *lockstep, "--active-duration", "30",
+                                               stats=second_stats))
+            out = trace[-1]
+            if (out["status"]["restarts"] and out["session_state"][0] == S.COMMANDING_ACTIVE
+                    and out["torque_scale"][0] == 1.0):
+                break
+        processes[-1].terminate()
+        assert processes[-1].wait(timeout=20) == 0 and processes[0].returncode == 0
+    finally:
+        station.close()
+    log = station.received_log()
+    status = trace[-1]["status"]
+    assert len(processes) == 2
+    assert status["restarts"] == 1 and status["stale"] == 0 and status["implausible"] == 0, status
+    assert trace[-1]["session_state"][0] == S.COMMANDING_ACTIVE and trace[-1]["torque_scale"][0] == 1.0
+    # The new session's very first message (counter 0, after the old session's
+    # hundreds) is used and answered.
+    seq = log["sequence_counter"]
+    restart = int(np.flatnonzero((seq[1:] < seq[:-1]) & (seq[1:] == 0))[0]) + 1
+    assert seq[restart - 1] > 300
+    assert log["disposition"][restart] == 0 and np.isfinite(log["reply_sequence_counter"][restart])
+    assert log["session_state"][restart] == S.MONITORING_WAIT
+    # None of the new session's messages is ignored as stale or implausible
+    # (the IDLE burst of the final terminate() may be skipped, 1).
+    assert not np.any(np.isin(log["disposition"][restart:], (2, 3)))
+    second = json.loads(second_stats.read_text())
+    assert second["invalid_replies"] == 0 and second["aborts"] == 0
+    assert S.COMMANDING_ACTIVE in [state for _, state in second["transitions"]]
