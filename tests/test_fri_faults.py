@@ -19,6 +19,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
 from drake_energy_ctrl.fri.codec import (
+    CommandMessage,
     ConnectionQuality,
     FriDecodeError,
     FriV1Codec,
@@ -734,3 +735,87 @@ def test_fri_sim_restart_is_a_new_session_at_once(processes, tmp_path):
     second = json.loads(second_stats.read_text())
     assert second["invalid_replies"] == 0 and second["aborts"] == 0
     assert S.COMMANDING_ACTIVE in [state for _, state in second["transitions"]]
+
+
+# --------------------------------------------------------------------------- fri-sim as KUKA's controller
+
+
+def _answer_fri_sim(sock, valid_wait, limit=3000):
+    """A raw client for the in-process fri-sim: answers every message, in COMMANDING_WAIT validly or not."""
+    states = []
+    sock.settimeout(5.0)
+    for _ in range(limit):
+        data, address = sock.recvfrom(4096)
+        message = CODEC.decode_monitoring(data)
+        states.append(message.session_state)
+        if message.session_state == S.IDLE:
+            break
+        commanding = message.session_state in (S.COMMANDING_WAIT, S.COMMANDING_ACTIVE)
+        position = message.ipo_joint_position if commanding else message.commanded_joint_position
+        torque = np.zeros(7) if commanding and (valid_wait or message.session_state != S.COMMANDING_WAIT) else None
+        reply = CommandMessage(sequence_counter=len(states), reflected_sequence_counter=message.sequence_counter,
+                               joint_position=position, joint_torque=torque)
+        sock.sendto(CODEC.encode_command(reply), address)
+    return states
+
+
+@pytest.mark.parametrize("valid_wait", [False, True])
+def test_fri_sim_commands_only_after_valid_replies_in_commanding_wait(valid_wait):
+    import threading
+
+    from drake_energy_ctrl.fri_sim.robot import FriRobotSimulator, RobotSimConfig
+
+    client = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    client.bind(("127.0.0.1", 0))
+    config = RobotSimConfig(client_port=client.getsockname()[1], lockstep=True, duration=0.4,
+                            quality_window=40, command_delay=0.02, wait_duration=0.02, command_timeout=0.05,
+                            lockstep_timeout=0.02, q0=list(Q0))
+    with FriRobotSimulator(config) as robot:
+        thread = threading.Thread(target=robot.run, daemon=True)
+        thread.start()
+        try:
+            states = _answer_fri_sim(client, valid_wait)
+        finally:
+            robot.stop()
+            thread.join(timeout=20)
+            client.close()
+        stats = robot.stats
+    entered = [state for _, state in stats.transitions]
+    assert S.COMMANDING_WAIT in entered and states[-1] == S.IDLE
+    if valid_wait:
+        assert S.COMMANDING_ACTIVE in entered and stats.invalid_replies == 0 and stats.aborts == 0
+    else:
+        # Every reply in COMMANDING_WAIT lacked jointTorque: never ACTIVE, back to
+        # monitoring (the quality falls, or the wait times out: an abort).
+        assert S.COMMANDING_ACTIVE not in entered and S.COMMANDING_ACTIVE not in states
+        assert stats.invalid_replies > 0
+        wait = entered.index(S.COMMANDING_WAIT)
+        assert entered[wait + 1] == S.MONITORING_WAIT
+
+
+def test_receive_multiplier_two_against_fri_sim(processes, tmp_path):
+    """The station answers every 2nd message (as the SDK); fri-sim counts none of the others as missed."""
+    h = 0.001
+    config = FriConfig(port=0, send_period=h, startup_timeout=30.0, receive_timeout=5.0, late_factor=10.0)
+    diagram, station, _ = build(config, torque=TAU * 0.1)
+    stats_path = tmp_path / "stats.json"
+    processes.append(spawn_fri_sim(
+        station.local_port(), "--send-period", str(h), "--q0", "0,0.5,0,-1,0,1,0", "--lockstep",
+        "--time-scale", "2", "--quality-window", "40", "--command-delay", "0.02", "--receive-multiplier", "2",
+        "--active-duration", "30", stats=stats_path))
+    simulator = Simulator(diagram)
+    try:
+        simulator.Initialize()
+        assert outputs(station, simulator)["session_state"][0] == S.COMMANDING_ACTIVE
+        simulator.AdvanceTo(0.3)
+        out = outputs(station, simulator)
+        processes[-1].terminate()
+        assert processes[-1].wait(timeout=20) == 0
+    finally:
+        station.close(fade_out=False)
+    stats = json.loads(stats_path.read_text())
+    status = out["status"]
+    assert out["session_state"][0] == S.COMMANDING_ACTIVE
+    assert stats["aborts"] == 0 and stats["invalid_replies"] == 0
+    assert stats["missed"] <= 1, stats  # (the very first message: the client answers the 2nd)
+    assert abs(status["sent"] - status["received"] / 2) <= 2, status

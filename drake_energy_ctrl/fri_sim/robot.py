@@ -12,7 +12,14 @@ drake_energy_ctrl.fri_sim ...`` (``--help`` lists the options; ``fri_sim/cli.py`
   *is* the clock of the loop) to the client's address;
 - walks the session states MONITORING_WAIT -> MONITORING_READY ->
   COMMANDING_WAIT -> COMMANDING_ACTIVE, reporting a connection quality computed
-  from the client's replies;
+  from the client's replies; it enters COMMANDING_ACTIVE only after
+  ``wait_duration`` in COMMANDING_WAIT and a valid reply (jointPosition and
+  jointTorque) to the last message before it, and goes back to
+  MONITORING_WAIT (counted as an abort) when no valid reply came for
+  ``command_timeout`` beyond ``wait_duration``;
+- with ``receive_multiplier`` N expects a reply to every N-th message only, as
+  the FRI specification says (a message counts as answered when one of the
+  last N up to it was);
 - applies the torque of the last valid reply while COMMANDING_ACTIVE, and holds
   the robot still (brakes: position frozen, velocity zero) in every other state;
 - drops to that safe state when replies are late or missing, like a real
@@ -92,7 +99,8 @@ class RobotSimConfig:
     active_duration: float = 0.0
     # Time in MONITORING_READY before the robot app starts the overlay motion, s.
     command_delay: float = 0.05
-    # Time in COMMANDING_WAIT before COMMANDING_ACTIVE, s.
+    # Time in COMMANDING_WAIT before COMMANDING_ACTIVE, s (and a valid reply
+    # to the last message: see the module docstring).
     wait_duration: float = 0.02
     # After an abort, start commanding again this long after quality is GOOD, s;
     # negative: never (the app's motion ended with an error).
@@ -110,7 +118,8 @@ class RobotSimConfig:
     # Abort COMMANDING_ACTIVE when no valid reply came for this long, s, or when
     # the quality is POOR.
     command_timeout: float = 0.05
-    # connectionInfo.receiveMultiplier sent to the client.
+    # connectionInfo.receiveMultiplier sent to the client: it answers every
+    # N-th message, and the others are not counted as missed.
     receive_multiplier: int = 1
     # Number of IDLE messages sent when the session closes.
     idle_messages: int = 3
@@ -339,14 +348,23 @@ class FriRobotSimulator:
         plant_time = 0.0
         client_seq = 0                   # client's last command counter (reflected)
         newest_reply_seq = -1
+        wait_valid = 0                   # valid replies in a row in COMMANDING_WAIT
+        n_mult = max(1, int(c.receive_multiplier))
+
+        def covered(seq):
+            # With receiveMultiplier N the client answers every N-th message
+            # (as KUKA's SDK does): a message counts as answered on time when
+            # one of the last N messages up to it was answered.
+            return any(j in self._answered for j in range(seq - n_mult + 1, seq + 1))
         send_period_ms = int(round(h * 1000))
         hw = h * c.time_scale            # wall-clock time per tick, s
 
         def set_state(new, session_time):
-            nonlocal state, state_since
+            nonlocal state, state_since, wait_valid
             if new != state:
                 _log.info("fri-sim: %s -> %s at %.3f s", state.name, new.name, session_time)
                 state, state_since = new, session_time
+                wait_valid = 0
                 stats.transitions.append((session_time, int(new)))
 
         T0 = time.perf_counter()
@@ -372,7 +390,7 @@ class FriRobotSimulator:
 
             # -- on-time bookkeeping for the last message sent
             if last_sent is not None:
-                on_time = last_sent in self._answered
+                on_time = covered(last_sent)
                 window.append(1 if on_time else 0)
                 if len(window) > c.quality_window:
                     window.pop(0)
@@ -414,7 +432,15 @@ class FriRobotSimulator:
             elif state == SessionState.COMMANDING_WAIT:
                 if quality < ConnectionQuality.GOOD:
                     set_state(SessionState.MONITORING_WAIT, session_time)
-                elif session_time - state_since >= c.wait_duration - 1e-9:
+                elif wait_valid == 0 and session_time - state_since > c.command_timeout + c.wait_duration:
+                    # No valid command (jointPosition and jointTorque) in time:
+                    # the overlay does not start, the app's motion ends with an error.
+                    stats.aborts += 1
+                    aborted = True
+                    _log.warning("fri-sim: no valid reply in COMMANDING_WAIT for %.0f ms: back to "
+                                 "MONITORING_WAIT", 1e3 * (session_time - state_since))
+                    set_state(SessionState.MONITORING_WAIT, session_time)
+                elif wait_valid > 0 and session_time - state_since >= c.wait_duration - 1e-9:
                     set_state(SessionState.COMMANDING_ACTIVE, session_time)
                     last_valid_reply = now
                     ever_active = True
@@ -489,6 +515,8 @@ class FriRobotSimulator:
                     self._send_raw(out)
                 for arrival, data, _ in faults.pop_receives(now):
                     command = self._handle_datagram(data, arrival, state)
+                    if state == SessionState.COMMANDING_WAIT:
+                        wait_valid = wait_valid + 1 if command is not None else 0
                     if command is None:
                         continue
                     if command.reflected_sequence_counter >= newest_reply_seq:
@@ -500,7 +528,7 @@ class FriRobotSimulator:
                         if (state == SessionState.COMMANDING_ACTIVE
                                 and command.joint_torque is not None):
                             torque = command.joint_torque
-                if now >= deadline and (not c.lockstep or k in self._answered
+                if now >= deadline and (not c.lockstep or covered(k)
                                         or now >= deadline + c.lockstep_timeout):
                     break
                 wake = deadline if now < deadline else deadline + c.lockstep_timeout  # select wakes on the reply

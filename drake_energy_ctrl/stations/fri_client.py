@@ -247,7 +247,7 @@ class FriClient(LeafSystem):
         # I/O bookkeeping (not in the Context; see the module docstring).
         self._pending = None          # (MonitoringMessage, address, log slot) awaiting a reply
         self._client_seq = 0          # client's own counter: +1 per command sent
-        self._send_counter = 0        # receiveMultiplier bookkeeping, as the SDK
+        self._multiplier_ref = None   # receiveMultiplier: counter of the last message answered
         self._last_rx_wall = None     # perf_counter of the last used message
         self._last_good_input = np.zeros(_J)
 
@@ -374,6 +374,7 @@ class FriClient(LeafSystem):
                            SessionState(message.session_state).name)
                 x[_HAVE] = 0.0
                 self._missing.clear()
+                self._multiplier_ref = None
                 if best is not None:
                     x[_STATUS["skipped"]] += 1
                     best[2][0][best[2][1], LOG_SCALARS.index("disposition")] = SKIPPED
@@ -631,11 +632,16 @@ class FriClient(LeafSystem):
         message, address, slot = pending
         if message.session_state == SessionState.IDLE:
             return False
+        # receiveMultiplier N: answer every N-th robot message, counted by the
+        # robot's sequence counter (so a skipped or lost message does not shift
+        # the phase), the first answer to the N-th message seen.
         multiplier = message.receive_multiplier or 0
-        self._send_counter += 1
-        if self._send_counter < multiplier:
-            return False
-        self._send_counter = 0
+        if multiplier > 1:
+            if self._multiplier_ref is None:
+                self._multiplier_ref = message.sequence_counter - 1
+            if _seq_diff(message.sequence_counter, self._multiplier_ref) < multiplier:
+                return False
+            self._multiplier_ref = message.sequence_counter
 
         command = CommandMessage(sequence_counter=self._client_seq,
                                  reflected_sequence_counter=message.sequence_counter)

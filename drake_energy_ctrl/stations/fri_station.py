@@ -38,7 +38,10 @@ commanding is the interpolator's ``ipoData.jointPosition`` (or, with
 ``joint_position_command: measured``, the low-passed measured position).  The
 header carries the client's own counter (from 0, +1 per command sent) and the
 reflected counter of the message answered; with ``receiveMultiplier`` N only
-every N-th message is answered, as the SDK does.
+every N-th message is answered, as the SDK does, counted by the robot's
+sequence counter (N or more after the last one answered; the first answer goes
+to the N-th message seen), so a skipped or lost message does not shift the
+phase the robot expects.
 
 Velocity filter: ``v_raw = (q_k - q_prev) / dt`` with dt from the robot's
 timestamps (else the sequence-counter gap times the send period), then a
