@@ -125,7 +125,8 @@ def main(argv=None) -> int:
         "client_processing_p99_ms": 1e3 * float(np.percentile(processing, 99)),
         "robot_aborts": stats["aborts"],
         "robot_stalls": stats["overruns"],
-        "station": {k: status[k] for k in ("received", "sent", "missed", "late", "lost", "skipped", "stale")},
+        "station": {k: status[k] for k in ("received", "sent", "missed", "late", "lost", "skipped", "stale",
+                                           "reordered", "implausible", "restarts")},
     }
     print(f"FRI loop, {figures['client']}, {figures['period_ms']:.0f} ms period, "
           f"{args.seconds:.0f} s commanding, {stats['sent']} cycles ({stats['sent_active']} commanding), "

@@ -802,7 +802,7 @@ def test_receive_multiplier_two_against_fri_sim(processes, tmp_path):
     processes.append(spawn_fri_sim(
         station.local_port(), "--send-period", str(h), "--q0", "0,0.5,0,-1,0,1,0", "--lockstep",
         "--time-scale", "2", "--quality-window", "40", "--command-delay", "0.02", "--receive-multiplier", "2",
-        "--active-duration", "30", stats=stats_path))
+        "--command-timeout", "0.4", "--active-duration", "30", stats=stats_path))
     simulator = Simulator(diagram)
     try:
         simulator.Initialize()
@@ -815,7 +815,7 @@ def test_receive_multiplier_two_against_fri_sim(processes, tmp_path):
         station.close(fade_out=False)
     stats = json.loads(stats_path.read_text())
     status = out["status"]
+    assert stats["aborts"] == 0 and stats["invalid_replies"] == 0, stats
     assert out["session_state"][0] == S.COMMANDING_ACTIVE
-    assert stats["aborts"] == 0 and stats["invalid_replies"] == 0
     assert stats["missed"] <= 1, stats  # (the very first message: the client answers the 2nd)
     assert abs(status["sent"] - status["received"] / 2) <= 2, status

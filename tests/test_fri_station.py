@@ -374,15 +374,18 @@ def test_open_loop_torque_matches_the_simulated_station(closing, processes, tmp_
 
     tau = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5])
     duration = 0.5
-    # 5 ms (KUKA's torque example app): robust to the ms stalls of a shared machine.
+    # 5 ms (KUKA's torque example app), fri-sim in lockstep: each tick waits
+    # for the reply, so a loaded machine slows the run down instead of losing
+    # cycles (long receive timeout for the same reason).
     h = 0.005
-    config = FriConfig(port=0, startup_timeout=20.0, torque_ramp_time=0.0, send_period=h)
+    config = FriConfig(port=0, startup_timeout=20.0, torque_ramp_time=0.0, send_period=h,
+                       receive_timeout=5.0, late_factor=10.0)
     diagram, station, _ = build(config, torque=tau)
     closing.append(station)
     stats = tmp_path / "stats.json"
     processes.append(spawn_fri_sim(
         station.local_port(), "--q0", ",".join(map(str, Q0)), "--active-duration", str(duration + 5.0),
-        "--send-period", str(h), stats=stats))
+        "--send-period", str(h), "--lockstep", "--command-timeout", "0.4", stats=stats))
     simulator = Simulator(diagram)
     simulator.Initialize()
     assert outputs(station, simulator)["session_state"][0] == SessionState.COMMANDING_ACTIVE
