@@ -16,8 +16,10 @@ import numpy as np
 import pytest
 
 from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
 from drake_energy_ctrl.fri.codec import (
+    CommandMessage,
     ConnectionQuality,
     FriDecodeError,
     FriV1Codec,
@@ -26,9 +28,11 @@ from drake_energy_ctrl.fri.codec import (
 )
 from drake_energy_ctrl.fri.config import FriConfig
 from drake_energy_ctrl.fri_sim.faults import MALFORMED_KINDS, FaultConfig, FaultInjector
+from drake_energy_ctrl.stations.fri_station import add_fri_station
 from test_fri_station import (  # noqa: E402  (tests/ is on sys.path under pytest)
     CODEC,
     H,
+    Q0,
     LockStepRobot,
     build,
     mon,
@@ -193,7 +197,7 @@ def test_malformed_datagrams_are_counted_and_skipped():
 
 
 def test_missing_messages_hold_the_measurement_and_fade_the_torque():
-    q_moved = np.full(7, 0.1)
+    q_moved = np.full(7, 0.001)  # 1 rad/s: within every joint's speed limit
     script = [(mon(k, S.COMMANDING_ACTIVE, q=q_moved * k), True) for k in range(8)]
     script += [(0.2, False)]  # silence: ~6 updates of 30 ms without a message
     script += [(mon(k, S.COMMANDING_ACTIVE, q=q_moved * k), True) for k in range(8, 16)]
@@ -217,7 +221,7 @@ def test_missing_messages_hold_the_measurement_and_fade_the_torque():
     assert final["status"]["lost"] == 0 and final["status"]["malformed"] == 0
     assert_no_torque_jump(replies, 0.25)
     # After the gap the velocity is the mean over it (dt from the timestamps), no spike.
-    assert np.all(np.abs(final["velocity_estimated"]) <= 0.1 / H * 1.001)
+    assert np.all(np.abs(final["velocity_estimated"]) <= 0.001 / H * 1.001)
 
 
 def test_leaving_commanding_active_fades_torque_and_reentry_ramps_up():
@@ -277,7 +281,7 @@ def test_duplicates_reordering_bursts_and_foreign_senders():
         send(2, 2)
         simulator.AdvanceTo(2 * H)       # answers 1, takes 2; the duplicate is stale
         send(4, 3)
-        simulator.AdvanceTo(3 * H)       # answers 2, takes 4 (3 lost so far); 3 then stale
+        simulator.AdvanceTo(3 * H)       # answers 2, takes 4 (3 lost so far); 3 then reordered
         send(50, sock=other)
         send(5, 6, 7)
         simulator.AdvanceTo(4 * H)       # answers 4; drops the foreign one; 5, 6 skipped, takes 7
@@ -298,7 +302,9 @@ def test_duplicates_reordering_bursts_and_foreign_senders():
         other.close()
     assert answered == [0, 1, 2, 4, 7, 8]
     status = final["status"]
-    assert (status["stale"], status["skipped"], status["foreign"], status["lost"]) == (2, 2, 1, 1)
+    # 3 after 4: counted once, as reordered (not lost, not stale); the second 2 is a duplicate.
+    assert (status["stale"], status["reordered"], status["skipped"], status["foreign"], status["lost"]) == (
+        1, 1, 2, 1, 0)
     assert status["received"] == 10 and status["used"] == 6 and status["missed"] == 1
     assert log["sequence_counter"].tolist() == [0, 1, 2, 2, 4, 3, 5, 6, 7, 8]
     assert log["disposition"].tolist() == [0, 0, 0, 2, 0, 2, 1, 1, 0, 0]
@@ -460,3 +466,356 @@ def test_jitter_reorders_and_delays_without_harm(processes, tmp_path):
     assert status["malformed"] == 0
     assert np.all(np.isfinite(trace[-1]["velocity_estimated"]))
     assert len(log["sequence_counter"]) == status["received"]
+
+
+# --------------------------------------------------------------------------- plausibility, rate limit, fade-out, sessions
+
+
+def lockstep_config(**kw):
+    """Scripted robot: a long receive timeout, so a dropped message never turns into a missed cycle."""
+    fields = dict(port=0, receive_timeout=0.5, startup_timeout=3.0, torque_ramp_time=0.004)
+    fields.update(kw)
+    return FriConfig(**fields)
+
+
+def test_implausible_samples_are_dropped_counted_and_the_measurement_held():
+    step = np.full(7, 0.001)  # 1 rad/s: within every joint's speed limit
+    script = [(mon(k, S.COMMANDING_ACTIVE, q=Q0 + step * k), True) for k in range(6)]
+    bad = [
+        mon(6, S.COMMANDING_ACTIVE, q=Q0 + step * 6 + np.array([0, 0.031, 0, 0, 0, 0, 0])),  # jump
+        mon(7, S.COMMANDING_ACTIVE, q=np.array([0.0, 2.5, 0, -1, 0, 1, 0])),                  # range
+        mon(8, S.COMMANDING_ACTIVE, q=Q0 + step * 5, t=4.5 * H),                              # time back
+        mon(9, S.COMMANDING_ACTIVE, q=Q0 + step * 6, t=6 * H),                                # t vs counter
+        mon(2, S.COMMANDING_ACTIVE, q=Q0 + step * 6, t=6 * H),                                # counter back
+    ]
+    script += [(message, False) for message in bad]
+    script += [(mon(k, S.COMMANDING_ACTIVE, q=Q0 + step * k), True) for k in range(10, 14)]
+    replies, trace, final, log, station = run_lockstep(script, config=lockstep_config())
+    # Message 10 is measured against 5, the last good one (dt 5 ms from the time stamps).
+    after = [out for out in trace if out["status"]["used"] == 7][0]
+    np.testing.assert_allclose(after["position_measured"], Q0 + step * 10)
+    assert all(r is None for r in replies[6:6 + len(bad)])  # never answered
+    answered = [r.reflected_sequence_counter for r in replies if r is not None]
+    assert answered == [0, 1, 2, 3, 4, 5, 10, 11, 12, 13]
+    status = final["status"]
+    assert status["implausible"] == len(bad), status
+    assert status["stale"] == 0 and status["malformed"] == 0
+    assert status["received"] == 6 + len(bad) + 4
+    assert all(np.all(np.abs(out["velocity_estimated"]) <= 1.0 + 1e-6) for out in trace)
+    assert log["disposition"].tolist() == [0] * 6 + [3] * len(bad) + [0] * 4
+
+
+def test_torque_rate_limit():
+    tau = np.array([20.0, -20.0, 9.0, 3.0, -1.0, 0.5, 0.0])
+    script = [(mon(k, S.COMMANDING_ACTIVE), True) for k in range(14)]
+    config = lockstep_config(torque_ramp_time=0.0, max_torque_step=2.0, fade_out_cycles=0)
+    replies, trace, final, log, station = run_lockstep(script, config=config, torque=tau)
+    torques = [r.joint_torque for r in replies if r is not None]
+    assert len(torques) == 14
+    for k, torque in enumerate(torques[:12]):
+        np.testing.assert_allclose(torque, np.clip(tau, -2.0 * (k + 1), 2.0 * (k + 1)), rtol=1e-12)
+    np.testing.assert_allclose(torques[-1], tau)
+    assert_no_torque_jump(replies, 1.0, scale=np.full(7, 2.0))  # |step| <= 2 N m
+    with pytest.raises(ValueError, match="^max_torque_step: "):
+        FriConfig(max_torque_step=0.0)
+    with pytest.raises(ValueError, match="^max_torque_step: "):
+        FriConfig(max_torque_step=math.inf)
+    with pytest.raises(ValueError, match="^fade_out_cycles: "):
+        FriConfig(fade_out_cycles=-1)
+    with pytest.raises(ValueError, match="^speed_limit_factor: "):
+        FriConfig(speed_limit_factor=0.5)
+    with pytest.raises(ValueError, match="^joint_range_margin: "):
+        FriConfig(joint_range_margin=-0.1)
+
+
+@pytest.mark.parametrize("tau, cycles", [(TAU, 5), (TAU * 10.0, 10)])  # 20 N m at 2 N m per cycle: 10
+def test_close_fades_the_torque_out(tau, cycles):
+    n = 12  # full torque reached (20 N m at 2 N m per cycle: 10 cycles)
+    script = [(mon(k, S.COMMANDING_ACTIVE), True) for k in range(n + cycles + 1)]
+    script += [(mon(n + cycles + 1, S.COMMANDING_ACTIVE), False)]  # after the fade: no reply
+    config = lockstep_config(torque_ramp_time=0.0, max_torque_step=2.0, fade_out_cycles=5)
+    diagram, station, _ = build(config, torque=tau)
+    robot = LockStepRobot(station.local_port(), script, silence=0.05).start()
+    simulator = Simulator(diagram)
+    try:
+        simulator.Initialize()
+        simulator.AdvanceTo(n * H)   # updates 0..n: replies 0..n-1 sent, message n pending
+    finally:
+        t0 = time.perf_counter()
+        station.close()              # answers n.. with the torque faded out, then stops
+        closed_in = time.perf_counter() - t0
+    robot.join()
+    torques = [r.joint_torque for r in robot.replies if r is not None]
+    assert len(torques) == n + cycles and robot.replies[-1] is None
+    np.testing.assert_allclose(torques[n - 1], tau)
+    for i in range(1, cycles + 1):
+        np.testing.assert_allclose(torques[n - 1 + i], tau * (1.0 - i / cycles), rtol=1e-12, atol=1e-12)
+    assert_no_torque_jump(robot.replies, 1.0, scale=np.full(7, 2.0))
+    assert closed_in < 5.0
+    # The robot gone: close returns after one receive timeout.
+    diagram, station, _ = build(lockstep_config(receive_timeout=0.05), torque=tau)
+    robot = LockStepRobot(station.local_port(), [(mon(k, S.COMMANDING_ACTIVE), True) for k in range(3)]).start()
+    simulator = Simulator(diagram)
+    simulator.Initialize()
+    simulator.AdvanceTo(2 * H)
+    robot.join()
+    t0 = time.perf_counter()
+    station.close()
+    assert time.perf_counter() - t0 < 1.0
+
+
+def test_new_session_after_a_restart_is_recognised_at_once():
+    t_restart = 1.0  # the new session's time stamps are later, its counter starts again at 0
+    script = [(mon(k, S.COMMANDING_ACTIVE), True) for k in range(500, 510)]
+    script += [(mon(0, S.MONITORING_WAIT, t=t_restart), True),
+               (mon(1, S.MONITORING_READY, t=t_restart + H), True),
+               (mon(2, S.COMMANDING_WAIT, t=t_restart + 2 * H), True)]
+    script += [(mon(k, S.COMMANDING_ACTIVE, t=t_restart + k * H), True) for k in range(3, 9)]
+    # A delayed message of the old session (larger counter, older time stamp):
+    # neither a restart nor used, but implausible.
+    script += [(mon(505, S.MONITORING_READY), False)]
+    script += [(mon(9, S.COMMANDING_ACTIVE, t=t_restart + 9 * H), True)]
+    replies, trace, final, log, station = run_lockstep(script, config=lockstep_config())
+    answered = [r.reflected_sequence_counter for r in replies if r is not None]
+    assert answered == list(range(500, 510)) + list(range(10)), answered
+    states = [int(out["session_state"][0]) for out in trace]
+    assert S.MONITORING_WAIT in states and states[-1] == S.COMMANDING_ACTIVE
+    status = final["status"]
+    assert status["restarts"] == 1 and status["stale"] == 0 and status["implausible"] == 1
+    assert status["lost"] == 0 and status["missed"] <= 1  # (the last update waits in vain)
+    by_seq = {r.reflected_sequence_counter: r for r in replies[10:] if r is not None}
+    assert by_seq[0].joint_torque is None and np.all(by_seq[2].joint_torque == 0)
+    for k, gate in zip(range(3, 8), (0.25, 0.5, 0.75, 1.0, 1.0)):  # fades in again from 0
+        np.testing.assert_allclose(by_seq[k].joint_torque, gate * TAU, rtol=1e-12)
+
+
+def test_reordered_pair_is_counted_once():
+    script = [(mon(k, S.COMMANDING_ACTIVE), True) for k in range(4)]
+    script += [([mon(5, S.COMMANDING_ACTIVE)], True), (mon(4, S.COMMANDING_ACTIVE), False)]
+    script += [(mon(k, S.COMMANDING_ACTIVE), True) for k in range(6, 9)]
+    replies, trace, final, log, station = run_lockstep(script, config=lockstep_config())
+    answered = [r.reflected_sequence_counter for r in replies if r is not None]
+    assert answered == [0, 1, 2, 3, 5, 6, 7, 8]
+    status = final["status"]
+    assert (status["reordered"], status["lost"], status["stale"]) == (1, 0, 0), status
+
+
+class _PD(LeafSystem):
+    """tau = kp (q_target - q) - kd v: a torque that follows the measurement, as the controller's does."""
+
+    def __init__(self, q_target, kp, kd):
+        super().__init__()
+        self._q_target, self._kp, self._kd = np.asarray(q_target, float), kp, kd
+        self._q = self.DeclareVectorInputPort("q", 7)
+        self._v = self.DeclareVectorInputPort("v", 7)
+        self.DeclareVectorOutputPort("tau", 7, self._calc)
+
+    def _calc(self, context, output):
+        q, v = self._q.Eval(context), self._v.Eval(context)
+        output.SetFromVector(self._kp * (self._q_target - q) - self._kd * v)
+
+
+def test_bit_flips_from_fri_sim_are_dropped_and_the_torque_never_steps(processes, tmp_path):
+    """fri-sim's bitflip fault over 127.0.0.1, in lockstep: no implausible sample reaches the controller.
+
+    A PD law on the measured position and velocity (kp 400 N m/rad, kd 20 N m s/rad)
+    makes a 0.03 rad error a 12 N m step and the velocity spike it causes a
+    larger one; the station must drop such samples (counted ``implausible``),
+    keep the velocity estimate within speed_limit_factor x the joint limits,
+    and never step the sent torque by more than ``max_torque_step``.
+    """
+    from drake_energy_ctrl.stations.fri_client import _iiwa_limits
+
+    h, cycles, q0 = 0.001, 600, np.array([0.0, 0.5, 0.0, -1.0, 0.0, 1.0, 0.0])
+    config = FriConfig(port=0, send_period=h, startup_timeout=30.0, receive_timeout=5.0, late_factor=10.0,
+                       torque_ramp_time=0.02, max_torque_step=1.0, fade_out_cycles=20)
+    builder = DiagramBuilder()
+    station = add_fri_station(builder, config)
+    pd = builder.AddSystem(_PD(q0 + 0.05, kp=400.0, kd=20.0))
+    builder.Connect(station.GetOutputPort("position_measured"), pd.get_input_port(0))
+    builder.Connect(station.GetOutputPort("velocity_estimated"), pd.get_input_port(1))
+    builder.Connect(pd.get_output_port(), station.GetInputPort("torque_commanded"))
+    diagram = builder.Build()
+    stats_path = tmp_path / "stats.json"
+    # Lockstep: the robot waits for each reply (at most 50 ms more for the
+    # replies the client rightly never sends to a dropped message).
+    processes.append(spawn_fri_sim(
+        station.local_port(), "--send-period", str(h), "--q0", ",".join(map(str, q0)),
+        "--lockstep", "--lockstep-timeout", "0.05", "--time-scale", "2", "--command-timeout", "0.4",
+        "--fair-miss-share", "0.8", "--quality-window", "40", "--command-delay", "0.02",
+        "--active-duration", "60", "--seed", "3", "--faults-from", "0.05", "--malformed-rate", "0.1",
+        "--malformed-kinds", "bitflip", stats=stats_path))
+    simulator = Simulator(diagram)
+    trace = []
+    try:
+        simulator.Initialize()
+        assert outputs(station, simulator)["session_state"][0] == S.COMMANDING_ACTIVE
+        t0 = time.perf_counter()
+        for k in range(1, cycles + 1):
+            simulator.AdvanceTo(k * h)
+            trace.append(outputs(station, simulator))
+            assert time.perf_counter() - t0 < 120.0
+        processes[-1].terminate()
+        assert processes[-1].wait(timeout=20) == 0
+    finally:
+        station.close()
+    log = station.received_log()
+    stats = json.loads(stats_path.read_text())
+    status = trace[-1]["status"]
+    injected = stats["faults"]["malformed"]
+    assert injected >= 30, stats["faults"]
+    # Most flips either break the encoding or make the sample implausible.
+    assert status["implausible"] >= 5 and status["malformed"] >= 5, status
+    assert status["implausible"] + status["malformed"] <= injected
+    assert stats["aborts"] == 0, stats["transitions"]
+    # The velocity estimate stays within the speed limits times the factor.
+    _, _, v_max = _iiwa_limits()
+    v_bound = config.speed_limit_factor * v_max
+    assert all(np.all(np.abs(out["velocity_estimated"]) <= v_bound + 1e-9) for out in trace)
+    # Used samples move no faster than that between their robot time stamps.
+    # (robot_time is a float of Unix seconds: 0.2 us resolution, 2e-4 of a period.)
+    used = (log["disposition"] == 0) & np.isfinite(log["robot_time"])
+    q_used, t_used = log["position_measured"][used], log["robot_time"][used]
+    speeds = np.abs(np.diff(q_used, axis=0)) / np.diff(t_used)[:, None]
+    assert np.all(speeds <= v_bound * (1 + 1e-3)), speeds.max(axis=0)
+    # The sent torque never steps by more than max_torque_step (fade-out included).
+    assert_no_torque_jump_log(log, 1.0, scale=np.full(7, config.max_torque_step))
+    sent = log["torque_sent"][np.isfinite(log["reply_sequence_counter"])]
+    assert np.abs(sent).max() > 5.0  # the PD did command torque
+
+
+def test_fri_sim_restart_is_a_new_session_at_once(processes, tmp_path):
+    """fri-sim ends its session and a new fri-sim starts on the same client port (counter from 0)."""
+    h, q0 = 0.001, "0,0.5,0,-1,0,1,0"
+    config = FriConfig(port=0, send_period=h, startup_timeout=30.0, receive_timeout=1.0, late_factor=10.0,
+                       torque_ramp_time=0.02)
+    diagram, station, _ = build(config, torque=TAU)
+    lockstep = ["--send-period", str(h), "--q0", q0, "--lockstep", "--time-scale", "2",
+                "--command-timeout", "0.4", "--fair-miss-share", "0.8", "--quality-window", "40",
+                "--command-delay", "0.02"]
+    first_stats, second_stats = tmp_path / "first.json", tmp_path / "second.json"
+    processes.append(spawn_fri_sim(station.local_port(), *lockstep, "--active-duration", "0.3",
+                                   stats=first_stats))
+    simulator = Simulator(diagram)
+    trace = []
+    try:
+        simulator.Initialize()
+        assert outputs(station, simulator)["session_state"][0] == S.COMMANDING_ACTIVE
+        t0, k = time.perf_counter(), 0
+        while k < 5000 and time.perf_counter() - t0 < 120.0:
+            k += 1
+            simulator.AdvanceTo(k * h)
+            trace.append(outputs(station, simulator))
+            if len(processes) == 1 and processes[0].poll() is not None:
+                processes.append(spawn_fri_sim(station.local_port(), *lockstep, "--active-duration", "30",
+                                               stats=second_stats))
+            out = trace[-1]
+            if (out["status"]["restarts"] and out["session_state"][0] == S.COMMANDING_ACTIVE
+                    and out["torque_scale"][0] == 1.0):
+                break
+        processes[-1].terminate()
+        assert processes[-1].wait(timeout=20) == 0 and processes[0].returncode == 0
+    finally:
+        station.close()
+    log = station.received_log()
+    status = trace[-1]["status"]
+    assert len(processes) == 2
+    assert status["restarts"] == 1 and status["stale"] == 0 and status["implausible"] == 0, status
+    assert trace[-1]["session_state"][0] == S.COMMANDING_ACTIVE and trace[-1]["torque_scale"][0] == 1.0
+    # The new session's very first message (counter 0, after the old session's
+    # hundreds) is used and answered.
+    seq = log["sequence_counter"]
+    restart = int(np.flatnonzero((seq[1:] < seq[:-1]) & (seq[1:] == 0))[0]) + 1
+    assert seq[restart - 1] > 300
+    assert log["disposition"][restart] == 0 and np.isfinite(log["reply_sequence_counter"][restart])
+    assert log["session_state"][restart] == S.MONITORING_WAIT
+    # None of the new session's messages is ignored as stale or implausible
+    # (the IDLE burst of the final terminate() may be skipped, 1).
+    assert not np.any(np.isin(log["disposition"][restart:], (2, 3)))
+    second = json.loads(second_stats.read_text())
+    assert second["invalid_replies"] == 0 and second["aborts"] == 0
+    assert S.COMMANDING_ACTIVE in [state for _, state in second["transitions"]]
+
+
+# --------------------------------------------------------------------------- fri-sim as KUKA's controller
+
+
+def _answer_fri_sim(sock, valid_wait, limit=3000):
+    """A raw client for the in-process fri-sim: answers every message, in COMMANDING_WAIT validly or not."""
+    states = []
+    sock.settimeout(5.0)
+    for _ in range(limit):
+        data, address = sock.recvfrom(4096)
+        message = CODEC.decode_monitoring(data)
+        states.append(message.session_state)
+        if message.session_state == S.IDLE:
+            break
+        commanding = message.session_state in (S.COMMANDING_WAIT, S.COMMANDING_ACTIVE)
+        position = message.ipo_joint_position if commanding else message.commanded_joint_position
+        torque = np.zeros(7) if commanding and (valid_wait or message.session_state != S.COMMANDING_WAIT) else None
+        reply = CommandMessage(sequence_counter=len(states), reflected_sequence_counter=message.sequence_counter,
+                               joint_position=position, joint_torque=torque)
+        sock.sendto(CODEC.encode_command(reply), address)
+    return states
+
+
+@pytest.mark.parametrize("valid_wait", [False, True])
+def test_fri_sim_commands_only_after_valid_replies_in_commanding_wait(valid_wait):
+    import threading
+
+    from drake_energy_ctrl.fri_sim.robot import FriRobotSimulator, RobotSimConfig
+
+    client = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    client.bind(("127.0.0.1", 0))
+    config = RobotSimConfig(client_port=client.getsockname()[1], lockstep=True, duration=0.4,
+                            quality_window=40, command_delay=0.02, wait_duration=0.02, command_timeout=0.05,
+                            lockstep_timeout=0.02, q0=list(Q0))
+    with FriRobotSimulator(config) as robot:
+        thread = threading.Thread(target=robot.run, daemon=True)
+        thread.start()
+        try:
+            states = _answer_fri_sim(client, valid_wait)
+        finally:
+            robot.stop()
+            thread.join(timeout=20)
+            client.close()
+        stats = robot.stats
+    entered = [state for _, state in stats.transitions]
+    assert S.COMMANDING_WAIT in entered and states[-1] == S.IDLE
+    if valid_wait:
+        assert S.COMMANDING_ACTIVE in entered and stats.invalid_replies == 0 and stats.aborts == 0
+    else:
+        # Every reply in COMMANDING_WAIT lacked jointTorque: never ACTIVE, back to
+        # monitoring (the quality falls, or the wait times out: an abort).
+        assert S.COMMANDING_ACTIVE not in entered and S.COMMANDING_ACTIVE not in states
+        assert stats.invalid_replies > 0
+        wait = entered.index(S.COMMANDING_WAIT)
+        assert entered[wait + 1] == S.MONITORING_WAIT
+
+
+def test_receive_multiplier_two_against_fri_sim(processes, tmp_path):
+    """The station answers every 2nd message (as the SDK); fri-sim counts none of the others as missed."""
+    h = 0.001
+    config = FriConfig(port=0, send_period=h, startup_timeout=30.0, receive_timeout=5.0, late_factor=10.0)
+    diagram, station, _ = build(config, torque=TAU * 0.1)
+    stats_path = tmp_path / "stats.json"
+    processes.append(spawn_fri_sim(
+        station.local_port(), "--send-period", str(h), "--q0", "0,0.5,0,-1,0,1,0", "--lockstep",
+        "--time-scale", "2", "--quality-window", "40", "--command-delay", "0.02", "--receive-multiplier", "2",
+        "--command-timeout", "0.4", "--active-duration", "30", stats=stats_path))
+    simulator = Simulator(diagram)
+    try:
+        simulator.Initialize()
+        assert outputs(station, simulator)["session_state"][0] == S.COMMANDING_ACTIVE
+        simulator.AdvanceTo(0.3)
+        out = outputs(station, simulator)
+        processes[-1].terminate()
+        assert processes[-1].wait(timeout=20) == 0
+    finally:
+        station.close(fade_out=False)
+    stats = json.loads(stats_path.read_text())
+    status = out["status"]
+    assert stats["aborts"] == 0 and stats["invalid_replies"] == 0, stats
+    assert out["session_state"][0] == S.COMMANDING_ACTIVE
+    assert stats["missed"] <= 1, stats  # (the very first message: the client answers the 2nd)
+    assert abs(status["sent"] - status["received"] / 2) <= 2, status
