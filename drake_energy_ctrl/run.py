@@ -61,14 +61,21 @@ def run_scenario(scenario, out_dir: Path | None = None, *, duration: float | Non
         meshcat.StartRecording()
     bar = _Progress(end) if progress else None
     wall_start = time.perf_counter()
-    simulator.Initialize()
-    chunk = max(0.05, end / 200.0)
-    t = 0.0
-    while t < end:
-        t = min(end, t + chunk)
-        simulator.AdvanceTo(t)
-        if bar:
-            bar.update(t)
+    try:
+        simulator.Initialize()
+        chunk = max(0.05, end / 200.0)
+        t = 0.0
+        while t < end:
+            t = min(end, t + chunk)
+            simulator.AdvanceTo(t)
+            if bar:
+                bar.update(t)
+    finally:
+        # A hardware station fades its torque out and lets go of the robot, also when
+        # the run ends early (Ctrl-C, a fault); the simulated station has nothing to close.
+        close = getattr(built.station, "close", None)
+        if close is not None:
+            close()
     wall = time.perf_counter() - wall_start
     if bar:
         bar.close()
