@@ -1,8 +1,8 @@
 """Passivity check: without damping, friction or fields, the closed loop conserves T + U but for two known terms.
 
 The simulated iiwa (frictionless, gravity compensated by the station) under the
-paper's controller with lambda = 1 (E_max far above the energy), the damping
-off (B = 1e-9 I, P_max so high that beta stays 1), no walls and no joint-limit
+paper's controller with lambda = 1 (E_max = 20 J, the largest a scenario may set,
+above the swing's 12.6 J), the damping off (B = 1e-9 I, P_max so high that beta stays 1), no walls and no joint-limit
 field, holding a desired pose 0.11 m from the start: the spring swings the arm
 (up to 2 rad/s) for 4 s. The controller commands ``tau = -dU/dq + C(q, v) v``
 and the plant obeys ``M dv/dt + C(q, v) v = tau``, so ``M dv/dt = -dU/dq`` and
@@ -38,7 +38,7 @@ name: passivity
 duration: {DURATION}
 robot: !Sim {{time_step: {time_step}, friction: !NoFriction {{}}}}
 q0: [0.0, -0.15, 0.0, -1.7, 0.0, 0.35, 0.0]
-controller: {{E_max: 1000.0, P_max: 1.0e9, B: {B}}}
+controller: {{E_max: 20.0, P_max: 1.0e9, B: {B}}}
 walls: []
 joint_limits: {{enabled: false}}
 trajectory:
