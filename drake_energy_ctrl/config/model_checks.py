@@ -78,7 +78,8 @@ def check_with_model(s, plant=None) -> None:
         from drake_energy_ctrl.kinematics import RobotKinematics
 
         kin = RobotKinematics(plant, LINK_NAMES, frame).compute(q0, np.zeros(7))
-        for wall, links in wall_shapes(s):
+        shapes = wall_shapes(s)
+        for wall, links in shapes:
             idx = np.array([LINK_NAMES.index(name) for name in links])
             d, _ = wall.distance_and_direction(kin.p_WL[idx])
             for name, dist in zip(links, d):
@@ -87,10 +88,10 @@ def check_with_model(s, plant=None) -> None:
                         f"q0: the origin of {name} starts {-dist:.3f} m behind wall {wall.name!r}; "
                         "choose a start pose on the allowed side"
                     )
-        _check_start_energy(s, kin)
+        _check_start_energy(s, kin, shapes)
 
 
-def _check_start_energy(s, kin) -> None:
+def _check_start_energy(s, kin, shapes) -> None:
     """Refuse a start pose so close to walls that their fields alone would hand the robot more than E_max.
 
     The fields are outside the energy bound (eq. 10 scales the spring only): a
@@ -101,7 +102,7 @@ def _check_start_energy(s, kin) -> None:
 
     f, e_max = s.wall_field, s.controller.E_max
     total, worst = 0.0, None
-    for wall, (shape, links) in zip(s.walls, wall_shapes(s)):
+    for wall, (shape, links) in zip(s.walls, shapes):
         l = wall.stiffness if wall.stiffness is not None else f.stiffness
         x = wall.activation_distance if wall.activation_distance is not None else f.activation_distance
         idx = np.array([LINK_NAMES.index(name) for name in links])

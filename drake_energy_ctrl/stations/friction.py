@@ -76,6 +76,9 @@ class FrictionLaw:
         if not (np.isfinite(v_s) and v_s > 0):
             raise ValueError(f"regularisation_speed: must be > 0 rad/s, got {v_s}")
         object.__setattr__(self, "regularisation_speed", v_s)
+        # The law's arrays, made once: torque() runs at every plant step.
+        object.__setattr__(self, "_fv", np.array(self.viscous))
+        object.__setattr__(self, "_fs", np.array(self.coulomb))
 
     @classmethod
     def published(cls, regularisation_speed: float = REGULARISATION_SPEED) -> "FrictionLaw":
@@ -85,7 +88,7 @@ class FrictionLaw:
     def torque(self, v) -> np.ndarray:
         """The friction torque on the joints at joint velocities ``v`` (7, rad/s), N m."""
         v = np.asarray(v, dtype=float)
-        return -(np.asarray(self.viscous) * v + np.asarray(self.coulomb) * np.tanh(v / self.regularisation_speed))
+        return -(self._fv * v + self._fs * np.tanh(v / self.regularisation_speed))
 
 
 class JointFriction(LeafSystem):

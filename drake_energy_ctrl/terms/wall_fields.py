@@ -16,9 +16,10 @@ simulator step by the rule of ``constraints/rectangle.py``: it follows the point
 around an edge and never changes while the point is over the rectangle.  So a
 point that reaches the back of a wall around its edge is pushed away from the
 back face, and ``d``, sigma and the force are continuous in the configuration.
-Walls without edges (planes) need no state, and a set of planes declares none.  The forces are
-mapped to joints with each point's translational Jacobian and summed over all
-points and walls (eq. 22)::
+Walls without edges (planes, spheres) need no state, and a set of them declares none.
+
+The forces are mapped to joints with each point's translational Jacobian and
+summed over all points and walls (eq. 22)::
 
     tau_walls = sum_P Jv_WP^T sum_C f_PC
 
