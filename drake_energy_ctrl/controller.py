@@ -150,7 +150,10 @@ class EnergyAwareController(Diagram):
 
     ``position``, ``velocity`` (n): the station's measured joint state.
     ``X_WD``: desired pose (abstract ``RigidTransform``); absent in manual
-    guidance, where the desired pose follows the robot.  ``torque_commanded``
+    guidance, where the desired pose follows the robot.  The terms' optional
+    inputs (``Kt_scale``, ``E_max_scale``, ``P_max_scale``, ``stiffness_scale``,
+    from ``Term.optional_inputs``) are exported under their names; left
+    unconnected they give the scenario's values.  ``torque_commanded``
     (n): eq. (2), clipped to the effort limits, without gravity unless
     ``add_gravity``.  The other outputs are the terms and signals of the
     individual systems, for logging (``EXPORTED_OUTPUTS``, from ``terms.TERMS``;
@@ -218,6 +221,9 @@ class EnergyAwareController(Diagram):
             b.ExportInput(desired[0], "X_WD")
             for port in desired[1:]:
                 b.ConnectInput("X_WD", port)
+        for t in terms:  # optional inputs (gain and bound scales): exported, left unconnected here
+            for port in t.optional_inputs:
+                b.ExportInput(systems[t.key].GetInputPort(port), port)
         for name, (key, port) in EXPORTED_OUTPUTS.items():
             if key in systems:
                 b.ExportOutput(systems[key].GetOutputPort(port), name)

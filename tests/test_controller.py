@@ -62,7 +62,7 @@ def test_exported_outputs_keep_their_names_and_order(controller_plant):
     names = [controller.get_output_port(i).get_name() for i in range(controller.num_output_ports())]
     assert names == list(EXPORTED_OUTPUTS)
     assert [controller.get_input_port(i).get_name() for i in range(controller.num_input_ports())] == [
-        "position", "velocity", "X_WD"]
+        "position", "velocity", "X_WD", "Kt_scale", "E_max_scale", "P_max_scale", "stiffness_scale"]
 
 
 def test_the_diagram_follows_the_registry(controller_plant):

@@ -69,6 +69,9 @@ class Term:
             ports, from the same numerical functions as the system's calc;
             ``inputs`` by input-port name (``tests/reference_controller.py``
             sums these).
+        optional_inputs: input ports the controller exports under the same
+            name and leaves unconnected (``viz.interactive`` drives them); an
+            unconnected one gives the scenario's value exactly.
     """
 
     key: str
@@ -81,6 +84,7 @@ class Term:
     signals: tuple[Signal, ...] = ()
     enabled: Callable[[Any], bool] | None = None
     kernel: Callable[[Any, Any, Mapping[str, Any]], np.ndarray] | None = None
+    optional_inputs: tuple[str, ...] = ()  # input ports exported unconnected: unconnected = the scenario's value
 
     def __post_init__(self):
         if self.sign not in (1.0, -1.0):
@@ -91,3 +95,14 @@ class Term:
 
     def is_enabled(self, params) -> bool:
         return True if self.enabled is None else bool(self.enabled(params))
+
+
+def port_scale(port, context, low: float = 0.0, high: float = 1.0) -> float:
+    """The value on an optional scale input, clamped to [low, high]; 1 when unconnected.
+
+    A non-finite value gives ``low``: a broken source can only lower a gain or bound, never raise it.
+    """
+    if not port.HasValue(context):
+        return 1.0
+    s = float(port.Eval(context)[0])
+    return min(high, max(low, s)) if np.isfinite(s) else low

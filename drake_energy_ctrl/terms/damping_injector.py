@@ -20,7 +20,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
-from drake_energy_ctrl.terms.base import Signal, Term
+from drake_energy_ctrl.terms.base import Signal, Term, port_scale
 from drake_energy_ctrl.validation import check_positive, check_positive_definite
 
 #: Below this v^T B v (W) the robot is considered at rest: beta stays 1.
@@ -46,12 +46,14 @@ class DampingInjector(LeafSystem):
         input_ports:
         - kinematics
         - tau_motion
+        - P_max_scale (optional)
         output_ports:
         - torque
         - beta
         - P_motion
 
-    ``tau_motion`` (n): the scaled spring torque, N m.  ``torque`` (n):
+    ``tau_motion`` (n): the scaled spring torque, N m.  ``P_max_scale`` (1,
+    optional): a factor on P_max clamped to [0, 1] (unconnected: P_max).  ``torque`` (n):
     tau_damping = beta B v, N m (subtracted in eq. 2); ``beta`` (1);
     ``P_motion`` (1): eq. (13), W.
 
@@ -68,7 +70,8 @@ class DampingInjector(LeafSystem):
         self._P_max = check_positive("controller.P_max", P_max)
         self._kin = self.DeclareAbstractInputPort("kinematics", AbstractValue.Make(object()))
         self._tau = self.DeclareVectorInputPort("tau_motion", n)
-        inputs = {self._kin.ticket(), self._tau.ticket()}
+        self._P_max_scale = self.DeclareVectorInputPort("P_max_scale", 1)
+        inputs = {self._kin.ticket(), self._tau.ticket(), self._P_max_scale.ticket()}
         # torque (the control loop's output) is computed directly; beta and P_motion, read only by
         # loggers, share one cache entry, so a logged step computes the scale twice instead of three times.
         self._scalars = self.DeclareCacheEntry(
@@ -81,13 +84,13 @@ class DampingInjector(LeafSystem):
         self.DeclareVectorOutputPort("beta", 1, self._calc_beta, prerequisites_of_calc=scalars)
         self.DeclareVectorOutputPort("P_motion", 1, self._calc_power, prerequisites_of_calc=scalars)
 
-    def scale(self, v: np.ndarray, tau_motion: np.ndarray):
+    def scale(self, v: np.ndarray, tau_motion: np.ndarray, P_max_scale: float = 1.0):
         """((beta, P_motion), B v) at joint velocities ``v`` and spring torque ``tau_motion``."""
         Bv = self._B @ v
-        return damping_scale(tau_motion, v, self._B, self._P_max, Bv), Bv
+        return damping_scale(tau_motion, v, self._B, P_max_scale * self._P_max, Bv), Bv
 
     def _scale(self, context):
-        return self.scale(self._kin.Eval(context).v, self._tau.Eval(context))
+        return self.scale(self._kin.Eval(context).v, self._tau.Eval(context), port_scale(self._P_max_scale, context))
 
     def _calc_scalars(self, context, value):
         value.set_value(self._scale(context)[0])
@@ -118,4 +121,5 @@ TERM = Term(
     inputs={"tau_motion": "spring.torque"},
     signals=(Signal("beta", "beta"), Signal("P_motion", "P_motion")),
     kernel=damping_torque,
+    optional_inputs=("P_max_scale",),
 )

@@ -21,7 +21,7 @@ import math
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
-from drake_energy_ctrl.terms.base import Signal, Term
+from drake_energy_ctrl.terms.base import Signal, Term, port_scale
 from drake_energy_ctrl.validation import check_positive
 
 _log = logging.getLogger(__name__)
@@ -48,12 +48,15 @@ class EnergyScaler(LeafSystem):
         input_ports:
         - kinematics
         - potential_energy
+        - E_max_scale (optional)
         output_ports:
         - lambda
         - kinetic_energy
         - E_total
 
     ``potential_energy`` (1): the motion spring's unscaled U, J.
+    ``E_max_scale`` (1, optional): a factor on E_max clamped to [0, 1], so the
+    bound can be lowered while running, never raised (unconnected: E_max).
     ``lambda`` (1) in [0, 1]; ``kinetic_energy`` (1): T, J;
     ``E_total`` (1): T + lambda U, J.
 
@@ -66,7 +69,8 @@ class EnergyScaler(LeafSystem):
         self._E_max = check_positive("controller.E_max", E_max)
         self._kin = self.DeclareAbstractInputPort("kinematics", AbstractValue.Make(object()))
         self._U = self.DeclareVectorInputPort("potential_energy", 1)
-        inputs = {self._kin.ticket(), self._U.ticket()}
+        self._E_max_scale = self.DeclareVectorInputPort("E_max_scale", 1)
+        inputs = {self._kin.ticket(), self._U.ticket(), self._E_max_scale.ticket()}
         self._warned = False
         self._lambda_port = self.DeclareVectorOutputPort("lambda", 1, self._calc_lambda, prerequisites_of_calc=inputs)
         self.DeclareVectorOutputPort(
@@ -81,7 +85,7 @@ class EnergyScaler(LeafSystem):
     def _lambda_of(self, context) -> float:
         T = self._kin.Eval(context).T
         U = float(self._U.Eval(context)[0])
-        lam = energy_scale(T, U, self._E_max)
+        lam = energy_scale(T, U, port_scale(self._E_max_scale, context) * self._E_max)
         if lam == 0.0 and not self._warned and not (math.isfinite(T) and math.isfinite(U)):
             _log.warning("energy scaler: non-finite T=%r or U=%r; spring released (lambda = 0)", T, U)
             self._warned = True
@@ -111,4 +115,5 @@ TERM = Term(
         Signal("lambda", "lambda"),
         Signal("E_total", "E_total"),
     ),
+    optional_inputs=("E_max_scale",),
 )

@@ -28,7 +28,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
-from drake_energy_ctrl.terms.base import Signal, Term
+from drake_energy_ctrl.terms.base import Signal, Term, port_scale
 from drake_energy_ctrl.validation import check_stiffness
 
 
@@ -135,6 +135,7 @@ class MotionSpring(LeafSystem):
         - kinematics
         - X_WD
         - lambda
+        - Kt_scale (optional)
         output_ports:
         - torque
         - potential_energy
@@ -143,7 +144,9 @@ class MotionSpring(LeafSystem):
 
     ``kinematics``: ``KinematicsData`` of ``RobotKinematics``; ``X_WD``: the
     desired pose (abstract ``RigidTransform``); ``lambda`` (1): energy scale in
-    [0, 1].  ``torque`` (n): tau_motion = lambda J_WE^T F_E_W(lambda = 1), N m;
+    [0, 1]; ``Kt_scale`` (1, optional): a factor on Kt clamped to [0, 1], so it
+    can only soften the translational spring (unconnected: 1, the scenario's Kt).
+    ``torque`` (n): tau_motion = lambda J_WE^T F_E_W(lambda = 1), N m;
     ``potential_energy`` (1): U unscaled, J (depends on kinematics and X_WD
     only); ``F_E_W`` (6): the scaled spatial force on E at Eo in W,
     [moment; force]; ``p_WD`` (3): the desired position in use, m.
@@ -169,7 +172,8 @@ class MotionSpring(LeafSystem):
         self._kin = self.DeclareAbstractInputPort("kinematics", AbstractValue.Make(object()))
         self._X_WD = self.DeclareAbstractInputPort("X_WD", AbstractValue.Make(RigidTransform()))
         self._lambda = self.DeclareVectorInputPort("lambda", 1)
-        pose_inputs = {self._kin.ticket(), self._X_WD.ticket()}
+        self._Kt_scale = self.DeclareVectorInputPort("Kt_scale", 1)
+        pose_inputs = {self._kin.ticket(), self._X_WD.ticket(), self._Kt_scale.ticket()}
         # Unscaled wrench, computed once per tick and shared by the outputs.
         self._unit = self.DeclareCacheEntry(
             "unscaled_spring",
@@ -190,14 +194,14 @@ class MotionSpring(LeafSystem):
             prerequisites_of_calc={self._X_WD.ticket()},
         )
 
-    def evaluate(self, kin, X_WD: RigidTransform):
-        """Unscaled (tau, U, F_E_W) at the given kinematics and desired pose."""
+    def evaluate(self, kin, X_WD: RigidTransform, Kt_scale: float = 1.0):
+        """Unscaled (tau, U, F_E_W) at the given kinematics and desired pose (Kt times ``Kt_scale``)."""
         A_WE = kin.X_WE.GetAsMatrix34()
         A_WD = X_WD.GetAsMatrix34()
         R_WE, R_DW = A_WE[:, :3], A_WD[:, :3].T
         R = R_DW @ R_WE  # R_DE
         p = R_DW @ (A_WE[:, 3] - A_WD[:, 3])  # p_DoEo_D
-        m_E, f_E, U = spring_wrench_and_potential(R, p, self._Kt, self._Gr, self._Gc_or_none, self._trace_Gr)
+        m_E, f_E, U = spring_wrench_and_potential(R, p, Kt_scale * self._Kt, self._Gr, self._Gc_or_none, self._trace_Gr)
         F_E_W = (np.array((m_E, f_E)) @ R_WE.T).reshape(6)  # [R_WE m_E; R_WE f_E]
         tau = kin.J_WE.T @ F_E_W
         return tau, U, F_E_W
@@ -205,7 +209,7 @@ class MotionSpring(LeafSystem):
     def _calc_unscaled(self, context, value):
         kin = self._kin.Eval(context)
         X_WD = self._X_WD.Eval(context)
-        value.set_value(self.evaluate(kin, X_WD))
+        value.set_value(self.evaluate(kin, X_WD, port_scale(self._Kt_scale, context)))
 
     def _scale(self, context) -> float:
         return self._lambda.Eval(context)[0]
@@ -242,4 +246,5 @@ TERM = Term(
         Signal("kinematics.link_positions", "link_positions", log=None),
     ),
     kernel=motion_torque,
+    optional_inputs=("Kt_scale",),
 )

@@ -46,7 +46,7 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 from drake_energy_ctrl.constraints import WallSet
 from drake_energy_ctrl.constraints.potential import wall_field, zone_ramp
 from drake_energy_ctrl.kinematics import KinematicsData, joint_selection
-from drake_energy_ctrl.terms.base import Signal, Term
+from drake_energy_ctrl.terms.base import Signal, Term, port_scale
 from drake_energy_ctrl.validation import ConfigError, check_positive
 
 
@@ -71,6 +71,10 @@ class WallFieldValues:
     side: np.ndarray | float = 1.0  # (W, P) side state after this tick (+1 allowed face, -1 back face)
 
 
+#: The lowest factor ``stiffness_scale`` can put on the wall stiffness.
+MIN_STIFFNESS_SCALE = 0.5
+
+
 class WallFields(LeafSystem):
     """All walls acting on all constrained points.
 
@@ -79,6 +83,7 @@ class WallFields(LeafSystem):
         name: WallFields
         input_ports:
         - kinematics
+        - stiffness_scale (optional)
         output_ports:
         - torque
         - wall_distance
@@ -90,7 +95,10 @@ class WallFields(LeafSystem):
     per (point, wall) pair, row-major by point, m and 1/m^gamma; sigma is 0
     for pairs whose wall does not act on the point's link.  ``point_forces``
     (3 P): repelling force on each point in W, N.  ``point_positions`` (3 P):
-    p_WP, m.
+    p_WP, m.  ``stiffness_scale`` (1, optional): a factor on every wall's
+    stiffness clamped to [``MIN_STIFFNESS_SCALE``, 1]: never stiffer than the
+    scenario, never so soft that a wall vanishes; the walls themselves never
+    move (unconnected: the scenario's stiffness).
 
     Args:
         walls: the walls (``constraints.WallSet``).
@@ -134,7 +142,8 @@ class WallFields(LeafSystem):
             P == num_joints and np.array_equal(self._link_index, np.arange(P)) and not np.any(self._p_LP)
         )
         self._kin = self.DeclareAbstractInputPort("kinematics", AbstractValue.Make(object()))
-        deps = {self._kin.ticket()}
+        self._stiffness_scale = self.DeclareVectorInputPort("stiffness_scale", 1)
+        deps = {self._kin.ticket(), self._stiffness_scale.ticket()}
         # The face each point is on, walls-major (W, P) as the fast path computes it.
         self._side_state = None
         if walls.has_edges and P * W > 0:
@@ -169,7 +178,7 @@ class WallFields(LeafSystem):
         P, W = self._mask.shape
         return WallFieldValues(np.zeros(self._n), np.zeros((P, W)), np.zeros((P, W)), np.zeros((P, 3)), np.zeros((P, 3)))
 
-    def evaluate(self, kin: KinematicsData, side=None) -> WallFieldValues:
+    def evaluate(self, kin: KinematicsData, side=None, stiffness_scale: float = 1.0) -> WallFieldValues:
         """The field at one kinematic state (the cache entry's calc).
 
         ``side`` (W, P) is the side state (see the module docstring); None: every
@@ -198,7 +207,7 @@ class WallFields(LeafSystem):
             return values
         walls = self._walls
         d, u, new_side = walls.planar_distances_and_directions(np.asarray(p_WP, dtype=float), side)  # (W, P), (3, W, P) in C
-        sig, magnitude = wall_field(d, self._x_col, self._inv_x_col, self._l_col, self._gamma, self._d_min,
+        sig, magnitude = wall_field(d, self._x_col, self._inv_x_col, stiffness_scale * self._l_col, self._gamma, self._d_min,
                                     self._mask_T if self._partial else None)
         if self._c > 0.0:
             v_P = kin.point_velocities(self._link_index, p_WP, self._selection)  # (P, 3)
@@ -216,7 +225,8 @@ class WallFields(LeafSystem):
         return context.get_discrete_state(self._side_state).get_value().reshape(self._mask_T.shape)
 
     def _calc_values(self, context, value):
-        value.set_value(self.evaluate(self._kin.Eval(context), self._side(context)))
+        scale = port_scale(self._stiffness_scale, context, MIN_STIFFNESS_SCALE)
+        value.set_value(self.evaluate(self._kin.Eval(context), self._side(context), scale))
 
     def _update_sides(self, context, discrete_state):
         side = self._values.Eval(context).side
@@ -252,4 +262,5 @@ TERM = Term(
         Signal("point_positions", "point_positions", log="link_positions"),
     ),
     kernel=lambda walls, kin, inputs: walls.evaluate(kin).torque,
+    optional_inputs=("stiffness_scale",),
 )
