@@ -53,6 +53,8 @@ class BuiltDiagram:
     hands: HumanHands | None = None
     model: RunModel | None = None  # the typed run model metrics and plots read
     loggers: dict = field(default_factory=dict)  # signal name -> VectorLogSink
+    view: object = None  # viz.scene.CellViewParts when drawn in Meshcat
+    interactive: object = None  # viz.interactive.InteractiveSetpoints under --interactive
 
 
 def start_pose(scenario: Scenario, plant) -> RigidTransform:
@@ -104,13 +106,16 @@ def add_station(builder: DiagramBuilder, scenario: Scenario):
     return station
 
 
-def build_diagram(scenario: Scenario, *, meshcat=None, log: bool = True) -> BuiltDiagram:
+def build_diagram(scenario: Scenario, *, meshcat=None, log: bool = True, interactive: bool = False) -> BuiltDiagram:
     """Wire the scenario's station, controller, desired pose, pushes, hands and loggers.
 
     Args:
         scenario: a validated ``Scenario``.
-        meshcat: an optional ``Meshcat`` to visualise the simulated robot.
+        meshcat: an optional ``Meshcat`` to draw the cell in (``viz``): walls, bands,
+            the arm (simulated or measured), points, target and live values.
         log: add the Drake loggers of ``logs.SIGNALS``.
+        interactive: add Meshcat sliders for the gains, bounds and target
+            (``viz.interactive``; needs ``meshcat``).
     """
     from drake_energy_ctrl.logs import add_loggers
 
@@ -126,10 +131,18 @@ def build_diagram(scenario: Scenario, *, meshcat=None, log: bool = True) -> Buil
     builder.Connect(station.GetOutputPort(VELOCITY_ESTIMATED), controller.GetInputPort("velocity"))
     builder.Connect(controller.GetOutputPort("torque_commanded"), station.GetInputPort(TORQUE_COMMANDED))
 
-    desired = None
+    desired = desired_port = setpoints = None
     if not params.manual_guidance:
         desired = builder.AddNamedSystem("desired_pose", DesiredPoseSource(desired_trajectory(scenario, plant)))
-        builder.Connect(desired.GetOutputPort("X_WD"), controller.GetInputPort("X_WD"))
+        desired_port = desired.GetOutputPort("X_WD")
+    if interactive:
+        if meshcat is None:
+            raise ValueError("interactive: needs a Meshcat (--meshcat)")
+        from drake_energy_ctrl.viz.interactive import add_interactive
+
+        setpoints, desired_port = add_interactive(builder, meshcat, controller, model, desired_port)
+    if desired_port is not None:
+        builder.Connect(desired_port, controller.GetInputPort("X_WD"))
 
     pushes = hands = None
     if (scenario.pushes or scenario.hands) and not scenario.simulated:
@@ -161,14 +174,15 @@ def build_diagram(scenario: Scenario, *, meshcat=None, log: bool = True) -> Buil
             source.GetOutputPort("applied_generalized_force"), station.GetInputPort("applied_generalized_force")
         )
 
-    if meshcat is not None and station.HasOutputPort("query_object"):
-        from pydrake.geometry import MeshcatVisualizer
+    view = None
+    if meshcat is not None:
+        from drake_energy_ctrl.viz import add_cell_view
 
-        MeshcatVisualizer.AddToBuilder(builder, station.GetOutputPort("query_object"), meshcat)
+        view = add_cell_view(builder, station, controller, meshcat, model, desired_port)
 
     built = BuiltDiagram(
         diagram=None, scenario=scenario, station=station, controller=controller, desired=desired, pushes=pushes,
-        hands=hands, model=model,
+        hands=hands, model=model, view=view, interactive=setpoints,
     )
     if log:
         period = scenario.logging.period or control_period(scenario)

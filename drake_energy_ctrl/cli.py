@@ -1,10 +1,15 @@
-"""Command line: ``drake-energy-ctrl simulate | diagram | reproduce | fri-sim``.
+"""Command line: ``drake-energy-ctrl simulate | view | diagram | reproduce | fri-sim``.
 
 ``simulate SCENARIO --out DIR`` runs a scenario and writes into DIR the logs
 (``log.npz``, ``log.csv``), ``metrics.json``, the plots (PNG) and the diagram
 (``diagram.dot``, and ``diagram.svg`` when Graphviz is installed); it prints a
 progress bar and a summary (duration, real-time factor, minimum wall distance,
 maximum E_total, which claims held).
+
+``simulate --meshcat`` draws the cell in Meshcat (on localhost) and writes
+``replay.html``; ``--interactive`` adds sliders for the gains, bounds and target
+(``viz.interactive``).  ``view SCENARIO`` draws the cell at the start posture
+without starting any station (``viz.view``).
 
 ``diagram SCENARIO --out FILE`` writes the wired diagram as Graphviz.
 
@@ -81,18 +86,35 @@ def _cmd_simulate(args) -> int:
     _check_duration(args.duration)
     out = _check_out_dir(Path(args.out))
     meshcat = None
-    if args.meshcat:
-        from pydrake.geometry import Meshcat, MeshcatParams
+    if args.meshcat or args.interactive:
+        from drake_energy_ctrl.viz import make_meshcat
 
-        meshcat = Meshcat(MeshcatParams(host="localhost"))
+        meshcat = make_meshcat()
         print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr)
     _, claims, run_info = run_scenario(scenario, out, duration=args.duration, progress=not args.quiet,
-                                       plots=not args.no_plots, meshcat=meshcat)
+                                       plots=not args.no_plots, meshcat=meshcat, interactive=args.interactive)
     _print_summary(run_info, claims, out)
     from drake_energy_ctrl.metrics import all_passed
 
     if args.strict and not all_passed(claims):
         return EXIT_FAILED
+    return EXIT_OK
+
+
+def _cmd_view(args) -> int:
+    from drake_energy_ctrl.viz import make_meshcat
+    from drake_energy_ctrl.viz.view import show
+
+    scenario = _load(args.scenario)
+    if args.wait is not None and not args.wait >= 0:
+        raise _BadInput(f"--wait: must be >= 0 s, got {args.wait}")
+    if args.html is not None and Path(args.html).suffix != ".html":
+        raise _BadInput(f"--html: must end in .html, got {Path(args.html).name!r}")
+    meshcat = make_meshcat()
+    print(f"Meshcat: {meshcat.web_url()} (scenario {scenario.name} at q0; no station started)", file=sys.stderr)
+    show(scenario, meshcat, html=args.html, wait=args.wait)
+    if args.html is not None:
+        print(f"wrote {args.html}")
     return EXIT_OK
 
 
@@ -165,9 +187,15 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--out", required=True, help="output folder")
     s.add_argument("--duration", type=float, default=None, help="simulate this long instead (s)")
     s.add_argument("--meshcat", action="store_true", help="visualise in Meshcat and save replay.html")
+    s.add_argument("--interactive", action="store_true",
+                   help="Meshcat sliders for Kt, E_max, P_max, wall stiffness and the target (implies --meshcat)")
     s.add_argument("--no-plots", action="store_true", help="skip the plots")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     s.add_argument("--strict", action="store_true", help="exit 1 unless every claim held")
+    w = sub.add_parser("view", help="draw the cell in Meshcat at the start posture; starts no station")
+    w.add_argument("scenario")
+    w.add_argument("--html", default=None, help="also save the drawing as a static page (FILE.html)")
+    w.add_argument("--wait", type=float, default=None, help="keep Meshcat open this long (s; default: until Ctrl-C)")
     d = sub.add_parser("diagram", help="write the wired diagram as Graphviz (.dot, .svg, .png)")
     d.add_argument("scenario")
     d.add_argument("--out", required=True, help="output file: .dot, .svg or .png")
@@ -199,6 +227,8 @@ def main(argv=None) -> int:
     try:
         if args.command == "simulate":
             return _cmd_simulate(args)
+        if args.command == "view":
+            return _cmd_view(args)
         if args.command == "diagram":
             return _cmd_diagram(args)
         if args.command == "reproduce":

@@ -71,6 +71,9 @@ SIGNALS = {
     "hand_force": ("hands", "hand_force"),
     "hand_torque": ("hands", "hand_torque"),
     "hand_target": ("hands", "hand_target"),
+    # --interactive only (viz.interactive): the clamped slider and pose requests, and the ramped values.
+    "interactive_target": ("interactive", "target"),
+    "interactive_value": ("interactive", "value"),
 }
 
 _SCALARS = {"T", "U", "lambda", "E_total", "beta", "P_motion", "saturated", "fault", "torque_clipped"}

@@ -42,8 +42,11 @@ class _Progress:
 
 
 def run_scenario(scenario, out_dir: Path | None = None, *, duration: float | None = None, progress: bool = True,
-                 plots: bool = True, meshcat=None):
+                 plots: bool = True, meshcat=None, interactive: bool = False):
     """Build, simulate and evaluate one scenario; write the outputs into ``out_dir``.
+
+    ``meshcat``: draw the cell there (``viz``) and write ``replay.html``;
+    ``interactive``: add its sliders (``viz.interactive``) and write ``interactive_changes.json``.
 
     Returns ``(log, claims, run_info)``.
     """
@@ -53,7 +56,7 @@ def run_scenario(scenario, out_dir: Path | None = None, *, duration: float | Non
     from drake_energy_ctrl.logs import collect_log, save_log
     from drake_energy_ctrl.metrics import evaluate_claims, write_metrics_json
 
-    built = build_diagram(scenario, meshcat=meshcat)
+    built = build_diagram(scenario, meshcat=meshcat, interactive=interactive)
     end = float(duration if duration is not None else scenario.duration)
     simulator = Simulator(built.diagram)
     simulator.set_target_realtime_rate(scenario.robot.target_realtime_rate if scenario.simulated else 0.0)
@@ -107,7 +110,15 @@ def run_scenario(scenario, out_dir: Path | None = None, *, duration: float | Non
         write_metrics_json(claims, out_dir / "metrics.json", run=run_info)
         write_diagram(built.diagram, out_dir / "diagram.svg", quiet=True)
         if meshcat is not None:
-            (out_dir / "replay.html").write_text(meshcat.StaticHtml())
+            from drake_energy_ctrl.viz.replay import write_replay
+
+            write_replay(meshcat, out_dir / "replay.html", log)
+        if built.interactive is not None:
+            import json
+
+            from drake_energy_ctrl.viz.interactive import changes
+
+            (out_dir / "interactive_changes.json").write_text(json.dumps(changes(log), indent=1))
         if plots:
             from drake_energy_ctrl.plots import make_plots
 
