@@ -31,7 +31,7 @@ from pydrake.systems.framework import LeafSystem
 
 from drake_energy_ctrl.viz.values import Gauges, closest_distance
 
-POINT_RADIUS = 0.018  # m
+POINT_RADIUS = 0.025  # m
 #: Sphere colours by sigma level: outside every zone, then three levels of log(1 + sigma) / log(1 + sigma(d_min)).
 SIGMA_COLOURS = (Rgba(0.6, 0.6, 0.6, 1.0), Rgba(1.0, 0.9, 0.1, 1.0), Rgba(1.0, 0.55, 0.0, 1.0),
                  Rgba(0.9, 0.05, 0.05, 1.0))
@@ -138,7 +138,7 @@ class CellView(LeafSystem):
                 m.SetObject(f"{path}/level{k}", Sphere(POINT_RADIUS), rgba)
         draw_triad(m, "desired")
         for k in range(TRAIL_LENGTH):
-            m.SetObject(f"trail/{k}", Sphere(0.006), Rgba(0.2, 0.5, 1.0, 0.7))
+            m.SetObject(f"trail/{k}", Sphere(0.01), Rgba(0.1, 0.4, 1.0, 0.9))
             m.SetProperty(f"trail/{k}", "visible", False)
         self._gauges.draw()
         self._level = None

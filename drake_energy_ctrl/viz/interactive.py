@@ -84,11 +84,12 @@ def sliders_for(E_max: float, P_max: float) -> tuple[Slider, ...]:
 
 
 class MeshcatSliderSource(LeafSystem):
-    """Adds the sliders to Meshcat; output ``requested`` (k): their current values."""
+    """Adds the sliders to Meshcat (anew, at the scenario's values); output ``requested`` (k): their values."""
 
     def __init__(self, meshcat, sliders):
         super().__init__()
         self._meshcat, self._sliders = meshcat, tuple(sliders)
+        _delete_sliders(meshcat, [s.label for s in self._sliders])
         for s in self._sliders:
             meshcat.AddSlider(s.label, s.low, s.high, s.step, s.high)
         self.DeclareVectorOutputPort("requested", len(self._sliders), self._calc)
@@ -99,6 +100,14 @@ class MeshcatSliderSource(LeafSystem):
 
     def _calc(self, context, output):
         output.SetFromVector([self._meshcat.GetSliderValue(s.label) for s in self._sliders])
+
+
+def _delete_sliders(meshcat, names) -> None:
+    """Remove the sliders of an earlier run on the same Meshcat, so a new run starts from its own values."""
+    existing = set(meshcat.GetSliderNames())
+    for name in names:
+        if name in existing:
+            meshcat.DeleteSlider(name)
 
 
 class SetpointRamp(LeafSystem):
@@ -193,7 +202,7 @@ class PoseRamp(LeafSystem):
         - value
 
     ``requested``: a pose (abstract ``RigidTransform``, the pose widget's),
-    sampled every ``period`` s.  ``X_WD``: the ramped pose;
+    sampled at initialisation and every ``period`` s.  ``X_WD``: the ramped pose;
     ``target`` and ``value`` (6): x, y, z, roll, pitch, yaw of the requested and
     of the ramped pose, for the log.
     """
@@ -204,6 +213,8 @@ class PoseRamp(LeafSystem):
         v = _pose_vector(initial)
         self._state = self.DeclareDiscreteState(np.concatenate([v, v, [-np.inf]]))  # start, target, t0
         self._requested = self.DeclareAbstractInputPort("requested", AbstractValue.Make(RigidTransform()))
+        # At initialisation the widget's pose (the start pose rounded to its step) becomes the target.
+        self.DeclareInitializationDiscreteUpdateEvent(self._update)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         deps = {self.discrete_state_ticket(self._state), self.time_ticket()}
         self.DeclareAbstractOutputPort("X_WD", lambda: AbstractValue.Make(RigidTransform()),
@@ -278,6 +289,7 @@ class InteractiveSetpoints(Diagram):
         if initial_pose is not None:
             lo = np.concatenate([[-np.pi] * 3, initial_pose.translation() - POSE_RANGE])
             hi = np.concatenate([[np.pi] * 3, initial_pose.translation() + POSE_RANGE])
+            _delete_sliders(meshcat, [f"target_{a}" for a in ("roll", "pitch", "yaw", "x", "y", "z")])
             widget = b.AddNamedSystem("pose_sliders", MeshcatPoseSliders(
                 meshcat, initial_pose=initial_pose, lower_limit=lo, upper_limit=hi, step=np.full(6, 0.005),
                 prefix="target"))
@@ -319,7 +331,11 @@ def add_interactive(builder, meshcat, controller, model, desired_port=None, *, r
 
 
 def changes(log) -> list[dict]:
-    """Every change of a slider or the pose widget in a run log: time, channel, old and new target."""
+    """Every change of a slider or the pose widget in a run log: time, channel, old and new target.
+
+    ``time`` is that of the first log sample holding the new request (the
+    request was read at most one logging period before).
+    """
     if "interactive_target" not in log:
         return []
     t, x = np.asarray(log["time"]), np.asarray(log["interactive_target"])

@@ -21,6 +21,7 @@ from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 from drake_energy_ctrl.model import add_iiwa
 
 ROBOT_PREFIX = "robot"
+ROBOT_ALPHA = 0.55
 
 
 @dataclass
@@ -44,6 +45,7 @@ def add_visualization_plant(builder, position_output, meshcat, *, publish_period
     to_pose = builder.AddNamedSystem("viz_positions_to_poses", MultibodyPositionToGeometryPose(plant))
     builder.Connect(position_output, to_pose.get_input_port())
     builder.Connect(to_pose.get_output_port(), scene_graph.get_source_pose_port(plant.get_source_id()))
+    _free_alpha_slider(meshcat)
     visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, _params(publish_period))
     return RobotView(visualizer, plant, scene_graph)
 
@@ -51,6 +53,7 @@ def add_visualization_plant(builder, position_output, meshcat, *, publish_period
 def add_robot_view(builder, station, meshcat, *, publish_period: float | None = None) -> RobotView:
     """The arm in Meshcat from any station: its SceneGraph when it has one, else its measured positions."""
     if station.HasOutputPort("query_object"):
+        _free_alpha_slider(meshcat)
         visualizer = MeshcatVisualizer.AddToBuilder(builder, station.GetOutputPort("query_object"), meshcat,
                                                     _params(publish_period))
         return RobotView(visualizer)
@@ -58,9 +61,19 @@ def add_robot_view(builder, station, meshcat, *, publish_period: float | None = 
                                    publish_period=publish_period)
 
 
+def _free_alpha_slider(meshcat) -> None:
+    """A Meshcat reused for a new run still has the last run's opacity slider: the visualiser adds its own."""
+    name = f"{ROBOT_PREFIX} α"
+    if name in meshcat.GetSliderNames():
+        meshcat.DeleteSlider(name)
+
+
 def _params(publish_period: float | None) -> MeshcatVisualizerParams:
     params = MeshcatVisualizerParams()
     params.prefix = ROBOT_PREFIX
+    # Half see-through, so that the constrained points inside the links show; a slider ("robot α") changes it.
+    params.enable_alpha_slider = True
+    params.initial_alpha_slider_value = ROBOT_ALPHA
     if publish_period is not None:
         params.publish_period = publish_period
     return params

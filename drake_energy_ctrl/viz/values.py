@@ -52,7 +52,7 @@ def gauges_for(model) -> tuple[Gauge, ...]:
         Gauge("lambda", "lambda  0 .. 1", 0.0, 1.0, Rgba(0.2, 0.5, 1.0, 1)),
         Gauge("beta", f"beta  1 .. {BETA_FULL_SCALE:g}", 1.0, BETA_FULL_SCALE, Rgba(0.6, 0.3, 0.9, 1)),
         Gauge("E_total", f"E_total  0 .. {model.E_max:g} J", 0.0, float(model.E_max), Rgba(0.1, 0.7, 0.3, 1)),
-        Gauge("closest_wall", f"wall distance  0 .. {1000 * 2 * x:g} mm", 0.0, 2.0 * x, Rgba(1.0, 0.5, 0.0, 1)),
+        Gauge("closest_wall", f"wall  0 .. {1000 * 2 * x:g} mm", 0.0, 2.0 * x, Rgba(1.0, 0.5, 0.0, 1)),
         Gauge("fault", "fault", 0.0, 1.0, Rgba(0.9, 0.05, 0.05, 1)),
     )
 
