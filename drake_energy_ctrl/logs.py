@@ -39,6 +39,8 @@ push_torque            (N, H)        scripted joint push torques, N m
 hand_force             (N, G, 3)     each hand's force on its link in W, N (0 for joint hands)
 hand_torque            (N, G)        each joint hand's torque, N m (0 for Cartesian hands)
 hand_target            (N, G, 3)     each hand's target in W, m (joint hands: angle, rad, first)
+interactive_target     (N, 10)       --interactive: clamped slider and pose requests (viz.interactive.CHANNELS)
+interactive_value      (N, 10)       --interactive: the ramped values the controller received (N x 0 without)
 =====================  ============  ==============================================
 
 ``link_names`` (P point names), ``wall_names`` (W), ``push_names`` (H) and
@@ -132,7 +134,8 @@ def collect_log(built, root_context) -> RunLog:
     # (N x 0 x 3, N x 0), so every log has every signal of SIGNALS.
     N = len(log["time"])
     for name, shape in (("push_force", (N, 0, 3)), ("push_torque", (N, 0)), ("hand_force", (N, 0, 3)),
-                        ("hand_torque", (N, 0)), ("hand_target", (N, 0, 3))):
+                        ("hand_torque", (N, 0)), ("hand_target", (N, 0, 3)),
+                        ("interactive_target", (N, 0)), ("interactive_value", (N, 0))):
         if name not in log and getattr(built, SIGNALS[name][0], None) is None:
             log[name] = np.zeros(shape)
     log["link_names"] = np.array(model.point_names, dtype=str)

@@ -55,8 +55,10 @@ def test_replay_opens_offline_with_the_walls_and_no_script_error(replay, tmp_pat
             assert page.wait_for(NODE.format(path=path), timeout=60), path
         assert not page.evaluate(NODE.format(path="walls/C3"))
         assert page.wait_for("viewer.animator.duration > 0.9")  # the recorded second is there
-        page.evaluate("viewer.animator.seek(0.9)")
-        overlay = page.wait_for('document.getElementById("drake-energy-ctrl-values").textContent')
+        page.evaluate("viewer.animator.pause(); viewer.animator.seek(0.8)")
+        # The overlay follows the replay's time.
+        overlay = page.wait_for('(function() { var t = document.getElementById("drake-energy-ctrl-values")'
+                                '.textContent; return t.includes("t = 0.80 s") ? t : false; })()')
         page.pump(2.0)  # let it render
         png = page.screenshot(tmp_path / "replay.png")
         errors = list(page.errors)

@@ -336,7 +336,7 @@ def changes(log) -> list[dict]:
     ``time`` is that of the first log sample holding the new request (the
     request was read at most one logging period before).
     """
-    if "interactive_target" not in log:
+    if "interactive_target" not in log or np.asarray(log["interactive_target"]).shape[1:] != (len(CHANNELS),):
         return []
     t, x = np.asarray(log["time"]), np.asarray(log["interactive_target"])
     out = []

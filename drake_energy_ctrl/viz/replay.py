@@ -36,7 +36,10 @@ _OVERLAY = """
   var box = document.getElementById("{id}");
   function fmt(x, d) {{ return (x === null || !isFinite(x)) ? "  n/a" : x.toFixed(d); }}
   function show() {{
-    var t = (typeof viewer !== "undefined" && viewer.animator) ? viewer.animator.time : 0;
+    // The animation's own time (also after a seek while paused, which the animator's display time misses).
+    var anim = (typeof viewer !== "undefined") ? viewer.animator : null;
+    var action = anim ? anim.actions.find(function(a) {{ return a._clip.duration > 0; }}) : null;
+    var t = action ? action.time : (anim ? anim.time : 0);
     var i = Math.max(0, Math.min(data.time.length - 1, Math.round(t * data.rate)));
     box.textContent = data.name + "   t = " + fmt(data.time[i], 2) + " s\\n" +
       "lambda   " + fmt(data.lambda[i], 3) + "\\n" +
