@@ -59,7 +59,9 @@ def run_scenario(scenario, out_dir: Path | None = None, *, duration: float | Non
     built = build_diagram(scenario, meshcat=meshcat, interactive=interactive)
     end = float(duration if duration is not None else scenario.duration)
     simulator = Simulator(built.diagram)
-    simulator.set_target_realtime_rate(scenario.robot.target_realtime_rate if scenario.simulated else 0.0)
+    rate = scenario.robot.target_realtime_rate if scenario.simulated else 0.0
+    # Sliders are for a person: an interactive simulation runs no faster than real time.
+    simulator.set_target_realtime_rate(max(rate, 1.0) if interactive and scenario.simulated else rate)
     if meshcat is not None:
         meshcat.StartRecording()
     bar = _Progress(end) if progress else None

@@ -189,3 +189,19 @@ def test_the_log_records_every_change_with_its_time(meshcat):
     names = {built.controller.get_input_port(k).get_name() for k in range(built.controller.num_input_ports())}
     assert names == {"position", "velocity", "X_WD", "Kt_scale", "E_max_scale", "P_max_scale", "stiffness_scale"}
     meshcat.SetSliderValue("Kt scale", 1.0)
+
+
+def test_simulate_interactive_writes_the_changes_file(tmp_path):
+    import json
+
+    from drake_energy_ctrl.cli import main
+    from drake_energy_ctrl.logs import load_log
+
+    out = tmp_path / "run"
+    assert main(["simulate", str(SCENARIO1), "--out", str(out), "--duration", "0.2", "--interactive", "--no-plots",
+                 "--quiet"]) == 0
+    assert json.loads((out / "interactive_changes.json").read_text()) == []  # nobody moved a slider
+    log = load_log(out / "log.npz")
+    assert log["interactive_target"].shape == (len(log["time"]), 10)
+    np.testing.assert_array_equal(log["interactive_value"][:, :4], np.tile([1.0, E_MAX, P_MAX, 1.0], (len(log["time"]), 1)))
+    assert (out / "replay.html").exists()

@@ -211,3 +211,36 @@ def test_fri_dry_run_draws_the_arm_from_measured_positions(meshcat, tmp_path):
     np.testing.assert_allclose(X_W7.translation(), log["ee_position"][-1], atol=2e-3)
     paths = scene_paths(write_replay(meshcat, tmp_path / "replay.html", log).read_text())
     assert {"walls/C1", "walls/C2", "robot/iiwa/iiwa_link_7"} <= paths
+
+
+class _Solid(Wall):
+    """A stand-in for the solid shapes' classes: the attributes their drawers read, and a sphere's queries."""
+
+    def __init__(self, name, **attributes):
+        super().__init__(name)
+        self.p_WC, self.R_WC = np.array([0.6, 0.0, 0.4]), np.eye(3)
+        for k, v in attributes.items():
+            setattr(self, k, v)
+
+    def distance_and_direction(self, p_W):
+        v = np.asarray(p_W, dtype=float) - self.p_WC
+        n = np.linalg.norm(v, axis=-1)
+        return n - 0.1, v / np.maximum(n, 1e-12)[..., None]
+
+    def nearest_point(self, p_W):
+        v = np.asarray(p_W, dtype=float) - self.p_WC
+        return self.p_WC + 0.1 * v / np.maximum(np.linalg.norm(v, axis=-1), 1e-12)[..., None]
+
+
+def test_boxes_cylinders_and_keep_in_boxes_are_drawn_by_their_class_name(meshcat, caplog):
+    kinds = {name: type(name, (_Solid,), {}) for name in ("BoxWall", "CylinderWall", "KeepInBoxWall")}
+    shapes = [kinds["BoxWall"]("B", half_extents=np.array([0.1, 0.2, 0.3])),
+              kinds["CylinderWall"]("Y", radius=0.05, half_length=0.2),
+              kinds["KeepInBoxWall"]("K", half_extents=np.array([0.8, 0.8, 0.8])),
+              kinds["BoxWall"]("B2")]  # a box class that keeps its size elsewhere: drawn as points
+    with caplog.at_level(logging.WARNING):
+        drawn = [draw_wall(meshcat, _info(s)) for s in shapes]
+    assert [d.how for d in drawn] == ["box", "cylinder", "keep_in_box", "points"]
+    assert "wall 'B2': the BoxWall drawer cannot read the shape" in caplog.text
+    for d in drawn:
+        assert meshcat.HasPath(d.wall) and meshcat.HasPath(d.band)
