@@ -89,7 +89,8 @@ def add_station(builder: DiagramBuilder, scenario: Scenario):
         from drake_energy_ctrl.stations.sim_station import add_simulated_iiwa_station
 
         q0 = np.asarray(scenario.q0, dtype=float)
-        station = add_simulated_iiwa_station(builder, time_step=robot.time_step, q0=q0, friction=robot.friction.law())
+        station = add_simulated_iiwa_station(builder, time_step=robot.time_step, q0=q0, friction=robot.friction.law(),
+                                             tool=scenario.tool)
     elif isinstance(robot, Fri):
         from drake_energy_ctrl.stations.fri_station import add_fri_station
 
@@ -116,7 +117,7 @@ def build_diagram(scenario: Scenario, *, meshcat=None, log: bool = True) -> Buil
 
     builder = DiagramBuilder()
     station = add_station(builder, scenario)
-    plant = make_controller_plant()
+    plant = make_controller_plant(scenario.tool)
     model = RunModel.from_scenario(scenario, plant)
     params = model.controller
     controller = builder.AddSystem(

@@ -20,7 +20,7 @@ import numpy as np
 
 from drake_energy_ctrl.constraints import JointLimitParameters, WallSet
 from drake_energy_ctrl.controller import ControllerParameters
-from drake_energy_ctrl.model import LINK_NAMES, joint_limits, make_controller_plant
+from drake_energy_ctrl.model import LINK_NAMES, flange_pose_in_link7, joint_limits, make_controller_plant
 from drake_energy_ctrl.scenario import loads_scenario, wall_shapes
 from drake_energy_ctrl.terms.wall_fields import ConstrainedPoint
 
@@ -52,6 +52,30 @@ class HandInfo:
     release: float | None  # s; None: never lets go
     speed: float  # m/s or rad/s
     max_force: float  # N or N m
+
+
+@dataclass(frozen=True)
+class ToolInfo:
+    """The tool on the flange (a scenario's ``tool:``): what consumers need of it.
+
+    ``tcp_xyz`` (m) and ``tcp_rpy`` (rad) place the TCP frame ``tcp_frame`` in
+    the flange frame; ``config`` is the whole ``config.tool.ToolConfig``
+    (shapes, inertia) for those that build plants with it.
+    """
+
+    name: str
+    mass: float  # kg
+    tcp_frame: str
+    tcp_xyz: tuple[float, float, float]
+    tcp_rpy: tuple[float, float, float]
+    config: object = field(repr=False, compare=False, default=None)
+
+
+def _tool_info(tool) -> ToolInfo | None:
+    if tool is None:
+        return None
+    return ToolInfo(tool.name, float(tool.mass), tool.tcp.name, tuple(map(float, tool.tcp.xyz)),
+                    tuple(map(float, tool.tcp.rpy)), tool)
 
 
 def _readonly(a, dtype=float) -> np.ndarray:
@@ -90,6 +114,7 @@ class RunModel:
     push_names: tuple[str, ...] = ()
     hands: tuple[HandInfo, ...] = ()
     scenario_yaml: str = ""
+    tool: ToolInfo | None = None  # the tool on the flange; None: the bare arm
     controller: ControllerParameters | None = None  # what the controller diagram is built from (None: a log-only model)
     _wall_set: WallSet = field(init=False, repr=False)
 
@@ -141,7 +166,7 @@ class RunModel:
             plant: the controller's MultibodyPlant (made from the shipped model when None).
             params: the scenario's ``ControllerParameters`` when the caller has them already.
         """
-        plant = plant if plant is not None else make_controller_plant()
+        plant = plant if plant is not None else make_controller_plant(scenario.tool)
         params = params if params is not None else controller_parameters(scenario, plant)
         model = joint_limits(plant)
         W = len(params.walls)
@@ -172,6 +197,7 @@ class RunModel:
             push_names=tuple(p.name for p in scenario.pushes),
             hands=tuple(_hand_info(h) for h in scenario.hands),
             scenario_yaml=scenario_text(scenario),
+            tool=_tool_info(scenario.tool),
             controller=params,
         )
 
@@ -182,8 +208,11 @@ class RunModel:
 
 
 def constrained_points(scenario) -> list[ConstrainedPoint]:
-    """Link-frame origins of all links, then the scenario's extra points."""
+    """Link-frame origins of all links, the tool's TCP (a point of link 7, named after its frame), extra points."""
     points = [ConstrainedPoint(name, i) for i, name in enumerate(LINK_NAMES)]
+    if scenario.tool is not None:
+        p_7T = flange_pose_in_link7() @ scenario.tool.tcp.X_FT.translation()
+        points.append(ConstrainedPoint(scenario.tool.tcp.name, len(LINK_NAMES) - 1, tuple(float(c) for c in p_7T)))
     for link, extra in scenario.wall_field.extra_points.items():
         i = LINK_NAMES.index(link)
         for k, p in enumerate(extra):

@@ -20,9 +20,9 @@ def check_with_model(s, plant=None) -> None:
 
     Args:
         s: a ``Scenario`` whose ``validate()`` passed.
-        plant: the controller plant (default: ``model.make_controller_plant()``).
+        plant: the controller plant (default: ``model.make_controller_plant(s.tool)``).
     """
-    plant = plant if plant is not None else make_controller_plant()
+    plant = plant if plant is not None else make_controller_plant(s.tool)
     frame = s.controller.end_effector_frame
     if not plant.HasFrameNamed(frame):
         raise ConfigError(f"controller.end_effector_frame: unknown frame {frame!r}")

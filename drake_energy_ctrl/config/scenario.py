@@ -31,6 +31,7 @@ from drake_energy_ctrl.config.loading import load_typed
 from drake_energy_ctrl.config.model_checks import check_with_model
 from drake_energy_ctrl.config.people import Hand, Push
 from drake_energy_ctrl.config.robot import Robot, Sim
+from drake_energy_ctrl.config.tool import ToolConfig
 from drake_energy_ctrl.constraints.shapes import SHAPES, WallShape
 from drake_energy_ctrl.metrics.specs import SPEC_OF_KIND, ClaimSpec
 from drake_energy_ctrl.model import LINK_NAMES
@@ -290,6 +291,8 @@ class Scenario:
     # Start joint positions, rad (simulation only; a real robot starts where it is).
     q0: list[float] = field(default_factory=lambda: [0.0, 0.5, 0.0, -1.2, 0.0, 0.8, 0.0])
     controller: ControllerConfig = field(default_factory=ControllerConfig)
+    # A tool on the flange (config.tool): mass, com, inertia, collision shapes, tcp frame; none: the bare arm.
+    tool: typing.Optional[ToolConfig] = None
     walls: list[WallConfig] = field(default_factory=list)
     wall_field: WallFieldConfig = field(default_factory=WallFieldConfig)
     joint_limits: JointLimitConfig = field(default_factory=JointLimitConfig)
@@ -325,6 +328,9 @@ class Scenario:
             with within(key):
                 getattr(self, key).validate()
         check_finite("q0", self.q0, shape=(7,))
+        if self.tool is not None:
+            with within("tool"):
+                self.tool.validate()
         names = set()
         for i, wall in enumerate(self.walls):
             with within(f"walls[{i}]"):

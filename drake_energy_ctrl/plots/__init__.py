@@ -83,7 +83,8 @@ def make_plots(
         out_dir: folder for the PNG files (created); names are :data:`FIGURE_FILES`.
         figures: names from :data:`FIGURES`; None draws them all.
         ee_link: the constrained point of the end effector for Fig. 3's red
-            zone (default ``iiwa_link_7``).
+            zone (default: the end-effector frame when it is a constrained
+            point, as a tool's TCP is, else ``iiwa_link_7``).
         wall, links: the wall and links of Fig. 6 (default: the axis-aligned
             wall most links enter, and the links it acts on).
         joints: joints of Fig. 7, numbered 1-7 (default: those that enter

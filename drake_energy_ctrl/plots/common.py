@@ -74,6 +74,12 @@ def _ee_link(model: RunModel, ee_link: str | None) -> str | None:
     names = list(model.point_names)
     if ee_link is not None:
         return ee_link
+    # The end-effector frame when it is a constrained point (a tool's TCP is one), as ee_position is its position.
+    frame = model.controller.end_effector_frame if model.controller is not None else None
+    tcp = model.tool.tcp_frame if getattr(model, "tool", None) is not None else None
+    for candidate in (frame, tcp):
+        if candidate in names:
+            return candidate
     for candidate in ("iiwa_link_7", "iiwa_link_ee", "iiwa_link_ee_kuka"):
         if candidate in names:
             return candidate

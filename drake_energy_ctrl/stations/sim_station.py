@@ -206,7 +206,8 @@ class ExternalTorqueEstimator(LeafSystem):
         self._frames = {}
         for index in sim_plant.GetBodyIndices(iiwa):
             name = sim_plant.get_body(index).name()
-            self._frames[index] = controller_plant.GetBodyByName(name, controller_iiwa).body_frame()
+            if controller_plant.HasBodyNamed(name, controller_iiwa):  # a tool the drives' model lacks: ignored
+                self._frames[index] = controller_plant.GetBodyByName(name, controller_iiwa).body_frame()
 
         self._state = self.DeclareVectorInputPort(STATE, 2 * NUM_JOINTS)
         self._contact = self.DeclareVectorInputPort("generalized_contact_forces", NUM_JOINTS)
@@ -249,6 +250,10 @@ class ExternalTorqueEstimator(LeafSystem):
                     )
                     tau += J_WBq.T @ force.F_Bq_W.get_coeffs()
         output.SetFromVector(tau)
+
+
+#: ``SimulatedIiwaStation(load_data=...)`` default: the drives know the simulated tool.
+_SAME_AS_TOOL = object()
 
 
 class SimulatedIiwaStation(Diagram):
@@ -316,11 +321,17 @@ class SimulatedIiwaStation(Diagram):
     #: The station adds gravity compensation itself (like a KUKA in FRI torque mode).
     compensates_gravity = True
 
-    def __init__(self, *, time_step: float = 1e-3, q0=None, friction: FrictionLaw | None = None):
+    def __init__(self, *, time_step: float = 1e-3, q0=None, friction: FrictionLaw | None = None, tool=None,
+                 load_data=_SAME_AS_TOOL):
         """Args:
             time_step: the plant's discrete time step, s (> 0).
             q0: default joint positions, rad (7 values; default zeros).
             friction: the joints' friction law; None: frictionless.
+            tool: a validated ``config.tool.ToolConfig`` on the flange of the
+                simulated arm (body, collision and visual geometry), or None.
+            load_data: the tool the drives' gravity model knows (the load data
+                configured on a real robot): by default ``tool`` itself; None
+                compensates the bare arm only.
         """
         super().__init__()
         time_step = float(time_step)
@@ -333,15 +344,15 @@ class SimulatedIiwaStation(Diagram):
         builder = DiagramBuilder()
         plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(time_step=time_step), builder)
         plant.set_name("plant")
-        iiwa = add_iiwa(plant)
+        iiwa = add_iiwa(plant, tool=tool)
         plant.Finalize()
         plant.SetDefaultPositions(iiwa, q0)
         lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
         if np.any(q0 < lower) or np.any(q0 > upper):
             raise ValueError(f"q0 {q0} is outside the joint limits [{lower}, {upper}] rad")
 
-        # A separate controller plant: the drives' model, as on the real robot.
-        controller_plant = make_controller_plant()
+        # A separate controller plant: the drives' model, as on the real robot, with its load data.
+        controller_plant = make_controller_plant(tool if load_data is _SAME_AS_TOOL else load_data)
 
         drive = builder.AddNamedSystem("drive", IiwaTorqueDrive(controller_plant))
         estimator = builder.AddNamedSystem(
@@ -434,7 +445,7 @@ class SimulatedIiwaStation(Diagram):
 
 def add_simulated_iiwa_station(
     builder: DiagramBuilder, *, time_step: float = 1e-3, q0=None, friction: FrictionLaw | None = None,
-    name: str = "station",
+    name: str = "station", tool=None,
 ) -> SimulatedIiwaStation:
     """Build a :class:`SimulatedIiwaStation`, add it to ``builder`` as ``name`` and return it.
 
@@ -444,8 +455,9 @@ def add_simulated_iiwa_station(
         q0: the plant's default joint positions, rad (7 values, default zeros).
         friction: the joints' friction law; None: frictionless.
         name: the station's system name.
+        tool: a validated ``config.tool.ToolConfig`` on the flange (in the plant and the drives' gravity model).
     """
-    station = SimulatedIiwaStation(time_step=time_step, q0=q0, friction=friction)
+    station = SimulatedIiwaStation(time_step=time_step, q0=q0, friction=friction, tool=tool)
     station.set_name(name)
     builder.AddSystem(station)
     return station
