@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import itertools
 import math
 import typing
 from dataclasses import dataclass, field
@@ -304,17 +305,26 @@ class KukaLoadData:
 
 
 def kuka_load_data(tool: ToolConfig) -> KukaLoadData:
-    """The load data of a validated ``tool`` in KUKA's terms: ``I = R diag(J) R^T``, ``R = Rz(A) Ry(B) Rx(C)``."""
+    """The load data of a validated ``tool`` in KUKA's terms: ``I = R diag(J) R^T``, ``R = Rz(A) Ry(B) Rx(C)``.
+
+    Of the principal axes (a permutation and signs of the eigenvectors) the one
+    closest to the flange's own axes is taken, so a tool whose inertia is
+    diagonal in F has A = B = C = 0 and Jx, Jy, Jz = Ixx, Iyy, Izz.
+    """
     from pydrake.math import RollPitchYaw, RotationMatrix
 
     moments, axes = np.linalg.eigh(tool.rotational_inertia())
+    order = max(itertools.permutations(range(3)), key=lambda p: sum(abs(axes[i, p[i]]) for i in range(3)))
+    moments, axes = moments[list(order)], axes[:, list(order)]
+    axes = axes * np.where(np.diag(axes) < 0, -1.0, 1.0)  # each principal axis on the side of its flange axis
     if np.linalg.det(axes) < 0:
-        axes[:, 2] = -axes[:, 2]
+        k = int(np.argmin(np.abs(np.diag(axes))))
+        axes[:, k] = -axes[:, k]
     rpy = RollPitchYaw(RotationMatrix(axes)).vector()  # R = Rz(yaw) Ry(pitch) Rx(roll): A = yaw, B = pitch, C = roll
     return KukaLoadData(
         mass=float(tool.mass),
         com_mm=tuple(float(1e3 * c) for c in tool.com),
-        abc_deg=tuple(float(math.degrees(a)) for a in (rpy[2], rpy[1], rpy[0])),
+        abc_deg=tuple(float(math.degrees(a)) + 0.0 for a in (rpy[2], rpy[1], rpy[0])),
         principal_moments=tuple(float(j) for j in moments),
     )
 
