@@ -320,6 +320,9 @@ def test_the_run_model_keeps_the_tool_through_its_yaml(scenario):
     assert again.tool == model.tool and again.point_names == model.point_names
     assert again.tool.config.collision == scenario.tool.collision
     assert RunModel.from_scenario(loads_scenario("name: bare\n")).tool is None
+    skewed = RunModel.from_scenario(loads_scenario(SKEWED))
+    again = RunModel.from_yaml(skewed.scenario_yaml)
+    assert again.tool.config == skewed.tool.config and again.tool.config.inertia_matrix is not None
 
 
 def test_kuka_load_data_give_back_the_inertia(skewed):
@@ -403,3 +406,14 @@ def test_in_the_tool_scenario_the_tcp_is_the_end_effector_and_what_c1_holds(tool
     # No contact: the tool never touches the arm.
     assert np.abs(np.asarray(log["tau_external"])).max() == 0.0
     assert (out / "fig3_ee_position.png").stat().st_size > 0
+
+
+def test_a_start_pose_with_the_tcp_behind_a_wall_is_refused(scenario):
+    # Scenario 1's start pose points the gripper forward through C1 (x = 0.5 m): the TCP starts at x = 0.60 m,
+    # link 7's origin at 0.416 m in front of it.
+    text = SCENARIO.read_text().replace("q0: [0.0, -0.5865, 0.0, -1.8157, 0.0, 0.6708, 0.0]",
+                                        "q0: [0.0, -0.15, 0.0, -1.7, 0.0, 0.35, 0.0]")
+    with pytest.raises(ScenarioError) as e:
+        loads_scenario(text, source="my.yaml")
+    assert str(e.value) == ("my.yaml: q0: the tool's TCP 'tool_tcp' starts 0.100 m behind wall 'C1'; "
+                            "choose a start pose on the allowed side")

@@ -3,6 +3,7 @@
 - ``scenario``: ``Scenario`` and its sections, ``load_scenario``, ``validate_scenario``;
 - ``robot``: the stations a scenario's ``robot:`` names (``!Sim``, ``!Fri``, ``!Lcm``);
 - ``people``: hands and pushes (``!CartesianHand``, ``!JointHand``, ``!CartesianPush``, ``!JointPush``);
+- ``tool``: a tool on the flange (mass, inertia, ``!Box``/``!Cylinder``/``!Sphere``/``!Capsule`` shapes, TCP frame);
 - ``loading``: ``yaml_load_typed`` with one-line errors naming the field;
 - ``model_checks``: the checks against the robot model.
 

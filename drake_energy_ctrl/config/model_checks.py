@@ -88,7 +88,24 @@ def check_with_model(s, plant=None) -> None:
                         f"q0: the origin of {name} starts {-dist:.3f} m behind wall {wall.name!r}; "
                         "choose a start pose on the allowed side"
                     )
+        if s.tool is not None:
+            _check_tcp_start(s, plant, q0, shapes)
         _check_start_energy(s, kin, shapes)
+
+
+def _check_tcp_start(s, plant, q0, shapes) -> None:
+    """A tool's TCP is a constrained point of link 7: refuse a start pose with it behind a wall acting on link 7."""
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q0)
+    p_WT = plant.GetFrameByName(s.tool.tcp.name).CalcPoseInWorld(context).translation()
+    for wall, links in shapes:
+        if LINK_NAMES[-1] in links:
+            (dist,), _ = wall.distance_and_direction(p_WT[None, :])
+            if dist <= 0:
+                raise ConfigError(
+                    f"q0: the tool's TCP {s.tool.tcp.name!r} starts {-dist:.3f} m behind wall {wall.name!r}; "
+                    "choose a start pose on the allowed side"
+                )
 
 
 def _check_start_energy(s, kin, shapes) -> None:

@@ -3,10 +3,11 @@
 The station is a Diagram holding
 
 - a discrete MultibodyPlant (time step ``time_step``, default 1 ms) with the
-  iiwa of :mod:`drake_energy_ctrl.model`, and its SceneGraph;
+  iiwa of :mod:`drake_energy_ctrl.model` (and a tool on its flange, if given),
+  and its SceneGraph;
 - :class:`IiwaTorqueDrive`, the drives: it adds gravity compensation (computed
   on a separate controller plant, as Drake's ``SimIiwaDriver`` does in
-  ``torque_only`` mode) to the commanded torque and clamps the *total* motor
+  ``torque_only`` mode; with the tool, as a KUKA with the tool's load data) to the commanded torque and clamps the *total* motor
   torque to the effort limits, as the real drives do;
 - :class:`ExternalTorqueEstimator`, an exact "external torque" signal;
 - a demultiplexer splitting the iiwa state into positions and velocities;
