@@ -417,3 +417,11 @@ def test_a_start_pose_with_the_tcp_behind_a_wall_is_refused(scenario):
         loads_scenario(text, source="my.yaml")
     assert str(e.value) == ("my.yaml: q0: the tool's TCP 'tool_tcp' starts 0.100 m behind wall 'C1'; "
                             "choose a start pose on the allowed side")
+
+
+def test_fig3_tracks_the_tcp_when_it_is_the_end_effector(scenario):
+    from drake_energy_ctrl.plots.common import _ee_link
+
+    assert _ee_link(RunModel.from_scenario(scenario), None) == "tool_tcp"
+    assert _ee_link(RunModel.from_scenario(load_scenario(ROOT / "diagrams" / "scenario1_multi_wall.yaml")),
+                    None) == "iiwa_link_7"
