@@ -20,9 +20,9 @@ def check_with_model(s, plant=None) -> None:
 
     Args:
         s: a ``Scenario`` whose ``validate()`` passed.
-        plant: the controller plant (default: ``model.make_controller_plant()``).
+        plant: the controller plant (default: ``model.make_controller_plant(s.tool)``).
     """
-    plant = plant if plant is not None else make_controller_plant()
+    plant = plant if plant is not None else make_controller_plant(s.tool)
     frame = s.controller.end_effector_frame
     if not plant.HasFrameNamed(frame):
         raise ConfigError(f"controller.end_effector_frame: unknown frame {frame!r}")
@@ -88,7 +88,24 @@ def check_with_model(s, plant=None) -> None:
                         f"q0: the origin of {name} starts {-dist:.3f} m behind wall {wall.name!r}; "
                         "choose a start pose on the allowed side"
                     )
+        if s.tool is not None:
+            _check_tcp_start(s, plant, q0, shapes)
         _check_start_energy(s, kin, shapes)
+
+
+def _check_tcp_start(s, plant, q0, shapes) -> None:
+    """A tool's TCP is a constrained point of link 7: refuse a start pose with it behind a wall acting on link 7."""
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q0)
+    p_WT = plant.GetFrameByName(s.tool.tcp.name).CalcPoseInWorld(context).translation()
+    for wall, links in shapes:
+        if LINK_NAMES[-1] in links:
+            (dist,), _ = wall.distance_and_direction(p_WT[None, :])
+            if dist <= 0:
+                raise ConfigError(
+                    f"q0: the tool's TCP {s.tool.tcp.name!r} starts {-dist:.3f} m behind wall {wall.name!r}; "
+                    "choose a start pose on the allowed side"
+                )
 
 
 def _check_start_energy(s, kin, shapes) -> None:
