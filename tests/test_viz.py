@@ -244,3 +244,13 @@ def test_boxes_cylinders_and_keep_in_boxes_are_drawn_by_their_class_name(meshcat
     assert "wall 'B2': the BoxWall drawer cannot read the shape" in caplog.text
     for d in drawn:
         assert meshcat.HasPath(d.wall) and meshcat.HasPath(d.band)
+
+
+def test_the_tool_is_drawn_on_the_flange_also_without_a_simulated_plant(meshcat):
+    from drake_energy_ctrl.viz.view import build_view
+
+    scenario = load_scenario(ROOT / "diagrams" / "scenario5_tool.yaml")
+    view = build_view(scenario, meshcat)
+    Simulator(view.diagram).Initialize()
+    assert meshcat.HasPath(f"robot/iiwa/{scenario.tool.name}")
+    assert meshcat.HasPath(f"points/{scenario.tool.tcp.name}")  # the TCP is a constrained point

@@ -33,13 +33,15 @@ class RobotView:
     scene_graph: SceneGraph | None = None
 
 
-def add_visualization_plant(builder, position_output, meshcat, *, publish_period: float | None = None) -> RobotView:
-    """Draw the iiwa at the joint positions on ``position_output`` (7, rad) with a plant that is never simulated."""
+def add_visualization_plant(builder, position_output, meshcat, *, tool=None,
+                            publish_period: float | None = None) -> RobotView:
+    """Draw the iiwa (with ``tool``, a ``config.tool.ToolConfig``, on its flange) at the joint positions on
+    ``position_output`` (7, rad), with a plant that is never simulated."""
     scene_graph = builder.AddNamedSystem("viz_scene_graph", SceneGraph())
     plant = MultibodyPlant(time_step=0.0)
     plant.set_name("viz_plant")
     plant.RegisterAsSourceForSceneGraph(scene_graph)
-    add_iiwa(plant)
+    add_iiwa(plant, tool=tool)
     plant.Finalize()
     # The plant itself is not added to the diagram: only its geometry poses are needed.
     to_pose = builder.AddNamedSystem("viz_positions_to_poses", MultibodyPositionToGeometryPose(plant))
@@ -50,14 +52,15 @@ def add_visualization_plant(builder, position_output, meshcat, *, publish_period
     return RobotView(visualizer, plant, scene_graph)
 
 
-def add_robot_view(builder, station, meshcat, *, publish_period: float | None = None) -> RobotView:
-    """The arm in Meshcat from any station: its SceneGraph when it has one, else its measured positions."""
+def add_robot_view(builder, station, meshcat, *, tool=None, publish_period: float | None = None) -> RobotView:
+    """The arm in Meshcat from any station: its SceneGraph when it has one (the simulated tool is in it),
+    else its measured positions (and ``tool`` drawn on the flange)."""
     if station.HasOutputPort("query_object"):
         _free_alpha_slider(meshcat)
         visualizer = MeshcatVisualizer.AddToBuilder(builder, station.GetOutputPort("query_object"), meshcat,
                                                     _params(publish_period))
         return RobotView(visualizer)
-    return add_visualization_plant(builder, station.GetOutputPort("position_measured"), meshcat,
+    return add_visualization_plant(builder, station.GetOutputPort("position_measured"), meshcat, tool=tool,
                                    publish_period=publish_period)
 
 

@@ -44,7 +44,7 @@ def add_cell_view(builder, station, controller, meshcat, model, desired_port=Non
     meshcat.Delete()
     meshcat.SetCameraPose(*(np.asarray(p, dtype=float) for p in CAMERA))
     drawn = draw_walls(meshcat, model)
-    robot = add_robot_view(builder, station, meshcat)
+    robot = add_robot_view(builder, station, meshcat, tool=model.tool.config if model.tool is not None else None)
     cell = builder.AddNamedSystem("cell_view", CellView(meshcat, model))
     for name in _VIEW_INPUTS:
         builder.Connect(controller.GetOutputPort(name), cell.GetInputPort(name))

@@ -41,7 +41,7 @@ class BuiltView:
 
 def build_view(scenario, meshcat) -> BuiltView:
     """The view-only diagram of a scenario (see the module docstring); draws the walls now."""
-    plant = make_controller_plant()
+    plant = make_controller_plant(scenario.tool)
     model = RunModel.from_scenario(scenario, plant)
     meshcat.Delete()
     meshcat.SetCameraPose(*(np.asarray(p, dtype=float) for p in CAMERA))
@@ -50,7 +50,7 @@ def build_view(scenario, meshcat) -> BuiltView:
     q0 = np.asarray(scenario.q0, dtype=float)
     q = b.AddNamedSystem("q0", ConstantVectorSource(q0))
     v = b.AddNamedSystem("at_rest", ConstantVectorSource(np.zeros(len(q0))))
-    add_visualization_plant(b, q.get_output_port(), meshcat)
+    add_visualization_plant(b, q.get_output_port(), meshcat, tool=scenario.tool)
     controller = b.AddSystem(EnergyAwareController(plant, model.controller))
     b.Connect(q.get_output_port(), controller.GetInputPort("position"))
     b.Connect(v.get_output_port(), controller.GetInputPort("velocity"))
