@@ -147,8 +147,8 @@ class MotionSpring(LeafSystem):
     [0, 1]; ``Kt_scale`` (1, optional): a factor on Kt clamped to [0, 1], so it
     can only soften the translational spring (unconnected: 1, the scenario's Kt).
     ``torque`` (n): tau_motion = lambda J_WE^T F_E_W(lambda = 1), N m;
-    ``potential_energy`` (1): U unscaled, J (depends on kinematics and X_WD
-    only); ``F_E_W`` (6): the scaled spatial force on E at Eo in W,
+    ``potential_energy`` (1): U unscaled, J (depends on kinematics, X_WD
+    and Kt_scale only); ``F_E_W`` (6): the scaled spatial force on E at Eo in W,
     [moment; force]; ``p_WD`` (3): the desired position in use, m.
 
     Args:
