@@ -94,7 +94,7 @@ class CellView(LeafSystem):
         - X_WD (optional)
 
     The vector inputs are the controller's outputs of the same names (P points,
-    W walls of ``model``); ``X_WD`` the desired pose (unconnected: no triad is moved).
+    W walls of ``model``); ``X_WD`` the desired pose (unconnected: the triad is hidden).
 
     Args:
         meshcat: the Meshcat to draw in.
@@ -137,6 +137,7 @@ class CellView(LeafSystem):
             for k, rgba in enumerate(SIGMA_COLOURS):
                 m.SetObject(f"{path}/level{k}", Sphere(POINT_RADIUS), rgba)
         draw_triad(m, "desired")
+        m.SetProperty("desired", "visible", self._X_WD.HasValue(context))  # manual guidance: no target to show
         for k in range(TRAIL_LENGTH):
             m.SetObject(f"trail/{k}", Sphere(0.01), Rgba(0.1, 0.4, 1.0, 0.9))
             m.SetProperty(f"trail/{k}", "visible", False)
