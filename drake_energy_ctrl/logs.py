@@ -85,7 +85,7 @@ def add_loggers(builder, built, period: float) -> dict:
     """Add a VectorLogSink for every signal the built diagram has; return them by name."""
     loggers = {}
     for name, (part, port) in SIGNALS.items():
-        system = getattr(built, part)
+        system = getattr(built, part, None)  # a part the run does not have (interactive): not logged
         if system is None or not system.HasOutputPort(port):
             continue
         output = system.GetOutputPort(port)
