@@ -1,4 +1,4 @@
-"""Command line: ``drake-energy-ctrl simulate | diagram | reproduce | fri-sim``.
+"""Command line: ``drake-energy-ctrl simulate | diagram | reproduce | sweep | tune | fri-sim``.
 
 ``simulate SCENARIO --out DIR`` runs a scenario and writes into DIR the logs
 (``log.npz``, ``log.csv``), ``metrics.json``, the plots (PNG) and the diagram
@@ -11,6 +11,11 @@ maximum E_total, which claims held).
 ``reproduce --out DIR`` runs the paper's four scenarios with the paper's
 controller and with zone damping, measures the edge of their constraints and
 writes ``DIR/report.md`` (see :mod:`drake_energy_ctrl.reproduce`).
+
+``sweep SPEC --out DIR`` and ``tune SPEC --out DIR`` run many simulations on
+the runner (:mod:`drake_energy_ctrl.runner`: a local Dask cluster by default,
+``--workers 0`` serial, ``--scheduler tcp://HOST:8786`` an existing cluster);
+see :mod:`drake_energy_ctrl.sweep` and :mod:`drake_energy_ctrl.tune`.
 
 Exit status: 0 when the run completed (``--strict``: and every claim held), 1
 when a claim failed under ``--strict`` or the run itself failed, 2 for bad
@@ -136,6 +141,65 @@ def _cmd_reproduce(args) -> int:
     return EXIT_OK
 
 
+def _engine(args):
+    """The runner's engine from ``--workers`` / ``--scheduler`` (drake_energy_ctrl.runner)."""
+    from drake_energy_ctrl.runner import Engine
+
+    if args.workers is not None and args.workers < 0:
+        raise _BadInput(f"--workers: must be >= 0 (0: serial), got {args.workers}")
+    try:
+        engine = Engine(workers=args.workers, scheduler=args.scheduler)
+    except ValueError as e:
+        raise _BadInput(f"--{e}") from None
+    if not engine.serial:
+        import importlib.util
+
+        if importlib.util.find_spec("distributed") is None:
+            raise _BadInput("--workers: Dask is not installed (pip install 'drake-energy-ctrl[dist]'); "
+                            "--workers 0 runs in this process")
+    return engine
+
+
+def _add_engine_args(p) -> None:
+    p.add_argument("--workers", type=int, default=None,
+                   help="local Dask worker processes (default: one per core; 0: serial, in this process)")
+    p.add_argument("--scheduler", default=None, help="run on an existing Dask cluster, e.g. tcp://HOST:8786")
+    p.add_argument("--resume", action="store_true", help="keep the rows already in --out and run only the rest")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _cmd_sweep(args) -> int:
+    from drake_energy_ctrl.sweep import run_sweep
+
+    engine = _engine(args)
+    out = _check_out_dir(Path(args.out))
+    summary = run_sweep(args.spec, out, engine=engine, resume=args.resume, progress=not args.quiet)
+    print(f"wrote {summary['table']} ({summary['tasks']} runs: {summary['executed']} run now, "
+          f"{summary['resumed']} resumed, {summary['failed']} failed; {summary['wall_time_s']:.1f} s, "
+          f"{summary['rate_runs_per_s']:.2f} runs/s on {summary['engine']})")
+    for f in summary["figures"]:
+        print(f"wrote {f}")
+    return EXIT_OK
+
+
+def _cmd_tune(args) -> int:
+    from drake_energy_ctrl.tune import tune
+
+    engine = _engine(args)
+    out = _check_out_dir(Path(args.out))
+    result = tune(args.spec, out, engine=engine, resume=args.resume, progress=not args.quiet)
+    print(f"wrote {out / 'report.md'} ({len(result['candidates'])} candidates, {result['runs_executed']} runs, "
+          f"{result['wall_time_s']:.0f} s on {result['engine']})")
+    if result["best"] is None:
+        print("  no candidate kept every safety claim")
+        return EXIT_FAILED
+    values = ", ".join(f"{p} = {v:g}" for p, v in zip(result["parameters"], result["best_values"]))
+    print(f"  best: {values}: {result['objective']} {result['best']['objective']:.6g}")
+    for f in result["best_files"]:
+        print(f"wrote {f}")
+    return EXIT_OK
+
+
 def _cmd_fri_sim(args, rest) -> int:
     from drake_energy_ctrl.fri_sim.cli import main as fri_sim_main
 
@@ -180,6 +244,14 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
     r.add_argument("--quiet", action="store_true", help="no progress lines")
     r.add_argument("--strict", action="store_true", help="exit 1 unless every claim held with zone damping")
+    w = sub.add_parser("sweep", help="run a scenario over a grid of parameters; write a table and plots")
+    w.add_argument("spec", help="sweep spec YAML (see diagrams/sweeps/wall_field.yaml)")
+    w.add_argument("--out", required=True, help="output folder")
+    _add_engine_args(w)
+    t = sub.add_parser("tune", help="search parameters for the least tracking error with every safety claim held")
+    t.add_argument("spec", help="tune spec YAML (see diagrams/sweeps/tune_wall_field.yaml)")
+    t.add_argument("--out", required=True, help="output folder")
+    _add_engine_args(t)
     sub.add_parser("fri-sim", help="run the robot-side FRI simulator (options: fri-sim --help)", add_help=False)
     return p
 
@@ -203,6 +275,10 @@ def main(argv=None) -> int:
             return _cmd_diagram(args)
         if args.command == "reproduce":
             return _cmd_reproduce(args)
+        if args.command == "sweep":
+            return _cmd_sweep(args)
+        if args.command == "tune":
+            return _cmd_tune(args)
     except (ConfigError, _BadInput) as e:
         print(f"error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -24,8 +24,8 @@ The zone damping used here (README, "Choices and where the physics disagrees wit
   and 1.41 kg m^2 at scenario 3's pushed pose).  The paper's B = 5 N m s/rad
   alone gives 0.04 and 0.07 of critical there.
 
-Scenario runs and edge cases are independent; ``jobs`` > 1 runs them in that
-many processes.
+Scenario runs and edge cases are independent; ``jobs`` > 1 runs them on a local
+Dask cluster of that many worker processes (:mod:`drake_energy_ctrl.runner`).
 """
 
 from __future__ import annotations
@@ -36,7 +36,6 @@ import copy
 import json
 import math
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -190,23 +189,25 @@ def _run_edge(job: dict) -> dict:
             "mode": scenario.controller.mode, "results": [r.to_dict() for r in results]}
 
 
-def _map(fn, jobs: list[dict], workers: int, progress: bool, what: str) -> list[dict]:
-    out = []
-    start = time.perf_counter()
-    if workers <= 1:
-        for i, job in enumerate(jobs):
-            out.append(fn(job))
-            if progress:
-                print(f"  {what} {i + 1}/{len(jobs)} done ({time.perf_counter() - start:.0f} s)", flush=True)
-        return out
-    import multiprocessing
+def _job(task: dict) -> dict:
+    """One job of :func:`_map` where the runner puts it: the named work item on its job."""
+    from drake_energy_ctrl.runner import resolve
 
-    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-        for i, result in enumerate(pool.map(fn, jobs)):
-            out.append(result)
-            if progress:
-                print(f"  {what} {i + 1}/{len(jobs)} done ({time.perf_counter() - start:.0f} s)", flush=True)
-    return out
+    return {"result": resolve(task["fn"])(task["job"])}
+
+
+def _map(fn, jobs: list[dict], workers: int, progress: bool, what: str) -> list[dict]:
+    """``fn`` over ``jobs`` on the runner (drake_energy_ctrl.runner): serial for 1, a local Dask cluster of N."""
+    from drake_energy_ctrl.runner import Engine, run_tasks
+
+    tasks = [{"key": f"{i:03d}", "fn": f"{fn.__module__}:{fn.__name__}", "job": job} for i, job in enumerate(jobs)]
+    summary = run_tasks(f"{__name__}:_job", tasks, engine=Engine(workers=0 if workers <= 1 else workers),
+                        progress=progress, label=what + "s")
+    failed = [(r, jobs[int(r["key"])]) for r in summary.rows if r["error"] is not None]
+    if failed:
+        row, job = failed[0]
+        raise RuntimeError(f"{what} {job}: {row['error']} ({len(failed)} of {len(jobs)} failed)")
+    return [r["result"] for r in summary.rows]
 
 
 def reproduce(out_dir, *, scenarios=None, duration: float | None = None, edge: bool = True, edge_steps: int = 6,
