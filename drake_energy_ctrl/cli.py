@@ -200,6 +200,28 @@ def _cmd_tune(args) -> int:
     return EXIT_OK
 
 
+def _cmd_trials(args) -> int:
+    from drake_energy_ctrl.trials import run_trials
+
+    engine = _engine(args)
+    if args.runs < 1:
+        raise _BadInput(f"--runs: must be >= 1, got {args.runs}")
+    if not 0.5 <= args.max_duration <= 60:
+        raise _BadInput(f"--max-duration: must be in [0.5, 60] s, got {args.max_duration}")
+    out = _check_out_dir(Path(args.out))
+    result = run_trials(args.runs, args.seed, out, engine=engine, resume=args.resume, progress=not args.quiet,
+                        max_duration=args.max_duration)
+    print(f"wrote {result['table']} ({result['executed']} run now; {result['wall_time_s']:.0f} s, "
+          f"{result['rate_runs_per_s']:.3f} runs/s on {result['engine']}; contact modes: "
+          f"{', '.join(result['contact_modes'])})")
+    for kind, n in sorted(result["by_kind"].items()):
+        print(f"  {kind}: {n}")
+    if result["violations"]:
+        print(f"  failing trials as scenario files in {out / 'failures'}/")
+    print(f"runs={result['runs']} violations={result['violations']}")
+    return EXIT_FAILED if result["violations"] else EXIT_OK
+
+
 def _cmd_fri_sim(args, rest) -> int:
     from drake_energy_ctrl.fri_sim.cli import main as fri_sim_main
 
@@ -252,6 +274,12 @@ def _parser() -> argparse.ArgumentParser:
     t.add_argument("spec", help="tune spec YAML (see diagrams/sweeps/tune_wall_field.yaml)")
     t.add_argument("--out", required=True, help="output folder")
     _add_engine_args(t)
+    tr = sub.add_parser("trials", help="randomized closed-loop trials judged from their logs")
+    tr.add_argument("--runs", type=int, required=True, help="number of trials")
+    tr.add_argument("--seed", type=int, default=0, help="seed of the campaign (trial i draws from [seed, i])")
+    tr.add_argument("--out", required=True, help="output folder")
+    tr.add_argument("--max-duration", type=float, default=8.0, help="longest trial, s (default 8)")
+    _add_engine_args(tr)
     sub.add_parser("fri-sim", help="run the robot-side FRI simulator (options: fri-sim --help)", add_help=False)
     return p
 
@@ -279,6 +307,8 @@ def main(argv=None) -> int:
             return _cmd_sweep(args)
         if args.command == "tune":
             return _cmd_tune(args)
+        if args.command == "trials":
+            return _cmd_trials(args)
     except (ConfigError, _BadInput) as e:
         print(f"error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
