@@ -1,4 +1,4 @@
-"""Command line: ``drake-energy-ctrl simulate | diagram | reproduce | sweep | tune | fri-sim``.
+"""Command line: ``drake-energy-ctrl simulate | diagram | reproduce | sweep | tune | trials | fri-sim``.
 
 ``simulate SCENARIO --out DIR`` runs a scenario and writes into DIR the logs
 (``log.npz``, ``log.csv``), ``metrics.json``, the plots (PNG) and the diagram
@@ -15,7 +15,9 @@ writes ``DIR/report.md`` (see :mod:`drake_energy_ctrl.reproduce`).
 ``sweep SPEC --out DIR`` and ``tune SPEC --out DIR`` run many simulations on
 the runner (:mod:`drake_energy_ctrl.runner`: a local Dask cluster by default,
 ``--workers 0`` serial, ``--scheduler tcp://HOST:8786`` an existing cluster);
-see :mod:`drake_energy_ctrl.sweep` and :mod:`drake_energy_ctrl.tune`.
+see :mod:`drake_energy_ctrl.sweep` and :mod:`drake_energy_ctrl.tune`.  ``trials --runs N
+--seed S --out DIR`` runs randomized trials on it (:mod:`drake_energy_ctrl.trials`) and
+exits 1 when a trial violated a claim.
 
 Exit status: 0 when the run completed (``--strict``: and every claim held), 1
 when a claim failed under ``--strict`` or the run itself failed, 2 for bad

@@ -23,15 +23,17 @@ Rows stream to disk as they finish: each one is appended (and flushed) to
 ``DIR/rows.jsonl``, an append-only journal that an interruption cannot
 corrupt; at the end, and on an interruption, the journal is written as the
 table ``DIR/table.parquet`` (with pyarrow) or ``DIR/table.csv`` (without).
-``resume=True`` reads the journal and skips the tasks whose key has a row.
+``resume=True`` reads the journal and skips the tasks that have a row there (the
+same key and the same task data: a changed spec runs again).
 A task that raises becomes a row with ``error`` set to ``"Type: message"``
 (so does a task whose worker died); the job goes on.  Every row has ``key``,
-``error``, ``wall_time_s`` and ``worker``, plus the task's ``columns``.
+``error``, ``wall_time_s``, ``worker`` and ``task_hash``, plus the task's ``columns``.
 """
 
 from __future__ import annotations
 
 import csv
+import hashlib
 import importlib
 import json
 import logging
@@ -51,7 +53,7 @@ TABLE_PARQUET = "table.parquet"
 TABLE_CSV = "table.csv"
 
 #: Columns every row has, first in the table.
-BASE_COLUMNS = ("key", "error", "wall_time_s", "worker")
+BASE_COLUMNS = ("key", "error", "wall_time_s", "worker", "task_hash")
 
 
 @dataclass(frozen=True)
@@ -111,8 +113,14 @@ def execute(function: str, task: Mapping) -> dict:
     return _row(task, row, error, time.perf_counter() - start, f"{socket.gethostname()}:{os.getpid()}")
 
 
+def task_hash(task: Mapping) -> str:
+    """A fingerprint of the task's data: ``--resume`` keeps a row only for the very task that made it."""
+    return hashlib.sha256(json.dumps(task, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
 def _row(task: Mapping, row: Mapping, error: str | None, wall: float, worker: str) -> dict:
-    out = {"key": str(task["key"]), "error": error, "wall_time_s": float(wall), "worker": worker}
+    out = {"key": str(task["key"]), "error": error, "wall_time_s": float(wall), "worker": worker,
+           "task_hash": task_hash(task)}
     out.update(task.get("columns") or {})
     out.update({k: v for k, v in row.items() if k not in BASE_COLUMNS})
     return out
@@ -161,7 +169,8 @@ def run_tasks(function: str, tasks: Sequence[Mapping], out_dir=None, *, engine: 
         out.mkdir(parents=True, exist_ok=True)
         journal = out / JOURNAL
         if resume:
-            done = {k: r for k, r in read_journal(journal).items() if k in set(keys)}
+            wanted = {str(t["key"]): task_hash(t) for t in tasks}
+            done = {k: r for k, r in read_journal(journal).items() if wanted.get(k) == r.get("task_hash")}
             # Rewrite it with the whole rows only: a line cut by the interruption must not swallow the next one.
             tmp = journal.with_suffix(".tmp")
             tmp.write_text("".join(json.dumps(_plain(r)) + "\n" for r in done.values()),
@@ -213,10 +222,10 @@ def _results(function: str, tasks: Sequence[Mapping], engine: Engine) -> Iterabl
     quiet.setLevel(logging.CRITICAL)
     cluster = None
     try:
-        if engine.scheduler is None:
+        if engine.scheduler is None:  # its HTTP endpoint on a free port: 8787 may be another cluster's
             n = engine.workers or os.cpu_count() or 1
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                   dashboard_address=None, silence_logs=logging.CRITICAL)
+                                   dashboard_address=":0", silence_logs=logging.CRITICAL)
         client = Client(cluster if cluster is not None else engine.scheduler)
     except BaseException:
         if cluster is not None:

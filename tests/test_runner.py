@@ -98,6 +98,11 @@ def test_resume_skips_the_finished_rows(tmp_path):
     assert _comparable(read_table(out)) == _comparable(first["rows"])
     # Nothing left to do: nothing runs.
     assert run_sweep(spec, out, engine=Engine(workers=0), resume=True, progress=False)["executed"] == 0
+    # A changed spec: the points whose values changed run again, under the same keys.
+    spec.write_text(spec.read_text().replace("grid: [5.0, 20.0]", "grid: [5.0, 30.0]"))
+    changed = run_sweep(spec, out, engine=Engine(workers=0), resume=True, progress=False)
+    assert (changed["executed"], changed["resumed"]) == (2, 2)
+    assert sorted(r["wall_field.stiffness"] for r in read_table(out)) == [5.0, 5.0, 30.0, 30.0]
 
 
 def test_a_raising_task_is_a_row_with_its_error(tmp_path):
@@ -239,3 +244,13 @@ def test_reproduce_runs_its_jobs_on_the_runner(tmp_path):
     assert set(claims(serial)) == {("1", "paper"), ("1", "zone_damping")}
     assert claims(dask) == claims(serial)
     assert (tmp_path / "dask" / "scenario1_multi_wall" / "paper" / "metrics.json").exists()
+
+
+def test_the_shipped_specs_load():
+    from drake_energy_ctrl.sweep import SweepSpec, load_spec, points
+    from drake_energy_ctrl.tune import TuneSpec, _initial
+
+    sweep = load_spec(ROOT / "diagrams" / "sweeps" / "wall_field.yaml", SweepSpec)
+    assert len(points(sweep)) == 9 and sweep.scenario == "scenario1_multi_wall.yaml"
+    tuning = load_spec(ROOT / "diagrams" / "sweeps" / "tune_wall_field.yaml", TuneSpec)
+    assert len(_initial(tuning)) == 8 and tuning.objective == "tracking_error"
