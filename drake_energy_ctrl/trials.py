@@ -134,8 +134,9 @@ def _trajectory(rng, p_ee, u, reach: float) -> tuple[list[dict], float]:
     for a, b in zip(points[:-1], points[1:]):
         t += max(0.3, 1.5 * float(np.linalg.norm(b - a)) / speed)
         waypoints.append({"time": round(t, 4), "position": b.tolist()})
-        t += float(rng.uniform(0.0, 0.5))  # a pause, the robot at rest against the walls
-        if waypoints[-1]["time"] < t - 1e-9:
+        pause = float(rng.uniform(0.0, 0.5))  # the robot at rest against the walls
+        if pause > 0.01:
+            t += pause
             waypoints.append({"time": round(t, 4), "position": b.tolist()})
     return waypoints, t
 

@@ -254,3 +254,17 @@ def test_the_shipped_specs_load():
     assert len(points(sweep)) == 9 and sweep.scenario == "scenario1_multi_wall.yaml"
     tuning = load_spec(ROOT / "diagrams" / "sweeps" / "tune_wall_field.yaml", TuneSpec)
     assert len(_initial(tuning)) == 8 and tuning.objective == "tracking_error"
+
+
+@pytest.mark.parametrize("argv, field", [
+    (["trials", "--runs", "0"], "--runs"),
+    (["trials", "--runs", "2", "--max-duration", "1e9"], "--max-duration"),
+    (["sweep", "SPEC", "--workers", "-1"], "--workers"),
+    (["tune", "SPEC", "--scheduler", "somewhere"], "--scheduler"),
+])
+def test_bad_engine_options_are_one_line_and_exit_2(tmp_path, capsys, argv, field):
+    argv = [str(_spec(tmp_path)) if a == "SPEC" else a for a in argv]
+    assert main(argv + ["--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"error: {field}"), err
+    assert not (tmp_path / "o").exists()
