@@ -43,6 +43,7 @@ import socket
 import sys
 import time
 import traceback
+import uuid
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Iterable, Mapping, Sequence
@@ -233,7 +234,9 @@ def _results(function: str, tasks: Sequence[Mapping], engine: Engine) -> Iterabl
         quiet.setLevel(level)
         raise
     try:
-        futures = {client.submit(execute, function, dict(task), key=f"task-{task['key']}", pure=False): task
+        # Keys unique per job: a shared scheduler may hold the same task keys for another job.
+        job = uuid.uuid4().hex[:8]
+        futures = {client.submit(execute, function, dict(task), key=f"{task['key']}-{job}", pure=False): task
                    for task in tasks}
         for future in as_completed(futures):
             try:

@@ -173,7 +173,8 @@ def load_spec(path, schema=SweepSpec):
     except ConfigError as e:
         raise SpecError(f"{path}: {e}") from None
     except Exception as e:  # the YAML parser's own message, first line
-        raise SpecError(f"{path}: not a valid spec: {str(e).strip().splitlines()[0] if str(e).strip() else e}") from None
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise SpecError(f"{path}: not a valid spec: {first}") from None
     return spec
 
 
@@ -184,7 +185,7 @@ def scenario_path(name: str, spec_dir: Path) -> Path:
     for candidate in (spec_dir / name, Path(name), scenario_file(Path(name).name)):
         if candidate.is_file():
             return candidate
-    raise ConfigError(f"scenario: no scenario file {name!r} beside the spec or among the shipped scenarios")
+    raise ConfigError(f"no scenario file {name!r} beside the spec or among the shipped scenarios")
 
 
 def read_scenario_text(name: str, spec_dir: Path, where: str = "scenario") -> tuple[str, str]:
