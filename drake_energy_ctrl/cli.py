@@ -128,7 +128,7 @@ def _cmd_reproduce(args) -> int:
     for run in data["runs"]:
         failed = [c["name"] for c in run["claims"] if not c["passed"]]
         verdict = "all claims passed" if not failed else f"FAILED: {', '.join(failed)}"
-        print(f"  scenario {run['key']} ({run['controller']}): {verdict}")
+        print(f"  scenario {run['key']} ({run.get('friction', 'published')} friction, {run['controller']}): {verdict}")
     if args.strict:
         zone = [c for run in data["runs"] if run["controller"] == "zone_damping" for c in run["claims"]]
         if not all(c["passed"] for c in zone):

@@ -14,6 +14,8 @@ feeds each torque, with its sign, to the sum::
     kinematics               -> Compensation -> tau_coriolis [, tau_gravity]
     (off by default)            BiasTorque -> tau_bias
     all terms                -> TorqueSum -> torque_commanded       (eq. 2)
+    kinematics, d, U, lambda -> FieldEnergy -> V_walls, V_jla, E_fields (V_fields -> EnergyScaler
+                                               with count_fields)
 
 The loop over the registry runs once, at construction; the diagram it builds is
 the one wired by hand before (README, "Adding a term").
@@ -38,6 +40,7 @@ from drake_energy_ctrl.desired_pose import FollowCurrentPose
 from drake_energy_ctrl.kinematics import RobotKinematics
 from drake_energy_ctrl.model import LINK_NAMES, joint_limits
 from drake_energy_ctrl.terms import TERMS, TORQUE_TERMS, Signal
+from drake_energy_ctrl.terms.field_energy import make_field_energy
 from drake_energy_ctrl.terms.torque_sum import TorqueSum
 from drake_energy_ctrl.terms.wall_fields import ConstrainedPoint
 
@@ -49,6 +52,8 @@ class ControllerParameters:
     ``joint_limits`` and ``effort_limits`` None: read from the controller's
     plant (``model.joint_limits``), the joint limits less 0.05 rad on each side;
     ``for_plant`` fills them in.  ``bias_torque`` (n, N m) None: no bias term.
+    ``count_fields``: lambda makes room for the energy the fields store
+    (``energy: {count_fields: true}``).
     """
 
     Kt: np.ndarray = field(default_factory=lambda: 2000.0 * np.eye(3))
@@ -72,6 +77,8 @@ class ControllerParameters:
     joint_zone_damping: float = 0.0
     effort_limits: np.ndarray | None = None  # None: the model's actuator effort limits
     bias_torque: np.ndarray | None = None  # tau_bias, N m per joint; None: off
+    # The energy scaler bounds E_fields = T + lambda U + V_walls + V_jla instead of E_total (terms/energy_scaler.py).
+    count_fields: bool = False
 
     def for_plant(self, plant) -> "ControllerParameters":
         """These parameters with the limits left None read from ``plant`` (a copy; self if none is None)."""
@@ -94,14 +101,24 @@ _SUM_SIGNALS = (
 )
 
 
+#: The energy the fields store (``terms/field_energy.py``), after every term's signals.
+_FIELD_ENERGY_SIGNALS = (
+    Signal("V_walls", "V_walls"),
+    Signal("V_jla", "V_jla"),
+    Signal("E_fields", "E_fields"),
+)
+
+
 def _exported_signals() -> list[tuple[str, Signal]]:
-    """(system key, signal) of every exported output, in order: the sum, each term's torque, each term's signals."""
+    """(system key, signal) of every exported output, in order: the sum, each term's torque, each term's signals,
+    the field energy."""
     out = [("sum", s) for s in _SUM_SIGNALS]
     out += [(t.key, Signal(t.torque, t.name)) for t in TORQUE_TERMS]
     for t in TERMS:
         for s in t.signals:
             key, port = s.port.split(".", 1) if "." in s.port else (t.key, s.port)
             out.append((key, Signal(port, s.name, s.log)))
+    out += [("field_energy", s) for s in _FIELD_ENERGY_SIGNALS]
     return out
 
 
@@ -147,6 +164,9 @@ class EnergyAwareController(Diagram):
         - point_forces
         - point_positions
         - joint_limit_distance
+        - V_walls
+        - V_jla
+        - E_fields
 
     ``position``, ``velocity`` (n): the station's measured joint state.
     ``X_WD``: desired pose (abstract ``RigidTransform``); absent in manual
@@ -206,6 +226,7 @@ class EnergyAwareController(Diagram):
                 b.Connect(system.GetOutputPort(t.torque), total.GetInputPort(t.name))
         if add_gravity:
             b.Connect(systems["compensation"].GetOutputPort("gravity"), total.GetInputPort("tau_gravity"))
+        self._add_field_energy(b, add, systems, params)
 
         b.ExportInput(kin.GetInputPort("position"), "position")
         b.ExportInput(kin.GetInputPort("velocity"), "velocity")
@@ -228,10 +249,21 @@ class EnergyAwareController(Diagram):
         self._systems = systems
         self._params = params
 
+    @staticmethod
+    def _add_field_energy(b, add, systems, params):
+        """V_walls, V_jla, E_fields from the wall distances, q, U and lambda; fed to the scaler with count_fields."""
+        energy = add("field_energy", make_field_energy(params, systems["walls"]), "field_energy")
+        b.Connect(systems["kinematics"].GetOutputPort("kinematics"), energy.GetInputPort("kinematics"))
+        b.Connect(systems["walls"].GetOutputPort("wall_distance"), energy.GetInputPort("wall_distance"))
+        b.Connect(systems["spring"].GetOutputPort("potential_energy"), energy.GetInputPort("potential_energy"))
+        b.Connect(systems["energy"].GetOutputPort("lambda"), energy.GetInputPort("lambda"))
+        if params.count_fields:
+            b.Connect(energy.GetOutputPort("V_fields"), systems["energy"].GetInputPort("field_energy"))
+
     @property
     def systems(self) -> dict:
         """The leaf systems by role (``Term.key``): kinematics, spring, energy, damping, walls, jla, compensation,
-        the terms switched on (bias), sum, and follow in manual guidance."""
+        the terms switched on (bias), sum, field_energy, and follow in manual guidance."""
         return dict(self._systems)
 
     @property

@@ -26,6 +26,8 @@ ee_position            (N, 3)        p_WE, m
 ee_desired_position    (N, 3)        p_WD, m
 T, U, lambda           (N,)          kinetic energy (J), unscaled spring energy (J), energy scale
 E_total                (N,)          T + lambda U, J
+V_walls, V_jla         (N,)          energy stored in the wall fields, the joint-limit field, J
+E_fields               (N,)          T + lambda U + V_walls + V_jla, J
 beta, P_motion         (N,)          damping scale, spring power net of damping (W)
 wall_distance          (N, P, W)     signed distance of each point to each wall, m
 sigma                  (N, P, W)     potential scale of eq. 19 (0 where the wall does not act)
@@ -73,7 +75,8 @@ SIGNALS = {
     "hand_target": ("hands", "hand_target"),
 }
 
-_SCALARS = {"T", "U", "lambda", "E_total", "beta", "P_motion", "saturated", "fault", "torque_clipped"}
+_SCALARS = {"T", "U", "lambda", "E_total", "beta", "P_motion", "saturated", "fault", "torque_clipped",
+            "V_walls", "V_jla", "E_fields"}
 
 
 def add_loggers(builder, built, period: float) -> dict:

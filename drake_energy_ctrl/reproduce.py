@@ -1,14 +1,18 @@
-"""``drake-energy-ctrl reproduce``: the paper's four experiments, two controllers, one report.
+"""``drake-energy-ctrl reproduce``: the paper's four experiments, two plants, two controllers, one report.
 
-Runs every scenario of :data:`SCENARIOS` twice, with the paper's controller
+Runs every scenario of :data:`SCENARIOS` on two simulated plants
+(:data:`FRICTIONS`: frictionless joints, the worst case, and the published
+joint friction, the default) with two controllers each, the paper's controller
 (zone damping off, as in the scenario files) and with the zone damping of
 the README, "Choices and where the physics disagrees with the paper" (:data:`ZONE_DAMPING`), each into its own folder
-``DIR/<scenario>/<controller>/`` (logs, ``metrics.json``, every figure, the
-diagram), then measures the edge of every scenario's constraints
+``DIR/<scenario>/<friction>/<controller>/`` (logs, ``metrics.json``, every figure, the
+diagram), then measures the edge of every scenario's constraints on the default plant
 (:mod:`drake_energy_ctrl.edge`) and writes ``DIR/report.md`` (and the same
 data as ``DIR/report.json``): for every claim of every scenario the paper's
-statement, the bound, and the measured value and verdict of both controllers;
-where the physics disagreed with the paper; the measured edge; links to the
+statement, the bound, and the measured value and verdict of every plant and controller;
+where the physics disagreed with the paper; the energy table (the peaks of the paper's
+``E_total = T + lambda U`` and of ``E_fields``, which adds what the wall and
+joint-limit fields store, ``terms/field_energy.py``); the measured edge; links to the
 figures.
 
 The zone damping used here (README, "Choices and where the physics disagrees with the paper"):
@@ -43,6 +47,12 @@ from pathlib import Path
 
 #: Zone damping of the second controller: wall N s/m, joint N m s/rad.
 ZONE_DAMPING = {"wall": 400.0, "joint": 50.0}
+
+#: The two simulated plants: name -> what it is (``robot: !Sim {friction: ...}``, ``config/robot.py``).
+FRICTIONS = {
+    "none": "frictionless joints (`!NoFriction`, the worst case)",
+    "published": "published joint friction (`!PublishedFriction`, the default)",
+}
 
 #: The two controllers: name -> what it is.
 CONTROLLERS = {
@@ -140,6 +150,32 @@ def with_controller(scenario, controller: str):
     return s
 
 
+def with_friction(scenario, friction: str):
+    """A copy of ``scenario`` on the simulated plant with the named friction of :data:`FRICTIONS`."""
+    from drake_energy_ctrl.config.robot import NoFriction, PublishedFriction
+
+    if friction not in FRICTIONS:
+        raise ValueError(f"friction must be one of {list(FRICTIONS)}, got {friction!r}")
+    s = copy.deepcopy(scenario)
+    s.robot.friction = NoFriction() if friction == "none" else PublishedFriction()
+    return s
+
+
+def energy_peaks(log) -> dict:
+    """The peaks of the energies of a run log (J) and when E_fields peaked (s)."""
+    import numpy as np
+
+    i = int(np.argmax(log["E_fields"]))
+    return {
+        "E_total": float(np.max(log["E_total"])),
+        "E_fields": float(log["E_fields"][i]),
+        "t_E_fields": float(log["time"][i]),
+        "V_walls": float(np.max(log["V_walls"])),
+        "V_jla": float(np.max(log["V_jla"])),
+        "E_max": float(log.model.E_max),
+    }
+
+
 # ----------------------------------------------------------------------------
 # Work items (module-level functions so that worker processes can run them)
 
@@ -153,6 +189,7 @@ def _run_scenario(job: dict) -> dict:
 
     spec = next(s for s in SCENARIOS if s.key == job["key"])
     scenario = with_controller(load_scenario(scenario_file(spec.file)), job["controller"])
+    scenario = with_friction(scenario, job["friction"])
     duration = scenario.duration if job["duration"] is None else min(job["duration"], scenario.duration)
     out = Path(job["out"])
     log, claims, info = run_scenario(scenario, out, duration=duration, progress=False, plots=True)
@@ -168,9 +205,11 @@ def _run_scenario(job: dict) -> dict:
         fine.append({"name": c.name, "h": e.h, "value": c.value, "detail": c.detail})
     return {
         "key": spec.key,
+        "friction": job["friction"],
         "controller": job["controller"],
         "out": str(out),
         "run": info,
+        "energy": energy_peaks(log),
         "claims": [{**c.to_dict(), "relation": c.relation} for c in claims],
         "fine_reversals": fine,
         "figures": [FIGURE_FILES[f] for f in scenario.figures if (out / FIGURE_FILES[f]).exists()],
@@ -241,8 +280,9 @@ def reproduce(out_dir, *, scenarios=None, duration: float | None = None, edge: b
         raise ValueError(f"jobs: must be a positive integer, got {jobs}")
     start = time.perf_counter()
     specs = [s for s in SCENARIOS if s.key in keys]
-    run_jobs = [{"key": s.key, "controller": c, "duration": duration, "out": str(out / Path(s.file).stem / c)}
-                for s in specs for c in CONTROLLERS]
+    run_jobs = [{"key": s.key, "friction": f, "controller": c, "duration": duration,
+                 "out": str(out / Path(s.file).stem / f / c)}
+                for s in specs for f in FRICTIONS for c in CONTROLLERS]
     runs = _map(_run_scenario, run_jobs, jobs, progress, "scenario run")
     edges = []
     if edge:
@@ -252,6 +292,7 @@ def reproduce(out_dir, *, scenarios=None, duration: float | None = None, edge: b
     data = {
         "scenarios": [{"key": s.key, "file": s.file, "title": s.title, "name": Path(s.file).stem} for s in specs],
         "controllers": CONTROLLERS,
+        "frictions": FRICTIONS,
         "zone_damping": ZONE_DAMPING,
         "duration_cap_s": duration,
         "edge_steps": edge_steps if edge else None,
@@ -302,7 +343,17 @@ def fmt_bound(claim: dict) -> str:
 
 
 def _claims_by_run(data: dict) -> dict:
-    return {(r["key"], r["controller"]): {c["name"]: c for c in r["claims"]} for r in data["runs"]}
+    return {(r["key"], r.get("friction", "published"), r["controller"]): {c["name"]: c for c in r["claims"]}
+            for r in data["runs"]}
+
+
+def _columns(data: dict) -> list[tuple[str, str]]:
+    """(friction, controller) of every run, in the report's column order."""
+    return [(f, c) for f in data.get("frictions", {"published": ""}) for c in data["controllers"]]
+
+
+def _column_name(friction: str, controller: str) -> str:
+    return f"{friction} friction, {controller.replace('_', ' ')}"
 
 
 #: Words of a claim's detail that say the run did not exercise it (a cut run, a missed setup).
@@ -315,7 +366,7 @@ def not_exercised(claim: dict) -> bool:
 
 
 def disagreements(data: dict) -> list[str]:
-    """Sentences on where the runs disagree with the paper (claims the paper's controller fails, and more).
+    """Sentences on where the runs disagree with the paper (claims the paper's controller fails, and more), per plant.
 
     Claims that failed because the run did not exercise them are left out
     (:func:`unexercised` lists them).
@@ -323,39 +374,43 @@ def disagreements(data: dict) -> list[str]:
     lines = []
     by_run = _claims_by_run(data)
     titles = {s["key"]: s["title"] for s in data["scenarios"]}
-    for s in data["scenarios"]:
-        k = s["key"]
-        paper, zone = by_run.get((k, "paper"), {}), by_run.get((k, "zone_damping"), {})
-        for name, c in paper.items():
-            if not c["passed"] and not not_exercised(c):
-                z = zone.get(name)
-                fix = (" With zone damping it holds" if z and z["passed"] else " It fails with zone damping too") + (
-                    f" ({fmt_value(z['value'], z['unit'])})." if z else ".")
-                lines.append(f"Scenario {k} ({titles[k]}), `{name}`: the paper's controller measures "
-                             f"{fmt_value(c['value'], c['unit'])} against {fmt_bound(c)}: {c['detail']}.{fix}")
-        for name, c in zone.items():
-            if not c["passed"] and not not_exercised(c) and paper.get(name, {}).get("passed", False):
-                lines.append(f"Scenario {k}, `{name}`: fails with zone damping only "
-                             f"({fmt_value(c['value'], c['unit'])}): {c['detail']}.")
+    for friction in data.get("frictions", {"published": ""}):
+        plant = f"{friction} friction"
+        for s in data["scenarios"]:
+            k = s["key"]
+            paper, zone = by_run.get((k, friction, "paper"), {}), by_run.get((k, friction, "zone_damping"), {})
+            for name, c in paper.items():
+                if not c["passed"] and not not_exercised(c):
+                    z = zone.get(name)
+                    fix = (" With zone damping it holds" if z and z["passed"] else " It fails with zone damping too") + (
+                        f" ({fmt_value(z['value'], z['unit'])})." if z else ".")
+                    lines.append(f"Scenario {k} ({titles[k]}), {plant}, `{name}`: the paper's controller measures "
+                                 f"{fmt_value(c['value'], c['unit'])} against {fmt_bound(c)}: {c['detail']}.{fix}")
+            for name, c in zone.items():
+                if not c["passed"] and not not_exercised(c) and paper.get(name, {}).get("passed", False):
+                    lines.append(f"Scenario {k}, {plant}, `{name}`: fails with zone damping only "
+                                 f"({fmt_value(c['value'], c['unit'])}): {c['detail']}.")
     for r in data["runs"]:
         if r["controller"] != "paper":
             continue
+        friction = r.get("friction", "published")
         for f in r["fine_reversals"]:
-            z = next((x for x in data["runs"] if x["key"] == r["key"] and x["controller"] == "zone_damping"), None)
+            z = next((x for x in data["runs"] if x["key"] == r["key"] and x.get("friction", "published") == friction
+                      and x["controller"] == "zone_damping"), None)
             zf = next((x for x in (z or {}).get("fine_reversals", []) if x["name"] == f["name"]), None)
             if f["value"] is not None and math.isfinite(f["value"]) and f["value"] > 2:
                 lines.append(
-                    f"Scenario {r['key']}: below the claim's hysteresis the paper's controller still rings: with "
-                    f"h = {f['h']:g} {'rad' if 'joints' in f['name'] else 'm'} the most reversals of one approach are "
-                    f"{f['value']:g}" + (f" (zone damping: {zf['value']:g})" if zf else "") + "."
+                    f"Scenario {r['key']}, {friction} friction: below the claim's hysteresis the paper's controller "
+                    f"still rings: with h = {f['h']:g} {'rad' if 'joints' in f['name'] else 'm'} the most reversals "
+                    f"of one approach are {f['value']:g}" + (f" (zone damping: {zf['value']:g})" if zf else "") + "."
                 )
     return lines
 
 
 def unexercised(data: dict) -> list[str]:
     """The claims a run failed without testing them (cut short, or a setup that missed)."""
-    return [f"scenario {r['key']} ({r['controller'].replace('_', ' ')}), `{c['name']}`: {c['detail']}"
-            for r in data["runs"] for c in r["claims"] if not_exercised(c)]
+    return [f"scenario {r['key']} ({_column_name(r.get('friction', 'published'), r['controller'])}), "
+            f"`{c['name']}`: {c['detail']}" for r in data["runs"] for c in r["claims"] if not_exercised(c)]
 
 
 def write_report(data: dict, path) -> Path:
@@ -364,29 +419,33 @@ def write_report(data: dict, path) -> Path:
     by_run = _claims_by_run(data)
     lines = ["# The paper's experiments, reproduced", ""]
     cap = data.get("duration_cap_s")
+    columns = _columns(data)
     lines.append(
         "Every scenario of the paper (`diagrams/`) run in simulation (Drake, iiwa 7 R800 with reflected rotor "
-        "inertia, 1 ms) with two controllers: **paper** = "
-        f"{data['controllers']['paper']}; **zone damping** = {data['controllers']['zone_damping']}."
+        "inertia, 1 ms) on two plants, "
+        + "; ".join(f"**{f} friction** = {what}" for f, what in data.get("frictions", {}).items())
+        + ", each with the controllers "
+        + "; ".join(f"**{c.replace('_', ' ')}** = {what}" for c, what in data["controllers"].items()) + "."
         + (f" Runs were cut at {cap:g} s: claims that need the whole run fail for that reason alone." if cap else "")
     )
     lines += ["", "## Claims", "",
-              "| scenario | claim | the paper's statement | bound | paper: measured | paper | zone damping: measured "
-              "| zone damping |",
-              "|---|---|---|---|---|---|---|---|"]
+              "| scenario | claim | the paper's statement | bound | "
+              + " | ".join(f"{_column_name(f, c)}: measured | verdict" for f, c in columns) + " |",
+              "|---|---|---|---|" + "---|---|" * len(columns)]
     for s in data["scenarios"]:
         k = s["key"]
-        paper, zone = by_run.get((k, "paper"), {}), by_run.get((k, "zone_damping"), {})
-        for name in list(paper) + [n for n in zone if n not in paper]:
-            c = paper.get(name) or zone[name]
-            z = zone.get(name)
+        runs = [by_run.get((k, f, c), {}) for f, c in columns]
+        names = list(dict.fromkeys(n for r in runs for n in r))
+        for name in names:
+            c = next(r[name] for r in runs if name in r)
             statement = PAPER_STATEMENTS.get((k, name), c["statement"])
             row = [f"{k}: {s['title']}", f"`{name}`", statement, fmt_bound(c)]
-            for cc in (paper.get(name), z):
+            for cc in (r.get(name) for r in runs):
                 row += ["-", "-"] if cc is None else [fmt_value(cc["value"], cc["unit"]),
                                                       "pass" if cc["passed"] else "**FAIL**"]
             lines.append("| " + " | ".join(r.replace("|", "/") for r in row) + " |")
     lines += ["", "Details of every claim (where, when, per link or joint) are in each run's `metrics.json`.", ""]
+    lines += energy_table(data)
 
     lines += ["## Where the physics disagreed with the paper", ""]
     found = disagreements(data)
@@ -445,12 +504,33 @@ def write_report(data: dict, path) -> Path:
         rel = Path(r["out"]).relative_to(path.parent) if Path(r["out"]).is_relative_to(path.parent) else Path(r["out"])
         figs = ", ".join(f"[{f}]({rel / f})" for f in r["figures"]) or "none"
         lines.append(
-            f"- scenario {r['key']}, {r['controller'].replace('_', ' ')}: {info['simulated_time_s']:.1f} s simulated "
+            f"- scenario {r['key']}, {_column_name(r.get('friction', 'published'), r['controller'])}: "
+            f"{info['simulated_time_s']:.1f} s simulated "
             f"in {info['wall_time_s']:.0f} s; `{rel}/`: {figs}, [metrics.json]({rel / 'metrics.json'})"
         )
     lines.append("")
     path.write_text("\n".join(lines))
     return path
+
+
+def energy_table(data: dict) -> list[str]:
+    """The report's energy section: per scenario, plant and controller, the peaks of E_total and E_fields."""
+    lines = ["## Energy: what the bound counts", "",
+             "`E_total = T + lambda U` (eq. 10, what the energy scaler bounds by default) leaves out what the wall "
+             "and joint-limit fields store; `E_fields = T + lambda U + V_walls + V_jla` counts it "
+             "(`terms/field_energy.py`). Peaks over each run, J (`V_walls`, `V_jla`: their own peaks):", "",
+             "| scenario | plant | controller | E_max | peak E_total | peak E_fields (at) | peak E_fields / E_max "
+             "| peak V_walls | peak V_jla |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for r in data["runs"]:
+        e = r.get("energy")
+        if not e:
+            continue
+        lines.append(
+            f"| {r['key']} | {r.get('friction', 'published')} friction | {r['controller'].replace('_', ' ')} | "
+            f"{e['E_max']:g} | {e['E_total']:.3f} | {e['E_fields']:.3f} ({e['t_E_fields']:.2f} s) | "
+            f"{e['E_fields'] / e['E_max']:.3f} | {e['V_walls']:.3f} | {e['V_jla']:.3f} |")
+    return lines + [""]
 
 
 def _edge_text(result: dict) -> str:

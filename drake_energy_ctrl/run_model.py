@@ -230,6 +230,7 @@ def controller_parameters(scenario, plant) -> ControllerParameters:
         joint_limits=limits,
         joint_zone_damping=jl.zone_damping if jl.enabled else 0.0,
         effort_limits=model.effort,
+        count_fields=scenario.energy.count_fields,
     )
 
 

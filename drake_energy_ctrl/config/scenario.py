@@ -263,6 +263,20 @@ class TrajectoryConfig:
 
 
 @dataclass
+class EnergyConfig:
+    """Which energy the energy scaler bounds by E_max (terms/energy_scaler.py)."""
+
+    # false: E_total = T + lambda U, the paper's eq. 10; true: E_fields = T + lambda U + V_walls + V_jla,
+    # the spring making room for what the wall and joint-limit fields store (they cannot be scaled).
+    count_fields: bool = False
+
+    def validate(self) -> None:
+        """Raise ``ConfigError`` naming the field."""
+        if not isinstance(self.count_fields, bool):
+            raise ConfigError(f"count_fields: must be true or false, got {self.count_fields!r}")
+
+
+@dataclass
 class LoggingConfig:
     """What the Drake loggers record."""
 
@@ -293,6 +307,8 @@ class Scenario:
     walls: list[WallConfig] = field(default_factory=list)
     wall_field: WallFieldConfig = field(default_factory=WallFieldConfig)
     joint_limits: JointLimitConfig = field(default_factory=JointLimitConfig)
+    # What the energy bound counts: energy: {count_fields: true} adds the fields' energy to E_total.
+    energy: EnergyConfig = field(default_factory=EnergyConfig)
     trajectory: TrajectoryConfig = field(default_factory=TrajectoryConfig)
     # Scripted forces (simulation only): !CartesianPush or !JointPush (config.people).
     pushes: list[Push] = field(default_factory=list)
@@ -321,7 +337,7 @@ class Scenario:
         check_positive("duration", self.duration)
         if self.duration > MAX_DURATION:
             raise ConfigError(f"duration: must be at most {MAX_DURATION:g} s, got {self.duration!r}")
-        for key in ("robot", "controller", "wall_field", "joint_limits", "trajectory", "logging"):
+        for key in ("robot", "controller", "wall_field", "joint_limits", "energy", "trajectory", "logging"):
             with within(key):
                 getattr(self, key).validate()
         check_finite("q0", self.q0, shape=(7,))

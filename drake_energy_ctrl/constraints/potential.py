@@ -6,7 +6,10 @@ Pure numpy, vectorised, no parameter checks on the hot path:
   given signed distances (``terms.wall_fields.WallFields`` calls it each tick);
 - ``JointLimitParameters``: the controller's joint limits, checked once at
   construction; ``torque`` is eq. (23) for all joints at once;
-- ``zone_ramp`` and the zone damping at the joint limits.
+- ``zone_ramp`` and the zone damping at the joint limits;
+- ``wall_potential`` and ``joint_limit_potential``: the potentials whose
+  negative gradients are those forces and torques, in closed form (the energy
+  the fields store, ``terms.field_energy``).
 
 Saturation.  Eq. 19 and eq. 23 blow up at the wall and the limit.  Below
 ``d_min`` (``dq_min``), and behind the wall (beyond the limit), the force
@@ -148,22 +151,119 @@ def wall_field(d, x, inv_x, l, gamma: float, d_min: float, mask=None):
     return sig, l * d_eff * sig
 
 
-def wall_potential(d, x: float, l: float, gamma: float, d_min: float, samples: int = 4001) -> float:
-    """Energy a wall's field releases pushing a point from distance ``d`` (m, > 0) out to ``x``, J.
+#: Terms of each series in :func:`_field_integral` (non-integer gamma); the ratio of successive terms is at
+#: most 1/2 once k exceeds |gamma| + 1, so the tail after them is below 2^-(terms - gamma - 2) of the largest term.
+SERIES_TERMS = 64
 
-    The work of the force magnitude of :func:`wall_field` from ``d`` to the
-    activation distance (0 for ``d >= x``), by the trapezoidal rule on a grid
-    that is geometric in the distance (fine where the force is steep); the
-    saturated force below ``d_min`` is constant.  A start pose this close to a
-    wall hands the field this much energy at once, outside the energy bound.
+
+def _binomials(a: float, terms: int) -> np.ndarray:
+    """Generalised binomial coefficients C(a, k) for k = 0 .. terms-1."""
+    c = np.ones(terms)
+    for k in range(1, terms):
+        c[k] = c[k - 1] * (a - (k - 1)) / k
+    return c
+
+
+def _field_integral(t0, gamma: float) -> np.ndarray:
+    """``G(t0) = integral from t0 to 1 of t^(1-gamma) (1-t)^gamma dt`` for ``t0`` in (0, 1] (an incomplete beta).
+
+    Near the activation distance (t0 >= 1/2), every gamma: the expansion of
+    t^(1-gamma) in s = 1 - t0, integrated term by term,
+    ``sum_k C(1-gamma, k) (-1)^k s^(gamma+k+1) / (gamma+k+1)`` (ratio <= 1/2).
+    Closer in (t0 < 1/2), ``G(1/2)`` plus the integral from t0 to 1/2 of the
+    expansion of (1-t)^gamma in t, ``sum_k C(gamma, k) (-1)^k ((1/2)^p - t0^p) / p``
+    with p = k + 2 - gamma: for integer gamma = m a finite, elementary sum (the
+    term p = 0, k = m - 2, is ``ln(1/2) - ln t0``), for other gamma a
+    convergent series (ratio <= 1/2), since the incomplete beta function has
+    no elementary form then.  Each series has :data:`SERIES_TERMS` terms: the
+    truncation error is below 2^-(SERIES_TERMS - gamma - 2) times the largest
+    term (under 1e-15 relative for gamma <= 10).  The elementary sum is not used
+    for t0 >= 1/2: there G falls like s^(gamma+1) while its terms stay of order
+    C(m, k), and it would lose every digit (``tests/test_field_energy.py``
+    checks both halves against quadrature).
     """
-    d = float(d)
-    if d >= x:
-        return 0.0
-    s = np.geomspace(max(d, d_min), x, samples)
-    _, f = wall_field(s, x, 1.0 / x, l, gamma, d_min)
-    saturated = f[0] * max(0.0, d_min - d)
-    return float(np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(s))) + saturated
+    t0 = np.asarray(t0, dtype=float)
+    k = np.arange(SERIES_TERMS, dtype=float)
+    sign = (-1.0) ** k
+    e = gamma + k + 1.0  # exponents of s = 1 - t0
+    upper_c = _binomials(1.0 - gamma, SERIES_TERMS) * sign / e
+
+    def upper(s):
+        return np.sum(upper_c[:, None] * np.power.outer(s, e).T, axis=0)
+
+    flat = t0.reshape(-1)
+    out = np.empty_like(flat)
+    hi = flat >= 0.5
+    out[hi] = upper(1.0 - flat[hi])
+    lo = ~hi
+    if np.any(lo):
+        t = flat[lo]
+        total = np.full(t.shape, upper(np.array([0.5]))[0])
+        m = round(gamma)
+        if abs(gamma - m) < 1e-12:
+            c = _binomials(float(m), m + 1)
+            for j in range(m + 1):
+                p = j + 2 - m
+                part = np.log(0.5) - np.log(t) if p == 0 else (0.5**p - t**p) / p
+                total += c[j] * (-1.0) ** j * part
+        else:
+            p = k + 2.0 - gamma
+            lower_c = _binomials(gamma, SERIES_TERMS) * sign / p
+            total += np.sum(lower_c[:, None] * (0.5 ** p[:, None] - np.power.outer(t, p).T), axis=0)
+        out[lo] = total
+    return out.reshape(t0.shape)
+
+
+def wall_potential(d, x, l, gamma: float, d_min: float, mask=None):
+    """Potential of the wall field at signed distances ``d``, J: the work of :func:`wall_field`'s force from ``d`` out to ``x``.
+
+    ``V(d) = integral from d to x of sigma(s) l s ds``, so that ``-dV/dd`` is
+    the force magnitude of eq. 20 and ``V(x) = 0``.  With ``t = s / x`` the force
+    is ``(l / gamma) x^(1-gamma) t^(1-gamma) (1-t)^gamma``, so for ``d_min <= d <= x``::
+
+        V(d) = (l / gamma) x^(2 - gamma) G(d / x)         (G: :func:`_field_integral`)
+
+    and for gamma = 2, ``V = (l/2) (ln(x/d) - 2 (1 - d/x) + (1 - d^2/x^2) / 2)``.
+    0 for ``d >= x``.  Below ``d_min`` (and behind the wall) the force is held at
+    its ``d_min`` value ``f_min``, so V continues linearly:
+    ``V(d) = V(d_min) + f_min (d_min - d)``, continuous with a continuous slope.
+
+    Args:
+        d: signed distances, any shape (points x walls), m.
+        x, l: activation distance (m) and stiffness (N/m), broadcasting against ``d``.
+        gamma, d_min: eq. 19's exponent and the saturation distance, m.
+        mask: bool like ``d``, False where the wall does not act (V = 0 there); None: all act.
+
+    Returns:
+        V with the shape of ``d`` (a float for a scalar ``d``), J.
+    """
+    d = np.asarray(d, dtype=float)
+    x = np.asarray(x, dtype=float)
+    l = np.asarray(l, dtype=float)
+    d_eff = np.minimum(np.maximum(d, d_min), x)
+    v = l / gamma * x ** (2.0 - gamma) * _field_integral(d_eff / x, gamma)
+    f_min = l * d_min * (1.0 / d_min - 1.0 / x) ** gamma / gamma
+    v = v + f_min * np.maximum(d_min - d, 0.0)
+    if mask is not None:
+        v = np.where(mask, v, 0.0)
+    return float(v) if v.ndim == 0 else v
+
+
+def joint_limit_potential(d, q_activation, omega, dq_min):
+    """Potential of eq. 23's field at distances ``d`` from a limit (rad), J.
+
+    ``V(d) = integral from d to qJ of Omega / s^2 (1/s - 1/qJ) ds = (Omega / 2) (1/d - 1/qJ)^2``
+    for ``dq_min <= d <= qJ``, 0 for ``d >= qJ``; below ``dq_min`` (and beyond the
+    limit) the torque is held at its ``dq_min`` value ``tau_min`` and V continues
+    linearly, ``V(dq_min) + tau_min (dq_min - d)``.  ``-dV/dd`` is eq. 23's torque
+    magnitude, so ``-dV/dq`` is the torque of :meth:`JointLimitParameters.torque`.
+    """
+    d = np.asarray(d, dtype=float)
+    inv_qa = 1.0 / np.asarray(q_activation, dtype=float)
+    d_eff = np.minimum(np.maximum(d, dq_min), 1.0 / inv_qa)
+    v = 0.5 * omega * (1.0 / d_eff - inv_qa) ** 2
+    tau_min = omega / dq_min**2 * (1.0 / dq_min - inv_qa)
+    return v + tau_min * np.maximum(dq_min - d, 0.0)
 
 
 # --------------------------------------------------------------------------
@@ -252,6 +352,17 @@ class JointLimitParameters:
         t = self.omega / d**2 * (1.0 / d - self._inv_activation2)
         n = q.shape[0]
         return t[:n] - t[n:]
+
+    def potential(self, q) -> np.ndarray:
+        """Potential of the field per joint, both limits, shape (n,), J (:func:`joint_limit_potential`).
+
+        ``-dV/dq_i`` is ``torque(q)[i]``; 0 outside both zones and for ``omega = 0``.
+        """
+        q = np.asarray(q, dtype=float)
+        v = joint_limit_potential(self._sign2 * np.concatenate((q, q)) - self._offset2, self._activation2,
+                                  self.omega, self.dq_min)
+        n = q.shape[0]
+        return v[:n] + v[n:]
 
     def distance(self, q) -> np.ndarray:
         """``joint_limit_distance`` to these limits, shape (n,), rad."""
