@@ -10,13 +10,14 @@ sqrt(2 E_max Kt) = 89.4 N; with the field on, the wall holds more.
 
 import json
 import math
+from pathlib import Path
 import subprocess
 import sys
 
 import pytest
 
 from drake_energy_ctrl.edge import EdgeCase, wall_force_edge
-from drake_energy_ctrl.reproduce import CONTROLLERS, SCENARIOS, reproduce, scenario_file
+from drake_energy_ctrl.reproduce import CONTROLLERS, FRICTIONS, SCENARIOS, reproduce, scenario_file
 from drake_energy_ctrl.scenario import load_scenario
 
 
@@ -28,13 +29,13 @@ def short_reproduction(tmp_path_factory):
     return out, data
 
 
-def test_every_scenario_runs_with_both_controllers_into_its_own_folder(short_reproduction):
+def test_every_scenario_runs_on_both_plants_with_both_controllers_into_its_own_folder(short_reproduction):
     out, data = short_reproduction
-    assert len(data["runs"]) == len(SCENARIOS) * len(CONTROLLERS)
+    assert len(data["runs"]) == len(SCENARIOS) * len(FRICTIONS) * len(CONTROLLERS)
     for spec in SCENARIOS:
         scenario = load_scenario(scenario_file(spec.file))
-        for controller in CONTROLLERS:
-            folder = out / scenario_file(spec.file).stem / controller
+        for friction, controller in ((f, c) for f in FRICTIONS for c in CONTROLLERS):
+            folder = out / scenario_file(spec.file).stem / friction / controller
             metrics = json.loads((folder / "metrics.json").read_text())
             assert metrics["run"]["simulated_time_s"] == pytest.approx(0.4)
             assert len(metrics["claims"]) == len(scenario.claims)
@@ -48,23 +49,54 @@ def test_zone_damping_is_on_only_in_the_second_controller(short_reproduction):
     out, _ = short_reproduction
     from drake_energy_ctrl.logs import load_log
 
-    paper = load_log(out / "scenario2_multi_link" / "paper" / "log.npz").model
-    zone = load_log(out / "scenario2_multi_link" / "zone_damping" / "log.npz").model
-    assert paper.wall_zone_damping == 0.0 and paper.joint_zone_damping == 0.0
-    assert zone.wall_zone_damping == 400.0 and zone.joint_zone_damping == 50.0
+    for friction in FRICTIONS:
+        paper = load_log(out / "scenario2_multi_link" / friction / "paper" / "log.npz").model
+        zone = load_log(out / "scenario2_multi_link" / friction / "zone_damping" / "log.npz").model
+        assert paper.wall_zone_damping == 0.0 and paper.joint_zone_damping == 0.0
+        assert zone.wall_zone_damping == 400.0 and zone.joint_zone_damping == 50.0
+
+
+def test_each_plant_has_its_friction(short_reproduction):
+    out, _ = short_reproduction
+    for friction in FRICTIONS:
+        for controller in CONTROLLERS:
+            metrics = json.loads((out / "scenario1_multi_wall" / friction / controller / "metrics.json").read_text())
+            assert metrics["run"]["friction"] == friction
+
+
+def test_the_energy_table_is_the_logged_peaks(short_reproduction):
+    import numpy as np
+
+    from drake_energy_ctrl.logs import load_log
+
+    out, data = short_reproduction
+    text = (out / "report.md").read_text()
+    table = text.split("## Energy: what the bound counts")[1].split("##")[0]
+    rows = [line for line in table.splitlines() if line.startswith("| ") and line[2].isdigit()]
+    assert len(rows) == len(data["runs"])
+    for r in data["runs"]:
+        log = load_log(Path(r["out"]) / "log.npz")
+        assert r["energy"]["E_total"] == float(np.max(log["E_total"]))
+        assert r["energy"]["E_fields"] == float(np.max(log["E_fields"]))
+        # E_fields counts what E_total does and the fields on top.
+        assert r["energy"]["E_fields"] >= r["energy"]["E_total"] - 1e-12
+        label = f"| {r['key']} | {r['friction']} friction | {r['controller'].replace('_', ' ')} | "
+        assert any(row.startswith(label) and f"{r['energy']['E_fields']:.3f}" in row for row in rows), label
 
 
 def test_report_has_the_claim_table_for_both_controllers(short_reproduction):
     out, data = short_reproduction
     text = (out / "report.md").read_text()
-    assert "| scenario | claim | the paper's statement | bound | paper: measured | paper | zone damping: measured " in text
+    assert ("| scenario | claim | the paper's statement | bound | none friction, paper: measured | verdict | "
+            "none friction, zone damping: measured | verdict | published friction, paper: measured | verdict | "
+            "published friction, zone damping: measured | verdict |") in text
     rows = [line for line in text.splitlines() if line.startswith("| ") and "`" in line.split("|")[2]]
     n_claims = sum(len(load_scenario(scenario_file(s.file)).claims) for s in SCENARIOS)
     assert len(rows) == n_claims
     # One row: the paper's words, the bound, both verdicts.
     row = next(r for r in rows if r.startswith("| 2:") and "`min_wall_distance`" in r)
     assert "none of the respective links violate the constraint C3" in row
-    assert row.count("pass") == 2 and "> 0.0 mm" in row
+    assert row.count("pass") == 4 and "> 0.0 mm" in row
     # Cut at 0.4 s, the return claims were not exercised: listed as such, not as the paper's fault.
     assert "## Claims these runs did not exercise" in text
     missed = text.split("## Claims these runs did not exercise")[1].split("## The measured edge")[0]
@@ -79,7 +111,8 @@ def test_report_has_the_edge_and_links_the_figures(short_reproduction):
     edge = text.split("## The measured edge")[1].split("## Runs and figures")[0]
     assert "joint 6 (upper limit)" in edge and "N m" in edge and "rad/s" in edge
     assert [e["controller"] for e in data["edges"]] == list(CONTROLLERS)
-    assert "(scenario2_multi_link/zone_damping/fig6_link_walls.png)" in text
+    assert "(scenario2_multi_link/none/zone_damping/fig6_link_walls.png)" in text
+    assert "(scenario2_multi_link/published/zone_damping/fig6_link_walls.png)" in text
     assert json.loads((out / "report.json").read_text())["duration_cap_s"] == 0.4
 
 
