@@ -271,3 +271,13 @@ def test_counting_the_fields_keeps_e_fields_within_e_max(runs):
     assert counting["E_fields"].max() <= E_max * (1 + 1e-9)
     # The spring is what gives way: the link stays further from the wall than with the paper's accounting.
     assert counting["wall_distance"][:, 6, 0].min() > paper["wall_distance"][:, 6, 0].min()
+
+
+def test_the_fields_energy_does_not_read_lambda_so_the_scaler_can_read_it():
+    energy = FieldEnergy(np.ones((7, 1), bool), 10.0, 0.05, 2.0, D_MIN, LIMITS)
+    lam = energy.GetInputPort("lambda").get_index()
+    for name in ("V_walls", "V_jla", "V_fields"):
+        assert not energy.HasDirectFeedthrough(lam, energy.GetOutputPort(name).get_index()), name
+    assert energy.HasDirectFeedthrough(lam, energy.GetOutputPort("E_fields").get_index())
+    assert energy.HasDirectFeedthrough(energy.GetInputPort("wall_distance").get_index(),
+                                       energy.GetOutputPort("V_fields").get_index())

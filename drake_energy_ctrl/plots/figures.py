@@ -93,7 +93,7 @@ def plot_fig3(log: Mapping, model: RunModel, path: Path, *, ee_link: str | None 
 
 
 def plot_fig4(log: Mapping, model: RunModel, path: Path, *, dpi: int = 120) -> Path:
-    """Fig. 4: E_total, T, lambda U and E_max over time, lambda on a second axis."""
+    """Fig. 4: E_total, T, lambda U, E_fields and E_max over time, lambda on a second axis."""
     _need(log, "fig4", "time", "E_total", "T", "U", "lambda")
     t = np.asarray(log["time"], dtype=float)
     lam = np.asarray(log["lambda"], dtype=float)
@@ -103,6 +103,8 @@ def plot_fig4(log: Mapping, model: RunModel, path: Path, *, dpi: int = 120) -> P
     ax.plot(t, log["E_total"], color="tab:blue", lw=2.4, label="E_total = T + lambda U", zorder=3)
     ax.plot(t, log["T"], color="tab:green", lw=1.2, label="T (kinetic)")
     ax.plot(t, lam * np.asarray(log["U"], dtype=float), color="tab:orange", lw=1.2, label="lambda U (scaled spring)")
+    if "E_fields" in log:  # the fields' energy counted too (terms/field_energy.py); older logs lack it
+        ax.plot(t, log["E_fields"], color="tab:gray", lw=1.2, ls="-.", label="E_fields = E_total + V_walls + V_jla")
     ax.axhline(e_max, color="tab:red", ls="--", lw=1.5, label=f"E_max = {e_max:g} J")
     together, together_label = _together(log, model)
     _shade(ax, together, together_label)

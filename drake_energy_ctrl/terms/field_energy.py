@@ -107,7 +107,12 @@ class FieldEnergy(LeafSystem):
         if not self._any_wall:
             return 0.0
         d = np.asarray(distance, dtype=float).reshape(self._mask.shape)
-        return float(np.sum(wall_potential(d, self._x, self._l, self._gamma, self._d_min, self._mask)))
+        # Only the pairs inside a zone (or not finite) hold energy; the rest are exactly 0.
+        active = self._mask & ~(d >= self._x)
+        if not np.any(active):
+            return 0.0
+        cols = np.nonzero(active)[1]
+        return float(np.sum(wall_potential(d[active], self._x[cols], self._l[cols], self._gamma, self._d_min)))
 
     def joint_limit_energy(self, q) -> float:
         """V_jla at joint positions ``q``, J."""
