@@ -382,8 +382,8 @@ def disagreements(data: dict) -> list[str]:
             for name, c in paper.items():
                 if not c["passed"] and not not_exercised(c):
                     z = zone.get(name)
-                    fix = (" With zone damping it holds" if z and z["passed"] else " It fails with zone damping too") + (
-                        f" ({fmt_value(z['value'], z['unit'])})." if z else ".")
+                    fix = " With zone damping it holds" if z and z["passed"] else " It fails with zone damping too"
+                    fix += f" ({fmt_value(z['value'], z['unit'])})." if z else "."
                     lines.append(f"Scenario {k} ({titles[k]}), {plant}, `{name}`: the paper's controller measures "
                                  f"{fmt_value(c['value'], c['unit'])} against {fmt_bound(c)}: {c['detail']}.{fix}")
             for name, c in zone.items():

@@ -215,7 +215,7 @@ def _field_integral(t0, gamma: float) -> np.ndarray:
 
 
 def wall_potential(d, x, l, gamma: float, d_min: float, mask=None):
-    """Potential of the wall field at signed distances ``d``, J: the work of :func:`wall_field`'s force from ``d`` out to ``x``.
+    """Potential of the wall field at signed distances ``d``, J: the work of the force from ``d`` out to ``x``.
 
     ``V(d) = integral from d to x of sigma(s) l s ds``, so that ``-dV/dd`` is
     the force magnitude of eq. 20 and ``V(x) = 0``.  With ``t = s / x`` the force
