@@ -1,4 +1,5 @@
-"""The wall shapes a scenario can name: ``shape: !Rectangle {...}``, ``!Plane {...}`` or ``!Sphere {...}``.
+"""The wall shapes a scenario can name: ``shape: !Rectangle {...}``, ``!Plane {...}``, ``!Sphere {...}``,
+``!Box {...}``, ``!Cylinder {...}`` or ``!KeepInBox {...}``.
 
 Each shape is a config dataclass in the module of the geometry it builds
 (``rectangle.Rectangle``, ``plane.Plane``, ``sphere.Sphere``), with
@@ -16,6 +17,9 @@ own module plus one entry here.
 import dataclasses
 import typing
 
+from drake_energy_ctrl.constraints.box import Box
+from drake_energy_ctrl.constraints.cylinder import Cylinder
+from drake_energy_ctrl.constraints.keep_in_box import KeepInBox
 from drake_energy_ctrl.constraints.plane import Plane
 from drake_energy_ctrl.constraints.rectangle import Rectangle
 from drake_energy_ctrl.constraints.sphere import Sphere
@@ -42,6 +46,9 @@ SHAPES = _registered(
     Rectangle,
     Plane,
     Sphere,
+    Box,
+    Cylinder,
+    KeepInBox,
 )
 
 #: The type of a wall's ``shape`` field: one of :data:`SHAPES`, chosen by its YAML tag.

@@ -1,0 +1,116 @@
+"""A solid cylinder the robot must stay out of: ``shape: !Cylinder {center, axis or rpy, radius, length}``.
+
+In the cylinder's frame C (origin at its ``center``, z along its axis), a
+point at local coordinates ``(x, y, z)`` has radial distance
+``rho = |(x, y)|`` and::
+
+    q_r = rho - radius,   q_z = |z| - length / 2
+    d = |(max(q_r, 0), max(q_z, 0))|   outside   (side, cap faces, or rim circles)
+    d = max(q_r, q_z)                  inside    (minus the depth below the nearer surface)
+
+and ``u`` the gradient of ``d`` (radially out from the axis on the side, along
+the axis over a cap, from the nearest rim point beyond the rim).  As for every
+convex solid, ``d`` is continuous and 1-Lipschitz everywhere and ``u`` is
+continuous outside, round the rims included, so the field of eqs. 17-20 on
+``d`` has no jump.  On the axis itself (inside, where the radial direction is
+undefined) the radial direction is taken as the frame's x axis.  Capsules are
+measured by ``solid.SolidWall.capsule_distance``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+
+from drake_energy_ctrl.constraints.solid import SolidWall, finite_point, frame_with_z, rotation_from_rpy
+from drake_energy_ctrl.validation import ConfigError
+
+
+class CylinderWall(SolidWall):
+    """A keep-out cylinder of ``radius`` and ``length`` (m, > 0) centred at ``center``, its axis the z of ``R_WC``."""
+
+    def __init__(self, center, R_WC, radius, length, name: str):
+        w = f"wall {name!r}"
+        c = finite_point(center, f"{w}: the centre")
+        r, length_ = float(radius), float(length)
+        if not np.isfinite(r) or r <= 0.0:
+            raise ValueError(f"{w}: the radius must be a finite number > 0 m, got {radius!r}")
+        if not np.isfinite(length_) or length_ <= 0.0:
+            raise ValueError(f"{w}: the length must be a finite number > 0 m, got {length!r}")
+        self._radius, self._length = r, length_
+        super().__init__(name, c, R_WC)
+
+    @property
+    def radius(self) -> float:
+        return self._radius
+
+    @property
+    def length(self) -> float:
+        return self._length
+
+    @property
+    def axis(self) -> np.ndarray:
+        """The unit axis in W."""
+        return self.R_WC[:, 2]
+
+    def _sdf(self, x):
+        radial = x[..., :2]
+        rho = np.sqrt(np.sum(radial * radial, axis=-1))
+        on_axis = rho == 0.0
+        e = np.where(on_axis[..., None], (1.0, 0.0), radial / np.where(on_axis, 1.0, rho)[..., None])
+        sz = np.where(x[..., 2] >= 0.0, 1.0, -1.0)
+        q_r = rho - self._radius
+        q_z = np.abs(x[..., 2]) - 0.5 * self._length
+        out_r, out_z = np.maximum(q_r, 0.0), np.maximum(q_z, 0.0)
+        out = np.sqrt(out_r * out_r + out_z * out_z)
+        outside = out > 0.0
+        radial_face = q_r >= q_z
+        safe = np.where(outside, out, 1.0)
+        g_r = np.where(outside, out_r / safe, radial_face * 1.0)
+        g_z = np.where(outside, out_z / safe, (~radial_face) * 1.0) * sz
+        g = np.concatenate([g_r[..., None] * e, g_z[..., None]], axis=-1)
+        return np.where(outside, out, np.maximum(q_r, q_z)), g
+
+
+@dataclass
+class Cylinder:
+    """A keep-out cylinder: a scenario's ``shape: !Cylinder {center, axis, radius, length}``.
+
+    ``center``: its centre in W, m; ``axis``: the direction of its axis in W
+    (any nonzero length) or else ``rpy``: roll, pitch, yaw (rad) of a frame
+    whose z is the axis (neither: the axis is W's z); ``radius`` and
+    ``length`` (along the axis), m.
+    """
+
+    center: list[float] = field(default_factory=list)
+    axis: Optional[list[float]] = None
+    rpy: Optional[list[float]] = None
+    radius: float = 0.0
+    length: float = 0.0
+
+    def validate(self, name: str = "wall") -> None:
+        """Raise ``ConfigError`` naming ``center``, ``axis``, ``rpy``, ``radius`` or ``length``."""
+        try:
+            self.build(name)
+        except ValueError as e:
+            raise ConfigError(f"{_field_of(str(e))}: {e}") from None
+
+    def build(self, name: str) -> CylinderWall:
+        """The wall (``CylinderWall``); ``ValueError`` naming the wall if a field is wrong."""
+        w = f"wall {name!r}"
+        if self.axis is not None and self.rpy is not None:
+            raise ValueError(f"{w}: give the axis or rpy, not both")
+        if self.rpy is not None:
+            R = rotation_from_rpy(self.rpy, w)
+        else:
+            R = frame_with_z([0.0, 0.0, 1.0] if self.axis is None else self.axis, w)
+        return CylinderWall(self.center, R, self.radius, self.length, name)
+
+
+def _field_of(message: str) -> str:
+    for name in ("axis", "rpy", "radius", "length"):
+        if name in message:
+            return name
+    return "center"
