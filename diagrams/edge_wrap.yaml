@@ -30,4 +30,5 @@ trajectory:
 figures: [fig3, fig4, overview]
 claims:
   - !MinWallDistance {}
+  - !MinBodyDistance {}
   - !EnergyBound {slack: 0.01}

@@ -71,6 +71,7 @@ logging:
 
 claims:
   - !MinWallDistance {}
+  - !MinBodyDistance {}
   - !EnergyBound {slack: 0.01}
   - !TrackingOffset {walls: [C1, C2]}
   - !ReturnToDesired {walls: [C1, C2], tol: 0.005, bound: 5.0}

@@ -66,6 +66,7 @@ figures: [fig3, fig4, fig6, overview]
 
 claims:
   - !MinWallDistance {links: [iiwa_link_4, iiwa_link_6, iiwa_link_7], walls: [C3]}
+  - !MinBodyDistance {}
   - !SigmaRises {links: [iiwa_link_4, iiwa_link_6, iiwa_link_7], walls: [C3]}
   - !ReturnToDesired {release_time: 9.0, tol: 0.005, bound: 5.0}
   - !EnergyBound {slack: 0.01}

@@ -61,6 +61,7 @@ figures: [fig3, fig4, fig7, overview]
 
 claims:
   - !MinWallDistance {}
+  - !MinBodyDistance {}
   - !SigmaRises {links: [iiwa_link_7], walls: [C1]}
   - !JointLimits {}
   - !Reversals {walls: [C1, C2], max_per_approach: 2, use_desired_mask: false}

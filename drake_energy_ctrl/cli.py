@@ -38,6 +38,9 @@ def _print_summary(run_info: dict, claims, out_dir: Path | None) -> None:
     dmin = run_info["min_wall_distance_m"]
     if dmin is not None:
         print(f"  min wall distance  {1000 * dmin:8.2f} mm")
+    dbody = run_info.get("min_body_distance_m")
+    if dbody is not None:
+        print(f"  min body distance  {1000 * dbody:8.2f} mm (link collision geometry)")
     print(f"  max E_total        {run_info['max_E_total_J']:8.3f} J (E_max {run_info['E_max_J']:.3f} J)")
     print(f"  joint friction     {run_info['friction']}")
     from drake_energy_ctrl.metrics import summary_lines

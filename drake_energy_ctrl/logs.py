@@ -28,6 +28,8 @@ T, U, lambda           (N,)          kinetic energy (J), unscaled spring energy 
 E_total                (N,)          T + lambda U, J
 beta, P_motion         (N,)          damping scale, spring power net of damping (W)
 wall_distance          (N, P, W)     signed distance of each point to each wall, m
+body_distance          (N, B, W)     signed distance of each body's collision geometry to each wall, m
+                                     (``metrics.body``, from q; NaN where a wall does not act)
 sigma                  (N, P, W)     potential scale of eq. 19 (0 where the wall does not act)
 link_positions         (N, P, 3)     world positions of the constrained points, m
 wall_force             (N, P, 3)     repelling force on each point, N
@@ -155,7 +157,8 @@ def save_log(log: RunLog, out_dir, stem: str = "log") -> tuple[Path, Path]:
     path_csv = out / f"{stem}.csv"
     columns, headers = [], []
     names = {"link_names": list(log.get("link_names", [])), "wall_names": list(log.get("wall_names", [])),
-             "push_names": list(log.get("push_names", [])), "hand_names": list(log.get("hand_names", []))}
+             "push_names": list(log.get("push_names", [])), "hand_names": list(log.get("hand_names", [])),
+             "body_names": list(log.get("body_names", []))}
     N = len(log["time"])
     for key, value in log.items():
         a = np.asarray(value)
@@ -180,6 +183,8 @@ def save_log(log: RunLog, out_dir, stem: str = "log") -> tuple[Path, Path]:
 def _label(key: str, idx: tuple, names: dict) -> str:
     if key in ("wall_distance", "sigma"):
         return f"{names['link_names'][idx[0]]},{names['wall_names'][idx[1]]}"
+    if key == "body_distance":
+        return f"{names['body_names'][idx[0]]},{names['wall_names'][idx[1]]}"
     if key in ("link_positions", "wall_force"):
         return f"{names['link_names'][idx[0]]},{'xyz'[idx[1]]}"
     if key == "push_force":

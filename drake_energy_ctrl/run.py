@@ -51,7 +51,7 @@ def run_scenario(scenario, out_dir: Path | None = None, *, duration: float | Non
 
     from drake_energy_ctrl.builder import build_diagram
     from drake_energy_ctrl.logs import collect_log, save_log
-    from drake_energy_ctrl.metrics import evaluate_claims, write_metrics_json
+    from drake_energy_ctrl.metrics import add_body_distance, evaluate_claims, write_metrics_json
 
     built = build_diagram(scenario, meshcat=meshcat)
     end = float(duration if duration is not None else scenario.duration)
@@ -83,6 +83,8 @@ def run_scenario(scenario, out_dir: Path | None = None, *, duration: float | Non
         meshcat.StopRecording()
         meshcat.PublishRecording()
     log = collect_log(built, simulator.get_context())
+    if log.model.walls:  # the body judged on the model's own collision geometry (metrics.body)
+        add_body_distance(log)
     claims = evaluate_claims(log, log.model, scenario.claims)
     run_info = {
         "scenario": scenario.name,
@@ -94,6 +96,7 @@ def run_scenario(scenario, out_dir: Path | None = None, *, duration: float | Non
         "real_time_factor": end / wall if wall > 0 else None,
         "samples": int(len(log["time"])),
         "min_wall_distance_m": _finite_or_none(_min_wall_distance(log)),
+        "min_body_distance_m": _finite_or_none(_min_body_distance(log)),
         "max_E_total_J": _finite_or_none(float(np.max(log["E_total"])) if len(log["E_total"]) else None),
         "E_max_J": scenario.controller.E_max,
         "controller_saturated_samples": int(np.sum(log.get("saturated", np.zeros(0)) > 0.5)),
@@ -126,6 +129,15 @@ def _min_wall_distance(log) -> float | None:
     if not log.model.walls:
         return None
     return min_wall_distance(log, log.model).value
+
+
+def _min_body_distance(log) -> float | None:
+    """Smallest signed distance of a link's collision geometry to a wall it is subject to (``metrics.body``)."""
+    from drake_energy_ctrl.metrics import min_body_distance
+
+    if "body_distance" not in log:
+        return None
+    return min_body_distance(log, log.model).value
 
 
 def write_diagram(diagram, out: Path, *, quiet: bool = False) -> list[Path]:

@@ -11,6 +11,7 @@ paper says, the value measured, the bound, and why it passed or failed.
 - ``claims``: the claim kinds of a scenario file, ``evaluate_claims``, ``metrics.json``.
 """
 
+from drake_energy_ctrl.metrics.body import BodyDistance, add_body_distance, min_body_distance
 from drake_energy_ctrl.metrics.claims import (
     CLAIM_KINDS,
     all_passed,
@@ -61,6 +62,9 @@ __all__ = [
     "joint_limits",
     "joint_zones",
     "min_wall_distance",
+    "min_body_distance",
+    "BodyDistance",
+    "add_body_distance",
     "return_to_desired",
     "reversal_indices",
     "reversals",

@@ -13,6 +13,8 @@ parameters (every one optional; ``name`` overrides the default name shown first)
 
     ``!MinWallDistance`` ``min_wall_distance`` (min_wall_distance) links, walls:
         min signed distance > 0 m.
+    ``!MinBodyDistance`` ``min_body_distance`` (min_body_distance) links, walls: min signed
+        distance of each link's collision geometry to each wall > 0 m, from ``q`` (``metrics.body``).
     ``!EnergyBound`` ``energy_bound`` (energy_bound) slack=0.01: max E_total / E_max <= 1 + slack.
     ``!Reversals`` ``reversals`` (reversals_walls / reversals_joints) links, walls | joints,
         h (1 mm / 0.01 rad), max_per_approach=2, still_window=0.5 s,
@@ -44,6 +46,7 @@ import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping, Sequence
 
+from drake_energy_ctrl.metrics.body import min_body_distance
 from drake_energy_ctrl.metrics.core import Claim
 from drake_energy_ctrl.metrics.specs import CLAIM_SPECS, claim_function, spec_arguments
 from drake_energy_ctrl.metrics.robot import energy_bound, freely_movable, joint_limits, simultaneous_activity
@@ -62,6 +65,7 @@ if TYPE_CHECKING:  # annotations only: read a run model, never build one here
 #: The claim kinds a scenario file may list, and the function measuring each.
 CLAIM_KINDS: dict[str, Callable[..., Claim]] = {
     "min_wall_distance": min_wall_distance,
+    "min_body_distance": min_body_distance,
     "energy_bound": energy_bound,
     "reversals": reversals,
     "return_to_desired": return_to_desired,

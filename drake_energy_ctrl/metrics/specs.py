@@ -20,6 +20,7 @@ import typing
 from dataclasses import dataclass
 from typing import Callable, Optional
 
+from drake_energy_ctrl.metrics.body import min_body_distance
 from drake_energy_ctrl.metrics.robot import energy_bound, freely_movable, joint_limits, simultaneous_activity
 from drake_energy_ctrl.metrics.walls import (
     min_wall_distance,
@@ -38,6 +39,16 @@ class MinWallDistance:
     walls: Optional[list[str]] = None
     name: Optional[str] = None
     function = staticmethod(min_wall_distance)
+
+
+@dataclass
+class MinBodyDistance:
+    """No link's collision geometry crosses a wall it is subject to (``min_body_distance``)."""
+
+    links: Optional[list[str]] = None
+    walls: Optional[list[str]] = None
+    name: Optional[str] = None
+    function = staticmethod(min_body_distance)
 
 
 @dataclass
@@ -138,6 +149,7 @@ class FreelyMovable:
 #: Every claim kind, in the order of the README.
 CLAIM_SPECS = (
     MinWallDistance,
+    MinBodyDistance,
     EnergyBound,
     Reversals,
     ReturnToDesired,
