@@ -52,7 +52,7 @@ def _with(extra: str) -> str:
         (GOOD + "durration: 3\n", r"durration: unknown field \(did you mean 'duration'\?\)"),
         (GOOD.replace("name: C1", "name: C1\n    cornrs: []"), r"walls\[0\]\.cornrs: unknown field"),
         (GOOD.replace("corners:", "cornrs:"), r"walls\[0\]\.shape\.cornrs: unknown field \(did you mean 'corners'\?\)"),
-        (GOOD.replace("!Rectangle", "!Cone"), r"walls\[0\]\.shape: unknown type !Cone \(types: !Rectangle, !Plane, !Sphere\)"),
+        (GOOD.replace("!Rectangle", "!Cone"), r"walls\[0\]\.shape: unknown type !Cone \(types: !Rectangle, !Plane, !Sphere, !Box, !Cylinder, !KeepInBox\)"),
         (GOOD.replace("name: C1", "name: C1\n    corners: []"), r"walls\[0\]\.corners: unknown field"),
         (GOOD.replace("shape: !Rectangle", "shape: !Plane"), r"walls\[0\]\.shape\.corners: unknown field \(known: point, normal\)"),
         (GOOD + "controller: {E_max: 0}\n", r"controller\.E_max: must be > 0, got 0"),

@@ -14,7 +14,8 @@ continuous and 1-Lipschitz everywhere; outside the box (where the field acts)
 to a convex solid is continuously differentiable outside it.  So the
 saturated field of eqs. 17-20 on ``d`` has no jump anywhere a point can reach
 without penetrating.  Capsules (body contact) are measured by
-``solid.SolidWall.capsule_distance``.
+``solid.SolidWall.capsule_distance`` on the closed-form candidates of
+``solid.box_segment_candidates``: exact, with no iteration.
 """
 
 from __future__ import annotations
@@ -23,7 +24,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from drake_energy_ctrl.constraints.solid import SolidWall, box_sdf, finite_point, rotation_from_rpy
+from drake_energy_ctrl.constraints.solid import (
+    SolidWall,
+    box_sdf,
+    box_segment_candidates,
+    finite_point,
+    rotation_from_rpy,
+)
 from drake_energy_ctrl.validation import ConfigError
 
 
@@ -50,8 +57,13 @@ class BoxWall(SolidWall):
         """Edge lengths along the box's axes, m."""
         return self._size
 
+    _SMOOTH_PIECES_SOLVED = True
+
     def _sdf(self, x):
         return box_sdf(x, self._h)
+
+    def _segment_candidates(self, a, v):
+        return box_segment_candidates(a, v, self._h)
 
 
 @dataclass

@@ -14,7 +14,11 @@ convex solid, ``d`` is continuous and 1-Lipschitz everywhere and ``u`` is
 continuous outside, round the rims included, so the field of eqs. 17-20 on
 ``d`` has no jump.  On the axis itself (inside, where the radial direction is
 undefined) the radial direction is taken as the frame's x axis.  Capsules are
-measured by ``solid.SolidWall.capsule_distance``.
+measured by ``solid.SolidWall.capsule_distance``: every kink of ``d`` along
+the capsule's axis line is in closed form (``|z| = length / 2``,
+``rho = radius``, side and cap equally deep, the closest approach to the
+axis), so is the stationary point of the side, and the one piece left, beyond
+a rim (the distance to a circle), is searched by regula falsi.
 """
 
 from __future__ import annotations
@@ -55,6 +59,19 @@ class CylinderWall(SolidWall):
         """The unit axis in W."""
         return self.R_WC[:, 2]
 
+    def _segment_candidates(self, a, v):
+        """The kinks of ``sdf`` along the lines, and the closest approach to the axis (module docstring)."""
+        half, R = 0.5 * self._length, self._radius
+        caps = (np.array([half, -half])[None, :] - a[:, 2:3]) / v[:, 2:3]  # |z| = L/2
+        w0, w1 = a[:, :2], v[:, :2]
+        A, B, C = np.sum(w1 * w1, axis=1), np.sum(w0 * w1, axis=1), np.sum(w0 * w0, axis=1)
+        axis = -B / A  # nearest the axis (and where rho = 0 if it crosses it)
+        out = [caps, axis[:, None], _roots(A, 2 * B, C - R * R)]  # rho = R
+        for sign in (1.0, -1.0):  # inside, side and cap equally near: rho = sign z - L/2 + R
+            alpha, beta = sign * a[:, 2] - half + R, sign * v[:, 2]
+            out.append(_roots(A - beta * beta, 2 * (B - alpha * beta), C - alpha * alpha))
+        return np.concatenate(out, axis=1)
+
     def _sdf(self, x):
         radial = x[..., :2]
         rho = np.sqrt(np.sum(radial * radial, axis=-1))
@@ -72,6 +89,16 @@ class CylinderWall(SolidWall):
         g_z = np.where(outside, out_z / safe, (~radial_face) * 1.0) * sz
         g = np.concatenate([g_r[..., None] * e, g_z[..., None]], axis=-1)
         return np.where(outside, out, np.maximum(q_r, q_z)), g
+
+
+def _roots(A, B, C) -> np.ndarray:
+    """Both real roots (K, 2) of ``A s^2 + B s + C`` (NaN where there are none; the linear root if A = 0)."""
+    disc = np.sqrt(np.where(B * B - 4 * A * C >= 0.0, B * B - 4 * A * C, np.nan))
+    linear = A == 0.0
+    safe = np.where(linear, 1.0, 2 * A)
+    r1 = np.where(linear, -C / B, (-B - disc) / safe)
+    r2 = np.where(linear, -C / B, (-B + disc) / safe)
+    return np.stack([r1, r2], axis=1)
 
 
 @dataclass

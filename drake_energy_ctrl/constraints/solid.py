@@ -86,6 +86,45 @@ def box_sdf(x: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return d, g
 
 
+def _box_subsets() -> tuple[np.ndarray, np.ndarray]:
+    """Masks (26, 3) and signs (26, 3) of every non-empty set of box axes with a sign each."""
+    masks, signs = [], []
+    for m in range(1, 8):
+        mask = np.array([(m >> i) & 1 for i in range(3)], dtype=float)
+        for sg in range(8):
+            sign = np.array([1.0 if (sg >> i) & 1 else -1.0 for i in range(3)])
+            if np.any((sign < 0) & (mask == 0)):
+                continue  # one sign per unused axis only
+            masks.append(mask)
+            signs.append(sign)
+    return np.array(masks), np.array(signs)
+
+
+_MASKS, _SIGNS = _box_subsets()
+_PAIRS = np.array([(0, 1), (0, 2), (1, 2)])
+_PAIR_SIGNS = np.array([(1, 1), (1, -1), (-1, 1), (-1, -1)], dtype=float)
+
+
+def box_segment_candidates(a: np.ndarray, v: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """Every parameter s (K, 49) at which ``box_sdf(a + s v)`` can have its minimum over a line.
+
+    Along a line the box's signed distance is convex and piecewise smooth: outside,
+    piecewise ``sqrt`` of a quadratic (the axes beyond the box, each with its sign);
+    inside, piecewise linear (the nearest face).  Its minimum lies at a kink (a
+    coordinate crossing ``+-h_i`` or 0, or two faces equally near inside) or at the
+    stationary point of one outside piece: all of them in closed form here.
+    """
+    faces = (np.concatenate([h, -h])[None, :] - np.concatenate([a, a], axis=1)) / np.concatenate([v, v], axis=1)
+    zeros = -a / v
+    i, j = _PAIRS[:, 0], _PAIRS[:, 1]
+    si, sj = _PAIR_SIGNS[:, 0][None, None, :], _PAIR_SIGNS[:, 1][None, None, :]
+    num = (h[i] - h[j])[None, :, None] - (si * a[:, i, None] - sj * a[:, j, None])
+    ties = (num / (si * v[:, i, None] - sj * v[:, j, None])).reshape(len(a), -1)
+    vm = v[:, None, :] * _MASKS[None]
+    stationary = -np.sum(vm * (a[:, None, :] - _SIGNS[None] * h), axis=-1) / np.sum(vm * v[:, None, :], axis=-1)
+    return np.concatenate([faces, zeros, ties, stationary], axis=1)
+
+
 class SolidWall(Wall):
     """A wall given by a signed distance function in its own frame; subclasses define ``_sdf``.
 
@@ -141,6 +180,58 @@ class SolidWall(Wall):
         outside = self.distance_and_direction(pa)[0] >= 0.0
         return (outside & (d_min < tol)).reshape(shape[:-1])
 
+    def _segment_candidates(self, a: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Parameters s (K, M) along local segments ``a + s v`` among which the minimiser of ``sdf`` lies.
+
+        The default is none: ``capsule_distance`` then bisects.  A shape that knows
+        every kink of ``sdf`` along a line and the stationary points of its smooth
+        pieces in closed form returns them (with ``_SMOOTH_PIECES_SOLVED``); one that
+        knows the kinks only returns them, and the piece between the two
+        candidates around the best one is searched.
+        """
+        return np.zeros((len(a), 0))
+
+    #: Whether ``_segment_candidates`` includes the stationary points of every smooth piece.
+    _SMOOTH_PIECES_SOLVED = False
+    #: Steps of the bracketed search on the one smooth piece left (superlinear: regula falsi, Illinois).
+    _PIECE_STEPS = 12
+
+    def _slope(self, a, v, s):
+        return np.sum(self._sdf(a + s[..., None] * v)[1] * v, axis=-1)
+
+    def _bisect(self, a, v):
+        lo, hi = np.zeros(len(a)), np.ones(len(a))
+        for _ in range(BISECTION_STEPS):
+            m = 0.5 * (lo + hi)
+            rising = self._slope(a, v, m) > 0.0
+            hi = np.where(rising, m, hi)
+            lo = np.where(rising, lo, m)
+        return 0.5 * (lo + hi)[:, None]
+
+    def _search_piece(self, a, v, s, best):
+        """The minimiser on the smooth piece next to the best candidate, by Illinois regula falsi on the slope."""
+        K = len(a)
+        s_best = s[np.arange(K), best]
+        below = np.where(s < s_best[:, None], s, -np.inf).max(axis=1)
+        above = np.where(s > s_best[:, None], s, np.inf).min(axis=1)
+        slope_best = self._slope(a, v, s_best)
+        left = slope_best > 0.0  # the minimiser is below s_best, or s_best is a kink holding it
+        lo = np.where(left, np.maximum(below, 0.0), s_best)
+        hi = np.where(left, s_best, np.minimum(above, 1.0))
+        inset = 1e-12 * np.maximum(hi - lo, 0.0)
+        f_lo, f_hi = self._slope(a, v, lo + inset), self._slope(a, v, hi - inset)
+        for _ in range(self._PIECE_STEPS):
+            bracket = (f_lo < 0.0) & (f_hi > 0.0)
+            m = np.where(bracket, (lo * f_hi - hi * f_lo) / np.where(bracket, f_hi - f_lo, 1.0), 0.5 * (lo + hi))
+            f_m = self._slope(a, v, m)
+            right = f_m > 0.0
+            hi, f_hi_new = np.where(right, m, hi), np.where(right, f_m, f_hi)
+            lo, f_lo_new = np.where(right, lo, m), np.where(right, f_lo, f_m)
+            # Illinois: halve the value at the end that stayed, so both ends move.
+            f_lo = np.where(right, 0.5 * f_lo, f_lo_new)
+            f_hi = np.where(right, f_hi_new, 0.5 * f_hi)
+        return np.stack([lo, hi, 0.5 * (lo + hi)], axis=1)
+
     def capsule_distance(self, a_W, b_W, radius):
         """Signed distance between K capsules and this solid (``Wall`` interface for body contact).
 
@@ -157,14 +248,15 @@ class SolidWall(Wall):
         a, b = self._local(as_points(a_W)), self._local(as_points(b_W))
         r = np.asarray(radius, dtype=float)
         v = b - a
-        lo, hi = np.zeros(len(a)), np.ones(len(a))
-        for _ in range(BISECTION_STEPS):
-            m = 0.5 * (lo + hi)
-            _, g = self._sdf(a + m[:, None] * v)
-            rising = np.sum(g * v, axis=-1) > 0.0
-            hi = np.where(rising, m, hi)
-            lo = np.where(rising, lo, m)
-        s = np.stack([np.zeros(len(a)), 0.5 * (lo + hi), np.ones(len(a))], axis=1)  # (K, 3 candidates)
+        K = len(a)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = self._segment_candidates(a, v)
+        s = np.concatenate([np.zeros((K, 1)), np.ones((K, 1)), np.clip(np.nan_to_num(s, nan=0.0), 0.0, 1.0)], axis=1)
+        if s.shape[1] == 2:
+            s = np.concatenate([s, self._bisect(a, v)], axis=1)
+        elif not self._SMOOTH_PIECES_SOLVED:
+            d_c = self._sdf(a[:, None, :] + s[..., None] * v[:, None, :])[0]
+            s = np.concatenate([s, self._search_piece(a, v, s, np.argmin(d_c, axis=1))], axis=1)
         x = a[:, None, :] + s[..., None] * v[:, None, :]
         d_all, g_all = self._sdf(x)
         best = np.argmin(d_all, axis=1)[:, None]
