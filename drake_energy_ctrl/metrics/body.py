@@ -135,7 +135,8 @@ class BodyDistance:
     """
 
     def __init__(self, model: RunModel, add_robot=None):
-        from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, CoulombFriction
+        from pydrake.geometry import GeometryInstance, ProximityProperties
+        from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
         from pydrake.multibody.tree import BodyIndex
         from pydrake.systems.framework import DiagramBuilder
 
@@ -148,8 +149,10 @@ class BodyDistance:
         for w, wall in enumerate(model.walls):
             ids = []
             for k, (shape, X_WG, offset, half) in enumerate(_wall_geometries(wall.shape)):
-                gid = plant.RegisterCollisionGeometry(
-                    plant.world_body(), X_WG, shape, f"wall_{w}_{wall.name}_{k}", CoulombFriction(0.0, 0.0))
+                # Straight into SceneGraph with a proximity role: anchored, no contact model.
+                gid = scene_graph.RegisterAnchoredGeometry(
+                    plant.get_source_id(), GeometryInstance(X_WG, shape, f"wall_{w}_{wall.name}_{k}"))
+                scene_graph.AssignRole(plant.get_source_id(), gid, ProximityProperties())
                 ids.append((gid, offset, half))
             wall_ids.append(ids)
         plant.Finalize()
