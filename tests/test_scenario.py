@@ -148,13 +148,16 @@ def test_plane_wall_keeps_its_normal_and_a_rectangle_is_oriented_by_allowed_poin
 def test_the_wall_shape_type_is_the_union_of_the_registry():
     import typing
 
+    from drake_energy_ctrl.constraints.box import Box
+    from drake_energy_ctrl.constraints.cylinder import Cylinder
+    from drake_energy_ctrl.constraints.keep_in_box import KeepInBox
     from drake_energy_ctrl.constraints.plane import Plane
     from drake_energy_ctrl.constraints.rectangle import Rectangle
     from drake_energy_ctrl.constraints.shapes import SHAPES
     from drake_energy_ctrl.constraints.sphere import Sphere
     from drake_energy_ctrl.scenario import WallConfig
 
-    assert SHAPES == (Rectangle, Plane, Sphere)
+    assert SHAPES == (Rectangle, Plane, Sphere, Box, Cylinder, KeepInBox)
     assert typing.get_args(typing.get_type_hints(WallConfig)["shape"]) == SHAPES
     for shape in SHAPES:  # every registered shape validates and builds a named wall
         assert callable(shape.validate) and callable(shape.build)

@@ -40,6 +40,8 @@ shorter than one period could hide.
 
 from __future__ import annotations
 
+import contextlib
+import logging
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Mapping, Sequence
 
@@ -103,6 +105,18 @@ def _wall_geometries(shape):
     raise LogProblem(f"wall {shape.name!r}: no SceneGraph geometry for a {type(shape).__name__}")
 
 
+@contextlib.contextmanager
+def _quiet_drake():
+    """Drake's warnings off for a moment (its log goes through Python's ``logging`` as "drake")."""
+    logger = logging.getLogger("drake")
+    level = logger.level
+    logger.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        logger.setLevel(level)
+
+
 def _extent_along(shape, X_WG, n: np.ndarray) -> float:
     """How far the convex shape reaches from its centre along -n (its support in direction -n), m."""
     from pydrake.geometry import Box, Capsule, Cylinder, Sphere
@@ -135,6 +149,10 @@ class BodyDistance:
     """
 
     def __init__(self, model: RunModel, add_robot=None):
+        with _quiet_drake():  # a HalfSpace's note that deformable contact ignores it
+            self._build(model, add_robot)
+
+    def _build(self, model, add_robot) -> None:
         from pydrake.geometry import GeometryInstance, ProximityProperties
         from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
         from pydrake.multibody.tree import BodyIndex

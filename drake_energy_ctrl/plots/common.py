@@ -59,7 +59,9 @@ def _save(fig: Figure, path: Path, dpi: int) -> Path:
 
 def _wall_axis(wall: WallInfo) -> tuple[int, float, float] | None:
     """(axis, coordinate of the plane, sign of the normal along it) if the wall restricts one axis."""
-    n = wall.shape.normal
+    n = getattr(wall.shape, "normal", None)
+    if n is None:  # a solid (sphere, box, cylinder, keep-in box) restricts no single axis
+        return None
     axis = int(np.argmax(np.abs(n)))
     if abs(n[axis]) < 0.9:
         return None
