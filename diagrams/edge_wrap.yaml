@@ -30,5 +30,6 @@ trajectory:
 figures: [fig3, fig4, overview]
 claims:
   - !MinWallDistance {}
-  - !MinBodyDistance {}
   - !EnergyBound {slack: 0.01}
+  # Every link's collision geometry clear of every wall it is subject to (judged from q).
+  - !MinBodyDistance {}

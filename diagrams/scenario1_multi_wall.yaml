@@ -71,8 +71,9 @@ logging:
 
 claims:
   - !MinWallDistance {}
-  - !MinBodyDistance {}
   - !EnergyBound {slack: 0.01}
   - !TrackingOffset {walls: [C1, C2]}
   - !ReturnToDesired {walls: [C1, C2], tol: 0.005, bound: 5.0}
   - !Reversals {walls: [C1, C2], max_per_approach: 2}
+  # Every link's collision geometry clear of every wall it is subject to (judged from q).
+  - !MinBodyDistance {}

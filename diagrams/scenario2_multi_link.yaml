@@ -66,7 +66,6 @@ figures: [fig3, fig4, fig6, overview]
 
 claims:
   - !MinWallDistance {links: [iiwa_link_4, iiwa_link_6, iiwa_link_7], walls: [C3]}
-  - !MinBodyDistance {}
   - !SigmaRises {links: [iiwa_link_4, iiwa_link_6, iiwa_link_7], walls: [C3]}
   - !ReturnToDesired {release_time: 9.0, tol: 0.005, bound: 5.0}
   - !EnergyBound {slack: 0.01}
@@ -74,3 +73,5 @@ claims:
   - !SimultaneousActivity {links: [iiwa_link_4, iiwa_link_6, iiwa_link_7], walls: [C3], min_duration: 5.0}
   # The paper's conclusion (section V): no oscillation at the wall.
   - !Reversals {links: [iiwa_link_4, iiwa_link_6, iiwa_link_7], walls: [C3], max_per_approach: 2}
+  # Every link's collision geometry clear of every wall it is subject to (judged from q).
+  - !MinBodyDistance {}

@@ -61,10 +61,11 @@ figures: [fig3, fig4, fig7, overview]
 
 claims:
   - !MinWallDistance {}
-  - !MinBodyDistance {}
   - !SigmaRises {links: [iiwa_link_7], walls: [C1]}
   - !JointLimits {}
   - !Reversals {walls: [C1, C2], max_per_approach: 2, use_desired_mask: false}
   - !Reversals {joints: [4], max_per_approach: 2, use_desired_mask: false}
   - !EnergyBound {slack: 0.01}
   - !FreelyMovable {hands: [hand_ee], max_force: 20.0}
+  # Every link's collision geometry clear of every wall it is subject to (judged from q).
+  - !MinBodyDistance {}
