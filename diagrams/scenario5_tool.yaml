@@ -86,3 +86,5 @@ claims:
   - !TrackingOffset {walls: [C1, C2]}
   - !ReturnToDesired {walls: [C1, C2], tol: 0.005, bound: 5.0}
   - !Reversals {walls: [C1, C2], max_per_approach: 2}
+  # Every link's collision geometry (and the tool's) clear of every wall it is subject to (judged from q).
+  - !MinBodyDistance {}

@@ -190,3 +190,33 @@ def test_the_claim_fails_when_a_body_crosses_and_names_the_pair():
     assert not claim.passed and claim.value == pytest.approx(np.nanmin(d))
     assert "CROSSES" in claim.detail and "/P" in claim.detail
     assert min_body_distance({"time": np.array([0.0]), "q": q[:1]}, model).passed
+
+
+SCENARIO5 = Path(__file__).resolve().parents[1] / "diagrams" / "scenario5_tool.yaml"
+
+
+def test_the_tool_is_judged_too(controller_plant):
+    """Scenario 5's gripper: its fingertips (boxes ending 0.15 m out of the flange) at a known distance from a plane."""
+    import re
+
+    context = controller_plant.CreateDefaultContext()
+    text = SCENARIO5.read_text()
+    q0 = np.array(loads_scenario(text).q0)
+    controller_plant.SetPositions(context, q0)
+    X_WF = controller_plant.GetFrameByName("iiwa_link_ee_kuka").CalcPoseInWorld(context)
+    z = X_WF.rotation().matrix()[:, 2]
+    D = 0.04
+    point = X_WF.translation() + z * (0.15 + D)
+    walls = f"""walls:
+  - name: P
+    shape: !Plane {{point: {point.tolist()}, normal: {(-z).tolist()}}}
+    links: [iiwa_link_7]
+"""
+    text = re.sub(r"(?ms)^walls:.*?(?=^joint_limits:)", walls, text)
+    text = re.sub(r"(?ms)^claims:.*", "claims:\n  - !EnergyBound {}\n", text)
+    model = RunModel.from_scenario(loads_scenario(text))
+    judge = BodyDistance(model)
+    assert judge.body_names == LINK_NAMES + ("gripper",)
+    d = judge.at(q0)
+    np.testing.assert_allclose(d[7, 0], D, atol=1e-12)  # the fingertips' faces, parallel to the plane
+    assert d[6, 0] > D  # link 7's cylinder ends at the flange, 0.15 m further back

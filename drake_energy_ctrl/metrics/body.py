@@ -140,9 +140,10 @@ class BodyDistance:
     Args:
         model: the run's ``RunModel`` (its walls and the links each acts on).
         add_robot: ``add_robot(plant)`` adds the robot to an unfinalized plant
-            (default ``model.add_iiwa``: the model file); a tool welded to the
-            flange with collision geometry is judged under its body's name,
-            against the walls of ``iiwa_link_7``.
+            (default ``model.add_iiwa`` with the run's tool: the model file and
+            ``model.add_tool``).  A tool welded to the flange with collision
+            geometry is judged under its body's name, against the walls of
+            ``iiwa_link_7``.
 
     ``body_names`` are the bodies with collision geometry, iiwa links 1-7 and
     then any other (a tool); a wall a body is not subject to gives NaN.
@@ -162,7 +163,11 @@ class BodyDistance:
 
         builder = DiagramBuilder()
         plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
-        (add_robot or add_iiwa)(plant)
+        tool = model.tool.config if getattr(model, "tool", None) is not None else None
+        if add_robot is None:
+            add_iiwa(plant, tool=tool)  # the model file, and the scenario's tool on the flange
+        else:
+            add_robot(plant)
         wall_ids = []
         for w, wall in enumerate(model.walls):
             ids = []
