@@ -190,6 +190,10 @@ def test_the_claim_fails_when_a_body_crosses_and_names_the_pair():
     assert not claim.passed and claim.value == pytest.approx(np.nanmin(d))
     assert "CROSSES" in claim.detail and "/P" in claim.detail
     assert min_body_distance({"time": np.array([0.0]), "q": q[:1]}, model).passed
+    # With joint speeds logged, the detail bounds the dip between samples: half a period x sum |qdot| x reach.
+    v = np.array([[0.0] * 7, [0, 0.4, 0, 0.2, 0, 0, 0]])
+    claim = min_body_distance({"time": np.array([0.0, 0.001]), "q": q[:1].repeat(2, 0), "v": v}, model)
+    assert claim.passed and "between two samples at most 0.45 mm closer" in claim.detail
 
 
 SCENARIO5 = Path(__file__).resolve().parents[1] / "diagrams" / "scenario5_tool.yaml"

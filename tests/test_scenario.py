@@ -224,7 +224,7 @@ def test_the_readme_example_loads_and_its_error_lines_are_what_the_loader_says()
     example = re.search(r"```yaml\n(.*?)```", section, re.S).group(1)
     example = "\n".join(line for line in example.splitlines() if "B: ..." not in line)  # elided in the README
     s = loads_scenario(example, source="my.yaml")
-    assert [type(w.shape).__name__ for w in s.walls] == ["Rectangle", "Plane"]
+    assert [type(w.shape).__name__ for w in s.walls] == ["Rectangle", "Plane", "Box", "Cylinder", "KeepInBox"]
     assert [type(h).__name__ for h in s.hands] == ["CartesianHand", "JointHand"]
     assert [type(p).__name__ for p in s.pushes] == ["CartesianPush", "JointPush"]
     assert s.walls[0].stiffness == 20.0 and s.walls[0].links == ["iiwa_link_7"] and len(s.walls[1].links) == 7

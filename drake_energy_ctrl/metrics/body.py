@@ -31,11 +31,15 @@ G's extent along -n from its centre: ``L/2 |n . a| + r sqrt(1 - (n . a)^2)``
 for a cylinder of axis a, radius r and length L; ``L/2 |n . a| + r`` for a
 capsule; ``r`` for a sphere; ``sum_i h_i |n . e_i|`` for a box.
 
-Sampling.  Every logged sample is judged (no subsampling), so a crossing that
-lasts one logging period or longer is seen.  Between two samples a link's
-geometry moves by at most the logged joint speeds times the period times the
-reach (below 2 mm per 1 ms sample at 2 m/s), which is the most a crossing
-shorter than one period could hide.
+Sampling.  Every logged sample is judged; nothing is subsampled (about
+0.14 ms per sample for 7 links and 2 walls).  A simulated run logs every
+control step (``logging.period: 0``), and its plant is discrete with that same
+step, so the logged ``q`` is every configuration the simulation has: no
+crossing can fall between two samples.  For a log of a real robot (or a coarser
+logging period) the claim's detail states how far the body could have dipped
+between two samples: at most half a period times the speed of its fastest
+point, which is below ``sum_k |qdot_k| * REACH`` (every point of the arm and a
+tool lies within ``REACH`` of every joint axis).
 """
 
 from __future__ import annotations
@@ -54,6 +58,9 @@ if TYPE_CHECKING:  # annotations only
 
 #: Thickness of the box that stands for a rectangle wall in SceneGraph, m.
 PLATE = 1e-4
+#: A bound on the distance of any point of the arm (1.27 m from base to flange) and a
+#: tool to any joint axis, m: with the joint speeds it bounds every point's speed.
+REACH = 1.5
 
 
 @dataclass(frozen=True)
@@ -247,6 +254,15 @@ def add_body_distance(log, model: RunModel | None = None) -> None:
     log["body_names"] = np.array(judge.body_names, dtype=str)
 
 
+def _dip_between_samples(log: Mapping, t: np.ndarray) -> float | None:
+    """How much closer than at either end any point could get between two samples, m (None without ``v``)."""
+    if "v" not in log or len(t) < 2:
+        return None
+    speed = np.sum(np.abs(np.asarray(log["v"], dtype=float)), axis=1) * REACH
+    fastest = np.maximum(speed[1:], speed[:-1])
+    return float(np.max(0.5 * np.diff(t) * fastest))
+
+
 def min_body_distance(
     log: Mapping,
     model: RunModel,
@@ -303,6 +319,9 @@ def min_body_distance(
         passed = value > 0
         verdict = "stays clear" if passed else "CROSSES the wall"
         detail = f"closest: {label} at {_fmt_t(t[i])}, {1e3 * value:.2f} mm ({verdict})"
+        dip = _dip_between_samples(log, t)
+        if dip is not None:
+            detail += f"; between two samples at most {1e3 * dip:.2f} mm closer"
         if not passed:
             crossing = sorted({f"{names[rows[kk // len(cols)]]}/{wall_names[cols[kk % len(cols)]]}"
                                for kk in np.flatnonzero((flat <= 0).any(axis=0))})
