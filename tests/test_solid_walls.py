@@ -341,3 +341,28 @@ def test_closed_loop_link_7_held_at_the_block_corner_and_inside_the_cell():
     # The target left the cell: the field, not the trajectory, kept link 7 inside.
     target_out = model.wall("cell").shape.distance_and_direction(log["ee_desired_position"])[0]
     assert target_out.min() < -0.05
+
+
+def test_the_closed_form_candidates_find_what_bisection_finds(rng):
+    """Box and cylinder capsules from their candidates (and Newton beyond a rim) equal plain bisection's."""
+    from drake_energy_ctrl.constraints.cylinder import CylinderWall
+
+    class BisectedBox(BoxWall):
+        def _segment_candidates(self, a, v):
+            return np.zeros((len(a), 0))
+
+    class BisectedCylinder(CylinderWall):
+        def _segment_candidates(self, a, v):
+            return np.zeros((len(a), 0))
+
+    pairs = [(BOX, BisectedBox(BOX.p_WC, BOX.size, BOX.R_WC, "b")),
+             (CYL, BisectedCylinder(CYL.p_WC, CYL.R_WC, CYL.radius, CYL.length, "c"))]
+    for fast, slow in pairs:
+        a = fast.p_WC + rng.normal(size=(3000, 3)) * 0.3
+        b = a + rng.normal(size=(3000, 3)) * 0.2
+        b[:500] = a[:500] + (b[:500] - a[:500]) * 1e-9  # nearly points
+        r = rng.uniform(0.0, 0.08, 3000)
+        d_fast, p_fast, u_fast = fast.capsule_distance(a, b, r)
+        d_slow, _, _ = slow.capsule_distance(a, b, r)
+        assert (d_fast < 0).any() and (d_fast > 0).any()
+        np.testing.assert_allclose(d_fast, d_slow, atol=1e-12)

@@ -18,7 +18,7 @@ measured by ``solid.SolidWall.capsule_distance``: every kink of ``d`` along
 the capsule's axis line is in closed form (``|z| = length / 2``,
 ``rho = radius``, side and cap equally deep, the closest approach to the
 axis), so is the stationary point of the side, and the one piece left, beyond
-a rim (the distance to a circle), is searched by regula falsi.
+a rim (the distance to a circle), is searched by safeguarded Newton steps.
 """
 
 from __future__ import annotations
@@ -71,6 +71,45 @@ class CylinderWall(SolidWall):
             alpha, beta = sign * a[:, 2] - half + R, sign * v[:, 2]
             out.append(_roots(A - beta * beta, 2 * (B - alpha * beta), C - alpha * alpha))
         return np.concatenate(out, axis=1)
+
+    _NEWTON_STEPS = 6
+
+    def _search_piece(self, a, v, s, best):
+        """The minimiser beyond a rim: safeguarded Newton on the squared distance to that rim circle.
+
+        Beyond a rim (``rho > radius``, ``|z| > length / 2``) ``d`` is the
+        distance to the rim circle, ``g = (rho - radius)^2 + (z - z_rim)^2``
+        its square, smooth and convex there.  Newton's steps on ``g'`` are kept
+        inside the bracket between the candidates round the best one, which
+        shrinks with the sign of ``g'`` (bisection where a step would leave it).
+        Elsewhere the best candidate is already the minimiser, and this extra
+        point (judged by ``sdf`` with the others) changes nothing.
+        """
+        K = len(a)
+        rows = np.arange(K)
+        s_best = s[rows, best]
+        below = np.maximum(np.where(s < s_best[:, None], s, -np.inf).max(axis=1), 0.0)
+        above = np.minimum(np.where(s > s_best[:, None], s, np.inf).min(axis=1), 1.0)
+        left = self._slope(a, v, s_best) > 0.0  # the side of the best candidate the minimiser is on
+        lo, hi = np.where(left, below, s_best), np.where(left, s_best, above)
+        z_rim = np.where(a[:, 2] + s_best * v[:, 2] >= 0.0, 0.5, -0.5) * self._length
+        ax, ay, az = a[:, 0], a[:, 1], a[:, 2]
+        vx, vy, vz = v[:, 0], v[:, 1], v[:, 2]
+        A, R = vx * vx + vy * vy, self._radius
+        x = 0.5 * (lo + hi)
+        for _ in range(self._NEWTON_STEPS):
+            wx, wy = ax + x * vx, ay + x * vy
+            rho = np.sqrt(wx * wx + wy * wy) + 1e-300
+            drho = (wx * vx + wy * vy) / rho
+            dz = az + x * vz - z_rim
+            g1 = (rho - R) * drho + dz * vz
+            g2 = drho * drho + (rho - R) * (A - drho * drho) / rho + vz * vz
+            rising = g1 > 0.0
+            hi = np.where(rising, x, hi)
+            lo = np.where(rising, lo, x)
+            step = x - g1 / g2
+            x = np.where((step >= lo) & (step <= hi), step, 0.5 * (lo + hi))  # g2 <= 0 or NaN: bisect
+        return x[:, None]
 
     def _sdf(self, x):
         radial = x[..., :2]

@@ -14,13 +14,18 @@ saturated field of eqs. 17-20 on ``d`` is continuous there.
 
 A capsule (a link's body: segment ``a``-``b`` swept by a ball of radius
 ``r``) is at the signed distance ``min_s sdf(a + s (b - a)) - r``, s in
-[0, 1].  Along a segment ``sdf`` is a convex function of ``s``, so the
-minimiser is found by bisection on the sign of its slope ``g . (b - a)`` (a
-subgradient, also at kinks), ``BISECTION_STEPS`` times: the bracket is then
-below 1e-14 of the segment, and ``d`` is the smaller of the values at the
-bracket and at the two ends.  As the minimum over ``s`` of a function that is
-1-Lipschitz in the point, the capsule's ``d`` is continuous and 1-Lipschitz in
-``(a, b)``, and ``u = g`` at the minimiser is its gradient with respect to a
+[0, 1].  Along a segment ``sdf`` is a convex, piecewise smooth function of
+``s``, so its minimum lies at an end, at a kink, or at a stationary point of
+one smooth piece.  A shape lists those it knows in closed form
+(``_segment_candidates``: every kink, and the stationary points it can solve);
+the smallest ``sdf`` among them is the minimum when every piece is solved
+(the box), and otherwise brackets it to the one piece between the two
+candidates round the best, searched by ``_search_piece`` (the cylinder: Newton
+beyond a rim).  A shape that lists none is bisected on the sign of the slope
+``g . (b - a)`` (a subgradient, also at kinks), ``BISECTION_STEPS`` times.  As
+the minimum over ``s`` of a function that is 1-Lipschitz in the point, the
+capsule's ``d`` is continuous and 1-Lipschitz in ``(a, b)``, and ``u = g`` at
+the minimiser is its gradient with respect to a
 rigid translation of the capsule (Danskin's theorem).
 """
 
@@ -193,8 +198,6 @@ class SolidWall(Wall):
 
     #: Whether ``_segment_candidates`` includes the stationary points of every smooth piece.
     _SMOOTH_PIECES_SOLVED = False
-    #: Steps of the bracketed search on the one smooth piece left (superlinear: regula falsi, Illinois).
-    _PIECE_STEPS = 12
 
     def _slope(self, a, v, s):
         return np.sum(self._sdf(a + s[..., None] * v)[1] * v, axis=-1)
@@ -209,28 +212,23 @@ class SolidWall(Wall):
         return 0.5 * (lo + hi)[:, None]
 
     def _search_piece(self, a, v, s, best):
-        """The minimiser on the smooth piece next to the best candidate, by Illinois regula falsi on the slope."""
+        """The minimiser on the smooth piece next to the best candidate s (K, M): by default bisection on the slope.
+
+        A shape overrides this with a faster search of its own pieces
+        (``cylinder.CylinderWall``: Newton's steps beyond a rim).
+        """
         K = len(a)
         s_best = s[np.arange(K), best]
-        below = np.where(s < s_best[:, None], s, -np.inf).max(axis=1)
-        above = np.where(s > s_best[:, None], s, np.inf).min(axis=1)
-        slope_best = self._slope(a, v, s_best)
-        left = slope_best > 0.0  # the minimiser is below s_best, or s_best is a kink holding it
-        lo = np.where(left, np.maximum(below, 0.0), s_best)
-        hi = np.where(left, s_best, np.minimum(above, 1.0))
-        inset = 1e-12 * np.maximum(hi - lo, 0.0)
-        f_lo, f_hi = self._slope(a, v, lo + inset), self._slope(a, v, hi - inset)
-        for _ in range(self._PIECE_STEPS):
-            bracket = (f_lo < 0.0) & (f_hi > 0.0)
-            m = np.where(bracket, (lo * f_hi - hi * f_lo) / np.where(bracket, f_hi - f_lo, 1.0), 0.5 * (lo + hi))
-            f_m = self._slope(a, v, m)
-            right = f_m > 0.0
-            hi, f_hi_new = np.where(right, m, hi), np.where(right, f_m, f_hi)
-            lo, f_lo_new = np.where(right, lo, m), np.where(right, f_lo, f_m)
-            # Illinois: halve the value at the end that stayed, so both ends move.
-            f_lo = np.where(right, 0.5 * f_lo, f_lo_new)
-            f_hi = np.where(right, f_hi_new, 0.5 * f_hi)
-        return np.stack([lo, hi, 0.5 * (lo + hi)], axis=1)
+        below = np.maximum(np.where(s < s_best[:, None], s, -np.inf).max(axis=1), 0.0)
+        above = np.minimum(np.where(s > s_best[:, None], s, np.inf).min(axis=1), 1.0)
+        left = self._slope(a, v, s_best) > 0.0
+        lo, hi = np.where(left, below, s_best), np.where(left, s_best, above)
+        for _ in range(BISECTION_STEPS):
+            m = 0.5 * (lo + hi)
+            rising = self._slope(a, v, m) > 0.0
+            hi = np.where(rising, m, hi)
+            lo = np.where(rising, lo, m)
+        return 0.5 * (lo + hi)[:, None]
 
     def capsule_distance(self, a_W, b_W, radius):
         """Signed distance between K capsules and this solid (``Wall`` interface for body contact).
@@ -256,7 +254,8 @@ class SolidWall(Wall):
             s = np.concatenate([s, self._bisect(a, v)], axis=1)
         elif not self._SMOOTH_PIECES_SOLVED:
             d_c = self._sdf(a[:, None, :] + s[..., None] * v[:, None, :])[0]
-            s = np.concatenate([s, self._search_piece(a, v, s, np.argmin(d_c, axis=1))], axis=1)
+            with np.errstate(divide="ignore", invalid="ignore"):  # a degenerate step falls back to bisection
+                s = np.concatenate([s, self._search_piece(a, v, s, np.argmin(d_c, axis=1))], axis=1)
         x = a[:, None, :] + s[..., None] * v[:, None, :]
         d_all, g_all = self._sdf(x)
         best = np.argmin(d_all, axis=1)[:, None]
