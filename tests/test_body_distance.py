@@ -224,3 +224,23 @@ def test_the_tool_is_judged_too(controller_plant):
     d = judge.at(q0)
     np.testing.assert_allclose(d[7, 0], D, atol=1e-12)  # the fingertips' faces, parallel to the plane
     assert d[6, 0] > D  # link 7's cylinder ends at the flange, 0.15 m further back
+
+
+def test_the_cli_summary_prints_the_body_distance_next_to_the_origin_distance(tmp_path):
+    import json
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
+    r = subprocess.run([sys.executable, "-m", "drake_energy_ctrl.cli", "simulate", str(SCENARIO1), "--out",
+                        str(tmp_path), "--duration", "0.3", "--no-plots", "--quiet"],
+                       capture_output=True, text=True, timeout=300, env=env)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    k = next(i for i, line in enumerate(lines) if "min wall distance" in line)
+    assert "min body distance" in lines[k + 1] and "WARNING" not in r.stderr
+    doc = json.loads((tmp_path / "metrics.json").read_text())
+    claim = next(c for c in doc["claims"] if c["name"] == "min_body_distance")
+    assert doc["run"]["min_body_distance_m"] == claim["value"]
+    assert f"{1000 * claim['value']:8.2f} mm" in lines[k + 1]
