@@ -27,6 +27,7 @@ import numpy as np
 from drake_energy_ctrl.constraints.solid import (
     SolidWall,
     box_sdf,
+    box_sdf_value,
     box_segment_candidates,
     finite_point,
     rotation_from_rpy,
@@ -61,6 +62,9 @@ class BoxWall(SolidWall):
 
     def _sdf(self, x):
         return box_sdf(x, self._h)
+
+    def _sdf_value(self, x):
+        return box_sdf_value(x, self._h)
 
     def _segment_candidates(self, a, v):
         return box_segment_candidates(a, v, self._h)

@@ -111,6 +111,13 @@ class CylinderWall(SolidWall):
             x = np.where((step >= lo) & (step <= hi), step, 0.5 * (lo + hi))  # g2 <= 0 or NaN: bisect
         return x[:, None]
 
+    def _sdf_value(self, x):
+        q_r = np.sqrt(x[..., 0] * x[..., 0] + x[..., 1] * x[..., 1]) - self._radius
+        q_z = np.abs(x[..., 2]) - 0.5 * self._length
+        out_r, out_z = np.maximum(q_r, 0.0), np.maximum(q_z, 0.0)
+        out = np.sqrt(out_r * out_r + out_z * out_z)
+        return np.where(out > 0.0, out, np.maximum(q_r, q_z))
+
     def _sdf(self, x):
         radial = x[..., :2]
         rho = np.sqrt(np.sum(radial * radial, axis=-1))

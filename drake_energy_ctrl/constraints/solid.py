@@ -110,6 +110,14 @@ _PAIRS = np.array([(0, 1), (0, 2), (1, 2)])
 _PAIR_SIGNS = np.array([(1, 1), (1, -1), (-1, 1), (-1, -1)], dtype=float)
 
 
+def box_sdf_value(x: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """``box_sdf``'s distance alone."""
+    q = np.abs(x) - h
+    out = np.maximum(q, 0.0)
+    out_norm = np.sqrt(np.sum(out * out, axis=-1))
+    return np.where(out_norm > 0.0, out_norm, np.max(q, axis=-1))
+
+
 def box_segment_candidates(a: np.ndarray, v: np.ndarray, h: np.ndarray) -> np.ndarray:
     """Every parameter s (K, 49) at which ``box_sdf(a + s v)`` can have its minimum over a line.
 
@@ -157,6 +165,10 @@ class SolidWall(Wall):
 
     def _sdf(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         raise NotImplementedError
+
+    def _sdf_value(self, x: np.ndarray) -> np.ndarray:
+        """``_sdf`` without the gradient (a shape may give a leaner one for the candidates)."""
+        return self._sdf(x)[0]
 
     def _local(self, p_W: np.ndarray) -> np.ndarray:
         return (p_W - self._p_WC) @ self._R_WC
@@ -249,19 +261,18 @@ class SolidWall(Wall):
         K = len(a)
         with np.errstate(divide="ignore", invalid="ignore"):
             s = self._segment_candidates(a, v)
-        s = np.concatenate([np.zeros((K, 1)), np.ones((K, 1)), np.clip(np.nan_to_num(s, nan=0.0), 0.0, 1.0)], axis=1)
+        # fmin/fmax drop NaN (no such kink): it becomes an end of the segment.
+        s = np.concatenate([np.zeros((K, 1)), np.ones((K, 1)), np.fmax(np.fmin(s, 1.0), 0.0)], axis=1)
         if s.shape[1] == 2:
             s = np.concatenate([s, self._bisect(a, v)], axis=1)
         elif not self._SMOOTH_PIECES_SOLVED:
-            d_c = self._sdf(a[:, None, :] + s[..., None] * v[:, None, :])[0]
+            d_c = self._sdf_value(a[:, None, :] + s[..., None] * v[:, None, :])
             with np.errstate(divide="ignore", invalid="ignore"):  # a degenerate step falls back to bisection
                 s = np.concatenate([s, self._search_piece(a, v, s, np.argmin(d_c, axis=1))], axis=1)
-        x = a[:, None, :] + s[..., None] * v[:, None, :]
-        d_all, g_all = self._sdf(x)
-        best = np.argmin(d_all, axis=1)[:, None]
-        d = np.take_along_axis(d_all, best, axis=1)[:, 0]
-        x_best = np.take_along_axis(x, best[..., None], axis=1)[:, 0]
-        u_local = np.take_along_axis(g_all, best[..., None], axis=1)[:, 0]
+        rows = np.arange(K)
+        s_best = s[rows, np.argmin(self._sdf_value(a[:, None, :] + s[..., None] * v[:, None, :]), axis=1)]
+        x_best = a + s_best[:, None] * v
+        d, u_local = self._sdf(x_best)
         u = u_local @ self._R_WC.T
         axis_point = x_best @ self._R_WC.T + self._p_WC
         return d - r, axis_point - r[:, None] * u, u
