@@ -366,3 +366,16 @@ def test_the_closed_form_candidates_find_what_bisection_finds(rng):
         d_slow, _, _ = slow.capsule_distance(a, b, r)
         assert (d_fast < 0).any() and (d_fast > 0).any()
         np.testing.assert_allclose(d_fast, d_slow, atol=1e-12)
+
+
+@pytest.mark.parametrize("wall", [BOX, CYL, CELL], ids=["box", "cylinder", "keep_in_box"])
+def test_a_capsule_of_zero_length_is_a_ball_and_no_capsules_is_no_answer(wall, rng):
+    p = wall.p_WC + rng.normal(size=(50, 3)) * 0.3
+    r = rng.uniform(0.0, 0.05, 50)
+    d, p_W, u = wall.capsule_distance(p, p, r)
+    d_point, u_point = wall.distance_and_direction(p)
+    np.testing.assert_allclose(d, d_point - r, atol=1e-15)
+    np.testing.assert_allclose(u, u_point, atol=1e-15)
+    np.testing.assert_allclose(p_W, p - r[:, None] * u_point, atol=1e-15)
+    d, p_W, u = wall.capsule_distance(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0))
+    assert d.shape == (0,) and p_W.shape == u.shape == (0, 3)

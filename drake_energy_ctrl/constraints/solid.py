@@ -132,7 +132,7 @@ def box_segment_candidates(a: np.ndarray, v: np.ndarray, h: np.ndarray) -> np.nd
     i, j = _PAIRS[:, 0], _PAIRS[:, 1]
     si, sj = _PAIR_SIGNS[:, 0][None, None, :], _PAIR_SIGNS[:, 1][None, None, :]
     num = (h[i] - h[j])[None, :, None] - (si * a[:, i, None] - sj * a[:, j, None])
-    ties = (num / (si * v[:, i, None] - sj * v[:, j, None])).reshape(len(a), -1)
+    ties = (num / (si * v[:, i, None] - sj * v[:, j, None])).reshape(len(a), 12)
     vm = v[:, None, :] * _MASKS[None]
     stationary = -np.sum(vm * (a[:, None, :] - _SIGNS[None] * h), axis=-1) / np.sum(vm * v[:, None, :], axis=-1)
     return np.concatenate([faces, zeros, ties, stationary], axis=1)
