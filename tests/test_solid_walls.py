@@ -275,6 +275,8 @@ BAD = [
     ("!KeepInBox {center: [0.2, 0.0, 0.5], size: [1.2, 1.4, 1.4], edge_radius: 0.7}", "edge_radius",
      "below half the smallest size"),
     ("!KeepInBox {center: [0.2, 0.0, 0.5], size: [1.2, -1, 1.4]}", "size", "size must be"),
+    ("!KeepInBox {center: [0.2, 0.0, 0.5], size: [1.2, 1.4, 1.4], edge_radius: 0.03}", "edge_radius",
+     "below the wall's activation distance 0.05 m"),
 ]
 
 

@@ -184,6 +184,9 @@ class WallConfig:
                 raise ConfigError(f"activation_distance: must exceed wall_field.d_min {defaults.d_min}")
         with within("shape"):
             self.shape.validate(self.name)
+            check = getattr(self.shape, "validate_activation", None)  # a shape whose geometry must fit the field
+            if check is not None:
+                check(self.activation_distance if self.activation_distance is not None else defaults.activation_distance)
 
 
 @dataclass

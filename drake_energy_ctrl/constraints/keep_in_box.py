@@ -18,7 +18,8 @@ continuous and 1-Lipschitz, and outside B' (within ``edge_radius`` of the
 boundary) ``u`` is continuous, because the distance to a convex set is
 continuously differentiable outside it.  The ridges are left inside B', where
 ``d >= edge_radius``: with an ``edge_radius`` of at least the wall's
-activation distance the field is zero there, and continuous everywhere.
+activation distance the field is zero there, and continuous everywhere (the
+scenario loader refuses a smaller one: ``KeepInBox.validate_activation``).
 
 A capsule's distance is ``min_s d(a + s (b - a)) - r``; ``sdf_B'`` is convex
 along the segment, so the minimum is at one of its two ends.  When the two
@@ -109,6 +110,14 @@ class KeepInBox:
             self.build(name)
         except ValueError as e:
             raise ConfigError(f"{_field_of(str(e))}: {e}") from None
+
+    def validate_activation(self, activation_distance: float) -> None:
+        """Raise ``ConfigError`` (``edge_radius``) unless the rounding covers the wall's activation distance, m."""
+        if self.edge_radius < activation_distance:
+            raise ConfigError(
+                f"edge_radius: {self.edge_radius!r} m is below the wall's activation distance {activation_distance!r} m; "
+                f"near an inner edge the force would turn at once where two faces are equally near: make it at least "
+                f"{activation_distance!r} m")
 
     def build(self, name: str) -> KeepInBoxWall:
         """The wall (``KeepInBoxWall``); ``ValueError`` naming the wall if a field is wrong."""
