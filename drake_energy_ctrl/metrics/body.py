@@ -12,8 +12,9 @@ Walls as SceneGraph geometry (the wall frame of ``constraints``):
 
 - rectangle: a ``Box`` of the rectangle's size and thickness ``PLATE`` centred
   on it; the reported distance is the box's plus ``PLATE / 2``.  Over the
-  rectangle's face this is exact; beyond its edges it exceeds the distance to
-  the plate by less than ``PLATE / 2`` (0.05 mm);
+  rectangle's face this is exact; near its edges it exceeds the signed distance
+  to the plate by less than ``PLATE / 2`` (0.05 mm), so only a graze of an edge
+  shallower than that could read as clear;
 - plane: a ``HalfSpace`` (the forbidden side is the solid);
 - sphere, box, cylinder: ``Sphere``, ``Box``, ``Cylinder``;
 - keep-in box: its six faces as ``HalfSpace`` solids, each the outside beyond
