@@ -41,6 +41,8 @@ push_torque            (N, H)        scripted joint push torques, N m
 hand_force             (N, G, 3)     each hand's force on its link in W, N (0 for joint hands)
 hand_torque            (N, G)        each joint hand's torque, N m (0 for Cartesian hands)
 hand_target            (N, G, 3)     each hand's target in W, m (joint hands: angle, rad, first)
+interactive_target     (N, 10)       --interactive: clamped slider and pose requests (viz.interactive.CHANNELS)
+interactive_value      (N, 10)       --interactive: the ramped values the controller received (N x 0 without)
 =====================  ============  ==============================================
 
 ``link_names`` (P point names), ``wall_names`` (W), ``push_names`` (H) and
@@ -73,6 +75,9 @@ SIGNALS = {
     "hand_force": ("hands", "hand_force"),
     "hand_torque": ("hands", "hand_torque"),
     "hand_target": ("hands", "hand_target"),
+    # --interactive only (viz.interactive): the clamped slider and pose requests, and the ramped values.
+    "interactive_target": ("interactive", "target"),
+    "interactive_value": ("interactive", "value"),
 }
 
 _SCALARS = {"T", "U", "lambda", "E_total", "beta", "P_motion", "saturated", "fault", "torque_clipped"}
@@ -82,7 +87,7 @@ def add_loggers(builder, built, period: float) -> dict:
     """Add a VectorLogSink for every signal the built diagram has; return them by name."""
     loggers = {}
     for name, (part, port) in SIGNALS.items():
-        system = getattr(built, part)
+        system = getattr(built, part, None)  # a part the run does not have (interactive): not logged
         if system is None or not system.HasOutputPort(port):
             continue
         output = system.GetOutputPort(port)
@@ -131,7 +136,8 @@ def collect_log(built, root_context) -> RunLog:
     # (N x 0 x 3, N x 0), so every log has every signal of SIGNALS.
     N = len(log["time"])
     for name, shape in (("push_force", (N, 0, 3)), ("push_torque", (N, 0)), ("hand_force", (N, 0, 3)),
-                        ("hand_torque", (N, 0)), ("hand_target", (N, 0, 3))):
+                        ("hand_torque", (N, 0)), ("hand_target", (N, 0, 3)),
+                        ("interactive_target", (N, 0)), ("interactive_value", (N, 0))):
         if name not in log and getattr(built, SIGNALS[name][0], None) is None:
             log[name] = np.zeros(shape)
     log["link_names"] = np.array(model.point_names, dtype=str)
