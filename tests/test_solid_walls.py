@@ -381,3 +381,19 @@ def test_a_capsule_of_zero_length_is_a_ball_and_no_capsules_is_no_answer(wall, r
     np.testing.assert_allclose(p_W, p - r[:, None] * u_point, atol=1e-15)
     d, p_W, u = wall.capsule_distance(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0))
     assert d.shape == (0,) and p_W.shape == u.shape == (0, 3)
+
+
+def test_meshcat_draws_the_real_solids_as_themselves(caplog):
+    """The viz drawers read the solids' own attributes (a Meshcat server on localhost, no browser)."""
+    import logging
+
+    from drake_energy_ctrl.run_model import WallInfo
+    from drake_energy_ctrl.viz import make_meshcat
+    from drake_energy_ctrl.viz.walls import draw_wall
+
+    meshcat = make_meshcat()
+    with caplog.at_level(logging.WARNING):
+        drawn = [draw_wall(meshcat, WallInfo(w.name, w, ("iiwa_link_7",), 10.0, 0.05)) for w in (BOX, CYL, CELL)]
+    assert [d.how for d in drawn] == ["box", "cylinder", "keep_in_box"], caplog.text
+    assert "drawn as surface points" not in caplog.text
+    np.testing.assert_allclose(BOX.half_extents, 0.5 * BOX.size)

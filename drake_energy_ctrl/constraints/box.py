@@ -58,6 +58,11 @@ class BoxWall(SolidWall):
         """Edge lengths along the box's axes, m."""
         return self._size
 
+    @property
+    def half_extents(self) -> np.ndarray:
+        """Half the edge lengths, (3,), m (as Drake's and Meshcat's ``Box`` take them doubled)."""
+        return 0.5 * self._size
+
     _SMOOTH_PIECES_SOLVED = True
 
     def _sdf(self, x):

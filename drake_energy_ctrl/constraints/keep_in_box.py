@@ -63,6 +63,11 @@ class KeepInBoxWall(SolidWall):
         return self._size
 
     @property
+    def half_extents(self) -> np.ndarray:
+        """Half the edge lengths, (3,), m (as Drake's and Meshcat's ``Box`` take them doubled)."""
+        return 0.5 * self._size
+
+    @property
     def edge_radius(self) -> float:
         return self._rho
 
