@@ -31,3 +31,5 @@ figures: [fig3, fig4, overview]
 claims:
   - !MinWallDistance {}
   - !EnergyBound {slack: 0.01}
+  # Every link's collision geometry clear of every wall it is subject to (judged from q).
+  - !MinBodyDistance {}

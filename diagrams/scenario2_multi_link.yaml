@@ -73,3 +73,5 @@ claims:
   - !SimultaneousActivity {links: [iiwa_link_4, iiwa_link_6, iiwa_link_7], walls: [C3], min_duration: 5.0}
   # The paper's conclusion (section V): no oscillation at the wall.
   - !Reversals {links: [iiwa_link_4, iiwa_link_6, iiwa_link_7], walls: [C3], max_per_approach: 2}
+  # Every link's collision geometry clear of every wall it is subject to (judged from q).
+  - !MinBodyDistance {}

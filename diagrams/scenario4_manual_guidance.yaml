@@ -67,3 +67,5 @@ claims:
   - !Reversals {joints: [4], max_per_approach: 2, use_desired_mask: false}
   - !EnergyBound {slack: 0.01}
   - !FreelyMovable {hands: [hand_ee], max_force: 20.0}
+  # Every link's collision geometry clear of every wall it is subject to (judged from q).
+  - !MinBodyDistance {}

@@ -52,7 +52,7 @@ def _with(extra: str) -> str:
         (GOOD + "durration: 3\n", r"durration: unknown field \(did you mean 'duration'\?\)"),
         (GOOD.replace("name: C1", "name: C1\n    cornrs: []"), r"walls\[0\]\.cornrs: unknown field"),
         (GOOD.replace("corners:", "cornrs:"), r"walls\[0\]\.shape\.cornrs: unknown field \(did you mean 'corners'\?\)"),
-        (GOOD.replace("!Rectangle", "!Cone"), r"walls\[0\]\.shape: unknown type !Cone \(types: !Rectangle, !Plane, !Sphere\)"),
+        (GOOD.replace("!Rectangle", "!Cone"), r"walls\[0\]\.shape: unknown type !Cone \(types: !Rectangle, !Plane, !Sphere, !Box, !Cylinder, !KeepInBox\)"),
         (GOOD.replace("name: C1", "name: C1\n    corners: []"), r"walls\[0\]\.corners: unknown field"),
         (GOOD.replace("shape: !Rectangle", "shape: !Plane"), r"walls\[0\]\.shape\.corners: unknown field \(known: point, normal\)"),
         (GOOD + "controller: {E_max: 0}\n", r"controller\.E_max: must be > 0, got 0"),
@@ -148,13 +148,16 @@ def test_plane_wall_keeps_its_normal_and_a_rectangle_is_oriented_by_allowed_poin
 def test_the_wall_shape_type_is_the_union_of_the_registry():
     import typing
 
+    from drake_energy_ctrl.constraints.box import Box
+    from drake_energy_ctrl.constraints.cylinder import Cylinder
+    from drake_energy_ctrl.constraints.keep_in_box import KeepInBox
     from drake_energy_ctrl.constraints.plane import Plane
     from drake_energy_ctrl.constraints.rectangle import Rectangle
     from drake_energy_ctrl.constraints.shapes import SHAPES
     from drake_energy_ctrl.constraints.sphere import Sphere
     from drake_energy_ctrl.scenario import WallConfig
 
-    assert SHAPES == (Rectangle, Plane, Sphere)
+    assert SHAPES == (Rectangle, Plane, Sphere, Box, Cylinder, KeepInBox)
     assert typing.get_args(typing.get_type_hints(WallConfig)["shape"]) == SHAPES
     for shape in SHAPES:  # every registered shape validates and builds a named wall
         assert callable(shape.validate) and callable(shape.build)
@@ -221,7 +224,7 @@ def test_the_readme_example_loads_and_its_error_lines_are_what_the_loader_says()
     example = re.search(r"```yaml\n(.*?)```", section, re.S).group(1)
     example = "\n".join(line for line in example.splitlines() if "B: ..." not in line)  # elided in the README
     s = loads_scenario(example, source="my.yaml")
-    assert [type(w.shape).__name__ for w in s.walls] == ["Rectangle", "Plane"]
+    assert [type(w.shape).__name__ for w in s.walls] == ["Rectangle", "Plane", "Box", "Cylinder", "KeepInBox"]
     assert [type(h).__name__ for h in s.hands] == ["CartesianHand", "JointHand"]
     assert [type(p).__name__ for p in s.pushes] == ["CartesianPush", "JointPush"]
     assert s.walls[0].stiffness == 20.0 and s.walls[0].links == ["iiwa_link_7"] and len(s.walls[1].links) == 7
