@@ -9,6 +9,12 @@ Conventions shared by all shapes (``rectangle.py`` says how a finite wall tracks
   acts: the gradient of ``d`` with respect to the point.  It points away from
   the nearest wall point when the point is beyond the wall's extent, and is the
   wall normal (towards the allowed side) in front of and behind the wall.
+
+For a link's body (``wall_field: {contact: body}``) every shape also answers for
+capsules (``capsule_distance``): the signed Euclidean distance between each
+capsule and the wall, the capsule's point nearest the wall (the witness point the
+field acts at) and the repelling direction, the gradient of that distance with
+respect to a rigid translation of the capsule.
 """
 
 from __future__ import annotations
@@ -58,6 +64,27 @@ class Wall(ABC):
     @abstractmethod
     def nearest_point(self, p_W: np.ndarray) -> np.ndarray:
         """The point of the wall nearest to each point, shape (..., 3), in W, m."""
+
+    @abstractmethod
+    def capsule_distance(self, a_W, b_W, radius):
+        """Signed distance between K capsules and this wall.
+
+        Args:
+            a_W, b_W: (K, 3) end points of each capsule's axis segment, in W, m.
+            radius: (K,) capsule radii, m.
+
+        Returns:
+            ``(d, p_W, u)``: ``d`` (K,) the signed distance, m: the Euclidean
+            distance between the capsule and the wall's solid or plate, negative
+            when the capsule penetrates (or is on the forbidden side of a plane);
+            ``p_W`` (K, 3) the witness point on the capsule's surface, its point
+            nearest the wall (its deepest point when penetrating), in W; ``u``
+            (K, 3) the unit repelling direction in W, the gradient of ``d`` with
+            respect to a rigid translation of the capsule (from the wall's
+            nearest point towards ``p_W``).  ``d`` is continuous and 1-Lipschitz
+            in the end points; ``u`` is continuous wherever ``d > 0``.  A thin
+            wall with two faces (``RectangleWall``) takes the side state too.
+        """
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self._name!r})"

@@ -35,7 +35,9 @@ one code path (``PlaneWall`` in ``plane.py``).
 
 ``WallSet`` stacks the frames of W walls into arrays once, so that N points
 against W walls cost one (N, 3) x (3, 3W) product and a few elementwise
-operations on (N, W) arrays; ``sides_after`` is the state update.
+operations on (N, W) arrays; ``sides_after`` is the state update.  Capsules
+(link bodies) against rectangles and planes: ``capsule_plate.py``, with the
+same side state generalised from points to segments.
 """
 
 from __future__ import annotations
@@ -47,6 +49,7 @@ from typing import Optional
 import numpy as np
 
 from drake_energy_ctrl.constraints.base import Wall, as_points
+from drake_energy_ctrl.constraints.capsule_plate import segment_plate
 from drake_energy_ctrl.validation import ConfigError
 
 #: Default tolerance, m, for corner sets: planarity, equal opposite sides and
@@ -153,6 +156,22 @@ class _StackedRectangles:
     def nearest_points(self, p_W: np.ndarray) -> np.ndarray:
         ds, dt, z = self.offsets(p_W)
         return p_W[..., None, :] - self.to_world(ds, dt, z)
+
+    def capsule_distances(self, a_W: np.ndarray, b_W: np.ndarray, radius: np.ndarray, side=None):
+        """K capsules (end points (K, 3), radii (K,)) against all W walls (``capsule_plate.segment_plate``).
+
+        Returns ``d`` (W, K), the witness points ``p_W`` (W, K, 3), ``u_C`` (3, W, K) in
+        the wall frames and the side after this step (W, K).
+        """
+        la = self.A3 @ a_W.T
+        la -= self.offset3
+        lb = self.A3 @ b_W.T
+        lb -= self.offset3
+        delta, lam, u_C, s = segment_plate(la, lb, self.h3, side)
+        q = a_W + lam[:, :, None] * (b_W - a_W)  # (W, K, 3) segment points
+        u_W = np.matmul(u_C.transpose(1, 2, 0), self.axes)  # (W, K, 3)
+        q -= radius[:, None] * u_W
+        return delta - radius, q, u_C, s
 
 
 def _check_frame(name: str, p_WC, R_WC, half_extents):
@@ -336,6 +355,17 @@ class RectangleWall(Wall):
         """Nearest point of the rectangle to each point, shape (..., 3), in W."""
         return self._stack.nearest_points(as_points(p_W))[..., 0, :]
 
+    def capsule_distance(self, a_W, b_W, radius, side=None):
+        """``Wall.capsule_distance`` of K capsules, with the side state (K,) (None: the allowed face).
+
+        Returns ``(d, p_W, u, side)``: (K,), (K, 3), (K, 3) in W and the side after this step (K,).
+        """
+        a, b = as_points(a_W).reshape(-1, 3), as_points(b_W).reshape(-1, 3)
+        r = np.broadcast_to(np.asarray(radius, dtype=float), a.shape[:1])
+        s = None if side is None else np.asarray(side, dtype=float).reshape(1, -1)
+        d, p, u_C, s = self._stack.capsule_distances(a, b, r, s)
+        return d[0], p[0], u_C[:, 0].T @ self._R_WC.T, s[0]
+
 
 class WallSet:
     """W walls of any shape evaluated on N points at once.
@@ -492,6 +522,31 @@ class WallSet:
             d[i] = d_i
             e[:, i] = (u_i @ self._R_WC[i]).T
         return d, e, s
+
+    def capsule_distances(self, a_W: np.ndarray, b_W: np.ndarray, radius: np.ndarray, side=None):
+        """K capsules against all walls, walls first: the body-contact fast path.
+
+        Args:
+            a_W, b_W: (K, 3) float arrays, the capsules' axis end points in W, m (not checked).
+            radius: (K,) radii, m.
+            side: side state (W, K) of the rectangles' pairs (+1, -1, 0 undecided), or None.
+
+        Returns:
+            ``d`` (W, K) m, witness points ``p_W`` (W, K, 3) in W, ``u_C`` (3, W, K) in the
+            wall frames (as ``planar_distances_and_directions``) and the side after this step (W, K).
+        """
+        if not self._others:
+            return self._stack.capsule_distances(a_W, b_W, radius, side)
+        W, K = len(self._walls), a_W.shape[0]
+        d, p, e = np.empty((W, K)), np.empty((W, K, 3)), np.empty((3, W, K))
+        s = np.array(np.broadcast_to(1.0 if side is None else side, (W, K)), dtype=float)
+        if self._rect.size:
+            d[self._rect], p[self._rect], e[:, self._rect], s[self._rect] = self._stack.capsule_distances(
+                a_W, b_W, radius, s[self._rect])
+        for i, wall in self._others:
+            d[i], p[i], u_i = wall.capsule_distance(a_W, b_W, radius)[:3]
+            e[:, i] = (u_i @ self._R_WC[i]).T
+        return d, p, e, s
 
     def sum_over_walls_in_world(self, vectors_C: np.ndarray) -> np.ndarray:
         """``sum_w R_WC[w] @ vectors_C[:, w, k]``: (3, W, N) wall-frame vectors to (N, 3) sums in W (one product)."""

@@ -73,6 +73,22 @@ class SphereWall(Wall):
         d, u = self.distance_and_direction(p_W)
         return as_points(p_W) - d[..., None] * u
 
+    def capsule_distance(self, a_W, b_W, radius):
+        """Signed distance of K capsules to the sphere (``Wall.capsule_distance``).
+
+        The capsule's nearest axis point to the centre is ``q`` (the projection
+        clipped to the segment), so ``d = |q - c| - R - r``, ``u = (q - c) / |q - c|``
+        and the witness point is ``q - r u``.  Returns ``(d, p_W, u)``.
+        """
+        a, b = as_points(a_W).reshape(-1, 3), as_points(b_W).reshape(-1, 3)
+        r = np.broadcast_to(np.asarray(radius, dtype=float), a.shape[:1])
+        e = b - a
+        length2 = np.vecdot(e, e)
+        lam = np.vecdot(self._c - a, e) / np.where(length2 > 0.0, length2, 1.0)
+        q = a + np.minimum(np.maximum(lam, 0.0), 1.0)[:, None] * e
+        d, u = self.distance_and_direction(q)
+        return d - r, q - r[:, None] * u, u
+
     def segments_cross(self, pa_W, pb_W, tol: float = 0.0) -> np.ndarray:
         """Per segment: does the straight segment from ``pa_W`` (outside) to ``pb_W`` enter the sphere?"""
         pa, pb = as_points(pa_W), as_points(pb_W)
