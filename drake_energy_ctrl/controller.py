@@ -61,7 +61,12 @@ class ControllerParameters:
     manual_guidance: bool = False
     walls: WallSet = field(default_factory=lambda: WallSet([]))
     points: list = field(default_factory=lambda: [ConstrainedPoint(n, i) for i, n in enumerate(LINK_NAMES)])
-    acts_on: np.ndarray | None = None  # (P, W) bool; None: every wall on every point
+    acts_on: np.ndarray | None = None  # (P, W) bool over the wall field's rows; None: every wall on every row
+    # Body contact: the link capsules (body_geometry.LinkCapsules) and which walls act on them ((W,) bool);
+    # None: every wall on the points (link origins and extra points, the paper).  With body contact the
+    # rows of acts_on are terms.wall_fields.field_row_names: the capsules, then the extra points.
+    capsules: object | None = None
+    body_contact: np.ndarray | None = None
     wall_stiffness: np.ndarray | float = 10.0
     activation_distance: np.ndarray | float = 0.05
     gamma: float = 2.0

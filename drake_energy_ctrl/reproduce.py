@@ -44,12 +44,17 @@ from pathlib import Path
 #: Zone damping of the second controller: wall N s/m, joint N m s/rad.
 ZONE_DAMPING = {"wall": 400.0, "joint": 50.0}
 
-#: The two controllers: name -> what it is.
+#: The controllers: name -> what it is.  ``paper`` and ``zone_damping`` put the walls on the link
+#: origins (``wall_field.contact: origins``, the paper); ``body`` is the shipped controller, as the
+#: scenario files say: the walls act on the links' bodies (``contact: body``), no zone damping.
 CONTROLLERS = {
-    "paper": "the paper's controller (Table I, no zone damping)",
+    "paper": "the paper's controller (Table I, no zone damping, walls on the link origins)",
     "zone_damping": f"with zone damping: c_wall = {ZONE_DAMPING['wall']:g} N s/m, "
-    f"c_joint = {ZONE_DAMPING['joint']:g} N m s/rad",
+    f"c_joint = {ZONE_DAMPING['joint']:g} N m s/rad (walls on the link origins)",
+    "body": "the shipped controller: walls on the links' bodies (collision geometry as capsules), no zone damping",
 }
+#: The controllers whose constraints the edge is measured for (it pushes link origins).
+EDGE_CONTROLLERS = ("paper", "zone_damping")
 
 
 @dataclass(frozen=True)
@@ -131,6 +136,10 @@ def with_controller(scenario, controller: str):
     if controller not in CONTROLLERS:
         raise ValueError(f"controller must be one of {list(CONTROLLERS)}, got {controller!r}")
     s = copy.deepcopy(scenario)
+    if controller != "body":
+        s.wall_field.contact = "origins"
+        for wall in s.walls:
+            wall.contact = None
     if controller == "zone_damping":
         s.wall_field.zone_damping = ZONE_DAMPING["wall"]
         s.joint_limits.zone_damping = ZONE_DAMPING["joint"]
@@ -247,7 +256,7 @@ def reproduce(out_dir, *, scenarios=None, duration: float | None = None, edge: b
     edges = []
     if edge:
         edge_jobs = [{"key": k, "controller": c, "case": case, "steps": int(edge_steps)}
-                     for k, case in edge_cases if k in keys for c in CONTROLLERS]
+                     for k, case in edge_cases if k in keys for c in EDGE_CONTROLLERS]
         edges = _map(_run_edge, edge_jobs, jobs, progress, "edge case")
     data = {
         "scenarios": [{"key": s.key, "file": s.file, "title": s.title, "name": Path(s.file).stem} for s in specs],
@@ -259,9 +268,26 @@ def reproduce(out_dir, *, scenarios=None, duration: float | None = None, edge: b
         "edges": edges,
         "wall_time_s": time.perf_counter() - start,
     }
+    data["body_figure"] = _body_figure(out, runs)
     (out / "report.json").write_text(json.dumps(data, indent=2, default=_json_default) + "\n")
     write_report(data, out / "report.md")
     return data
+
+
+def _body_figure(out: Path, runs: list[dict]) -> str | None:
+    """Scenario 1's origin vs body distance, paper's controller and shipped controller side by side."""
+    from drake_energy_ctrl.logs import load_log
+    from drake_energy_ctrl.plots.body_contact import body_vs_origins_figure
+
+    found = {r["controller"]: Path(r["out"]) / "log.npz" for r in runs if r["key"] == "1"}
+    if not {"paper", "body"} <= set(found) or not all(found[c].exists() for c in ("paper", "body")):
+        return None
+    logs = {c: load_log(found[c]) for c in ("paper", "body")}
+    panels = {"paper's controller: walls on the link origins": (logs["paper"], logs["paper"].model),
+              "shipped controller: walls on the link bodies": (logs["body"], logs["body"].model)}
+    path = body_vs_origins_figure(panels, out / "scenario1_multi_wall" / "body_vs_origins.png",
+                                  "Scenario 1: distance of the nearest link origin and link body to each wall")
+    return str(path)
 
 
 def _json_default(x):
@@ -367,27 +393,37 @@ def write_report(data: dict, path) -> Path:
     lines.append(
         "Every scenario of the paper (`diagrams/`) run in simulation (Drake, iiwa 7 R800 with reflected rotor "
         "inertia, 1 ms) with two controllers: **paper** = "
-        f"{data['controllers']['paper']}; **zone damping** = {data['controllers']['zone_damping']}."
+        f"{data['controllers']['paper']}; **zone damping** = {data['controllers']['zone_damping']}"
+        + (f"; **body contact** = {data['controllers']['body']}" if "body" in data["controllers"] else "") + "."
         + (f" Runs were cut at {cap:g} s: claims that need the whole run fail for that reason alone." if cap else "")
     )
     lines += ["", "## Claims", "",
               "| scenario | claim | the paper's statement | bound | paper: measured | paper | zone damping: measured "
-              "| zone damping |",
-              "|---|---|---|---|---|---|---|---|"]
+              "| zone damping | body contact: measured | body contact |",
+              "|---|---|---|---|---|---|---|---|---|---|"]
     for s in data["scenarios"]:
         k = s["key"]
         paper, zone = by_run.get((k, "paper"), {}), by_run.get((k, "zone_damping"), {})
-        for name in list(paper) + [n for n in zone if n not in paper]:
-            c = paper.get(name) or zone[name]
+        body = by_run.get((k, "body"), {})
+        for name in list(paper) + [n for n in list(zone) + list(body) if n not in paper]:
+            c = paper.get(name) or zone.get(name) or body[name]
             z = zone.get(name)
             statement = PAPER_STATEMENTS.get((k, name), c["statement"])
             row = [f"{k}: {s['title']}", f"`{name}`", statement, fmt_bound(c)]
-            for cc in (paper.get(name), z):
+            for cc in (paper.get(name), z, body.get(name)):
                 row += ["-", "-"] if cc is None else [fmt_value(cc["value"], cc["unit"]),
                                                       "pass" if cc["passed"] else "**FAIL**"]
             lines.append("| " + " | ".join(r.replace("|", "/") for r in row) + " |")
     lines += ["", "Details of every claim (where, when, per link or joint) are in each run's `metrics.json`.", ""]
 
+    if data.get("body_figure"):
+        rel = Path(data["body_figure"])
+        rel = rel.relative_to(path.parent) if rel.is_relative_to(path.parent) else rel
+        lines += ["## Body contact vs link origins", "",
+                  f"![Scenario 1: origin and body distance to each wall]({rel})", "",
+                  "With the walls on the link origins (the paper) the origins stay in front while the links' "
+                  "bodies (their collision geometry as capsules) may reach through the walls; with body contact "
+                  "the bodies stay in front.", ""]
     lines += ["## Where the physics disagreed with the paper", ""]
     found = disagreements(data)
     lines += [f"- {x}" for x in found] or ["- Every claim that was exercised held with the paper's controller."]

@@ -14,6 +14,7 @@ it, and ``logs.load_log`` re-reads the log into the same model.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -22,7 +23,7 @@ from drake_energy_ctrl.constraints import JointLimitParameters, WallSet
 from drake_energy_ctrl.controller import ControllerParameters
 from drake_energy_ctrl.model import LINK_NAMES, joint_limits, make_controller_plant
 from drake_energy_ctrl.scenario import loads_scenario, wall_shapes
-from drake_energy_ctrl.terms.wall_fields import ConstrainedPoint
+from drake_energy_ctrl.terms.wall_fields import ConstrainedPoint, field_rows
 
 
 @dataclass(frozen=True, eq=False)
@@ -34,6 +35,7 @@ class WallInfo:
     links: tuple[str, ...]  # link names the wall acts on
     stiffness: float  # l, N/m
     activation_distance: float  # x, m
+    contact: str = "origins"  # "body": the wall acts on the link capsules; "origins": on the link origins
 
     @property
     def bounded(self) -> bool:
@@ -64,10 +66,10 @@ def _readonly(a, dtype=float) -> np.ndarray:
 class RunModel:
     """Everything known about a run before it starts (see the module docstring).
 
-    ``point_names`` are the constrained points of the wall field (each link
-    origin ``iiwa_link_k``, then extra points ``iiwa_link_k/pN``) in the order of
-    the logged ``(N, P, W)`` signals; ``acts_on`` (P, W) says which wall acts on
-    which point.  Joint arrays have one entry per joint (7).
+    ``point_names`` are the rows of the wall field (each link ``iiwa_link_k``: its
+    origin, or with body contact its capsule; then extra points ``iiwa_link_k/pN``)
+    in the order of the logged ``(N, P, W)`` signals; ``acts_on`` (P, W) says which
+    wall acts on which row.  Joint arrays have one entry per joint (7).
     """
 
     name: str
@@ -147,10 +149,13 @@ class RunModel:
         W = len(params.walls)
         stiffness = np.broadcast_to(np.asarray(params.wall_stiffness, dtype=float), (W,))
         activation = np.broadcast_to(np.asarray(params.activation_distance, dtype=float), (W,))
-        acts_on = np.ones((len(params.points), W), bool) if params.acts_on is None else params.acts_on
+        rows = field_rows(params.points, params.capsules, params.body_contact)
+        acts_on = np.ones((len(rows), W), bool) if params.acts_on is None else params.acts_on
+        body = np.zeros(W, bool) if params.body_contact is None else np.asarray(params.body_contact, bool)
         walls = []
-        for w, (shape, links) in enumerate(zip(params.walls, _wall_links(params, acts_on, LINK_NAMES))):
-            walls.append(WallInfo(shape.name, shape, links, float(stiffness[w]), float(activation[w])))
+        for w, (shape, links) in enumerate(zip(params.walls, _wall_links(rows, acts_on, LINK_NAMES))):
+            walls.append(WallInfo(shape.name, shape, links, float(stiffness[w]), float(activation[w]),
+                                  "body" if body[w] else "origins"))
         return cls(
             name=scenario.name,
             description=scenario.description,
@@ -159,7 +164,7 @@ class RunModel:
             mode="manual_guidance" if params.manual_guidance else "automatic",
             E_max=float(params.E_max),
             P_max=float(params.P_max),
-            point_names=tuple(p.name for p in params.points),
+            point_names=tuple(r.name for r in rows),
             walls=tuple(walls),
             acts_on=acts_on,
             d_min=float(params.d_min),
@@ -191,15 +196,26 @@ def constrained_points(scenario) -> list[ConstrainedPoint]:
     return points
 
 
+@functools.lru_cache(maxsize=1)
+def link_capsules():
+    """The link capsules of the shipped model, read once from its SceneGraph (``body_geometry``)."""
+    from drake_energy_ctrl.body_geometry import model_link_capsules
+
+    return model_link_capsules(LINK_NAMES)
+
+
 def controller_parameters(scenario, plant) -> ControllerParameters:
     """The controller's parameters from a (validated) scenario."""
     c, f, jl = scenario.controller, scenario.wall_field, scenario.joint_limits
     shapes = wall_shapes(scenario)
     walls = WallSet([shape for shape, _ in shapes])
     points = constrained_points(scenario)
+    body = np.array([w.contact_mode(f) == "body" for w in scenario.walls], dtype=bool)
+    capsules = link_capsules() if body.any() else None
+    rows = field_rows(points, capsules, body)
     acts_on = np.array(
-        [[LINK_NAMES[p.link_index] in links for _, links in shapes] for p in points], dtype=bool
-    ).reshape(len(points), len(shapes))
+        [[LINK_NAMES[r.link_index] in links for _, links in shapes] for r in rows], dtype=bool
+    ).reshape(len(rows), len(shapes))
     stiffness = np.array([w.stiffness if w.stiffness is not None else f.stiffness for w in scenario.walls])
     activation = np.array(
         [w.activation_distance if w.activation_distance is not None else f.activation_distance for w in scenario.walls]
@@ -222,6 +238,8 @@ def controller_parameters(scenario, plant) -> ControllerParameters:
         walls=walls,
         points=points,
         acts_on=acts_on,
+        capsules=capsules,
+        body_contact=body if body.any() else None,
         wall_stiffness=stiffness if len(stiffness) else f.stiffness,
         activation_distance=activation if len(activation) else f.activation_distance,
         gamma=f.gamma,
@@ -240,11 +258,11 @@ def scenario_text(scenario) -> str:
     return yaml_dump_typed(scenario)
 
 
-def _wall_links(params, acts_on, link_names) -> list[tuple[str, ...]]:
-    """The link names each wall acts on, from the points it acts on."""
+def _wall_links(rows, acts_on, link_names) -> list[tuple[str, ...]]:
+    """The link names each wall acts on, from the rows (``terms.wall_fields.field_rows``) it acts on."""
     out = []
     for w in range(acts_on.shape[1]):
-        links = sorted({params.points[p].link_index for p in range(acts_on.shape[0]) if acts_on[p, w]})
+        links = sorted({rows[p].link_index for p in range(acts_on.shape[0]) if acts_on[p, w]})
         out.append(tuple(link_names[i] for i in links))
     return out
 

@@ -99,12 +99,12 @@ def test_a_penetrating_capsule_is_negative_and_a_plane_signs_by_its_side():
 def test_a_wall_set_answers_as_each_wall_alone(rng):
     walls = WallSet(WALLS)
     a, b, r = _random_capsules(rng, 7)
-    d, p, u_C, _ = walls.capsule_distances(a, b, r)
+    d, p, u, _ = walls.capsule_distances(a, b, r)
     for w, wall in enumerate(WALLS):
         d1, p1, u1 = wall.capsule_distance(a, b, r)[:3]
         np.testing.assert_allclose(d[w], d1, atol=1e-12)
         np.testing.assert_allclose(p[w], p1, atol=1e-12)
-        np.testing.assert_allclose(u_C[:, w].T @ walls.R_WC[w].T, u1, atol=1e-12)
+        np.testing.assert_allclose(u[w], u1, atol=1e-12)
 
 
 def _edges_and_corners(wall):

@@ -88,10 +88,38 @@ def check_with_model(s, plant=None) -> None:
                         f"q0: the origin of {name} starts {-dist:.3f} m behind wall {wall.name!r}; "
                         "choose a start pose on the allowed side"
                     )
-        _check_start_energy(s, kin, shapes)
+        body = _start_body_distances(s, kin, shapes)
+        for (w, name), dist in body.items():
+            if dist <= 0:
+                raise ConfigError(
+                    f"q0: the body of {name} starts {-1e3 * dist:.1f} mm into wall {shapes[w][0].name!r} "
+                    "(contact: body); choose a start pose with every link clear of it"
+                )
+        _check_start_energy(s, kin, shapes, body)
 
 
-def _check_start_energy(s, kin, shapes) -> None:
+def _start_body_distances(s, kin, shapes) -> dict:
+    """{(wall index, link name): signed distance of the link's capsule, m} for the walls in body contact."""
+    out = {}
+    body = [w.contact_mode(s.wall_field) == "body" for w in s.walls]
+    if not any(body):
+        return out
+    from drake_energy_ctrl.run_model import link_capsules
+
+    capsules = link_capsules()
+    a, b = capsules.in_world(kin.p_WL, kin.R_WL)
+    for w, ((shape, links), on) in enumerate(zip(shapes, body)):
+        if not on:
+            continue
+        d = shape.capsule_distance(a, b, capsules.radius)[0]
+        for k, c in enumerate(capsules.capsules):
+            if LINK_NAMES[c.link_index] in links:
+                key = (w, c.name)
+                out[key] = min(out.get(key, np.inf), float(d[k]))
+    return out
+
+
+def _check_start_energy(s, kin, shapes, body=None) -> None:
     """Refuse a start pose so close to walls that their fields alone would hand the robot more than E_max.
 
     The fields are outside the energy bound (eq. 10 scales the spring only): a
@@ -102,12 +130,15 @@ def _check_start_energy(s, kin, shapes) -> None:
 
     f, e_max = s.wall_field, s.controller.E_max
     total, worst = 0.0, None
-    for wall, (shape, links) in zip(s.walls, shapes):
+    for w, (wall, (shape, links)) in enumerate(zip(s.walls, shapes)):
         l = wall.stiffness if wall.stiffness is not None else f.stiffness
         x = wall.activation_distance if wall.activation_distance is not None else f.activation_distance
-        idx = np.array([LINK_NAMES.index(name) for name in links])
-        d, _ = shape.distance_and_direction(kin.p_WL[idx])
-        for name, dist in zip(links, d):
+        if body and any(key[0] == w for key in body):
+            pairs = [(name, dist) for (i, name), dist in body.items() if i == w]
+        else:
+            idx = np.array([LINK_NAMES.index(name) for name in links])
+            pairs = zip(links, shape.distance_and_direction(kin.p_WL[idx])[0])
+        for name, dist in pairs:
             v = wall_potential(dist, x, l, f.gamma, f.d_min)
             total += v
             if v > 0 and (worst is None or v > worst[0]):

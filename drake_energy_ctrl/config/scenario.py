@@ -122,6 +122,11 @@ class ControllerConfig:
             )
 
 
+#: What a wall acts on: ``body``, each link's collision geometry as capsules (``body_geometry.py``), or
+#: ``origins``, the link-frame origins (the paper's exact behaviour).  Extra points count in both.
+CONTACT_MODES = ("body", "origins")
+
+
 @dataclass
 class WallFieldConfig:
     """Defaults shared by all walls (eqs. 16-22 of the paper)."""
@@ -139,9 +144,14 @@ class WallFieldConfig:
     # Extra constrained points per link, in the link frame, m (the link
     # origin is always constrained), e.g. {iiwa_link_4: [[0, 0.1, 0]]}.
     extra_points: dict[str, list[list[float]]] = field(default_factory=dict)
+    # What the walls act on: body (each link's collision geometry, as capsules: the
+    # signed distance between the link's body and the wall) or origins (the link-frame
+    # origins, the paper).  Extra points are constrained in both modes.
+    contact: str = "body"
 
     def validate(self) -> None:
         """Raise ``ConfigError`` naming the field (the links are checked on the model)."""
+        check_choice("contact", self.contact, CONTACT_MODES)
         check_positive("stiffness", self.stiffness, strict=False)
         check_positive("activation_distance", self.activation_distance)
         check_positive("gamma", self.gamma)
@@ -168,9 +178,17 @@ class WallConfig:
     # Per-wall overrides of wall_field.stiffness / activation_distance.
     stiffness: typing.Optional[float] = None
     activation_distance: typing.Optional[float] = None
+    # Per-wall override of wall_field.contact (body or origins).
+    contact: typing.Optional[str] = None
+
+    def contact_mode(self, defaults: WallFieldConfig) -> str:
+        """``body`` or ``origins``: this wall's ``contact``, else the scenario's ``wall_field.contact``."""
+        return self.contact if self.contact is not None else defaults.contact
 
     def validate(self, defaults: WallFieldConfig) -> None:
         """Raise ``ConfigError`` naming the field; ``defaults`` is the scenario's ``wall_field``."""
+        if self.contact is not None:
+            check_choice("contact", self.contact, CONTACT_MODES)
         if not self.name.strip():
             raise ConfigError("name: must not be empty")
         if not self.links:

@@ -160,18 +160,18 @@ class _StackedRectangles:
     def capsule_distances(self, a_W: np.ndarray, b_W: np.ndarray, radius: np.ndarray, side=None):
         """K capsules (end points (K, 3), radii (K,)) against all W walls (``capsule_plate.segment_plate``).
 
-        Returns ``d`` (W, K), the witness points ``p_W`` (W, K, 3), ``u_C`` (3, W, K) in
-        the wall frames and the side after this step (W, K).
+        Returns ``d`` (W, K), the witness points ``p_W`` (W, K, 3), the directions ``u_W``
+        (W, K, 3) in W and the side after this step (W, K).
         """
         la = self.A3 @ a_W.T
         la -= self.offset3
         lb = self.A3 @ b_W.T
         lb -= self.offset3
         delta, lam, u_C, s = segment_plate(la, lb, self.h3, side)
-        q = a_W + lam[:, :, None] * (b_W - a_W)  # (W, K, 3) segment points
         u_W = np.matmul(u_C.transpose(1, 2, 0), self.axes)  # (W, K, 3)
+        q = a_W + lam[:, :, None] * (b_W - a_W)  # (W, K, 3) segment points
         q -= radius[:, None] * u_W
-        return delta - radius, q, u_C, s
+        return delta - radius, q, u_W, s
 
 
 def _check_frame(name: str, p_WC, R_WC, half_extents):
@@ -363,8 +363,8 @@ class RectangleWall(Wall):
         a, b = as_points(a_W).reshape(-1, 3), as_points(b_W).reshape(-1, 3)
         r = np.broadcast_to(np.asarray(radius, dtype=float), a.shape[:1])
         s = None if side is None else np.asarray(side, dtype=float).reshape(1, -1)
-        d, p, u_C, s = self._stack.capsule_distances(a, b, r, s)
-        return d[0], p[0], u_C[:, 0].T @ self._R_WC.T, s[0]
+        d, p, u, s = self._stack.capsule_distances(a, b, r, s)
+        return d[0], p[0], u[0], s[0]
 
 
 class WallSet:
@@ -532,21 +532,20 @@ class WallSet:
             side: side state (W, K) of the rectangles' pairs (+1, -1, 0 undecided), or None.
 
         Returns:
-            ``d`` (W, K) m, witness points ``p_W`` (W, K, 3) in W, ``u_C`` (3, W, K) in the
-            wall frames (as ``planar_distances_and_directions``) and the side after this step (W, K).
+            ``d`` (W, K) m, witness points ``p_W`` (W, K, 3) and unit directions ``u_W``
+            (W, K, 3), both in W, and the side after this step (W, K).
         """
         if not self._others:
             return self._stack.capsule_distances(a_W, b_W, radius, side)
         W, K = len(self._walls), a_W.shape[0]
-        d, p, e = np.empty((W, K)), np.empty((W, K, 3)), np.empty((3, W, K))
+        d, p, u = np.empty((W, K)), np.empty((W, K, 3)), np.empty((W, K, 3))
         s = np.array(np.broadcast_to(1.0 if side is None else side, (W, K)), dtype=float)
         if self._rect.size:
-            d[self._rect], p[self._rect], e[:, self._rect], s[self._rect] = self._stack.capsule_distances(
+            d[self._rect], p[self._rect], u[self._rect], s[self._rect] = self._stack.capsule_distances(
                 a_W, b_W, radius, s[self._rect])
         for i, wall in self._others:
-            d[i], p[i], u_i = wall.capsule_distance(a_W, b_W, radius)[:3]
-            e[:, i] = (u_i @ self._R_WC[i]).T
-        return d, p, e, s
+            d[i], p[i], u[i] = wall.capsule_distance(a_W, b_W, radius)[:3]
+        return d, p, u, s
 
     def sum_over_walls_in_world(self, vectors_C: np.ndarray) -> np.ndarray:
         """``sum_w R_WC[w] @ vectors_C[:, w, k]``: (3, W, N) wall-frame vectors to (N, 3) sums in W (one product)."""

@@ -32,6 +32,26 @@ Zone damping (off by default): ``-c_wall w(d) (v_P . u) u`` on a point inside
 an activation zone moving towards the wall, with the ramp ``w`` of
 ``constraints.potential.zone_ramp`` rising smoothly from 0 at the activation
 distance to 1 half way in (no step at the zone's edge).  It only removes energy.
+
+Body contact (``wall_field: {contact: body}``, per wall ``contact``).  The paper
+constrains link-frame origins (``origins``: its exact behaviour, the code path
+above).  With ``body`` a wall acts on each link's body, the capsules of
+``body_geometry.py`` (the model's collision geometry): for every (capsule, wall)
+pair the signed distance ``d`` between the two shapes and the witness point W on
+the capsule (its point nearest the wall) come from ``Wall.capsule_distance``, and
+the field of eqs. 16-22 acts at W on that distance, mapped with W's Jacobian::
+
+    tau_walls = sum_{capsule k, wall C} Jv_{W_kC}^T sigma(d_kC) l d_kC u_kC
+
+``d`` is the minimum over the capsule's points of their distance to the wall, so
+its gradient in q is ``u^T Jv_W`` at the minimiser (W held fixed to the link):
+the torque is ``-dV/dq`` of ``V = sum_kC v(d_kC)`` with ``v'(d) = -sigma l d``, and
+the field stays conservative while the witness point slides over the capsule.
+Zone damping acts at the witness point.  Extra points
+(``wall_field.extra_points``) stay points in both modes.  The rows of
+``wall_distance`` and ``sigma`` are then the capsules (named after their links),
+then the extra points (``body_contact.py``); ``witness_points`` (P W 3) says
+where each pair's force acts (in origins mode: the point itself).
 """
 
 from __future__ import annotations
@@ -47,6 +67,7 @@ from drake_energy_ctrl.constraints import WallSet
 from drake_energy_ctrl.constraints.potential import wall_field, zone_ramp
 from drake_energy_ctrl.kinematics import KinematicsData, joint_selection
 from drake_energy_ctrl.terms.base import Signal, Term
+from drake_energy_ctrl.terms.body_contact import BodyContact
 from drake_energy_ctrl.validation import ConfigError, check_positive
 
 
@@ -67,8 +88,24 @@ class WallFieldValues:
     distance: np.ndarray  # (P, W) m
     sigma: np.ndarray  # (P, W)
     forces: np.ndarray  # (P, 3) total repelling (+ zone damping) force on each point, N, in W
-    p_WP: np.ndarray  # (P, 3) m
+    p_WP: np.ndarray  # (P, 3) m (a capsule row: the origin of its link)
     side: np.ndarray | float = 1.0  # (W, P) side state after this tick (+1 allowed face, -1 back face)
+    witness: np.ndarray | None = None  # (P, W, 3) where each pair's force acts, m; None: at p_WP
+    body_side: np.ndarray | None = None  # (Wb, K) side state of the capsule pairs (body contact)
+
+
+def field_rows(points, capsules=None, body=None) -> tuple:
+    """The wall field's rows (``name``, ``link_index``): the points (origins only), or the capsules, then the extra points."""
+    if capsules is None or body is None or not np.any(body):
+        return tuple(points)
+    from drake_energy_ctrl.terms.body_contact import body_rows
+
+    return tuple(body_rows(points, capsules))
+
+
+def field_row_names(points, walls=None, capsules=None, body=None) -> tuple[str, ...]:
+    """Names of the wall field's rows (``field_rows``)."""
+    return tuple(r.name for r in field_rows(points, capsules, body))
 
 
 class WallFields(LeafSystem):
@@ -87,10 +124,12 @@ class WallFields(LeafSystem):
         - point_positions
 
     ``torque`` (n): tau_walls, N m.  ``wall_distance`` and ``sigma`` (P W):
-    per (point, wall) pair, row-major by point, m and 1/m^gamma; sigma is 0
-    for pairs whose wall does not act on the point's link.  ``point_forces``
-    (3 P): repelling force on each point in W, N.  ``point_positions`` (3 P):
-    p_WP, m.
+    per (row, wall) pair, row-major by row, m and 1/m^gamma; sigma is 0
+    for pairs whose wall does not act on the row's link.  ``point_forces``
+    (3 P): repelling force on each row in W, N.  ``point_positions`` (3 P):
+    p_WP (a capsule row: its link's origin), m.  ``witness_points`` (P W 3):
+    where each pair's force acts, m.  A row is a point (origins mode) or a link
+    capsule (body contact, see the module docstring).
 
     Args:
         walls: the walls (``constraints.WallSet``).
@@ -102,12 +141,19 @@ class WallFields(LeafSystem):
         d_min: saturation distance, m, 0 < d_min < x.
         zone_damping: c_wall, N s/m (0: off).
         num_joints: n.
+        capsules: the link capsules (``body_geometry.LinkCapsules``) for body contact, or None.
+        body: (W,) bool, the walls in body mode (None: all in origins mode).  With any,
+            the rows (and ``acts_on``) are ``field_row_names``'s.
     """
 
     def __init__(self, walls: WallSet, points, acts_on, stiffness=10.0, activation_distance=0.05,
-                 gamma=2.0, d_min=1e-3, zone_damping=0.0, num_joints=7):
+                 gamma=2.0, d_min=1e-3, zone_damping=0.0, num_joints=7, capsules=None, body=None):
         super().__init__()
         self._walls = walls
+        self._body = None
+        if capsules is not None and body is not None and np.any(body):
+            self._body = BodyContact(walls, points, capsules, body, num_joints)
+            points = self._body.rows
         self._points = tuple(points)
         P, W = len(self._points), len(walls)
         self._mask = np.asarray(acts_on, dtype=bool).reshape(P, W)
@@ -137,9 +183,17 @@ class WallFields(LeafSystem):
         deps = {self._kin.ticket()}
         # The face each point is on, walls-major (W, P) as the fast path computes it.
         self._side_state = None
+        self._body_side_state = None
+        if self._body is not None:
+            self._mask_T &= self._body.valid
+            self._mask = np.ascontiguousarray(self._mask_T.T)
+            self._partial = not np.all(self._mask)
         if walls.has_edges and P * W > 0:
             self._side_state = self.DeclareDiscreteState(np.ones(W * P))
             deps.add(self.discrete_state_ticket(self._side_state))
+            if self._body is not None and self._body.has_edges:
+                self._body_side_state = self.DeclareDiscreteState(np.ones(len(self._body.body_cols) * self._body.K))
+                deps.add(self.discrete_state_ticket(self._body_side_state))
             self.DeclarePerStepDiscreteUpdateEvent(self._update_sides)
         self._values = self.DeclareCacheEntry(
             "wall_field_values",
@@ -152,6 +206,7 @@ class WallFields(LeafSystem):
         self.DeclareVectorOutputPort("sigma", P * W, self._out("sigma"), prerequisites_of_calc=cached)
         self.DeclareVectorOutputPort("point_forces", 3 * P, self._out("forces"), prerequisites_of_calc=cached)
         self.DeclareVectorOutputPort("point_positions", 3 * P, self._out("p_WP"), prerequisites_of_calc=cached)
+        self.DeclareVectorOutputPort("witness_points", 3 * P * W, self._calc_witness, prerequisites_of_calc=cached)
 
     @property
     def point_names(self) -> tuple[str, ...]:
@@ -165,16 +220,22 @@ class WallFields(LeafSystem):
     def acts_on(self) -> np.ndarray:
         return self._mask.copy()
 
+    @property
+    def body_contact(self) -> np.ndarray:
+        """(W,) bool: the walls that act on the link bodies (capsules) rather than on link origins."""
+        return np.zeros(len(self._walls), bool) if self._body is None else self._body.body.copy()
+
     def _zero_values(self) -> WallFieldValues:
         P, W = self._mask.shape
         return WallFieldValues(np.zeros(self._n), np.zeros((P, W)), np.zeros((P, W)), np.zeros((P, 3)), np.zeros((P, 3)))
 
-    def evaluate(self, kin: KinematicsData, side=None) -> WallFieldValues:
+    def evaluate(self, kin: KinematicsData, side=None, body_side=None) -> WallFieldValues:
         """The field at one kinematic state (the cache entry's calc).
 
         ``side`` (W, P) is the side state (see the module docstring); None: every
         point on the allowed face of every wall (right for a state that never
         went around an edge).  The returned ``side`` is the state after this tick.
+        ``body_side`` (Wb, K) is the side state of the capsule pairs (body contact).
 
         The directions stay in the wall frames, the forces are summed over walls
         with one product and mapped to joints without forming the point
@@ -188,6 +249,8 @@ class WallFields(LeafSystem):
         P, W = self._mask.shape
         if P == 0:
             return self._zero_values()
+        if self._body is not None:
+            return self._evaluate_body(kin, side, body_side)
         if self._origins_in_order:
             p_WP = kin.p_WL
         else:
@@ -210,17 +273,50 @@ class WallFields(LeafSystem):
         torque = kin.point_forces_to_joint_torques(self._link_index, p_WP, forces, self._selection)
         return WallFieldValues(torque, d.T, sig.T, forces, p_WP, new_side)
 
+    def _evaluate_body(self, kin: KinematicsData, side, body_side) -> WallFieldValues:
+        """Body contact: every (row, wall) pair on one (W, P) layout with its own application point."""
+        body = self._body
+        d, u, p, p_rows, new_side, new_body_side = body.evaluate(kin, side, body_side)
+        sig, magnitude = wall_field(d, self._x_col, self._inv_x_col, self._l_col, self._gamma, self._d_min,
+                                    self._mask_T if self._partial else None)
+        p_flat = p.reshape(-1, 3)
+        u_flat = u.reshape(-1, 3)
+        if self._c > 0.0:
+            v = kin.point_velocities(body.link_rep, p_flat, body.selection)  # (W P, 3)
+            vu = np.vecdot(u_flat, v).reshape(d.shape)
+            ramp = zone_ramp(d, self._x_col)
+            magnitude += np.where(self._mask_T & (d < self._x_col) & (vu < 0.0), -self._c * ramp * vu, 0.0)
+        f = u_flat * magnitude.reshape(-1, 1)
+        torque = kin.point_forces_to_joint_torques(body.link_rep, p_flat, f, body.selection)
+        forces = f.reshape(d.shape + (3,)).sum(axis=0)
+        return WallFieldValues(torque, d.T, sig.T, forces, p_rows, new_side, p.transpose(1, 0, 2), new_body_side)
+
     def _side(self, context):
         if self._side_state is None:
             return None
         return context.get_discrete_state(self._side_state).get_value().reshape(self._mask_T.shape)
 
+    def _body_side(self, context):
+        if self._body_side_state is None:
+            return None
+        return context.get_discrete_state(self._body_side_state).get_value().reshape(len(self._body.body_cols), -1)
+
     def _calc_values(self, context, value):
-        value.set_value(self.evaluate(self._kin.Eval(context), self._side(context)))
+        value.set_value(self.evaluate(self._kin.Eval(context), self._side(context), self._body_side(context)))
 
     def _update_sides(self, context, discrete_state):
-        side = self._values.Eval(context).side
-        discrete_state.get_mutable_vector(self._side_state).SetFromVector(np.reshape(side, -1))
+        values = self._values.Eval(context)
+        discrete_state.get_mutable_vector(self._side_state).SetFromVector(np.reshape(values.side, -1))
+        if self._body_side_state is not None:
+            discrete_state.get_mutable_vector(self._body_side_state).SetFromVector(np.reshape(values.body_side, -1))
+
+    def _calc_witness(self, context, output):
+        values = self._values.Eval(context)
+        if values.witness is None:
+            W = len(self._walls)
+            output.SetFromVector(np.repeat(values.p_WP[:, None, :], W, axis=1).reshape(-1))
+        else:
+            output.SetFromVector(values.witness.reshape(-1))
 
     def _calc_torque(self, context, output):
         output.SetFromVector(self._values.Eval(context).torque)
@@ -233,10 +329,11 @@ class WallFields(LeafSystem):
 
 
 def _make(params, n: int) -> WallFields:
-    P, W = len(params.points), len(params.walls)
+    P, W = len(field_row_names(params.points, params.walls, params.capsules, params.body_contact)), len(params.walls)
     acts_on = np.ones((P, W), dtype=bool) if params.acts_on is None else params.acts_on
     return WallFields(params.walls, params.points, acts_on, params.wall_stiffness, params.activation_distance,
-                      params.gamma, params.d_min, params.wall_zone_damping, n)
+                      params.gamma, params.d_min, params.wall_zone_damping, n,
+                      capsules=params.capsules, body=params.body_contact)
 
 
 TERM = Term(
@@ -250,6 +347,7 @@ TERM = Term(
         Signal("sigma", "sigma"),
         Signal("point_forces", "point_forces", log="wall_force"),
         Signal("point_positions", "point_positions", log="link_positions"),
+        Signal("witness_points", "witness_points"),
     ),
     kernel=lambda walls, kin, inputs: walls.evaluate(kin).torque,
 )
