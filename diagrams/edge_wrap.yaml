@@ -11,6 +11,12 @@ description: >
   distance stays positive), and E_total stays below E_max.
 duration: 16.0
 q0: [0.0, -0.15, 0.0, -1.7, 0.0, 0.35, 0.0]
+# The side rule for points (the link origins, the paper's contact): F stands
+# 10 mm from the bodies of links 6 and 7 at this start pose, so in body contact
+# its field alone would hold more than E_max there.  The same rule for link
+# bodies (capsules) is swept around every edge and corner in
+# tests/test_capsule_distance.py.
+wall_field: {contact: origins}
 walls:
   - name: F
     shape: !Rectangle

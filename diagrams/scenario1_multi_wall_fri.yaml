@@ -6,8 +6,8 @@ name: scenario1_multi_wall_fri
 description: >
   Scenario 1 over FRI.
   The end effector (the iiwa_link_7 origin) tracks a 20 s pose trajectory that
-  rises behind the horizontal wall C2 (z = 0.9 m), runs along it into the
-  corner it forms with the vertical wall C1 (x = 0.5 m), where both walls act
+  rises behind the horizontal wall C2 (z = 0.96 m), runs along it into the
+  corner it forms with the vertical wall C1 (x = 0.58 m), where both walls act
   at once, goes down out of C2 while still behind C1, and returns to the start,
   pausing against each wall. Peak speed 0.13 m/s. Both walls act on all seven links. The claims:
   no constrained point crosses a wall, E_total stays below E_max, the end
@@ -39,17 +39,24 @@ wall_field:
   activation_distance: 0.05   # m
   gamma: 2.0
   zone_damping: 0.0           # N s/m; 0 = the paper's controller
+  contact: body               # the links' bodies (capsules); origins = the paper's link origins
 
+# Body contact: the walls keep each link's collision geometry (as capsules) out,
+# not only its frame origin.  The paper's walls (C1 at x = 0.5 m, C2 at z = 0.9 m)
+# cut through the arm's own body at the start pose (link 7's 11 mm into C1, the
+# elbow housing of link 3 5 mm under C2): here they stand 80 mm and 60 mm further
+# out, so that every link's body starts more than the activation distance away,
+# and the trajectory goes as far behind them as before.
 walls:
   # A rectangle's corners counter-clockwise seen from the allowed side (normal points
   # into it); allowed_point double-checks the side.
-  - name: C1          # vertical wall at x = 0.5 m: restricts x
+  - name: C1          # vertical wall at x = 0.58 m: restricts x
     shape: !Rectangle
-      corners: [[0.5, -1.0, 0.0], [0.5, -1.0, 0.9], [0.5, 1.0, 0.9], [0.5, 1.0, 0.0]]
+      corners: [[0.58, -1.0, 0.0], [0.58, -1.0, 0.96], [0.58, 1.0, 0.96], [0.58, 1.0, 0.0]]
       allowed_point: [0.0, 0.0, 0.5]
-  - name: C2          # horizontal wall at z = 0.9 m: restricts z
+  - name: C2          # horizontal wall at z = 0.96 m: restricts z
     shape: !Rectangle
-      corners: [[0.5, -1.0, 0.9], [-1.0, -1.0, 0.9], [-1.0, 1.0, 0.9], [0.5, 1.0, 0.9]]
+      corners: [[0.58, -1.0, 0.96], [-1.0, -1.0, 0.96], [-1.0, 1.0, 0.96], [0.58, 1.0, 0.96]]
       allowed_point: [0.0, 0.0, 0.5]
 
 joint_limits:
@@ -64,12 +71,12 @@ trajectory:           # positions of the iiwa_link_7 origin in W, m; orientation
   waypoints:
     - {time: 0.0, position: [0.416, 0.0, 0.718]}
     - {time: 1.0, position: [0.416, 0.0, 0.718]}
-    - {time: 4.0, position: [0.416, 0.0, 0.98]}    # up, 8 cm behind C2
-    - {time: 5.5, position: [0.416, 0.0, 0.98]}    # pause against C2
-    - {time: 8.5, position: [0.60, 0.0, 0.98]}     # along C2 into the corner, 10 cm behind C1
-    - {time: 10.5, position: [0.60, 0.0, 0.98]}    # pause in the corner: both walls act
-    - {time: 13.5, position: [0.60, 0.0, 0.718]}   # down, out of C2, still behind C1
-    - {time: 14.5, position: [0.60, 0.0, 0.718]}   # pause against C1
+    - {time: 4.0, position: [0.416, 0.0, 1.04]}    # up, 8 cm behind C2
+    - {time: 5.5, position: [0.416, 0.0, 1.04]}    # pause against C2
+    - {time: 8.5, position: [0.68, 0.0, 1.04]}     # along C2 into the corner, 10 cm behind C1
+    - {time: 10.5, position: [0.68, 0.0, 1.04]}    # pause in the corner: both walls act
+    - {time: 13.5, position: [0.68, 0.0, 0.718]}   # down, out of C2, still behind C1
+    - {time: 14.5, position: [0.68, 0.0, 0.718]}   # pause against C1
     - {time: 17.0, position: [0.416, 0.0, 0.718]}  # back out of C1; then hold until 20 s
 
 figures: [fig3, fig4, overview]

@@ -7,13 +7,13 @@
 name: scenario2_multi_link
 description: >
   Three people's hands push links 4, 6 and 7 of the iiwa down onto the
-  horizontal wall C3 (z = 0.2 m, acting on links 4, 6 and 7 only; the paper's
+  horizontal wall C3 (z = 0.17 m, acting on links 4, 6 and 7 only; the paper's
   0.1 m is out of link 4's reach, see controller.md section 7) at the same
   time, while the controller holds the start pose (automatic mode, Table I).
   The arm starts with its forearm along the axis of joint 2 (q3 = pi/2,
   q4 = -pi/2), so links 4, 6 and 7 lie on one line 0.35 m above the floor
-  and go down together as joint 2 turns. The hands grip at 1.0, 1.2 and
-  1.4 s and lower their targets at 0.05 m/s to 10 cm behind C3, each pressing
+  and go down together as joint 2 turns. The hands grip at 0.4, 0.6 and
+  0.8 s and lower their targets at 0.05 m/s to 10 cm behind C3, each pressing
   with at most 50 N (spring-damper 1000 N/m, 50 N s/m); the motion spring
   gives way once it stores E_max, the links enter C3's 50 mm activation zone
   and the wall field holds them about 25-30 mm in front of it. All three are
@@ -30,7 +30,11 @@ robot: !Sim {time_step: 0.001}
 # (0.399, 0.399, 0.349), (0.399, 0.48, 0.349) m; joint 2 is 0.49 rad from its
 # controller limit, outside its zone (it enters it once the links are below
 # z = 0.23 m: joint 2's limit field helps to hold link 4 up).
-q0: [0.0, 1.55, 1.5708, -1.5708, 0.0, 0.0, 0.0]
+# Body contact: joints 5 and 6 (pi/2, -0.5) turn link 7 down so that the lowest
+# points of the bodies of links 4, 6, 7 are level (0.234, 0.229, 0.236 m; with
+# q5 = q6 = 0 link 7's body is 63 mm higher than link 4's and never reaches C3),
+# and C3 is 3 cm lower than the origins' 0.2 m so that they start outside its zone.
+q0: [0.0, 1.55, 1.5708, -1.5708, 1.5708, -0.5, 0.0]
 
 controller:           # Table I
   Kt: [[2000, 0, 0], [0, 2000, 0], [0, 0, 2000]]     # N/m
@@ -43,11 +47,12 @@ wall_field:
   activation_distance: 0.05   # m
   gamma: 2.0
   zone_damping: 0.0           # N s/m; 0 = the paper's controller
+  contact: body               # the links' bodies (capsules); origins = the paper's link origins
 
 walls:
-  - name: C3          # horizontal wall at z = 0.2 m: restricts z of links 4, 6, 7
+  - name: C3          # horizontal wall at z = 0.17 m: restricts z of links 4, 6, 7
     shape: !Rectangle
-      corners: [[-1.0, -1.0, 0.2], [1.0, -1.0, 0.2], [1.0, 1.0, 0.2], [-1.0, 1.0, 0.2]]
+      corners: [[-1.0, -1.0, 0.17], [1.0, -1.0, 0.17], [1.0, 1.0, 0.17], [-1.0, 1.0, 0.17]]
       allowed_point: [0.0, 0.0, 0.5]
     links: [iiwa_link_4, iiwa_link_6, iiwa_link_7]
 
@@ -56,11 +61,11 @@ hands:
   # would be at q2 = 2.0 (x = 0.363 m), 10 cm behind C3; the hand presses with
   # its force cap once the wall holds the link.
   - !CartesianHand {name: hand_link4, link: iiwa_link_4, path: [[0.363, 0.0, 0.10]],
-     speed: 0.05, max_force: 50.0, contact: 1.0, release: 9.0}
+     speed: 0.05, max_force: 50.0, contact: 0.4, release: 9.0}
   - !CartesianHand {name: hand_link6, link: iiwa_link_6, path: [[0.363, 0.399, 0.10]],
-     speed: 0.05, max_force: 50.0, contact: 1.2, release: 9.0}
-  - !CartesianHand {name: hand_link7, link: iiwa_link_7, path: [[0.363, 0.48, 0.10]],
-     speed: 0.05, max_force: 50.0, contact: 1.4, release: 9.0}
+     speed: 0.05, max_force: 50.0, contact: 0.6, release: 9.0}
+  - !CartesianHand {name: hand_link7, link: iiwa_link_7, path: [[0.363, 0.47, 0.06]],
+     speed: 0.05, max_force: 50.0, contact: 0.8, release: 9.0}
 
 figures: [fig3, fig4, fig6, overview]
 

@@ -6,7 +6,7 @@
 name: scenario4_manual_guidance
 description: >
   Manual guidance: the desired pose follows the robot, so the motion spring
-  stores nothing and pulls nowhere, while the walls C1 (x = 0.5 m) and C2
+  stores nothing and pulls nowhere, while the walls C1 (x = 0.58 m) and C2
   (z = 0.9 m) of scenario 1, the joint limits, the damping injection and the
   Coriolis compensation stay active. From scenario 1's start pose a person's
   hand grips the end effector at 1.0 s, moves it 0.2 m along y at 0.1 m/s
@@ -37,22 +37,25 @@ wall_field:
   activation_distance: 0.05   # m
   gamma: 2.0
   zone_damping: 0.0           # N s/m; 0 = the paper's controller
+  contact: body               # the links' bodies (capsules); origins = the paper's link origins
 
+# Body contact: the walls of scenario 1 (where the arm's body starts clear of
+# them; see that file), and the hand's path 8 cm longer into C1.
 walls:
-  - name: C1          # vertical wall at x = 0.5 m: restricts x
+  - name: C1          # vertical wall at x = 0.58 m: restricts x
     shape: !Rectangle
-      corners: [[0.5, -1.0, 0.0], [0.5, -1.0, 0.9], [0.5, 1.0, 0.9], [0.5, 1.0, 0.0]]
+      corners: [[0.58, -1.0, 0.0], [0.58, -1.0, 0.96], [0.58, 1.0, 0.96], [0.58, 1.0, 0.0]]
       allowed_point: [0.0, 0.0, 0.5]
-  - name: C2          # horizontal wall at z = 0.9 m: restricts z
+  - name: C2          # horizontal wall at z = 0.96 m: restricts z
     shape: !Rectangle
-      corners: [[0.5, -1.0, 0.9], [-1.0, -1.0, 0.9], [-1.0, 1.0, 0.9], [0.5, 1.0, 0.9]]
+      corners: [[0.58, -1.0, 0.96], [-1.0, -1.0, 0.96], [-1.0, 1.0, 0.96], [0.58, 1.0, 0.96]]
       allowed_point: [0.0, 0.0, 0.5]
 
 joint_limits:
   zone_damping: 0.0       # N m s/rad; 0 = the paper's controller
 
 hands:
-  - !CartesianHand {name: hand_ee, link: iiwa_link_7, path: [[0.0, 0.2, 0.0], [0.15, 0.2, 0.0]],
+  - !CartesianHand {name: hand_ee, link: iiwa_link_7, path: [[0.0, 0.2, 0.0], [0.23, 0.2, 0.0]],
      relative: true, speed: 0.1, max_force: 50.0, contact: 1.0, release: 6.5, release_ramp: 0.5}
   - !JointHand {name: hand_joint4, joint: iiwa_joint_4, path: [-2.3], speed: 0.25, max_force: 20.0,
      contact: 7.5, release: 12.0, release_ramp: 0.5}

@@ -27,10 +27,11 @@ ee_desired_position    (N, 3)        p_WD, m
 T, U, lambda           (N,)          kinetic energy (J), unscaled spring energy (J), energy scale
 E_total                (N,)          T + lambda U, J
 beta, P_motion         (N,)          damping scale, spring power net of damping (W)
-wall_distance          (N, P, W)     signed distance of each point to each wall, m
+wall_distance          (N, P, W)     signed distance of each row (a point, or a link's body) to each wall, m
 sigma                  (N, P, W)     potential scale of eq. 19 (0 where the wall does not act)
-link_positions         (N, P, 3)     world positions of the constrained points, m
-wall_force             (N, P, 3)     repelling force on each point, N
+link_positions         (N, P, 3)     world positions of the constrained points (a body: its link's origin), m
+wall_force             (N, P, 3)     repelling force on each row, N
+witness_points         (N, P, W, 3)  where each (row, wall) pair's force acts (body contact: on the capsule), m
 joint_limit_distance   (N, n)        distance to the nearer controller limit, rad
 saturated, fault       (N,)          1 when the command was clipped / a term was not finite
 torque_clipped         (N,)          1 when the simulated drives clipped (sim only)
@@ -119,6 +120,8 @@ def collect_log(built, root_context) -> RunLog:
             x = x.reshape(N, P, W)
         elif name in ("link_positions", "wall_force"):
             x = x.reshape(N, P, 3)
+        elif name == "witness_points":
+            x = x.reshape(N, P, W, 3)
         elif name == "push_force":
             x = x.reshape(N, H, 3)
         elif name in ("hand_force", "hand_target"):
@@ -182,6 +185,8 @@ def _label(key: str, idx: tuple, names: dict) -> str:
         return f"{names['link_names'][idx[0]]},{names['wall_names'][idx[1]]}"
     if key in ("link_positions", "wall_force"):
         return f"{names['link_names'][idx[0]]},{'xyz'[idx[1]]}"
+    if key == "witness_points":
+        return f"{names['link_names'][idx[0]]},{names['wall_names'][idx[1]]},{'xyz'[idx[2]]}"
     if key == "push_force":
         return f"{names['push_names'][idx[0]]},{'xyz'[idx[1]]}"
     if key in ("hand_force", "hand_target"):

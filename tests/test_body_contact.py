@@ -263,3 +263,15 @@ def test_a_start_pose_with_a_body_in_a_wall_is_refused():
     with pytest.raises(ConfigError, match="body of iiwa_link_2 starts .* into wall 'P'"):
         loads_scenario(text)
     loads_scenario(text.replace("name: x\n", "name: x\nwall_field: {contact: origins}\n"))
+
+
+@pytest.mark.parametrize("where, message", [
+    ("wall_field: {contact: bodies}\n", r"wall_field\.contact: must be one of body, origins, got 'bodies'"),
+    ("walls: [{name: P, contact: point, shape: !Plane {point: [0, 0, -0.3], normal: [0, 0, 1]}}]\n",
+     r"walls\[0\]\.contact: must be one of body, origins, got 'point'"),
+])
+def test_a_bad_contact_mode_is_one_line_naming_the_field(where, message):
+    from drake_energy_ctrl.scenario import ScenarioError, loads_scenario
+
+    with pytest.raises(ScenarioError, match=message):
+        loads_scenario("name: x\n" + where)

@@ -16,9 +16,11 @@ q0: [0.0, -0.15, 0.0, -1.7, 0.0, 0.35, 0.0]
 walls:
   - name: C1
     shape: !Rectangle {corners: [[0.5, -1.0, 0.0], [0.5, -1.0, 0.9], [0.5, 1.0, 0.9], [0.5, 1.0, 0.0]]}
+    contact: origins
   - name: floor
     shape: !Plane {point: [0, 0, 0.05], normal: [0, 0, 1]}
     links: [iiwa_link_4, iiwa_link_6, iiwa_link_7]
+    contact: origins
 pushes:
   - !CartesianPush {name: push4, link: iiwa_link_4, force: [0, 0, -20], start: 0.2, ramp: 0.1, hold: 0.1, release: 0.1}
 """

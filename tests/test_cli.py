@@ -265,7 +265,7 @@ def test_a_start_pose_whose_wall_fields_hold_more_than_e_max_is_refused(tmp_path
     text = SCENARIO.read_text()
     start = text.index("walls:")
     end = text.index("joint_limits:")
-    plane = f"walls:\n  - {{name: P, links: [iiwa_link_7], shape: !Plane {{point: [{0.416 + gap_mm / 1000}, 0, 0], normal: [-1, 0, 0]}}}}\n\n"
+    plane = f"walls:\n  - {{name: P, links: [iiwa_link_7], contact: origins, shape: !Plane {{point: [{0.416 + gap_mm / 1000}, 0, 0], normal: [-1, 0, 0]}}}}\n\n"
     bad = tmp_path / "close.yaml"
     bad.write_text(text[:start] + plane + text[end:])
     if not refused:

@@ -52,7 +52,7 @@ def test_gravity_is_added_only_for_a_robot_that_does_not_compensate_it(controlle
 OUTPUTS_BEFORE = [
     "torque_commanded", "saturated", "fault", "tau_motion", "tau_damping", "tau_walls", "tau_jla", "tau_coriolis",
     "ee_position", "ee_desired_position", "F_E_W", "link_positions", "T", "U", "lambda", "E_total", "beta",
-    "P_motion", "wall_distance", "sigma", "point_forces", "point_positions", "joint_limit_distance",
+    "P_motion", "wall_distance", "sigma", "point_forces", "point_positions", "witness_points", "joint_limit_distance",
 ]
 
 

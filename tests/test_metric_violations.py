@@ -22,7 +22,7 @@ from drake_energy_ctrl.scenario import load_scenario, loads_scenario
 
 DIAGRAMS = Path(__file__).resolve().parents[1] / "diagrams"
 Q1 = "[0.0, -0.15, 0.0, -1.7, 0.0, 0.35, 0.0]"
-C1 = ("{name: C1, shape: !Rectangle {corners: [[0.5, -1.0, 0.0], [0.5, -1.0, 0.9], [0.5, 1.0, 0.9], [0.5, 1.0, 0.0]], "
+C1 = ("{name: C1, contact: origins, shape: !Rectangle {corners: [[0.5, -1.0, 0.0], [0.5, -1.0, 0.9], [0.5, 1.0, 0.9], [0.5, 1.0, 0.0]], "
       "allowed_point: [0, 0, 0.5]}}")
 
 

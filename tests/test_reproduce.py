@@ -16,7 +16,7 @@ import sys
 import pytest
 
 from drake_energy_ctrl.edge import EdgeCase, wall_force_edge
-from drake_energy_ctrl.reproduce import CONTROLLERS, SCENARIOS, reproduce, scenario_file
+from drake_energy_ctrl.reproduce import CONTROLLERS, EDGE_CONTROLLERS, SCENARIOS, reproduce, scenario_file, with_controller
 from drake_energy_ctrl.scenario import load_scenario
 
 
@@ -64,7 +64,7 @@ def test_report_has_the_claim_table_for_both_controllers(short_reproduction):
     # One row: the paper's words, the bound, both verdicts.
     row = next(r for r in rows if r.startswith("| 2:") and "`min_wall_distance`" in r)
     assert "none of the respective links violate the constraint C3" in row
-    assert row.count("pass") == 2 and "> 0.0 mm" in row
+    assert row.count("pass") == 3 and "> 0.0 mm" in row  # paper, zone damping, body contact
     # Cut at 0.4 s, the return claims were not exercised: listed as such, not as the paper's fault.
     assert "## Claims these runs did not exercise" in text
     missed = text.split("## Claims these runs did not exercise")[1].split("## The measured edge")[0]
@@ -78,16 +78,17 @@ def test_report_has_the_edge_and_links_the_figures(short_reproduction):
     text = (out / "report.md").read_text()
     edge = text.split("## The measured edge")[1].split("## Runs and figures")[0]
     assert "joint 6 (upper limit)" in edge and "N m" in edge and "rad/s" in edge
-    assert [e["controller"] for e in data["edges"]] == list(CONTROLLERS)
+    assert [e["controller"] for e in data["edges"]] == list(EDGE_CONTROLLERS)
     assert "(scenario2_multi_link/zone_damping/fig6_link_walls.png)" in text
     assert json.loads((out / "report.json").read_text())["duration_cap_s"] == 0.4
 
 
 def test_the_spring_alone_holds_at_most_its_static_limit_and_the_wall_more():
-    s = load_scenario(scenario_file("scenario1_multi_wall.yaml"))
+    # The edge pushes the link origin: the paper's walls on the origins.
+    s = with_controller(load_scenario(scenario_file("scenario1_multi_wall.yaml")), "paper")
     limit = math.sqrt(2 * s.controller.E_max * s.controller.Kt[0][0])  # 89.4 N: sqrt(2 E_max Kt)
     steps = 6
-    off = load_scenario(scenario_file("scenario1_multi_wall.yaml"))
+    off = with_controller(load_scenario(scenario_file("scenario1_multi_wall.yaml")), "paper")
     off.walls[0].stiffness = 0.0  # C1's field off: only the motion spring resists
     spring = wall_force_edge(EdgeCase(off, "C1 off", wall="C1", link="iiwa_link_7"), steps=steps)
     assert 0.9 * limit <= spring.held <= limit, spring.trials

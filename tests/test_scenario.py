@@ -18,6 +18,7 @@ walls:
   - name: C1
     shape: !Rectangle
       corners: [[0.5, -1.0, 0.0], [0.5, -1.0, 0.9], [0.5, 1.0, 0.9], [0.5, 1.0, 0.0]]
+    contact: origins
 """
 
 

@@ -82,6 +82,7 @@ q0: [0.0, -0.15, 0.0, -1.7, 0.0, 0.35, 0.0]
 walls:
   - name: ball
     shape: !Sphere {center: [0.52, 0.0, 0.718], radius: 0.05}
+    contact: origins   # link 7's origin; its body and link 5's start inside the ball
 trajectory:
   waypoints:
     - {time: 0.0, position: [0.416, 0.0, 0.718]}

@@ -1,0 +1,71 @@
+"""The shipped scenarios 1-4 as shipped (body contact): the links' bodies stay out, the paper's claims hold.
+
+Each scenario file runs whole, with its walls on the links' bodies (``wall_field.contact:
+body``): every link capsule stays at a positive signed distance from every wall it is
+subject to for the whole run (the logged ``wall_distance`` is the capsules' distance;
+checked again here from the logged joint positions on the model's capsules), every claim
+of the file holds, and the commanded torque never steps by more than 5 N m per 1 ms step
+while no person acts.  The margins are recorded as test properties.
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from drake_energy_ctrl.run import run_scenario
+from drake_energy_ctrl.scenario import load_scenario
+
+from conftest import torque_steps_without_people
+
+DIAGRAMS = Path(__file__).resolve().parents[1] / "diagrams"
+FILES = {"1": "scenario1_multi_wall.yaml", "2": "scenario2_multi_link.yaml", "3": "scenario3_joint_limits.yaml",
+         "4": "scenario4_manual_guidance.yaml"}
+
+
+@pytest.fixture(scope="module", params=sorted(FILES))
+def shipped_run(request):
+    scenario = load_scenario(DIAGRAMS / FILES[request.param])
+    log, claims, _ = run_scenario(scenario, None, progress=False, plots=False)
+    return request.param, scenario, log, {c.name: c for c in claims}
+
+
+def test_the_shipped_scenarios_use_body_contact():
+    for name in FILES.values():
+        s = load_scenario(DIAGRAMS / name)
+        assert all(w.contact_mode(s.wall_field) == "body" for w in s.walls), name
+
+
+def test_every_body_stays_in_front_of_every_wall_and_every_claim_holds(shipped_run, kinematics, record_property):
+    from drake_energy_ctrl.run_model import link_capsules
+
+    key, scenario, log, claims = shipped_run
+    model = log.model
+    if model.walls:
+        assert all(w.contact == "body" for w in model.walls)
+        d = np.asarray(log["wall_distance"])  # (N, P, W): the capsules
+        acts = model.acts_on
+        margin = d[:, acts].min()
+        record_property(f"scenario{key}_min_body_distance_mm", round(1e3 * float(margin), 2))
+        assert margin > 0.0
+        # The same from the logged q on the model's capsules, every 20th sample.
+        caps = link_capsules()
+        sides = [np.ones(len(caps)) for _ in model.walls]
+        for q in np.asarray(log["q"])[::20]:
+            kin = kinematics.compute(q, np.zeros(7))
+            a, b = caps.in_world(kin.p_WL, kin.R_WL)
+            for w, wall in enumerate(model.walls):
+                out = wall.shape.capsule_distance(a, b, caps.radius, sides[w])
+                sides[w] = out[3]
+                assert out[0][acts[:, w]].min() > 0.0
+    for name, claim in claims.items():
+        record_property(f"scenario{key}_{name}", f"{claim.value} ({'pass' if claim.passed else 'FAIL'})")
+    failed = {n: c.detail for n, c in claims.items() if not c.passed}
+    assert not failed
+
+
+def test_no_torque_step_without_people(shipped_run, record_property):
+    key, _, log, _ = shipped_run
+    step = torque_steps_without_people(log)
+    record_property(f"scenario{key}_max_torque_step_Nm", round(float(step), 3))
+    assert step < 5.0
