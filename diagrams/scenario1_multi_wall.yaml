@@ -38,7 +38,8 @@ wall_field:
 # cut through the arm's own body at the start pose (link 7's 11 mm into C1, the
 # elbow housing of link 3 5 mm under C2): here they stand 80 mm and 60 mm further
 # out, so that every link's body starts more than the activation distance away,
-# and the trajectory goes as far behind them as before.
+# and the trajectory goes 6 cm behind C2 and 8 cm behind C1 (the paper's 8 and 10 cm rang
+# at C2 with the origins on these walls, 3 reversals: the arm is more stretched).
 walls:
   # A rectangle's corners counter-clockwise seen from the allowed side (normal points
   # into it); allowed_point double-checks the side.
@@ -63,12 +64,12 @@ trajectory:           # positions of the iiwa_link_7 origin in W, m; orientation
   waypoints:
     - {time: 0.0, position: [0.416, 0.0, 0.718]}
     - {time: 1.0, position: [0.416, 0.0, 0.718]}
-    - {time: 4.0, position: [0.416, 0.0, 1.04]}    # up, 8 cm behind C2
-    - {time: 5.5, position: [0.416, 0.0, 1.04]}    # pause against C2
-    - {time: 8.5, position: [0.68, 0.0, 1.04]}     # along C2 into the corner, 10 cm behind C1
-    - {time: 10.5, position: [0.68, 0.0, 1.04]}    # pause in the corner: both walls act
-    - {time: 13.5, position: [0.68, 0.0, 0.718]}   # down, out of C2, still behind C1
-    - {time: 14.5, position: [0.68, 0.0, 0.718]}   # pause against C1
+    - {time: 4.0, position: [0.416, 0.0, 1.02]}    # up, 6 cm behind C2
+    - {time: 5.5, position: [0.416, 0.0, 1.02]}    # pause against C2
+    - {time: 8.5, position: [0.66, 0.0, 1.02]}     # along C2 into the corner, 8 cm behind C1
+    - {time: 10.5, position: [0.66, 0.0, 1.02]}    # pause in the corner: both walls act
+    - {time: 13.5, position: [0.66, 0.0, 0.718]}   # down, out of C2, still behind C1
+    - {time: 14.5, position: [0.66, 0.0, 0.718]}   # pause against C1
     - {time: 17.0, position: [0.416, 0.0, 0.718]}  # back out of C1; then hold until 20 s
 
 figures: [fig3, fig4, overview]

@@ -58,8 +58,11 @@ def body_vs_origins_figure(runs: dict, path, title: str = "") -> Path:
 
     path = Path(path)
     fig, axes = plt.subplots(1, len(runs), figsize=(6.0 * len(runs), 4.0), sharey=True, squeeze=False)
+    data = {label: origin_and_body_distances(log, model) for label, (log, model) in runs.items()}
+    finite = [d[np.isfinite(d)] for _, _, d in data.values()]
+    lowest = min([-80.0] + [1e3 * float(d.min()) - 10.0 for d in finite if d.size])
     for ax, (label, (log, model)) in zip(axes[0], runs.items()):
-        t, d_o, d_b = origin_and_body_distances(log, model)
+        t, d_o, d_b = data[label]
         for w, wall in enumerate(model.walls):
             (line,) = ax.plot(t, 1e3 * d_o[:, w], "--", label=f"{wall.name}: nearest link origin")
             ax.plot(t, 1e3 * d_b[:, w], "-", color=line.get_color(), label=f"{wall.name}: nearest link body")
@@ -69,7 +72,7 @@ def body_vs_origins_figure(runs: dict, path, title: str = "") -> Path:
         ax.set_title(label)
         ax.set_xlabel("time, s")
         ax.grid(alpha=0.3)
-        ax.set_ylim(min(-80.0, 1e3 * np.nanmin(d_b) - 5) if np.isfinite(d_b).any() else -80.0, 250.0)
+        ax.set_ylim(lowest, 250.0)
     axes[0][0].set_ylabel("distance to the wall, mm (< 0: through it)")
     axes[0][-1].legend(fontsize=7, loc="upper right")
     if title:
