@@ -32,7 +32,9 @@ def _claims(claims):
 @pytest.fixture(scope="module")
 def paper_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("scenario1")
-    log, claims, info = run_scenario(load_scenario(SCENARIO), out, progress=False)
+    # The paper's controller: the walls on the link origins (the shipped file's body contact is
+    # tests/test_body_scenarios.py's).
+    log, claims, info = run_scenario(with_controller(load_scenario(SCENARIO), "paper"), out, progress=False)
     return out, log, _claims(claims), info
 
 
