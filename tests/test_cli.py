@@ -230,9 +230,9 @@ def test_a_hand_that_never_acts_is_refused(tmp_path, capsys):
     # the cut file has an unknown field; write it properly instead
     import re
 
-    bad.write_text(re.sub(r"^duration: .*$", "duration: 0.5", text, count=1, flags=re.M))
+    bad.write_text(re.sub(r"^duration: .*$", "duration: 0.3", text, count=1, flags=re.M))
     line = _one_line_error(capsys, ["simulate", str(bad), "--out", str(tmp_path / "o")])
-    assert re.search(r"hands\[0\]\.contact: .* s is not before the end of the run \(duration 0.5 s\)", line), line
+    assert re.search(r"hands\[0\]\.contact: .* s is not before the end of the run \(duration 0.3 s\)", line), line
 
 
 @pytest.mark.parametrize("argv", [["simulat", "x"], ["simulate"], ["reproduce", "--jobs", "two", "--out", "x"]])

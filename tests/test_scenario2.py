@@ -52,7 +52,9 @@ def test_the_three_links_really_press_on_c3_together(zone_damping_run):
     d = log["wall_distance"][:, [3, 5, 6], 0]  # links 4, 6, 7 to C3
     t = log["time"]
     pressed = (t > 6.0) & (t < 8.5)
-    assert np.all(d[pressed] < 0.035) and np.all(d > 0.0)  # well inside the 50 mm zone, never through
+    # Inside the 50 mm zone, never through.  With the walls on the origins, link 6 is held highest
+    # (38 mm): the start pose turns link 7 down for body contact, its origin 39 mm below the others'.
+    assert np.all(d[pressed] < 0.04) and np.all(d > 0.0)
     # The hands press with their 50 N cap while the wall holds the links (what pushes them there).
     f = np.linalg.norm(log["hand_force"][pressed], axis=2)
     assert f.min() > 45.0 and f.max() <= 50.0 + 1e-9
