@@ -1,8 +1,10 @@
-"""``drake-energy-ctrl reproduce``: the paper's four experiments, two controllers, one report.
+"""``drake-energy-ctrl reproduce``: the paper's four experiments, three controllers, one report.
 
-Runs every scenario of :data:`SCENARIOS` twice, with the paper's controller
-(zone damping off, as in the scenario files) and with the zone damping of
-the README, "Choices and where the physics disagrees with the paper" (:data:`ZONE_DAMPING`), each into its own folder
+Runs every scenario of :data:`SCENARIOS` with the paper's controller (zone
+damping off, the walls on the link origins: the paper's numbers), with the zone
+damping of the README, "Choices and where the physics disagrees with the paper"
+(:data:`ZONE_DAMPING`), and with the shipped controller (the walls on the links'
+bodies, ``wall_field.contact: body``, as the scenario files say), each into its own folder
 ``DIR/<scenario>/<controller>/`` (logs, ``metrics.json``, every figure, the
 diagram), then measures the edge of every scenario's constraints
 (:mod:`drake_energy_ctrl.edge`) and writes ``DIR/report.md`` (and the same
