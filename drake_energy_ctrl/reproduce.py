@@ -1,10 +1,13 @@
-"""``drake-energy-ctrl reproduce``: the paper's four experiments, two plants, two controllers, one report.
+"""``drake-energy-ctrl reproduce``: the paper's four experiments, two plants, three controllers, one report.
 
 Runs every scenario of :data:`SCENARIOS` on two simulated plants
 (:data:`FRICTIONS`: frictionless joints, the worst case, and the published
-joint friction, the default) with two controllers each, the paper's controller
-(zone damping off, as in the scenario files) and with the zone damping of
-the README, "Choices and where the physics disagrees with the paper" (:data:`ZONE_DAMPING`), each into its own folder
+joint friction, the default) with three controllers each: the paper's controller
+(zone damping off, the walls on the link origins: the paper's numbers), with the
+zone damping of the README, "Choices and where the physics disagrees with the
+paper" (:data:`ZONE_DAMPING`, walls on the link origins), and the shipped
+controller (the walls on the links' bodies, ``wall_field.contact: body``, as the
+scenario files say), each into its own folder
 ``DIR/<scenario>/<friction>/<controller>/`` (logs, ``metrics.json``, every figure, the
 diagram), then measures the edge of every scenario's constraints on the default plant
 (:mod:`drake_energy_ctrl.edge`) and writes ``DIR/report.md`` (and the same
@@ -53,12 +56,17 @@ FRICTIONS = {
     "published": "published joint friction (`!PublishedFriction`, the default)",
 }
 
-#: The two controllers: name -> what it is.
+#: The controllers: name -> what it is.  ``paper`` and ``zone_damping`` put the walls on the link
+#: origins (``wall_field.contact: origins``, the paper); ``body`` is the shipped controller, as the
+#: scenario files say: the walls act on the links' bodies (``contact: body``), no zone damping.
 CONTROLLERS = {
-    "paper": "the paper's controller (Table I, no zone damping)",
+    "paper": "the paper's controller (Table I, no zone damping, walls on the link origins)",
     "zone_damping": f"with zone damping: c_wall = {ZONE_DAMPING['wall']:g} N s/m, "
-    f"c_joint = {ZONE_DAMPING['joint']:g} N m s/rad",
+    f"c_joint = {ZONE_DAMPING['joint']:g} N m s/rad (walls on the link origins)",
+    "body": "the shipped controller: walls on the links' bodies (collision geometry as capsules), no zone damping",
 }
+#: The controllers whose constraints the edge is measured for (it pushes link origins).
+EDGE_CONTROLLERS = ("paper", "zone_damping")
 
 
 @dataclass(frozen=True)
@@ -140,6 +148,10 @@ def with_controller(scenario, controller: str):
     if controller not in CONTROLLERS:
         raise ValueError(f"controller must be one of {list(CONTROLLERS)}, got {controller!r}")
     s = copy.deepcopy(scenario)
+    if controller != "body":
+        s.wall_field.contact = "origins"
+        for wall in s.walls:
+            wall.contact = None
     if controller == "zone_damping":
         s.wall_field.zone_damping = ZONE_DAMPING["wall"]
         s.joint_limits.zone_damping = ZONE_DAMPING["joint"]
@@ -288,7 +300,7 @@ def reproduce(out_dir, *, scenarios=None, duration: float | None = None, edge: b
     edges = []
     if edge:
         edge_jobs = [{"key": k, "controller": c, "case": case, "steps": int(edge_steps)}
-                     for k, case in edge_cases if k in keys for c in CONTROLLERS]
+                     for k, case in edge_cases if k in keys for c in EDGE_CONTROLLERS]
         edges = _map(_run_edge, edge_jobs, jobs, progress, "edge case")
     data = {
         "scenarios": [{"key": s.key, "file": s.file, "title": s.title, "name": Path(s.file).stem} for s in specs],
@@ -301,9 +313,27 @@ def reproduce(out_dir, *, scenarios=None, duration: float | None = None, edge: b
         "edges": edges,
         "wall_time_s": time.perf_counter() - start,
     }
+    data["body_figure"] = _body_figure(out, runs)
     (out / "report.json").write_text(json.dumps(data, indent=2, default=_json_default) + "\n")
     write_report(data, out / "report.md")
     return data
+
+
+def _body_figure(out: Path, runs: list[dict]) -> str | None:
+    """Scenario 1's origin vs body distance, paper's controller and shipped controller side by side (default plant)."""
+    from drake_energy_ctrl.logs import load_log
+    from drake_energy_ctrl.plots.body_contact import body_vs_origins_figure
+
+    found = {r["controller"]: Path(r["out"]) / "log.npz" for r in runs
+             if r["key"] == "1" and r.get("friction", "published") == "published"}
+    if not {"paper", "body"} <= set(found) or not all(found[c].exists() for c in ("paper", "body")):
+        return None
+    logs = {c: load_log(found[c]) for c in ("paper", "body")}
+    panels = {"paper's controller: walls on the link origins": (logs["paper"], logs["paper"].model),
+              "shipped controller: walls on the link bodies": (logs["body"], logs["body"].model)}
+    path = body_vs_origins_figure(panels, out / "scenario1_multi_wall" / "body_vs_origins.png",
+                                  "Scenario 1: distance of the nearest link origin and link body to each wall")
+    return str(path)
 
 
 def _json_default(x):
@@ -448,6 +478,14 @@ def write_report(data: dict, path) -> Path:
     lines += ["", "Details of every claim (where, when, per link or joint) are in each run's `metrics.json`.", ""]
     lines += energy_table(data)
 
+    if data.get("body_figure"):
+        rel = Path(data["body_figure"])
+        rel = rel.relative_to(path.parent) if rel.is_relative_to(path.parent) else rel
+        lines += ["## Body contact vs link origins", "",
+                  f"![Scenario 1: origin and body distance to each wall]({rel})", "",
+                  "With the walls on the link origins (the paper) the origins stay in front while the links' "
+                  "bodies (their collision geometry as capsules) may reach through the walls; with body contact "
+                  "the bodies stay in front.", ""]
     lines += ["## Where the physics disagreed with the paper", ""]
     found = disagreements(data)
     lines += [f"- {x}" for x in found] or ["- Every claim that was exercised held with the paper's controller."]
