@@ -13,7 +13,9 @@ controller and with zone damping, measures the edge of their constraints and
 writes ``DIR/report.md`` (see :mod:`drake_energy_ctrl.reproduce`).
 
 Exit status: 0 when the run completed (``--strict``: and every claim held), 1
-when a claim failed under ``--strict`` or the run itself failed, 2 for bad
+when a claim failed under ``--strict`` or the run itself failed (on FRI: the
+robot aborted, the session never reached COMMANDING_ACTIVE, too many cycles
+lost; or it was interrupted: the log of the part that ran is written), 2 for bad
 input (a wrong scenario file, a bad option), with one line on stderr and no
 traceback.
 """
@@ -23,7 +25,9 @@ from __future__ import annotations
 import argparse
 import logging
 import os
+import signal
 import sys
+import threading
 from pathlib import Path
 
 from drake_energy_ctrl.run import run_scenario, write_diagram
@@ -38,7 +42,8 @@ def _print_summary(run_info: dict, claims, out_dir: Path | None) -> None:
     dmin = run_info["min_wall_distance_m"]
     if dmin is not None:
         print(f"  min wall distance  {1000 * dmin:8.2f} mm")
-    print(f"  max E_total        {run_info['max_E_total_J']:8.3f} J (E_max {run_info['E_max_J']:.3f} J)")
+    if run_info["max_E_total_J"] is not None:
+        print(f"  max E_total        {run_info['max_E_total_J']:8.3f} J (E_max {run_info['E_max_J']:.3f} J)")
     print(f"  joint friction     {run_info['friction']}")
     from drake_energy_ctrl.metrics import summary_lines
 
@@ -91,6 +96,9 @@ def _cmd_simulate(args) -> int:
     _print_summary(run_info, claims, out)
     from drake_energy_ctrl.metrics import all_passed
 
+    if run_info["status"] != "completed":
+        print(f"error: the run {run_info['status']}: {run_info['failure']}", file=sys.stderr)
+        return EXIT_FAILED
     if args.strict and not all_passed(claims):
         return EXIT_FAILED
     return EXIT_OK
@@ -193,6 +201,9 @@ def main(argv=None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as e:  # argparse already printed the usage line
         return EXIT_BAD_INPUT if e.code not in (0, None) else EXIT_OK
+    if threading.current_thread() is threading.main_thread():
+        # SIGTERM ends a run like Ctrl-C: the torque fades out, the log is written.
+        signal.signal(signal.SIGTERM, signal.default_int_handler)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     from drake_energy_ctrl.validation import ConfigError
 
@@ -207,7 +218,7 @@ def main(argv=None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
+        print("interrupted (the log of the part that ran is in --out)", file=sys.stderr)
         return EXIT_FAILED
     return EXIT_BAD_INPUT
 

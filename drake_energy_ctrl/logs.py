@@ -39,6 +39,14 @@ push_torque            (N, H)        scripted joint push torques, N m
 hand_force             (N, G, 3)     each hand's force on its link in W, N (0 for joint hands)
 hand_torque            (N, G)        each joint hand's torque, N m (0 for Cartesian hands)
 hand_target            (N, G, 3)     each hand's target in W, m (joint hands: angle, rad, first)
+session_state          (N,)          FRI only: the robot's FRISessionState (4 = COMMANDING_ACTIVE)
+connection_quality     (N,)          FRI only: FRIConnectionQuality (0 POOR .. 3 EXCELLENT)
+torque_gate            (N,)          FRI only: the station's torque gate, 0..1
+torque_sent            (N, n)        FRI only: jointTorque of the last command sent, N m
+fri_status             (N, 15)       FRI only: the station's counters (``fri_status_names``)
+fri_rx_*               (M, ...)      FRI only: one row per received monitoring message
+                                     (``FriClient.received_log`` columns; ``fri_rx_gap``:
+                                     robot messages never seen just before this one)
 =====================  ============  ==============================================
 
 ``link_names`` (P point names), ``wall_names`` (W), ``push_names`` (H) and
@@ -49,6 +57,8 @@ hand_target            (N, G, 3)     each hand's target in W, m (joint hands: an
 from __future__ import annotations
 
 import csv
+import os
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -71,9 +81,16 @@ SIGNALS = {
     "hand_force": ("hands", "hand_force"),
     "hand_torque": ("hands", "hand_torque"),
     "hand_target": ("hands", "hand_target"),
+    # A hardware station's link (FRI: stations.fri_client); absent on the simulated station.
+    "session_state": ("station", "session_state"),
+    "connection_quality": ("station", "connection_quality"),
+    "torque_gate": ("station", "torque_scale"),
+    "torque_sent": ("station", "torque_sent"),
+    "fri_status": ("station", "fri_status"),
 }
 
-_SCALARS = {"T", "U", "lambda", "E_total", "beta", "P_motion", "saturated", "fault", "torque_clipped"}
+_SCALARS = {"T", "U", "lambda", "E_total", "beta", "P_motion", "saturated", "fault", "torque_clipped",
+            "session_state", "connection_quality", "torque_gate"}
 
 
 def add_loggers(builder, built, period: float) -> dict:
@@ -102,17 +119,31 @@ class RunLog(dict):
 
 def collect_log(built, root_context) -> RunLog:
     """Read every logger of a finished (or stopped) run into a ``RunLog``."""
-    model = built.model
+    raw, time = {}, None
+    for name, sink in built.loggers.items():
+        found = sink.FindLog(root_context)
+        raw[name] = found.data().T.copy()  # (N, size)
+        if time is None:
+            time = found.sample_times().copy()
+    return shape_log(built.model, raw, time, present=_present(built))
+
+
+def _present(built) -> set:
+    """The parts of SIGNALS that the built diagram has (a run without pushes has no pushes system)."""
+    return {part for part, _ in SIGNALS.values() if getattr(built, part, None) is not None}
+
+
+def shape_log(model, raw: dict, time, present=None) -> RunLog:
+    """A ``RunLog`` from raw logger rows: ``raw[name]`` is (N, size), reshaped by the module table.
+
+    ``present``: the diagram parts that exist (None: every part); a signal of a
+    part that is absent gets its empty shape (N x 0 x 3 for pushes and hands).
+    """
     P, W = len(model.point_names), len(model.walls)
     H, G = len(model.push_names), len(model.hands)
     log = RunLog(model=model)
-    time = None
-    for name, sink in built.loggers.items():
-        data = sink.FindLog(root_context).data()  # (size, N)
-        if time is None:
-            time = sink.FindLog(root_context).sample_times().copy()
-        N = data.shape[1]
-        x = data.T.copy()
+    for name, x in raw.items():
+        N = x.shape[0]
         if name in _SCALARS:
             x = x[:, 0]
         elif name in ("wall_distance", "sigma"):
@@ -124,18 +155,22 @@ def collect_log(built, root_context) -> RunLog:
         elif name in ("hand_force", "hand_target"):
             x = x.reshape(N, G, 3)
         log[name] = x
-    log["time"] = time if time is not None else np.zeros(0)
+    log["time"] = np.asarray(time) if time is not None else np.zeros(0)
     # A run without pushes or hands still has their signals, with no entries
     # (N x 0 x 3, N x 0), so every log has every signal of SIGNALS.
     N = len(log["time"])
     for name, shape in (("push_force", (N, 0, 3)), ("push_torque", (N, 0)), ("hand_force", (N, 0, 3)),
                         ("hand_torque", (N, 0)), ("hand_target", (N, 0, 3))):
-        if name not in log and getattr(built, SIGNALS[name][0], None) is None:
+        if name not in log and (present is None or SIGNALS[name][0] not in present):
             log[name] = np.zeros(shape)
     log["link_names"] = np.array(model.point_names, dtype=str)
     log["wall_names"] = np.array(model.wall_names, dtype=str)
     log["push_names"] = np.array(model.push_names, dtype=str)
     log["hand_names"] = np.array(model.hand_names, dtype=str)
+    if "fri_status" in log:
+        from drake_energy_ctrl.stations.fri_client import FRI_STATUS_FIELDS
+
+        log["fri_status_names"] = np.array(FRI_STATUS_FIELDS, dtype=str)
     return log
 
 
@@ -155,11 +190,12 @@ def save_log(log: RunLog, out_dir, stem: str = "log") -> tuple[Path, Path]:
     path_csv = out / f"{stem}.csv"
     columns, headers = [], []
     names = {"link_names": list(log.get("link_names", [])), "wall_names": list(log.get("wall_names", [])),
-             "push_names": list(log.get("push_names", [])), "hand_names": list(log.get("hand_names", []))}
+             "push_names": list(log.get("push_names", [])), "hand_names": list(log.get("hand_names", [])),
+             "fri_status_names": list(log.get("fri_status_names", []))}
     N = len(log["time"])
     for key, value in log.items():
         a = np.asarray(value)
-        if key.endswith("_names") or a.ndim == 0 or a.shape[0] != N:
+        if key.endswith("_names") or key.startswith(RECEIVED_PREFIX) or a.ndim == 0 or a.shape[0] != N:
             continue
         if a.ndim == 1:
             columns.append(a)
@@ -186,6 +222,8 @@ def _label(key: str, idx: tuple, names: dict) -> str:
         return f"{names['push_names'][idx[0]]},{'xyz'[idx[1]]}"
     if key in ("hand_force", "hand_target"):
         return f"{names['hand_names'][idx[0]]},{'xyz'[idx[1]]}"
+    if key == "fri_status" and names.get("fri_status_names"):
+        return names["fri_status_names"][idx[0]]
     if key in ("push_torque", "hand_torque"):
         return names["push_names" if key == "push_torque" else "hand_names"][idx[0]]
     if key in ("ee_position", "ee_desired_position"):
@@ -194,10 +232,173 @@ def _label(key: str, idx: tuple, names: dict) -> str:
 
 
 def load_log(path) -> RunLog:
-    """Read a ``.npz`` written by ``save_log`` back into a ``RunLog``, its model re-read from its scenario."""
+    """Read a log written by ``save_log`` (or left by an interrupted run) back into a ``RunLog``.
+
+    ``path`` is a ``.npz`` file or the run's folder.  When the ``.npz`` is
+    missing but its ``<stem>.parts/`` folder exists (the run was killed before
+    it could merge them, see :class:`LogStream`), the parts are merged.  The
+    model is re-read from the scenario kept beside the arrays.
+    """
     from drake_energy_ctrl.run_model import RunModel
 
+    path = Path(path)
+    if path.is_dir():
+        path = path / "log.npz"
+    if not path.exists():
+        parts = path.with_suffix(".parts")
+        if parts.is_dir():
+            return merge_parts(parts)
+        raise FileNotFoundError(f"no log at {path} (and no {parts.name}/ of an interrupted run)")
     with np.load(path, allow_pickle=False) as data:
         text = str(data["scenario_yaml"]) if "scenario_yaml" in data.files else ""
         arrays = {k: data[k] for k in data.files if k != "scenario_yaml"}
     return RunLog(arrays, model=RunModel.from_yaml(text) if text else None)
+
+
+# ---------------------------------------------------------------------------- logs that survive
+
+
+#: Prefix of the per-message arrays of a hardware station's receive record.
+RECEIVED_PREFIX = "fri_rx_"
+
+
+class LogStream:
+    """Writes a run's log to disk while it runs, so that an interrupted run keeps what it logged.
+
+    After every chunk of simulated time, :meth:`flush` moves the loggers' new
+    samples (and the new rows of the station's receive record, if it has
+    one) into ``<out>/<stem>.parts/NNNNNN.npz`` (written to a temporary name,
+    then renamed: a part is complete or absent) and clears the loggers, so
+    memory stays bounded too.  :meth:`collect` merges everything into a
+    ``RunLog``; ``save_log`` then writes ``<stem>.npz`` and :meth:`remove`
+    deletes the parts.  A run killed before that (SIGKILL, power) leaves the
+    parts and ``scenario.yaml``; :func:`load_log` merges them.
+    """
+
+    def __init__(self, built, out_dir, stem: str = "log"):
+        self._built = built
+        self._dir = Path(out_dir) / f"{stem}.parts"
+        if self._dir.exists():
+            shutil.rmtree(self._dir)
+        self._dir.mkdir(parents=True)
+        (self._dir / "scenario.yaml").write_text(built.model.scenario_yaml or "")
+        self._count = 0
+        self._received_rows = 0
+        self._chunks = []
+        self._carry = {}  # signal -> (times, rows) logged after the last sample every signal has
+
+    @property
+    def folder(self) -> Path:
+        return self._dir
+
+    def flush(self, root_context, final: bool = False) -> None:
+        """Write the samples logged since the last flush as one part; clear the loggers."""
+        raw, times = {}, {}
+        for name, sink in self._built.loggers.items():
+            found = sink.FindMutableLog(root_context)
+            carry_t, carry_x = self._carry.pop(name, (np.zeros(0), None))
+            x = found.data().T.copy()
+            raw[name] = np.concatenate([carry_x, x]) if carry_x is not None else x
+            times[name] = np.concatenate([carry_t, found.sample_times()])
+            found.Clear()
+        # A run stopped inside a step (Ctrl-C) may have published some loggers of
+        # that step but not all: write the samples every signal has, keep the rest.
+        n = min((len(t) for t in times.values()), default=0)
+        time = next(iter(times.values()))[:n] if times else np.zeros(0)
+        for name in raw:
+            if len(times[name]) > n:
+                self._carry[name] = (times[name][n:], raw[name][n:])
+            raw[name] = raw[name][:n]
+        arrays = {f"log_{name}": x for name, x in raw.items()}
+        arrays["time"] = time if time is not None else np.zeros(0)
+        arrays.update(self._received(final))
+        if not len(arrays["time"]) and not any(k.startswith(RECEIVED_PREFIX) and len(v) for k, v in arrays.items()):
+            return
+        self._chunks.append(arrays)
+        tmp = self._dir / f".{self._count:06d}.tmp"
+        with tmp.open("wb") as fh:
+            np.savez(fh, **arrays)
+        os.replace(tmp, self._dir / f"{self._count:06d}.npz")
+        self._count += 1
+
+    def _received(self, final: bool) -> dict:
+        """The station's receive-record rows not yet written (all but the newest, whose reply may be pending)."""
+        received_log = getattr(self._built.station, "received_log", None)
+        if received_log is None:
+            return {}
+        rows = received_log(since=self._received_rows)
+        n = len(next(iter(rows.values()))) if rows else 0
+        keep = n if final else max(0, n - 1)
+        self._received_rows += keep
+        return {RECEIVED_PREFIX + k: v[:keep] for k, v in rows.items()}
+
+    def collect(self) -> RunLog:
+        """Every part written so far, merged into one ``RunLog``."""
+        return _merge(self._built.model, self._chunks, present=_present(self._built))
+
+    def remove(self) -> None:
+        shutil.rmtree(self._dir, ignore_errors=True)
+
+
+def merge_parts(folder) -> RunLog:
+    """The ``RunLog`` of the parts in ``folder`` (a run's ``log.parts/``), in order; a torn last part is skipped."""
+    from drake_energy_ctrl.run_model import RunModel
+
+    folder = Path(folder)
+    text = (folder / "scenario.yaml").read_text() if (folder / "scenario.yaml").exists() else ""
+    model = RunModel.from_yaml(text) if text else None
+    chunks = []
+    for part in sorted(folder.glob("[0-9]*.npz")):
+        try:
+            with np.load(part, allow_pickle=False) as data:
+                chunks.append({k: data[k] for k in data.files})
+        except (OSError, ValueError, EOFError):  # cannot happen with the rename, but a disk may fail
+            break
+    if model is None:
+        raise ValueError(f"{folder}: no scenario.yaml, cannot name the log's axes")
+    return _merge(model, chunks)
+
+
+def _merge(model, chunks: list, present=None) -> RunLog:
+    names = [k for k in (chunks[0] if chunks else {}) if k.startswith("log_")]
+    raw = {k[len("log_"):]: np.concatenate([c[k] for c in chunks]) for k in names}
+    time = np.concatenate([c["time"] for c in chunks]) if chunks else np.zeros(0)
+    log = shape_log(model, raw, time, present=present)
+    received = sorted({k for c in chunks for k in c if k.startswith(RECEIVED_PREFIX)})
+    for key in received:
+        log[key] = np.concatenate([c[key] for c in chunks if key in c])
+    if received and f"{RECEIVED_PREFIX}sequence_counter" in log:
+        log[f"{RECEIVED_PREFIX}gap"] = received_gaps(log[f"{RECEIVED_PREFIX}sequence_counter"])
+    return log
+
+
+def add_received(log: RunLog, station) -> RunLog:
+    """Add the station's receive record (``fri_rx_*``, with ``fri_rx_gap``) to ``log``, if it keeps one."""
+    received_log = getattr(station, "received_log", None)
+    if received_log is not None:
+        for key, value in received_log().items():
+            log[RECEIVED_PREFIX + key] = value
+        log[f"{RECEIVED_PREFIX}gap"] = received_gaps(log[f"{RECEIVED_PREFIX}sequence_counter"])
+    return log
+
+
+def received_gaps(sequence_counter) -> np.ndarray:
+    """Robot messages never seen just before each received one: counter step from the newest earlier one, minus 1.
+
+    0 for the first message, for duplicates and for reordered ones (counted
+    where the gap opened); the sum is the number of messages lost on the way.
+    """
+    seq = np.asarray(sequence_counter, dtype=float)
+    gaps = np.zeros(len(seq))
+    newest = None
+    for i, s in enumerate(seq):
+        if not np.isfinite(s):
+            continue
+        if newest is not None:
+            step = (int(s) - int(newest)) & 0xFFFFFFFF
+            if 1 < step < (1 << 31):
+                gaps[i] = step - 1
+            if step >= (1 << 31) and step > (1 << 32) - 1000:  # an older one
+                continue
+        newest = s
+    return gaps

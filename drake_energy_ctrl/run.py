@@ -45,31 +45,55 @@ def run_scenario(scenario, out_dir: Path | None = None, *, duration: float | Non
                  plots: bool = True, meshcat=None):
     """Build, simulate and evaluate one scenario; write the outputs into ``out_dir``.
 
-    Returns ``(log, claims, run_info)``.
+    Returns ``(log, claims, run_info)``.  ``run_info["status"]`` is
+    ``completed``, or ``failed`` when the station says the run could not go on
+    or did not hold (FRI: the robot aborted, the session never reached
+    COMMANDING_ACTIVE, too many cycles lost; ``run_info["failure"]`` says why,
+    and the ``fri_session`` claim fails).  With ``out_dir`` the log streams to
+    disk while the run goes (``logs.LogStream``): a run interrupted by Ctrl-C
+    or an exception still writes ``log.npz`` and ``metrics.json`` for the
+    part that ran (status ``interrupted`` / ``crashed``) before the exception
+    goes on; a killed one leaves ``log.parts/``, which ``load_log`` reads.
     """
     from pydrake.systems.analysis import Simulator
 
     from drake_energy_ctrl.builder import build_diagram
-    from drake_energy_ctrl.logs import collect_log, save_log
-    from drake_energy_ctrl.metrics import evaluate_claims, write_metrics_json
+    from drake_energy_ctrl.logs import LogStream, add_received, collect_log
 
     built = build_diagram(scenario, meshcat=meshcat)
     end = float(duration if duration is not None else scenario.duration)
     simulator = Simulator(built.diagram)
     simulator.set_target_realtime_rate(scenario.robot.target_realtime_rate if scenario.simulated else 0.0)
+    if out_dir is not None:
+        out_dir = Path(out_dir)
+        out_dir.mkdir(parents=True, exist_ok=True)
+    stream = LogStream(built, out_dir) if out_dir is not None else None
     if meshcat is not None:
         meshcat.StartRecording()
     bar = _Progress(end) if progress else None
     wall_start = time.perf_counter()
+    status, failure, error = "completed", None, None
+    context = simulator.get_context()
+    run_problem = getattr(built.station, "run_problem", lambda root_context: None)
     try:
         simulator.Initialize()
         chunk = max(0.05, end / 200.0)
         t = 0.0
-        while t < end:
+        failure = run_problem(context)
+        while t < end and failure is None:
             t = min(end, t + chunk)
             simulator.AdvanceTo(t)
+            if stream is not None:
+                stream.flush(context)
             if bar:
                 bar.update(t)
+            failure = run_problem(context)
+        if failure is not None:
+            status = "failed"
+    except KeyboardInterrupt as e:
+        status, failure, error = "interrupted", f"interrupted at t = {context.get_time():.3f} s", e
+    except Exception as e:  # a fault inside a system: keep what was logged, then let it go on
+        status, failure, error = "crashed", f"{type(e).__name__} at t = {context.get_time():.3f} s: {e}", e
     finally:
         # A hardware station fades its torque out and lets go of the robot, also when
         # the run ends early (Ctrl-C, a fault); the simulated station has nothing to close.
@@ -82,16 +106,23 @@ def run_scenario(scenario, out_dir: Path | None = None, *, duration: float | Non
     if meshcat is not None:
         meshcat.StopRecording()
         meshcat.PublishRecording()
-    log = collect_log(built, simulator.get_context())
-    claims = evaluate_claims(log, log.model, scenario.claims)
+    if stream is not None:
+        stream.flush(context, final=True)
+        log = stream.collect()
+    else:
+        log = add_received(collect_log(built, context), built.station)
+    claims, failure, status = _evaluate(scenario, built, log, failure, status)
+    simulated = float(log["time"][-1]) if len(log["time"]) and status != "completed" else end
     run_info = {
         "scenario": scenario.name,
         "robot": built.model.robot,
+        "status": status,
+        "failure": failure,
         # The simulated joints' friction model (stations.friction), or the real robot's own.
         "friction": scenario.robot.friction.kind if scenario.simulated else "robot's own",
-        "simulated_time_s": end,
+        "simulated_time_s": simulated,
         "wall_time_s": wall,
-        "real_time_factor": end / wall if wall > 0 else None,
+        "real_time_factor": simulated / wall if wall > 0 else None,
         "samples": int(len(log["time"])),
         "min_wall_distance_m": _finite_or_none(_min_wall_distance(log)),
         "max_E_total_J": _finite_or_none(float(np.max(log["E_total"])) if len(log["E_total"]) else None),
@@ -100,19 +131,64 @@ def run_scenario(scenario, out_dir: Path | None = None, *, duration: float | Non
         "drive_clipped_samples": int(np.sum(log.get("torque_clipped", np.zeros(0)) > 0.5)),
         "fault_samples": int(np.sum(log.get("fault", np.zeros(0)) > 0.5)),
     }
-    if out_dir is not None:
-        out_dir = Path(out_dir)
-        out_dir.mkdir(parents=True, exist_ok=True)
-        save_log(log, out_dir)
-        write_metrics_json(claims, out_dir / "metrics.json", run=run_info)
-        write_diagram(built.diagram, out_dir / "diagram.svg", quiet=True)
-        if meshcat is not None:
-            (out_dir / "replay.html").write_text(meshcat.StaticHtml())
-        if plots:
-            from drake_energy_ctrl.plots import make_plots
+    if "fri_status" in log and len(log["fri_status"]):
+        from drake_energy_ctrl.stations.fri_station import FRI_STATUS_FIELDS
 
-            make_plots(log, log.model, out_dir, figures=scenario.figures)
+        run_info["fri_status"] = {k: float(v) for k, v in zip(FRI_STATUS_FIELDS, log["fri_status"][-1])}
+    if out_dir is not None:
+        _write_outputs(built, scenario, log, claims, run_info, out_dir, stream, plots and status == "completed",
+                       meshcat)
+    if error is not None:
+        raise error
     return log, claims, run_info
+
+
+def _evaluate(scenario, built, log, failure, status):
+    """The scenario's claims on the log, plus the station's own verdict (FRI: the ``fri_session`` claim)."""
+    from drake_energy_ctrl.metrics import evaluate_claims
+
+    try:
+        claims = evaluate_claims(log, log.model, scenario.claims)
+    except Exception as e:  # an interrupted run's log may be too short for a claim
+        if status == "completed":
+            raise
+        claims = []
+        failure = f"{failure}; claims not evaluated ({type(e).__name__}: {e})"
+    judge = getattr(built.station, "judge_log", None)
+    if judge is not None:
+        from drake_energy_ctrl.metrics.core import Claim
+
+        share, problems = judge(log)
+        if failure is not None and status == "failed" and failure not in problems:
+            problems.insert(0, failure)
+        config = built.station.config
+        claims.append(Claim(
+            name="fri_session",
+            statement=(f"the FRI session reached COMMANDING_ACTIVE and stayed in it to the end, with at most "
+                       f"{100 * config.max_lost_share:g} % of the robot's cycles lost"),
+            value=share, bound=config.max_lost_share, unit="1", passed=not problems,
+            detail="; ".join(problems) if problems else f"{100 * share:.3f} % of the cycles lost"))
+        if problems and status == "completed":
+            status, failure = "failed", "; ".join(problems)
+    return claims, failure, status
+
+
+def _write_outputs(built, scenario, log, claims, run_info, out_dir: Path, stream, plots: bool, meshcat) -> None:
+    """log.npz/csv (then the streamed parts are dropped), metrics.json, the diagram, replay and plots."""
+    from drake_energy_ctrl.logs import save_log
+    from drake_energy_ctrl.metrics import write_metrics_json
+
+    save_log(log, out_dir)
+    if stream is not None:
+        stream.remove()
+    write_metrics_json(claims, out_dir / "metrics.json", run=run_info)
+    write_diagram(built.diagram, out_dir / "diagram.svg", quiet=True)
+    if meshcat is not None:
+        (out_dir / "replay.html").write_text(meshcat.StaticHtml())
+    if plots:
+        from drake_energy_ctrl.plots import make_plots
+
+        make_plots(log, log.model, out_dir, figures=scenario.figures)
 
 
 def _finite_or_none(x):

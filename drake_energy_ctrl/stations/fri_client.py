@@ -147,11 +147,16 @@ class ReceivedLog:
             return 0
         return (len(self._chunks) - 1) * self._CHUNK + self._fill
 
-    def as_dict(self) -> dict:
-        if not self._chunks:
-            data = np.zeros((0, self._columns))
-        else:
-            data = np.concatenate(list(self._chunks)[:-1] + [self._chunks[-1][:self._fill]])
+    def as_dict(self, since: int = 0) -> dict:
+        """The rows as named columns; ``since``: only rows from this index on (counted from the first row ever)."""
+        start = max(0, int(since) - self.dropped)
+        parts, offset = [], 0
+        for i, chunk in enumerate(self._chunks):
+            rows = self._fill if i == len(self._chunks) - 1 else self._CHUNK
+            if offset + rows > start:
+                parts.append(chunk[max(0, start - offset):rows])
+            offset += rows
+        data = np.concatenate(parts) if parts else np.zeros((0, self._columns))
         out = {name: data[:, i].copy() for i, name in enumerate(LOG_SCALARS)}
         base = len(LOG_SCALARS)
         for i, name in enumerate(LOG_VECTORS):
@@ -274,12 +279,17 @@ class FriClient(LeafSystem):
     def config(self) -> FriConfig:
         return self._config
 
+    @property
+    def was_active(self) -> bool:
+        """Whether a COMMANDING_ACTIVE message was answered (the robot applied the station's torque)."""
+        return self._was_active
+
     def local_address(self):
         """(host, port) the client listens on."""
         return self._sock.getsockname()
 
-    def received_log(self) -> dict:
-        """Every received monitoring message of the last ``log_duration`` s.
+    def received_log(self, since: int = 0) -> dict:
+        """Every received monitoring message of the last ``log_duration`` s (from row ``since`` on).
 
         A dict of arrays, one row per message in arrival order: the scalar
         columns :data:`LOG_SCALARS` (wall_time is ``time.perf_counter()``;
@@ -288,7 +298,7 @@ class FriClient(LeafSystem):
         NaN for messages not answered) and the (N, 7) columns
         :data:`LOG_VECTORS` (NaN where the message lacked the field).
         """
-        return self._log.as_dict()
+        return self._log.as_dict(since)
 
     def malformed_samples(self) -> list:
         """The last 32 rejected datagrams, as (perf_counter time, bytes, reason)."""
@@ -701,6 +711,7 @@ class FriClient(LeafSystem):
 
     # ------------------------------------------------------------------ events
     _was_active = False   # a COMMANDING_ACTIVE message was answered once
+    silent_updates = 0    # updates in a row without a monitoring message
     _outage = False       # cycles were missed; fade out before fading in again
     _last_time = 0.0      # context time of the last update
 
@@ -738,11 +749,13 @@ class FriClient(LeafSystem):
         received = self._receive(x, context.get_time(), self._config.receive_timeout)
         if received is None:
             x[_STATUS["missed"]] += 1
+            self.silent_updates += 1
             if x[_HAVE]:
                 x[_STATUS["fault"]] = 1.0
             self._rate(logging.WARNING, "missed", "FRI: no monitoring message within %.0f ms; holding "
                        "the last measurement", 1e3 * self._config.receive_timeout)
         else:
+            self.silent_updates = 0
             self._use(x, received[0], time.perf_counter())
             self._pending = received
         self._last_x, self._last_time = x.copy(), context.get_time()

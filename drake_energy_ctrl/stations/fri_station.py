@@ -128,10 +128,13 @@ a station at a time, and :meth:`FriStation.close` it after the run.
 
 from __future__ import annotations
 
+from typing import Optional
+
 import numpy as np
 
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
+from drake_energy_ctrl.fri.codec import SessionState
 from drake_energy_ctrl.fri.config import FriConfig
 from drake_energy_ctrl.stations.fri_client import (
     CONNECTION_QUALITY,
@@ -151,6 +154,7 @@ from drake_energy_ctrl.stations.interface import TORQUE_COMMANDED
 __all__ = [
     "CONNECTION_QUALITY", "FRI_STATUS", "FRI_STATUS_FIELDS", "LOG_SCALARS", "LOG_VECTORS", "SESSION_STATE",
     "TORQUE_SCALE", "TORQUE_SENT", "FriClient", "FriStation", "ReceivedLog", "add_fri_station",
+    "judge_fri_log", "lost_share",
 ]
 
 
@@ -208,9 +212,9 @@ class FriStation(Diagram):
         """The UDP port the station listens on (useful with ``port: 0``)."""
         return self._client.local_address()[1]
 
-    def received_log(self) -> dict:
+    def received_log(self, since: int = 0) -> dict:
         """See :meth:`FriClient.received_log`."""
-        return self._client.received_log()
+        return self._client.received_log(since)
 
     def malformed_samples(self) -> list:
         return self._client.malformed_samples()
@@ -221,6 +225,35 @@ class FriStation(Diagram):
         values = np.asarray(context_or_vector).reshape(-1)
         return {name: float(v) for name, v in zip(FRI_STATUS_FIELDS, values)}
 
+    # ------------------------------------------------------------ run verdict
+    def run_problem(self, root_context) -> Optional[str]:
+        """Why a run on this station cannot go on, or None; ``run_scenario`` asks after every chunk.
+
+        The session never reached COMMANDING_ACTIVE (``startup_timeout``), the
+        robot left it (aborted: it applies no FRI torque and does not come
+        back on its own), or no message came for ``max_silence``.
+        """
+        context = self.GetMyContextFromRoot(root_context)
+        state = SessionState(int(self.GetOutputPort(SESSION_STATE).Eval(context)[0]))
+        if not self._client.was_active:
+            return (f"the FRI session never reached COMMANDING_ACTIVE within startup_timeout "
+                    f"({self.config.startup_timeout:g} s; last state {state.name})")
+        if state != SessionState.COMMANDING_ACTIVE:
+            return f"the robot aborted: the session left COMMANDING_ACTIVE for {state.name}"
+        silence = self._client.silent_updates * self.config.receive_timeout
+        if silence >= self.config.max_silence:
+            return f"no monitoring message for {silence:.2f} s (max_silence {self.config.max_silence:g} s)"
+        return None
+
+    def judge_log(self, log) -> tuple[float, list]:
+        """(lost share, problems) of a finished run from its log: the ``fri_session`` verdict.
+
+        Problems: no sample in COMMANDING_ACTIVE; a sample after the first
+        one in another state (the robot aborted); more than
+        ``max_lost_share`` of the robot's cycles lost (see FriConfig).
+        """
+        return judge_fri_log(log, self.config)
+
     def close(self, fade_out: bool = True) -> None:
         """Fade the sent torque out to zero (:meth:`FriClient.fade_out`), then close the socket.
 
@@ -230,23 +263,42 @@ class FriStation(Diagram):
         self._client.close(fade_out=fade_out)
 
 
+def lost_share(status: dict, config: FriConfig) -> float:
+    """Share of the robot's cycles that brought no new measurement (``max_lost_share`` of FriConfig)."""
+    missed_cycles = status["missed"] * config.receive_timeout / config.send_period
+    lost = status["lost"] + status["malformed"] + status["implausible"] + missed_cycles
+    total = status["used"] + lost
+    return float(lost / total) if total > 0 else 1.0
+
+
+def judge_fri_log(log, config: FriConfig) -> tuple[float, list]:
+    """See :meth:`FriStation.judge_log`; works on a saved log as well (``load_log``)."""
+    problems = []
+    state = np.asarray(log.get("session_state", np.zeros(0)))
+    time = np.asarray(log.get("time", np.zeros(0)))
+    active = np.flatnonzero(state == SessionState.COMMANDING_ACTIVE)
+    if not len(active):
+        last = SessionState(int(state[-1])).name if len(state) else "no sample"
+        problems.append(f"the FRI session never reached COMMANDING_ACTIVE (last state {last})")
+    else:
+        after = np.flatnonzero(state[active[0]:] != SessionState.COMMANDING_ACTIVE)
+        if len(after):
+            i = active[0] + after[0]
+            problems.append(f"the robot aborted at t = {time[i]:.3f} s: the session left COMMANDING_ACTIVE "
+                            f"for {SessionState(int(state[i])).name}")
+    share = 1.0
+    if len(log.get("fri_status", ())):
+        status = dict(zip(FRI_STATUS_FIELDS, np.asarray(log["fri_status"])[-1]))
+        share = lost_share(status, config)
+    if share > config.max_lost_share:
+        problems.append(f"{100 * share:.2f} % of the robot's cycles were lost (max_lost_share "
+                        f"{100 * config.max_lost_share:g} %)")
+    return share, problems
+
+
 def add_fri_station(builder: DiagramBuilder, config: FriConfig, *, name: str = "station") -> FriStation:
     """Build a :class:`FriStation` (binds its UDP socket), add it to ``builder`` as ``name``."""
     station = FriStation(config)
     station.set_name(name)
     builder.AddSystem(station)
     return station
-
-
-__all__ = [
-    "CONNECTION_QUALITY",
-    "FRI_STATUS",
-    "FRI_STATUS_FIELDS",
-    "FriClient",
-    "FriStation",
-    "ReceivedLog",
-    "SESSION_STATE",
-    "TORQUE_SCALE",
-    "TORQUE_SENT",
-    "add_fri_station",
-]
