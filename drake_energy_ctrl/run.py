@@ -76,6 +76,7 @@ def run_scenario(scenario, out_dir: Path | None = None, *, duration: float | Non
     context = simulator.get_context()
     run_problem = getattr(built.station, "run_problem", lambda root_context: None)
     try:
+        _warm_up(built, context)
         simulator.Initialize()
         chunk = max(0.05, end / 200.0)
         t = 0.0
@@ -143,6 +144,21 @@ def run_scenario(scenario, out_dir: Path | None = None, *, duration: float | Non
     return log, claims, run_info
 
 
+def _warm_up(built, root_context) -> None:
+    """Evaluate the controller once before the run starts.
+
+    Its first evaluation is slower than the others (first calls into numpy
+    and Drake); against a robot that expects a reply within milliseconds of
+    COMMANDING_ACTIVE it must not be the first cycle's.
+    """
+    port = built.station.GetInputPort("torque_commanded")
+    context = built.station.GetMyContextFromRoot(root_context)
+    try:
+        port.Eval(context)
+    except RuntimeError:  # nothing connected (a diagram without a controller)
+        pass
+
+
 def _evaluate(scenario, built, log, failure, status):
     """The scenario's claims on the log, plus the station's own verdict (FRI: the ``fri_session`` claim)."""
     from drake_energy_ctrl.metrics import evaluate_claims
@@ -159,8 +175,8 @@ def _evaluate(scenario, built, log, failure, status):
         from drake_energy_ctrl.metrics.core import Claim
 
         share, problems = judge(log)
-        if failure is not None and status == "failed" and failure not in problems:
-            problems.insert(0, failure)
+        if not problems and failure is not None and status == "failed":
+            problems = [failure]  # e.g. the link went silent: the log still says COMMANDING_ACTIVE
         config = built.station.config
         claims.append(Claim(
             name="fri_session",

@@ -19,6 +19,7 @@ import threading
 import numpy as np
 
 from drake_energy_ctrl.fri_sim.faults import MALFORMED_KINDS, FaultConfig
+from drake_energy_ctrl.fri_sim.joint_control import COMMAND_MODES
 from drake_energy_ctrl.fri_sim.robot import FriRobotSimulator, RobotSimConfig
 from drake_energy_ctrl.model import NUM_JOINTS
 
@@ -48,7 +49,7 @@ def build_parser(prog: str = "drake-energy-ctrl fri-sim") -> argparse.ArgumentPa
     d, f = RobotSimConfig(), FaultConfig()
     p = argparse.ArgumentParser(
         prog=prog, description="Simulated KUKA Sunrise controller for an FRI 1.x client "
-        "(iiwa 7 in torque mode, real time, on a local UDP socket).")
+        "(iiwa 7 in torque or joint-position mode, real time or lockstep, on a local UDP socket).")
     p.add_argument("--scenario", default="",
                    help="take q0 and the robot: !Fri settings (port, send period, protocol) from this "
                         "scenario file; explicit options still win")
@@ -63,6 +64,11 @@ def build_parser(prog: str = "drake-energy-ctrl fri-sim") -> argparse.ArgumentPa
     g.add_argument("--protocol", default=None,
                    help=f"wire generation fri1 | fri2.5 | fri2.7 (default: the scenario's, else {d.protocol})")
     g.add_argument("--receive-multiplier", type=int, default=d.receive_multiplier)
+    g.add_argument("--client-command-mode", choices=COMMAND_MODES, default=d.client_command_mode,
+                   help="the app's overlay: torque (the client's jointTorque on gravity compensation) or "
+                        "position (the joints follow the client's jointPosition) (default %(default)s)")
+    g.add_argument("--position-bandwidth", type=float, default=d.position_bandwidth,
+                   help="position mode: joint controller bandwidth, Hz (default %(default)s)")
     g = p.add_argument_group("session")
     g.add_argument("--q0", type=_floats, default=None,
                    help="initial joint positions, rad, 7 comma-separated (default: the scenario's, else zeros)")
@@ -139,7 +145,8 @@ def configs_from_args(args) -> tuple:
         quality_window=args.quality_window, receive_multiplier=args.receive_multiplier, spin=args.spin,
         time_scale=args.time_scale, lockstep=args.lockstep, lockstep_timeout=args.lockstep_timeout,
         excellent_miss_share=args.excellent_miss_share, good_miss_share=args.good_miss_share,
-        fair_miss_share=args.fair_miss_share)
+        fair_miss_share=args.fair_miss_share, client_command_mode=args.client_command_mode,
+        position_bandwidth=args.position_bandwidth)
     faults = FaultConfig(
         seed=args.seed, start_at=args.faults_from, loss_rate=args.loss_rate, reply_loss_rate=args.reply_loss_rate,
         delay=args.delay, jitter=args.jitter, reply_delay=args.reply_delay,

@@ -68,6 +68,7 @@ from drake_energy_ctrl.fri.codec import (
     make_codec,
 )
 from drake_energy_ctrl.fri_sim.faults import FaultConfig, FaultInjector
+from drake_energy_ctrl.fri_sim.joint_control import COMMAND_MODES, JointPositionControl, reply_problem
 
 _log = logging.getLogger(__name__)
 
@@ -115,8 +116,9 @@ class RobotSimConfig:
     excellent_miss_share: float = 0.05
     good_miss_share: float = 0.20
     fair_miss_share: float = 0.50
-    # Abort COMMANDING_ACTIVE when no valid reply came for this long, s, or when
-    # the quality is POOR.
+    # Abort COMMANDING_ACTIVE when no valid reply came for this long, s (wall
+    # time; robot time in lockstep, so a stalled machine cannot cause it), or
+    # when the quality is POOR.
     command_timeout: float = 0.05
     # connectionInfo.receiveMultiplier sent to the client: it answers every
     # N-th message, and the others are not counted as missed.
@@ -139,6 +141,14 @@ class RobotSimConfig:
     # real robot never waits.
     lockstep: bool = False
     lockstep_timeout: float = 2.0
+    # The Sunrise app's client command mode: "torque" (joint-impedance mode
+    # with stiffness and damping 0; the reply's jointTorque is applied on top
+    # of gravity compensation) or "position" (PositionControlMode; the joints
+    # follow the reply's jointPosition through a stiff joint controller, and a
+    # reply with jointTorque is refused: fri_sim/joint_control.py).
+    client_command_mode: str = "torque"
+    # Position mode: bandwidth of the joint controller, Hz (critically damped).
+    position_bandwidth: float = 10.0
 
 
 @dataclasses.dataclass
@@ -195,6 +205,9 @@ class FriRobotSimulator:
             raise ValueError(f"send_period must be 1 to 100 ms, got {c.send_period} s")
         if not 1.0 <= c.time_scale <= 100.0:
             raise ValueError(f"time_scale must be 1 (real time) to 100, got {c.time_scale}")
+        if c.client_command_mode not in COMMAND_MODES:
+            raise ValueError(f"client_command_mode must be one of {', '.join(COMMAND_MODES)}, "
+                             f"got {c.client_command_mode!r}")
         self._h = float(c.send_period)
         self._codec = make_codec(c.protocol)
         self._faults = FaultInjector(faults)
@@ -213,6 +226,9 @@ class FriRobotSimulator:
         self._torque_port = self._station.GetInputPort("torque_commanded")
         self._torque_port.FixValue(self._station_context, np.zeros(NUM_JOINTS))
         self._simulator.Initialize()
+        self._position_mode = c.client_command_mode == "position"
+        self._joint_control = (JointPositionControl(self._plant, self._plant_context, self._h, c.position_bandwidth)
+                               if self._position_mode else None)
 
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
@@ -284,6 +300,8 @@ class FriRobotSimulator:
             return ConnectionQuality.FAIR
         return ConnectionQuality.POOR
 
+    _q_cmd_applied = None  # position mode: the joint position the controller follows (None: not commanding)
+
     def _handle_datagram(self, data: bytes, arrival: float, state: SessionState):
         """Check one reply that reached the robot; return it if valid."""
         try:
@@ -293,12 +311,17 @@ class FriRobotSimulator:
             _log.warning("fri-sim: invalid reply (%s)", error)
             return None
         if state in (SessionState.COMMANDING_WAIT, SessionState.COMMANDING_ACTIVE):
-            # Torque mode consistency check: position and torque, every time.
-            if command.joint_position is None or command.joint_torque is None:
+            # The client command mode's consistency check, every time: torque
+            # mode wants position and torque, position mode position only.
+            problem = reply_problem(self.config.client_command_mode, command.joint_position, command.joint_torque)
+            if problem is None and self._position_mode and self._q_cmd_applied is not None:
+                problem = self._joint_control.axis_delta_problem(command.joint_position, self._q_cmd_applied)
+            if problem is not None:
                 self.stats.invalid_replies += 1
-                _log.warning("fri-sim: reply %d lacks jointPosition/jointTorque in %s",
-                             command.sequence_counter, state.name)
+                _log.warning("fri-sim: reply %d %s in %s", command.sequence_counter, problem, state.name)
                 return None
+            if self._position_mode:
+                self._q_cmd_applied = np.asarray(command.joint_position, dtype=float)
         seq = command.reflected_sequence_counter
         if seq in self._t_send and seq not in self._answered:
             self._answered[seq] = arrival
@@ -343,7 +366,7 @@ class FriRobotSimulator:
         first_active_time = None
         torque = np.zeros(NUM_JOINTS)    # last valid commanded torque, N m
         q_cmd = None                     # last commanded joint position, rad
-        last_valid_reply = None          # wall time of the last valid reply
+        last_valid_reply = None          # time of the last valid reply: wall, or robot time in lockstep
         q_hold = None                    # interpolator hold position while commanding
         plant_time = 0.0
         client_seq = 0                   # client's last command counter (reflected)
@@ -406,10 +429,17 @@ class FriRobotSimulator:
 
             # -- 1. physics: one plant step per tick since the last one
             if state == SessionState.COMMANDING_ACTIVE:
-                self._torque_port.FixValue(self._station_context, torque)
                 steps = k - last_sent if last_sent is not None else 1
-                plant_time += steps * h
-                self._simulator.AdvanceTo(plant_time)
+                if self._position_mode:
+                    for _ in range(steps):  # the joint controller runs every plant step
+                        torque = self._joint_control.torque(self._q_cmd_applied)
+                        self._torque_port.FixValue(self._station_context, torque)
+                        plant_time += h
+                        self._simulator.AdvanceTo(plant_time)
+                else:
+                    self._torque_port.FixValue(self._station_context, torque)
+                    plant_time += steps * h
+                    self._simulator.AdvanceTo(plant_time)
                 stats.active_cycles += steps
 
             # -- 2. session state machine
@@ -419,8 +449,11 @@ class FriRobotSimulator:
             else:
                 quality_good_since = None
             if state == SessionState.COMMANDING_ACTIVE:
-                silent = now - last_valid_reply if last_valid_reply is not None else math.inf
-                if quality == ConnectionQuality.POOR or silent > c.command_timeout * c.time_scale:
+                # Lockstep counts the silence in robot time (ticks without a
+                # valid reply), so a stalled machine cannot make it abort.
+                clock, limit = (session_time, c.command_timeout) if c.lockstep else (now, c.command_timeout * c.time_scale)
+                silent = clock - last_valid_reply if last_valid_reply is not None else math.inf
+                if quality == ConnectionQuality.POOR or silent > limit + 1e-9:
                     stats.aborts += 1
                     aborted = True
                     _log.warning("fri-sim: abort at %.3f s (quality %s, no valid reply for %.1f ms): "
@@ -442,7 +475,7 @@ class FriRobotSimulator:
                     set_state(SessionState.MONITORING_WAIT, session_time)
                 elif wait_valid > 0 and session_time - state_since >= c.wait_duration - 1e-9:
                     set_state(SessionState.COMMANDING_ACTIVE, session_time)
-                    last_valid_reply = now
+                    last_valid_reply = session_time if c.lockstep else now
                     ever_active = True
                     if first_active_time is None:
                         first_active_time = session_time
@@ -454,6 +487,7 @@ class FriRobotSimulator:
                     if may_start and session_time - max(state_since, quality_good_since) >= delay - 1e-9:
                         set_state(SessionState.COMMANDING_WAIT, session_time)
                         q_hold, _, _ = self._measure()
+                        self._q_cmd_applied = q_hold.copy() if self._position_mode else None
                         torque = np.zeros(NUM_JOINTS)
                         aborted = False
                 else:
@@ -477,13 +511,15 @@ class FriRobotSimulator:
                 number_of_joints=NUM_JOINTS, safety_state=SafetyState.NORMAL_OPERATION,
                 drive_states=(DriveState.ACTIVE,) * NUM_JOINTS,
                 operation_mode=OperationMode.AUTOMATIC_MODE,
-                control_mode=ControlMode.JOINT_IMPEDANCE_CONTROLMODE,
+                control_mode=(ControlMode.POSITION_CONTROLMODE if self._position_mode
+                              else ControlMode.JOINT_IMPEDANCE_CONTROLMODE),
                 measured_joint_position=q, measured_torque=MEASURED_TORQUE_SIGN * tau_meas,
                 commanded_joint_position=q_cmd, commanded_torque=torque,
                 external_torque=tau_ext,
                 timestamp=(sec, min(int(round((robot_time - sec) * 1e9)), 999_999_999)),
                 ipo_joint_position=q_hold if commanding else None,
-                client_command_mode=ClientCommandMode.TORQUE if commanding else None,
+                client_command_mode=(ClientCommandMode.POSITION if self._position_mode else ClientCommandMode.TORQUE)
+                if commanding else None,
                 overlay_type=OverlayType.JOINT if commanding else None,
                 tracking_performance=(1.0 if state == SessionState.COMMANDING_ACTIVE else 0.0)
                 if commanding else None)
@@ -522,7 +558,7 @@ class FriRobotSimulator:
                     if command.reflected_sequence_counter >= newest_reply_seq:
                         newest_reply_seq = command.reflected_sequence_counter
                         client_seq = command.sequence_counter
-                        last_valid_reply = now
+                        last_valid_reply = session_time if c.lockstep else now
                         if command.joint_position is not None:
                             q_cmd = command.joint_position
                         if (state == SessionState.COMMANDING_ACTIVE

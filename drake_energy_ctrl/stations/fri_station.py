@@ -235,7 +235,7 @@ class FriStation(Diagram):
         """
         context = self.GetMyContextFromRoot(root_context)
         state = SessionState(int(self.GetOutputPort(SESSION_STATE).Eval(context)[0]))
-        if not self._client.was_active:
+        if not self._client.was_active and state != SessionState.COMMANDING_ACTIVE:
             return (f"the FRI session never reached COMMANDING_ACTIVE within startup_timeout "
                     f"({self.config.startup_timeout:g} s; last state {state.name})")
         if state != SessionState.COMMANDING_ACTIVE:
