@@ -27,6 +27,7 @@ import logging
 import os
 import signal
 import sys
+import tempfile
 import threading
 from pathlib import Path
 
@@ -78,6 +79,10 @@ def _check_out_dir(out: Path) -> Path:
         raise _BadInput(f"--out: {parent} is a file, so {out} cannot be made")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise _BadInput(f"--out: cannot write in {parent}")
+    try:  # permissions are not the whole story (root, read-only or special file systems): try it
+        tempfile.TemporaryDirectory(dir=parent).cleanup()
+    except OSError as error:
+        raise _BadInput(f"--out: cannot write in {parent} ({error.strerror})") from None
     return out
 
 

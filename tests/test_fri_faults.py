@@ -2,9 +2,13 @@
 
 The station's reactions are checked two ways: with the scripted lock-step
 robot of test_fri_station (exact, timing-free), and with the real fri-sim
-child process injecting faults on the wire (5 ms send period, so the ms-long
-stalls of a shared machine do not count as faults).  In every case no
-exception escapes, and the station's record keeps every received message.
+child process injecting faults on the wire, in lockstep: each robot tick
+waits for the reply to what the client was sent, and the injected latencies
+are robot time, so what the client sees depends on the seed and the ticks,
+not on how busy the machine is.  The runs last a number of client ticks, not
+of seconds; where a wall-clock bound remains it is a lower bound that a slow
+machine only makes larger.  In every case no exception escapes, and the
+station's record keeps every received message.
 """
 
 import json
@@ -140,9 +144,14 @@ def test_fault_config_validation():
 # --------------------------------------------------------------------------- station, lock-step
 
 
-def run_lockstep(script, config=None, torque=TAU, wall_limit=10.0):
-    """Run the station against a scripted robot until the script is done."""
-    config = config or FriConfig(port=0, receive_timeout=0.03, startup_timeout=3.0,
+def run_lockstep(script, config=None, torque=TAU, wall_limit=60.0):
+    """Run the station against a scripted robot until the script is done.
+
+    The client waits up to 0.5 s for each message: the robot sends the next
+    one as soon as it has the reply, so only a stall that long could make a
+    cycle "missed" that the script did not mean to miss.
+    """
+    config = config or FriConfig(port=0, receive_timeout=0.5, startup_timeout=3.0,
                                  torque_ramp_time=0.004)
     diagram, station, source = build(config, torque=torque)
     robot = LockStepRobot(station.local_port(), script).start()
@@ -199,9 +208,12 @@ def test_malformed_datagrams_are_counted_and_skipped():
 def test_missing_messages_hold_the_measurement_and_fade_the_torque():
     q_moved = np.full(7, 0.001)  # 1 rad/s: within every joint's speed limit
     script = [(mon(k, S.COMMANDING_ACTIVE, q=q_moved * k), True) for k in range(8)]
-    script += [(0.2, False)]  # silence: ~6 updates of 30 ms without a message
+    # Silence: 1 s of wall time without a message, at most 10 updates of
+    # 100 ms (fewer only if the machine stalls the client for long).
+    script += [(1.0, False)]
     script += [(mon(k, S.COMMANDING_ACTIVE, q=q_moved * k), True) for k in range(8, 16)]
-    replies, trace, final, log, station = run_lockstep(script)
+    config = FriConfig(port=0, receive_timeout=0.1, startup_timeout=3.0, torque_ramp_time=0.004)
+    replies, trace, final, log, station = run_lockstep(script, config=config)
     missed = [i for i, out in enumerate(trace) if i > 0 and
               out["status"]["missed"] > trace[i - 1]["status"]["missed"]]
     assert len(missed) >= 3
@@ -260,7 +272,7 @@ def test_quality_poor_fades_torque_but_keeps_answering():
 
 def test_duplicates_reordering_bursts_and_foreign_senders():
     """Single-threaded: datagrams are queued before each update, so the order is exact."""
-    config = FriConfig(port=0, receive_timeout=0.03, startup_timeout=3.0, torque_ramp_time=0.004)
+    config = FriConfig(port=0, receive_timeout=0.5, startup_timeout=3.0, torque_ramp_time=0.004)
     diagram, station, _ = build(config, torque=TAU)
     robot = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     robot.bind(("127.0.0.1", 0))
@@ -313,7 +325,7 @@ def test_duplicates_reordering_bursts_and_foreign_senders():
 def test_non_finite_controller_output_holds_and_fades():
     script = [(mon(k, S.COMMANDING_ACTIVE), True) for k in range(11)]
     script += [(mon(11, S.COMMANDING_ACTIVE), False)]  # its reply comes after the run
-    config = FriConfig(port=0, receive_timeout=0.03, startup_timeout=3.0, torque_ramp_time=0.004)
+    config = FriConfig(port=0, receive_timeout=0.5, startup_timeout=3.0, torque_ramp_time=0.004)
     diagram, station, source = build(config, torque=TAU)
     robot = LockStepRobot(station.local_port(), script).start()
     simulator = Simulator(diagram)
@@ -341,7 +353,7 @@ def test_non_finite_controller_output_holds_and_fades():
 
 PERIOD = 0.005
 FAST_SESSION = ["--send-period", str(PERIOD), "--quality-window", "40", "--command-delay", "0.02",
-                "--q0", "0,0.5,0,-1,0,1,0"]
+                "--q0", "0,0.5,0,-1,0,1,0", "--lockstep"]
 
 
 @pytest.fixture
@@ -354,10 +366,15 @@ def processes():
         child.wait(timeout=10)
 
 
-def run_against_fri_sim(processes, tmp_path, fri_sim_args, seconds, until=None, config=None,
+def run_against_fri_sim(processes, tmp_path, fri_sim_args, ticks, until=None, config=None,
                         torque=TAU * 0.1):
-    config = config or FriConfig(port=0, send_period=PERIOD, startup_timeout=20.0, receive_timeout=0.05,
-                                 torque_ramp_time=0.05)
+    """``ticks`` client updates against fri-sim in lockstep (or until ``until(trace)``).
+
+    The client waits up to 5 s for a message: in lockstep a loaded machine
+    delays messages, and only the faults lose them.
+    """
+    config = config or FriConfig(port=0, send_period=PERIOD, startup_timeout=20.0, receive_timeout=5.0,
+                                 late_factor=10.0, torque_ramp_time=0.05)
     diagram, station, _ = build(config, torque=torque)
     stats_path = tmp_path / "stats.json"
     processes.append(spawn_fri_sim(station.local_port(), *FAST_SESSION, *fri_sim_args,
@@ -367,10 +384,7 @@ def run_against_fri_sim(processes, tmp_path, fri_sim_args, seconds, until=None, 
     try:
         simulator.Initialize()
         assert outputs(station, simulator)["session_state"][0] == S.COMMANDING_ACTIVE
-        t0 = time.perf_counter()
-        k = 0
-        while time.perf_counter() - t0 < seconds:
-            k += 1
+        for k in range(1, ticks + 1):
             simulator.AdvanceTo(k * PERIOD)
             trace.append(outputs(station, simulator))
             if until is not None and until(trace):
@@ -385,11 +399,9 @@ def run_against_fri_sim(processes, tmp_path, fri_sim_args, seconds, until=None, 
 
 def test_lossy_link_keeps_commanding(processes, tmp_path):
     trace, stats, log = run_against_fri_sim(
-        # (The robot's own abort is relaxed: a load stall of this machine must
-        # not end the session this test watches; the abort has its own tests.)
-        processes, tmp_path, ["--command-timeout", "0.3", "--seed", "5", "--faults-from", "0.5", "--loss-rate", "0.05",
+        processes, tmp_path, ["--seed", "5", "--faults-from", "0.5", "--loss-rate", "0.05",
                               "--duplicate-rate", "0.05", "--reorder-rate", "0.05",
-                              "--malformed-rate", "0.05"], seconds=1.5)
+                              "--malformed-rate", "0.05"], ticks=300)
     status = trace[-1]["status"]
     assert stats["aborts"] == 0, stats["transitions"]
     assert trace[-1]["session_state"][0] == S.COMMANDING_ACTIVE
@@ -425,9 +437,13 @@ def test_disconnect_aborts_the_robot_and_the_station_recovers(processes, tmp_pat
         left = any(out["session_state"][0] != S.COMMANDING_ACTIVE for out in trace)
         return left and trace[-1]["session_state"][0] == S.COMMANDING_ACTIVE and trace[-1]["torque_scale"][0] == 1.0
 
+    # The client gives up on a message after 50 ms, so the 0.3 s cut (at least
+    # 0.3 s of wall time: the robot's ticks never run faster) shows as missed updates.
+    config = FriConfig(port=0, send_period=PERIOD, startup_timeout=20.0, receive_timeout=0.05, late_factor=10.0,
+                       torque_ramp_time=0.05)
     trace, stats, log = run_against_fri_sim(
         processes, tmp_path, ["--disconnect-at", "0.8", "--reconnect-at", "1.1", "--restart-after", "0.05"],
-        seconds=6.0, until=recovered)
+        ticks=1200, until=recovered, config=config)
     assert recovered(trace), [out["session_state"][0] for out in trace[-5:]]
     assert stats["aborts"] == 1
     states = [int(out["session_state"][0]) for out in trace]
@@ -447,7 +463,7 @@ def test_late_replies_drop_quality_and_the_robot_stops(processes, tmp_path):
         return trace[-1]["session_state"][0] != S.COMMANDING_ACTIVE and trace[-1]["torque_scale"][0] == 0.0
 
     trace, stats, log = run_against_fri_sim(processes, tmp_path, ["--faults-from", "0.6", "--reply-delay",
-                                                                  "0.012"], seconds=4.0, until=stopped)
+                                                                  "0.012"], ticks=800, until=stopped)
     assert stopped(trace)
     assert stats["aborts"] == 1 and stats["missed"] >= 10
     qualities = [int(out["connection_quality"][0]) for out in trace]
@@ -458,11 +474,11 @@ def test_late_replies_drop_quality_and_the_robot_stops(processes, tmp_path):
 
 def test_jitter_reorders_and_delays_without_harm(processes, tmp_path):
     trace, stats, log = run_against_fri_sim(
-        processes, tmp_path, ["--seed", "11", "--faults-from", "0.5", "--jitter", "0.012"], seconds=1.5)
+        processes, tmp_path, ["--seed", "11", "--faults-from", "0.5", "--jitter", "0.012"], ticks=300)
     status = trace[-1]["status"]
-    # 0-12 ms extra latency at a 5 ms period: some messages overtake others,
-    # some arrive more than late_factor (2.5) periods after the previous one.
-    assert status["stale"] + status["skipped"] > 0 and status["late"] > 0
+    # 0-12 ms extra latency (robot time) at a 5 ms period: some messages
+    # overtake others, several reach the client in one tick.
+    assert status["stale"] + status["skipped"] + status["reordered"] > 0 and stats["faults"]["delayed"] > 50
     assert status["malformed"] == 0
     assert np.all(np.isfinite(trace[-1]["velocity_estimated"]))
     assert len(log["sequence_counter"]) == status["received"]

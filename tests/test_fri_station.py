@@ -112,7 +112,7 @@ class LockStepRobot:
 
 
 def build(config=None, torque=None):
-    config = config or FriConfig(port=0, receive_timeout=0.05, startup_timeout=3.0)
+    config = config or FriConfig(port=0, receive_timeout=0.5, startup_timeout=3.0)
     builder = DiagramBuilder()
     station = add_fri_station(builder, config)
     source = builder.AddSystem(ConstantVectorSource(np.zeros(7) if torque is None else np.asarray(torque)))
@@ -186,7 +186,7 @@ def test_config_loads_from_yaml():
 
 def test_replies_follow_the_state_table(closing):
     tau = np.array([1.0, -2.0, 3.0, -4.0, 5.0, -6.0, 7.0])
-    config = FriConfig(port=0, receive_timeout=0.05, startup_timeout=3.0, torque_ramp_time=0.004)
+    config = FriConfig(port=0, receive_timeout=0.5, startup_timeout=3.0, torque_ramp_time=0.004)
     diagram, station, _ = build(config, torque=tau)
     closing.append(station)
     S = SessionState
@@ -252,7 +252,7 @@ def test_fri2_replies_header_only_while_monitoring(closing, protocol):
     from drake_energy_ctrl.fri.codec import make_codec
 
     codec = make_codec(protocol)
-    config = FriConfig(port=0, receive_timeout=0.05, startup_timeout=3.0, torque_ramp_time=0.0,
+    config = FriConfig(port=0, receive_timeout=0.5, startup_timeout=3.0, torque_ramp_time=0.0,
                        protocol=protocol)
     tau = np.full(7, 0.5)
     diagram, station, _ = build(config, torque=tau)
@@ -276,7 +276,7 @@ def test_fri2_replies_header_only_while_monitoring(closing, protocol):
 
 
 def test_receive_multiplier_and_measured_position_option(closing):
-    config = FriConfig(port=0, receive_timeout=0.05, startup_timeout=3.0,
+    config = FriConfig(port=0, receive_timeout=0.5, startup_timeout=3.0,
                        joint_position_command="measured", position_filter_cutoff=1e6)
     diagram, station, _ = build(config)
     closing.append(station)
@@ -302,7 +302,7 @@ def test_receive_multiplier_and_measured_position_option(closing):
 
 def test_velocity_filter_matches_its_formula(closing):
     fc = 40.0
-    config = FriConfig(port=0, receive_timeout=0.05, startup_timeout=3.0, velocity_filter_cutoff=fc)
+    config = FriConfig(port=0, receive_timeout=0.5, startup_timeout=3.0, velocity_filter_cutoff=fc)
     diagram, station, _ = build(config)
     closing.append(station)
     rate = np.array([0.1, -0.2, 0.3, 0.0, 0.5, 1.0, -1.0])  # rad/s

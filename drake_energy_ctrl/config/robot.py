@@ -26,6 +26,8 @@ from drake_energy_ctrl.validation import ConfigError, check_finite, check_positi
 #: Longest simulated plant step, s: the controller runs once per step and its
 #: gains (Table I) are tuned for a 1 kHz-class loop.
 MAX_TIME_STEP = 0.01
+#: Bounds of a simulated run's target real-time rate (0, as fast as possible, is allowed too).
+MIN_REALTIME_RATE, MAX_REALTIME_RATE = 0.01, 100.0
 
 
 @dataclasses.dataclass
@@ -119,7 +121,11 @@ class Sim:
         if self.time_step > MAX_TIME_STEP:
             raise ConfigError(
                 f"time_step: must be <= {MAX_TIME_STEP} s for a stable 1 kHz-class controller, got {self.time_step!r}")
-        check_positive("target_realtime_rate", self.target_realtime_rate, strict=False)
+        rate = self.target_realtime_rate
+        if not (rate == 0.0 or MIN_REALTIME_RATE <= rate <= MAX_REALTIME_RATE):
+            # Slower than 1/100 of real time a 1 h run would take over four days.
+            raise ConfigError(f"target_realtime_rate: must be 0 (as fast as possible) or {MIN_REALTIME_RATE:g} to "
+                              f"{MAX_REALTIME_RATE:g} x real time, got {rate!r}")
         with within("friction"):
             self.friction.validate()
 

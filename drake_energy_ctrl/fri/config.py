@@ -142,13 +142,14 @@ class FriConfig:
 
     # A run (run_scenario, ``simulate``) fails, exits non-zero and fails its
     # ``fri_session`` claim when more than this share of the robot's cycles
-    # brought the controller no new measurement: messages lost on the way,
-    # malformed or implausible, and the cycles of missed updates
-    # (receive_timeout each).  Default 1 %.
+    # (counted by its sequence counter) brought the controller no new
+    # measurement: messages lost on the way (counter gaps), skipped because
+    # the client was late (superseded in the queue), malformed or
+    # implausible.  Default 1 %.
     max_lost_share: float = 0.01
 
     # The run stops (and fails) when no monitoring message came for this
-    # long, s of missed updates: the robot has aborted by then (KUKA's
+    # long, s of missed updates (receive_timeout each, so at least one): the robot has aborted by then (KUKA's
     # torque mode wants a reply at least every 5 ms), so waiting on only
     # stretches the run (a disconnect that never ends would last for ever).
     max_silence: float = 0.5
@@ -199,9 +200,8 @@ class FriConfig:
             raise ConfigError(f"fade_out_cycles: must be a whole number 0 to 100000, got {self.fade_out_cycles}")
         if not 0.0 <= self.max_lost_share <= 1.0:
             raise ConfigError(f"max_lost_share: must be a share 0 to 1, got {self.max_lost_share}")
-        if not (self.max_silence >= self.receive_timeout and math.isfinite(self.max_silence)):
-            raise ConfigError(f"max_silence: must be >= receive_timeout ({self.receive_timeout} s) and finite, "
-                              f"got {self.max_silence}")
+        if not (self.max_silence > 0.0 and math.isfinite(self.max_silence)):
+            raise ConfigError(f"max_silence: must be > 0 s and finite, got {self.max_silence}")
         for name in ("host", "bind_host"):
             value = getattr(self, name)
             if value:

@@ -7,8 +7,11 @@ client) and receives (the *uplink*: command messages, client -> robot).  All
 randomness comes from ``random.Random(seed)`` (one stream per direction), so a
 run with the same seed and the same traffic injects the same faults.
 
-Times (``disconnect_at``, ``reconnect_at``) are seconds of wall-clock time since
-the simulator's session started (its first monitoring message).
+Times (``disconnect_at``, ``reconnect_at``, ``start_at``) are seconds of session
+time; the latencies (``delay``, ``jitter``, ``reply_delay``) are seconds on the
+simulator's clock: wall-clock time, or robot time when fri-sim runs in
+lockstep (then a run with faults is the same however busy the machine is:
+what the client sees depends on the seed and the robot's ticks alone).
 """
 
 import dataclasses
@@ -130,6 +133,7 @@ class FaultInjector:
         self._order = 0
         self._held: Optional[tuple] = None  # reorder: (datagram, tag) waiting for the next one
         self.counts = FaultCounts()
+        self.substituted: set = set()  # tags whose datagram was replaced by malformed bytes
 
     def disconnected(self, session_time: float) -> bool:
         """True while the link is cut."""
@@ -176,6 +180,7 @@ class FaultInjector:
         if c.malformed_rate > 0 and rng.random() < c.malformed_rate:
             counts.malformed += 1
             datagram = self._malformed(datagram, wrong_id)
+            self.substituted.add(tag)
         latency = c.delay + (rng.uniform(0.0, c.jitter) if c.jitter > 0 else 0.0)
         if latency > 0:
             counts.delayed += 1

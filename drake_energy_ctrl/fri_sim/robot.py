@@ -342,7 +342,17 @@ class FriRobotSimulator:
             if addr[0] != self._client[0]:
                 self.stats.foreign_datagrams += 1
                 continue
-            self._faults.receive(data, time.perf_counter(), session_time)
+            if self.config.lockstep:
+                # Lockstep: the link's delays are robot time, and the tick
+                # waits until the reply it expects has come off the socket.
+                try:
+                    reflected = self._codec.decode_command(data).reflected_sequence_counter
+                    self._arrived_upto = max(self._arrived_upto, reflected)
+                except FriDecodeError:
+                    pass
+                self._faults.receive(data, session_time, session_time)
+            else:
+                self._faults.receive(data, time.perf_counter(), session_time)
 
     def _send_raw(self, data: bytes):
         try:
@@ -373,6 +383,8 @@ class FriRobotSimulator:
         newest_reply_seq = -1
         wait_valid = 0                   # valid replies in a row in COMMANDING_WAIT
         n_mult = max(1, int(c.receive_multiplier))
+        delivered_max = -1               # newest monitoring message put on the wire
+        self._arrived_upto = -1          # lockstep: newest message a reply (off the socket) reflects
 
         def covered(seq):
             # With receiveMultiplier N the client answers every N-th message
@@ -533,7 +545,9 @@ class FriRobotSimulator:
                 return self._codec.encode_monitoring(
                     dataclasses.replace(message, message_identifier=COMMAND_MESSAGE_ID))
 
-            faults.send(datagram, time.perf_counter(), session_time, wrong_id, tag=k)
+            faults.send(datagram, session_time if c.lockstep else time.perf_counter(), session_time, wrong_id,
+                        tag=k)
+            expect = None                # lockstep: the reply this tick waits for (to its newest delivery)
             self._sent_active[k] = state == SessionState.COMMANDING_ACTIVE
             last_sent = k
             stats.sent += 1
@@ -543,14 +557,20 @@ class FriRobotSimulator:
             deadline = T0 + (k + 1) * hw
             while True:
                 now = time.perf_counter()
-                for _, out, seq in faults.pop_sends(now):
+                link_now = session_time if c.lockstep else now
+                for _, out, seq in faults.pop_sends(link_now):
                     # Time-stamp before sendto: on loopback sendto returns only
                     # after it has woken the receiver, which may already be replying.
                     if seq is not None:
                         self._t_send.setdefault(seq, time.perf_counter())
+                        # The client answers a delivery newer than all before it
+                        # (unless it was replaced by malformed bytes).
+                        if seq > delivered_max and seq not in faults.substituted:
+                            expect = seq
+                        delivered_max = max(delivered_max, seq)
                     self._send_raw(out)
-                for arrival, data, _ in faults.pop_receives(now):
-                    command = self._handle_datagram(data, arrival, state)
+                for arrival, data, _ in faults.pop_receives(link_now):
+                    command = self._handle_datagram(data, now if c.lockstep else arrival, state)
                     if state == SessionState.COMMANDING_WAIT:
                         wait_valid = wait_valid + 1 if command is not None else 0
                     if command is None:
@@ -564,11 +584,14 @@ class FriRobotSimulator:
                         if (state == SessionState.COMMANDING_ACTIVE
                                 and command.joint_torque is not None):
                             torque = command.joint_torque
-                if now >= deadline and (not c.lockstep or covered(k)
-                                        or now >= deadline + c.lockstep_timeout):
+                if c.lockstep:
+                    answered = covered(k) if n_mult > 1 else expect is None or self._arrived_upto >= expect
+                else:
+                    answered = True
+                if now >= deadline and (answered or now >= deadline + c.lockstep_timeout):
                     break
                 wake = deadline if now < deadline else deadline + c.lockstep_timeout  # select wakes on the reply
-                due = faults.next_due()
+                due = None if c.lockstep else faults.next_due()
                 if due is not None:
                     wake = min(wake, due)
                 # Sleep in select until shortly before the wake time, then poll:

@@ -265,8 +265,11 @@ class FriStation(Diagram):
 
 def lost_share(status: dict, config: FriConfig) -> float:
     """Share of the robot's cycles that brought no new measurement (``max_lost_share`` of FriConfig)."""
-    missed_cycles = status["missed"] * config.receive_timeout / config.send_period
-    lost = status["lost"] + status["malformed"] + status["implausible"] + missed_cycles
+    # A robot that kept sending while the client was slow left its messages
+    # queued (skipped) or dropped (counter gaps); missed updates themselves
+    # are no robot cycles (fri-sim in lockstep waits), and a silence that
+    # lasts is max_silence's.
+    lost = status["lost"] + status["skipped"] + status["malformed"] + status["implausible"]
     total = status["used"] + lost
     return float(lost / total) if total > 0 else 1.0
 
