@@ -49,6 +49,10 @@ fri_rx_*               (M, ...)      FRI only: one row per received monitoring m
                                      robot messages never seen just before this one)
 =====================  ============  ==============================================
 
+``LogStream`` writes a run's samples to disk while it runs (``log.parts/``),
+so an interrupted or killed run keeps what it logged; ``load_log`` merges the
+parts when no ``log.npz`` was written.
+
 ``link_names`` (P point names), ``wall_names`` (W), ``push_names`` (H) and
 ``hand_names`` (G) are stored in the log beside the arrays, and
 ``scenario_yaml`` (the scenario, ``yaml_dump_typed``) in the ``.npz``.

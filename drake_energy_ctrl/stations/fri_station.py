@@ -121,6 +121,12 @@ socket, so the robot does not keep the last torque until it aborts.
 every received monitoring message (used or not) is kept for ``log_duration``
 seconds of robot time: :meth:`FriStation.received_log`.
 
+Run verdict: :meth:`FriStation.run_problem` tells ``run_scenario`` between
+chunks of the run to stop (the session never reached COMMANDING_ACTIVE, the
+robot left it, or no message for ``max_silence``), and
+:meth:`FriStation.judge_log` judges the finished log (``fri_session`` claim:
+no abort, and at most ``max_lost_share`` of the robot's cycles lost).
+
 Hardware-interface caveats: the socket, the pending reply and the receive
 record live in the system object, not in the Context; simulate one Context of
 a station at a time, and :meth:`FriStation.close` it after the run.

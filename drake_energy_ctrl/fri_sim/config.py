@@ -1,0 +1,121 @@
+"""Settings and statistics of the robot-side FRI simulator (``fri_sim/robot.py``), plain dataclasses.
+
+``RobotSimConfig`` is what the ``fri-sim`` options set (``fri_sim/cli.py``);
+``RobotSimStats`` is what a run saw (``--stats-json``).
+"""
+
+import dataclasses
+import math
+
+from drake_energy_ctrl.fri.codec import NUM_JOINTS, SessionState
+
+#: The iiwa reports measuredTorque negated with respect to Drake's convention
+#: (Drake's manipulation README, "Conventions"); so does this simulator.
+MEASURED_TORQUE_SIGN = -1.0
+
+
+@dataclasses.dataclass
+class RobotSimConfig:
+    """The simulated robot controller (plain types, yaml-loadable)."""
+
+    # Address the client listens on (the Sunrise app's FRI client IP), and its port.
+    client_host: str = "127.0.0.1"
+    client_port: int = 30200
+    # Local address and port the simulator sends from (the controller's side).
+    # 0 picks a free port; the client answers to whatever port sent.
+    bind_host: str = "127.0.0.1"
+    port: int = 0
+    # FRI send period, s (whole ms, 1 to 100 ms); also the plant's time step.
+    send_period: float = 0.001
+    # Wire generation, as FriConfig.protocol.
+    protocol: str = "fri1"
+    # Initial joint positions, rad (7 values).
+    q0: list[float] = dataclasses.field(default_factory=lambda: [0.0] * NUM_JOINTS)
+    # Wall-clock length of the session, s; <= 0 runs until stopped.
+    duration: float = 0.0
+    # Stop this long after the first COMMANDING_ACTIVE cycle, s (<= 0: no such limit).
+    active_duration: float = 0.0
+    # Time in MONITORING_READY before the robot app starts the overlay motion, s.
+    command_delay: float = 0.05
+    # Time in COMMANDING_WAIT before COMMANDING_ACTIVE, s (and a valid reply
+    # to the last message: see the module docstring).
+    wait_duration: float = 0.02
+    # After an abort, start commanding again this long after quality is GOOD, s;
+    # negative: never (the app's motion ended with an error).
+    restart_after: float = -1.0
+    # Sliding window for the connection quality, cycles.  A cycle is "on time"
+    # when the reply to its message arrives before the next tick.
+    quality_window: int = 200
+    # Share of late/missing replies in the window at or below which the quality
+    # is EXCELLENT, GOOD, FAIR; above the last it is POOR.  (The real thresholds
+    # are not published; these tolerate the ms-long stalls of a shared or
+    # virtual machine running Python at 1 kHz.)
+    excellent_miss_share: float = 0.05
+    good_miss_share: float = 0.20
+    fair_miss_share: float = 0.50
+    # Abort COMMANDING_ACTIVE when no valid reply came for this long, s (wall
+    # time; robot time in lockstep, so a stalled machine cannot cause it), or
+    # when the quality is POOR.
+    command_timeout: float = 0.05
+    # connectionInfo.receiveMultiplier sent to the client: it answers every
+    # N-th message, and the others are not counted as missed.
+    receive_multiplier: int = 1
+    # Number of IDLE messages sent when the session closes.
+    idle_messages: int = 3
+    # Busy-poll the socket for this long before each tick instead of sleeping, s
+    # (precise ticks at the cost of CPU); 0 sleeps only.
+    spin: float = 0.0003
+    # Wall-clock seconds per robot second (>= 1 slows the robot down): a tick
+    # every time_scale * send_period of wall time, while the plant, the
+    # timestamps and every robot-time option still advance by send_period.
+    # For dry runs of a client that cannot yet keep up in real time; the reply
+    # deadlines (next tick, command_timeout) stretch with it.  1 = real time.
+    time_scale: float = 1.0
+    # Lockstep: each tick lasts until the client's reply to its message has
+    # arrived (at least time_scale * send_period, at most that plus
+    # lockstep_timeout), so a slow or loaded client loses no cycle and a run is
+    # the same however busy the machine is.  For tests and dry runs only: a
+    # real robot never waits.
+    lockstep: bool = False
+    lockstep_timeout: float = 2.0
+    # The Sunrise app's client command mode: "torque" (joint-impedance mode
+    # with stiffness and damping 0; the reply's jointTorque is applied on top
+    # of gravity compensation) or "position" (PositionControlMode; the joints
+    # follow the reply's jointPosition through a stiff joint controller, and a
+    # reply with jointTorque is refused: fri_sim/joint_control.py).
+    client_command_mode: str = "torque"
+    # Position mode: bandwidth of the joint controller, Hz (critically damped).
+    position_bandwidth: float = 10.0
+
+
+@dataclasses.dataclass
+class RobotSimStats:
+    """What a simulator run saw; latencies in s, shares 0..1."""
+
+    sent: int = 0
+    replies: int = 0
+    invalid_replies: int = 0       # undecodable, wrong id or inconsistent with the state
+    foreign_datagrams: int = 0     # from an address other than the client's
+    on_time: int = 0               # messages answered before the next tick
+    missed: int = 0                # messages not answered before the next tick
+    overruns: int = 0              # simulator stalls: ticks skipped because they were over
+    aborts: int = 0
+    active_cycles: int = 0
+    sent_active: int = 0           # monitoring messages sent in COMMANDING_ACTIVE
+    # Reply latency (monitoring message sent -> its reply in), over all
+    # messages of the session, and the share answered within 1 / 5 ms.
+    latency_p50: float = math.nan
+    latency_p99: float = math.nan
+    latency_max: float = math.nan
+    share_within_1ms: float = math.nan
+    share_within_5ms: float = math.nan
+    # The same over the messages sent in COMMANDING_ACTIVE only.
+    active_latency_p50: float = math.nan
+    active_latency_p99: float = math.nan
+    active_latency_max: float = math.nan
+    active_share_within_1ms: float = math.nan
+    active_share_within_5ms: float = math.nan
+    final_state: int = int(SessionState.IDLE)
+    # (session time s, state) at each change of session state.
+    transitions: list = dataclasses.field(default_factory=list)
+    faults: dict = dataclasses.field(default_factory=dict)
