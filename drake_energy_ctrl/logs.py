@@ -93,6 +93,9 @@ SIGNALS = {
     "fri_status": ("station", "fri_status"),
 }
 
+#: The signals only a hardware station's link has (FRI); a simulated run's log has every other one.
+LINK_SIGNALS = frozenset({"session_state", "connection_quality", "torque_gate", "torque_sent", "fri_status"})
+
 _SCALARS = {"T", "U", "lambda", "E_total", "beta", "P_motion", "saturated", "fault", "torque_clipped",
             "session_state", "connection_quality", "torque_gate"}
 

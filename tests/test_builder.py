@@ -6,7 +6,7 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from drake_energy_ctrl.builder import build_diagram
-from drake_energy_ctrl.logs import SIGNALS, collect_log
+from drake_energy_ctrl.logs import LINK_SIGNALS, SIGNALS, collect_log
 from drake_energy_ctrl.scenario import loads_scenario
 
 HOLD = """
@@ -47,7 +47,8 @@ def test_controller_never_adds_gravity_to_a_station_that_compensates_it(hold_run
 def test_every_signal_is_logged_with_its_shape(hold_run):
     built, sim, _ = hold_run
     log = collect_log(built, sim.get_context())
-    assert set(SIGNALS) <= set(log), set(SIGNALS) - set(log)
+    assert set(SIGNALS) - LINK_SIGNALS <= set(log), set(SIGNALS) - LINK_SIGNALS - set(log)
+    assert not LINK_SIGNALS & set(log)  # the simulated station has no FRI link
     N = len(log["time"])
     assert N == pytest.approx(1001, abs=1)
     assert log["q"].shape == (N, 7) and log["ee_position"].shape == (N, 3)
