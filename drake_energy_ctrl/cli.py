@@ -25,7 +25,9 @@ see :mod:`drake_energy_ctrl.sweep` and :mod:`drake_energy_ctrl.tune`.  ``trials 
 exits 1 when a trial violated a claim.
 
 Exit status: 0 when the run completed (``--strict``: and every claim held), 1
-when a claim failed under ``--strict`` or the run itself failed, 2 for bad
+when a claim failed under ``--strict`` or the run itself failed (on FRI: the
+robot aborted, the session never reached COMMANDING_ACTIVE, too many cycles
+lost; or it was interrupted: the log of the part that ran is written), 2 for bad
 input (a wrong scenario file, a bad option), with one line on stderr and no
 traceback.
 """
@@ -35,7 +37,10 @@ from __future__ import annotations
 import argparse
 import logging
 import os
+import signal
 import sys
+import tempfile
+import threading
 from pathlib import Path
 
 from drake_energy_ctrl.run import run_scenario, write_diagram
@@ -53,7 +58,8 @@ def _print_summary(run_info: dict, claims, out_dir: Path | None) -> None:
     dbody = run_info.get("min_body_distance_m")
     if dbody is not None:
         print(f"  min body distance  {1000 * dbody:8.2f} mm (link collision geometry)")
-    print(f"  max E_total        {run_info['max_E_total_J']:8.3f} J (E_max {run_info['E_max_J']:.3f} J)")
+    if run_info["max_E_total_J"] is not None:
+        print(f"  max E_total        {run_info['max_E_total_J']:8.3f} J (E_max {run_info['E_max_J']:.3f} J)")
     print(f"  joint friction     {run_info['friction']}")
     from drake_energy_ctrl.metrics import summary_lines
 
@@ -88,6 +94,10 @@ def _check_out_dir(out: Path) -> Path:
         raise _BadInput(f"--out: {parent} is a file, so {out} cannot be made")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise _BadInput(f"--out: cannot write in {parent}")
+    try:  # permissions are not the whole story (root, read-only or special file systems): try it
+        tempfile.TemporaryDirectory(dir=parent).cleanup()
+    except OSError as error:
+        raise _BadInput(f"--out: cannot write in {parent} ({error.strerror})") from None
     return out
 
 
@@ -106,6 +116,9 @@ def _cmd_simulate(args) -> int:
     _print_summary(run_info, claims, out)
     from drake_energy_ctrl.metrics import all_passed
 
+    if run_info["status"] != "completed":
+        print(f"error: the run {run_info['status']}: {run_info['failure']}", file=sys.stderr)
+        return EXIT_FAILED
     if args.strict and not all_passed(claims):
         return EXIT_FAILED
     return EXIT_OK
@@ -326,6 +339,9 @@ def main(argv=None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as e:  # argparse already printed the usage line
         return EXIT_BAD_INPUT if e.code not in (0, None) else EXIT_OK
+    if threading.current_thread() is threading.main_thread():
+        # SIGTERM ends a run like Ctrl-C: the torque fades out, the log is written.
+        signal.signal(signal.SIGTERM, signal.default_int_handler)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     from drake_energy_ctrl.validation import ConfigError
 
@@ -348,7 +364,7 @@ def main(argv=None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
+        print("interrupted (the log of the part that ran is in --out)", file=sys.stderr)
         return EXIT_FAILED
     return EXIT_BAD_INPUT
 

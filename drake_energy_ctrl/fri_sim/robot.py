@@ -67,112 +67,11 @@ from drake_energy_ctrl.fri.codec import (
     SessionState,
     make_codec,
 )
+from drake_energy_ctrl.fri_sim.config import MEASURED_TORQUE_SIGN, RobotSimConfig, RobotSimStats  # noqa: F401
 from drake_energy_ctrl.fri_sim.faults import FaultConfig, FaultInjector
+from drake_energy_ctrl.fri_sim.joint_control import COMMAND_MODES, JointPositionControl, reply_problem
 
 _log = logging.getLogger(__name__)
-
-#: The iiwa reports measuredTorque negated with respect to Drake's convention
-#: (Drake's manipulation README, "Conventions"); so does this simulator.
-MEASURED_TORQUE_SIGN = -1.0
-
-
-@dataclasses.dataclass
-class RobotSimConfig:
-    """The simulated robot controller (plain types, yaml-loadable)."""
-
-    # Address the client listens on (the Sunrise app's FRI client IP), and its port.
-    client_host: str = "127.0.0.1"
-    client_port: int = 30200
-    # Local address and port the simulator sends from (the controller's side).
-    # 0 picks a free port; the client answers to whatever port sent.
-    bind_host: str = "127.0.0.1"
-    port: int = 0
-    # FRI send period, s (whole ms, 1 to 100 ms); also the plant's time step.
-    send_period: float = 0.001
-    # Wire generation, as FriConfig.protocol.
-    protocol: str = "fri1"
-    # Initial joint positions, rad (7 values).
-    q0: list[float] = dataclasses.field(default_factory=lambda: [0.0] * NUM_JOINTS)
-    # Wall-clock length of the session, s; <= 0 runs until stopped.
-    duration: float = 0.0
-    # Stop this long after the first COMMANDING_ACTIVE cycle, s (<= 0: no such limit).
-    active_duration: float = 0.0
-    # Time in MONITORING_READY before the robot app starts the overlay motion, s.
-    command_delay: float = 0.05
-    # Time in COMMANDING_WAIT before COMMANDING_ACTIVE, s (and a valid reply
-    # to the last message: see the module docstring).
-    wait_duration: float = 0.02
-    # After an abort, start commanding again this long after quality is GOOD, s;
-    # negative: never (the app's motion ended with an error).
-    restart_after: float = -1.0
-    # Sliding window for the connection quality, cycles.  A cycle is "on time"
-    # when the reply to its message arrives before the next tick.
-    quality_window: int = 200
-    # Share of late/missing replies in the window at or below which the quality
-    # is EXCELLENT, GOOD, FAIR; above the last it is POOR.  (The real thresholds
-    # are not published; these tolerate the ms-long stalls of a shared or
-    # virtual machine running Python at 1 kHz.)
-    excellent_miss_share: float = 0.05
-    good_miss_share: float = 0.20
-    fair_miss_share: float = 0.50
-    # Abort COMMANDING_ACTIVE when no valid reply came for this long, s, or when
-    # the quality is POOR.
-    command_timeout: float = 0.05
-    # connectionInfo.receiveMultiplier sent to the client: it answers every
-    # N-th message, and the others are not counted as missed.
-    receive_multiplier: int = 1
-    # Number of IDLE messages sent when the session closes.
-    idle_messages: int = 3
-    # Busy-poll the socket for this long before each tick instead of sleeping, s
-    # (precise ticks at the cost of CPU); 0 sleeps only.
-    spin: float = 0.0003
-    # Wall-clock seconds per robot second (>= 1 slows the robot down): a tick
-    # every time_scale * send_period of wall time, while the plant, the
-    # timestamps and every robot-time option still advance by send_period.
-    # For dry runs of a client that cannot yet keep up in real time; the reply
-    # deadlines (next tick, command_timeout) stretch with it.  1 = real time.
-    time_scale: float = 1.0
-    # Lockstep: each tick lasts until the client's reply to its message has
-    # arrived (at least time_scale * send_period, at most that plus
-    # lockstep_timeout), so a slow or loaded client loses no cycle and a run is
-    # the same however busy the machine is.  For tests and dry runs only: a
-    # real robot never waits.
-    lockstep: bool = False
-    lockstep_timeout: float = 2.0
-
-
-@dataclasses.dataclass
-class RobotSimStats:
-    """What a simulator run saw; latencies in s, shares 0..1."""
-
-    sent: int = 0
-    replies: int = 0
-    invalid_replies: int = 0       # undecodable, wrong id or inconsistent with the state
-    foreign_datagrams: int = 0     # from an address other than the client's
-    on_time: int = 0               # messages answered before the next tick
-    missed: int = 0                # messages not answered before the next tick
-    overruns: int = 0              # simulator stalls: ticks skipped because they were over
-    aborts: int = 0
-    active_cycles: int = 0
-    sent_active: int = 0           # monitoring messages sent in COMMANDING_ACTIVE
-    # Reply latency (monitoring message sent -> its reply in), over all
-    # messages of the session, and the share answered within 1 / 5 ms.
-    latency_p50: float = math.nan
-    latency_p99: float = math.nan
-    latency_max: float = math.nan
-    share_within_1ms: float = math.nan
-    share_within_5ms: float = math.nan
-    # The same over the messages sent in COMMANDING_ACTIVE only.
-    active_latency_p50: float = math.nan
-    active_latency_p99: float = math.nan
-    active_latency_max: float = math.nan
-    active_share_within_1ms: float = math.nan
-    active_share_within_5ms: float = math.nan
-    final_state: int = int(SessionState.IDLE)
-    # (session time s, state) at each change of session state.
-    transitions: list = dataclasses.field(default_factory=list)
-    faults: dict = dataclasses.field(default_factory=dict)
-
 
 class FriRobotSimulator:
     """The simulated KUKA controller; see the module docstring.
@@ -195,6 +94,9 @@ class FriRobotSimulator:
             raise ValueError(f"send_period must be 1 to 100 ms, got {c.send_period} s")
         if not 1.0 <= c.time_scale <= 100.0:
             raise ValueError(f"time_scale must be 1 (real time) to 100, got {c.time_scale}")
+        if c.client_command_mode not in COMMAND_MODES:
+            raise ValueError(f"client_command_mode must be one of {', '.join(COMMAND_MODES)}, "
+                             f"got {c.client_command_mode!r}")
         self._h = float(c.send_period)
         self._codec = make_codec(c.protocol)
         self._faults = FaultInjector(faults)
@@ -213,6 +115,9 @@ class FriRobotSimulator:
         self._torque_port = self._station.GetInputPort("torque_commanded")
         self._torque_port.FixValue(self._station_context, np.zeros(NUM_JOINTS))
         self._simulator.Initialize()
+        self._position_mode = c.client_command_mode == "position"
+        self._joint_control = (JointPositionControl(self._plant, self._plant_context, self._h, c.position_bandwidth)
+                               if self._position_mode else None)
 
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
@@ -284,6 +189,8 @@ class FriRobotSimulator:
             return ConnectionQuality.FAIR
         return ConnectionQuality.POOR
 
+    _q_cmd_applied = None  # position mode: the joint position the controller follows (None: not commanding)
+
     def _handle_datagram(self, data: bytes, arrival: float, state: SessionState):
         """Check one reply that reached the robot; return it if valid."""
         try:
@@ -293,12 +200,17 @@ class FriRobotSimulator:
             _log.warning("fri-sim: invalid reply (%s)", error)
             return None
         if state in (SessionState.COMMANDING_WAIT, SessionState.COMMANDING_ACTIVE):
-            # Torque mode consistency check: position and torque, every time.
-            if command.joint_position is None or command.joint_torque is None:
+            # The client command mode's consistency check, every time: torque
+            # mode wants position and torque, position mode position only.
+            problem = reply_problem(self.config.client_command_mode, command.joint_position, command.joint_torque)
+            if problem is None and self._position_mode and self._q_cmd_applied is not None:
+                problem = self._joint_control.axis_delta_problem(command.joint_position, self._q_cmd_applied)
+            if problem is not None:
                 self.stats.invalid_replies += 1
-                _log.warning("fri-sim: reply %d lacks jointPosition/jointTorque in %s",
-                             command.sequence_counter, state.name)
+                _log.warning("fri-sim: reply %d %s in %s", command.sequence_counter, problem, state.name)
                 return None
+            if self._position_mode:
+                self._q_cmd_applied = np.asarray(command.joint_position, dtype=float)
         seq = command.reflected_sequence_counter
         if seq in self._t_send and seq not in self._answered:
             self._answered[seq] = arrival
@@ -319,7 +231,17 @@ class FriRobotSimulator:
             if addr[0] != self._client[0]:
                 self.stats.foreign_datagrams += 1
                 continue
-            self._faults.receive(data, time.perf_counter(), session_time)
+            if self.config.lockstep:
+                # Lockstep: the link's delays are robot time, and the tick
+                # waits until the reply it expects has come off the socket.
+                try:
+                    reflected = self._codec.decode_command(data).reflected_sequence_counter
+                    self._arrived_upto = max(self._arrived_upto, reflected)
+                except FriDecodeError:
+                    pass
+                self._faults.receive(data, session_time, session_time)
+            else:
+                self._faults.receive(data, time.perf_counter(), session_time)
 
     def _send_raw(self, data: bytes):
         try:
@@ -343,13 +265,15 @@ class FriRobotSimulator:
         first_active_time = None
         torque = np.zeros(NUM_JOINTS)    # last valid commanded torque, N m
         q_cmd = None                     # last commanded joint position, rad
-        last_valid_reply = None          # wall time of the last valid reply
+        last_valid_reply = None          # time of the last valid reply: wall, or robot time in lockstep
         q_hold = None                    # interpolator hold position while commanding
         plant_time = 0.0
         client_seq = 0                   # client's last command counter (reflected)
         newest_reply_seq = -1
         wait_valid = 0                   # valid replies in a row in COMMANDING_WAIT
         n_mult = max(1, int(c.receive_multiplier))
+        delivered_max = -1               # newest monitoring message put on the wire
+        self._arrived_upto = -1          # lockstep: newest message a reply (off the socket) reflects
 
         def covered(seq):
             # With receiveMultiplier N the client answers every N-th message
@@ -406,10 +330,17 @@ class FriRobotSimulator:
 
             # -- 1. physics: one plant step per tick since the last one
             if state == SessionState.COMMANDING_ACTIVE:
-                self._torque_port.FixValue(self._station_context, torque)
                 steps = k - last_sent if last_sent is not None else 1
-                plant_time += steps * h
-                self._simulator.AdvanceTo(plant_time)
+                if self._position_mode:
+                    for _ in range(steps):  # the joint controller runs every plant step
+                        torque = self._joint_control.torque(self._q_cmd_applied)
+                        self._torque_port.FixValue(self._station_context, torque)
+                        plant_time += h
+                        self._simulator.AdvanceTo(plant_time)
+                else:
+                    self._torque_port.FixValue(self._station_context, torque)
+                    plant_time += steps * h
+                    self._simulator.AdvanceTo(plant_time)
                 stats.active_cycles += steps
 
             # -- 2. session state machine
@@ -419,8 +350,11 @@ class FriRobotSimulator:
             else:
                 quality_good_since = None
             if state == SessionState.COMMANDING_ACTIVE:
-                silent = now - last_valid_reply if last_valid_reply is not None else math.inf
-                if quality == ConnectionQuality.POOR or silent > c.command_timeout * c.time_scale:
+                # Lockstep counts the silence in robot time (ticks without a
+                # valid reply), so a stalled machine cannot make it abort.
+                clock, limit = (session_time, c.command_timeout) if c.lockstep else (now, c.command_timeout * c.time_scale)
+                silent = clock - last_valid_reply if last_valid_reply is not None else math.inf
+                if quality == ConnectionQuality.POOR or silent > limit + 1e-9:
                     stats.aborts += 1
                     aborted = True
                     _log.warning("fri-sim: abort at %.3f s (quality %s, no valid reply for %.1f ms): "
@@ -442,7 +376,7 @@ class FriRobotSimulator:
                     set_state(SessionState.MONITORING_WAIT, session_time)
                 elif wait_valid > 0 and session_time - state_since >= c.wait_duration - 1e-9:
                     set_state(SessionState.COMMANDING_ACTIVE, session_time)
-                    last_valid_reply = now
+                    last_valid_reply = session_time if c.lockstep else now
                     ever_active = True
                     if first_active_time is None:
                         first_active_time = session_time
@@ -454,6 +388,7 @@ class FriRobotSimulator:
                     if may_start and session_time - max(state_since, quality_good_since) >= delay - 1e-9:
                         set_state(SessionState.COMMANDING_WAIT, session_time)
                         q_hold, _, _ = self._measure()
+                        self._q_cmd_applied = q_hold.copy() if self._position_mode else None
                         torque = np.zeros(NUM_JOINTS)
                         aborted = False
                 else:
@@ -477,13 +412,15 @@ class FriRobotSimulator:
                 number_of_joints=NUM_JOINTS, safety_state=SafetyState.NORMAL_OPERATION,
                 drive_states=(DriveState.ACTIVE,) * NUM_JOINTS,
                 operation_mode=OperationMode.AUTOMATIC_MODE,
-                control_mode=ControlMode.JOINT_IMPEDANCE_CONTROLMODE,
+                control_mode=(ControlMode.POSITION_CONTROLMODE if self._position_mode
+                              else ControlMode.JOINT_IMPEDANCE_CONTROLMODE),
                 measured_joint_position=q, measured_torque=MEASURED_TORQUE_SIGN * tau_meas,
                 commanded_joint_position=q_cmd, commanded_torque=torque,
                 external_torque=tau_ext,
                 timestamp=(sec, min(int(round((robot_time - sec) * 1e9)), 999_999_999)),
                 ipo_joint_position=q_hold if commanding else None,
-                client_command_mode=ClientCommandMode.TORQUE if commanding else None,
+                client_command_mode=(ClientCommandMode.POSITION if self._position_mode else ClientCommandMode.TORQUE)
+                if commanding else None,
                 overlay_type=OverlayType.JOINT if commanding else None,
                 tracking_performance=(1.0 if state == SessionState.COMMANDING_ACTIVE else 0.0)
                 if commanding else None)
@@ -497,7 +434,9 @@ class FriRobotSimulator:
                 return self._codec.encode_monitoring(
                     dataclasses.replace(message, message_identifier=COMMAND_MESSAGE_ID))
 
-            faults.send(datagram, time.perf_counter(), session_time, wrong_id, tag=k)
+            faults.send(datagram, session_time if c.lockstep else time.perf_counter(), session_time, wrong_id,
+                        tag=k)
+            expect = None                # lockstep: the reply this tick waits for (to its newest delivery)
             self._sent_active[k] = state == SessionState.COMMANDING_ACTIVE
             last_sent = k
             stats.sent += 1
@@ -507,14 +446,20 @@ class FriRobotSimulator:
             deadline = T0 + (k + 1) * hw
             while True:
                 now = time.perf_counter()
-                for _, out, seq in faults.pop_sends(now):
+                link_now = session_time if c.lockstep else now
+                for _, out, seq in faults.pop_sends(link_now):
                     # Time-stamp before sendto: on loopback sendto returns only
                     # after it has woken the receiver, which may already be replying.
                     if seq is not None:
                         self._t_send.setdefault(seq, time.perf_counter())
+                        # The client answers a delivery newer than all before it
+                        # (unless it was replaced by malformed bytes).
+                        if seq > delivered_max and seq not in faults.substituted:
+                            expect = seq
+                        delivered_max = max(delivered_max, seq)
                     self._send_raw(out)
-                for arrival, data, _ in faults.pop_receives(now):
-                    command = self._handle_datagram(data, arrival, state)
+                for arrival, data, _ in faults.pop_receives(link_now):
+                    command = self._handle_datagram(data, now if c.lockstep else arrival, state)
                     if state == SessionState.COMMANDING_WAIT:
                         wait_valid = wait_valid + 1 if command is not None else 0
                     if command is None:
@@ -522,17 +467,20 @@ class FriRobotSimulator:
                     if command.reflected_sequence_counter >= newest_reply_seq:
                         newest_reply_seq = command.reflected_sequence_counter
                         client_seq = command.sequence_counter
-                        last_valid_reply = now
+                        last_valid_reply = session_time if c.lockstep else now
                         if command.joint_position is not None:
                             q_cmd = command.joint_position
                         if (state == SessionState.COMMANDING_ACTIVE
                                 and command.joint_torque is not None):
                             torque = command.joint_torque
-                if now >= deadline and (not c.lockstep or covered(k)
-                                        or now >= deadline + c.lockstep_timeout):
+                if c.lockstep:
+                    answered = covered(k) if n_mult > 1 else expect is None or self._arrived_upto >= expect
+                else:
+                    answered = True
+                if now >= deadline and (answered or now >= deadline + c.lockstep_timeout):
                     break
                 wake = deadline if now < deadline else deadline + c.lockstep_timeout  # select wakes on the reply
-                due = faults.next_due()
+                due = None if c.lockstep else faults.next_due()
                 if due is not None:
                     wake = min(wake, due)
                 # Sleep in select until shortly before the wake time, then poll:
