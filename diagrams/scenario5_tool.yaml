@@ -8,8 +8,8 @@ description: >
   A two-finger gripper (1.0 kg, 0.15 m from the flange to the fingertips) on the
   flange; its tool centre point tool_tcp, between the fingertips, is the end
   effector. The TCP follows scenario 1's 20 s trajectory: up behind the
-  horizontal wall C2 (z = 0.9 m), along it into the corner with the vertical
-  wall C1 (x = 0.5 m), down out of C2 while still behind C1, and back, pausing
+  horizontal wall C2 (z = 0.96 m), along it into the corner with the vertical
+  wall C1 (x = 0.58 m), down out of C2 while still behind C1, and back, pausing
   against each wall. The gripper points forward at C1, so the TCP (a
   constrained point of link 7) is what reaches C1 first. The claims of
   scenario 1: no constrained point crosses a wall, E_total stays below E_max,
@@ -45,16 +45,19 @@ wall_field:
   stiffness: 10.0
   activation_distance: 0.05   # m
   gamma: 2.0
-  zone_damping: 0.0
+  # Zone damping (README, "Choices and where the physics disagrees with the paper"):
+  # the gripper's three shapes and links 5-7 rub along C1 together; without it the
+  # fingers ring at C1 (5 reversals, bound 2).
+  zone_damping: 400.0         # N s/m
 
 walls:                # scenario 1's, acting on all seven links and the TCP
   - name: C1
     shape: !Rectangle
-      corners: [[0.5, -1.0, 0.0], [0.5, -1.0, 0.9], [0.5, 1.0, 0.9], [0.5, 1.0, 0.0]]
+      corners: [[0.58, -1.0, 0.0], [0.58, -1.0, 0.96], [0.58, 1.0, 0.96], [0.58, 1.0, 0.0]]
       allowed_point: [0.0, 0.0, 0.5]
   - name: C2
     shape: !Rectangle
-      corners: [[0.5, -1.0, 0.9], [-1.0, -1.0, 0.9], [-1.0, 1.0, 0.9], [0.5, 1.0, 0.9]]
+      corners: [[0.58, -1.0, 0.96], [-1.0, -1.0, 0.96], [-1.0, 1.0, 0.96], [0.58, 1.0, 0.96]]
       allowed_point: [0.0, 0.0, 0.5]
 
 joint_limits:
@@ -67,12 +70,12 @@ trajectory:           # positions of the TCP in W, m; orientation: the start one
   waypoints:
     - {time: 0.0, position: [0.416, 0.0, 0.718]}
     - {time: 1.0, position: [0.416, 0.0, 0.718]}
-    - {time: 4.0, position: [0.416, 0.0, 0.98]}    # up, 8 cm behind C2
-    - {time: 5.5, position: [0.416, 0.0, 0.98]}
-    - {time: 8.5, position: [0.60, 0.0, 0.98]}     # along C2 into the corner, 10 cm behind C1
-    - {time: 10.5, position: [0.60, 0.0, 0.98]}
-    - {time: 13.5, position: [0.60, 0.0, 0.718]}   # down, out of C2, still behind C1
-    - {time: 14.5, position: [0.60, 0.0, 0.718]}
+    - {time: 4.0, position: [0.416, 0.0, 1.02]}    # up, 6 cm behind C2
+    - {time: 5.5, position: [0.416, 0.0, 1.02]}
+    - {time: 8.5, position: [0.66, 0.0, 1.02]}     # along C2 into the corner, 8 cm behind C1
+    - {time: 10.5, position: [0.66, 0.0, 1.02]}
+    - {time: 13.5, position: [0.66, 0.0, 0.718]}   # down, out of C2, still behind C1
+    - {time: 14.5, position: [0.66, 0.0, 0.718]}
     - {time: 17.0, position: [0.416, 0.0, 0.718]}  # back out of C1; then hold until 20 s
 
 figures: [fig3, fig4, overview]

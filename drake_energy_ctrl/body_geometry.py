@@ -148,8 +148,8 @@ def read_link_capsules(plant, scene_graph, link_names=LINK_NAMES, plant_context=
     return LinkCapsules(capsules)
 
 
-def model_link_capsules(link_names=LINK_NAMES) -> LinkCapsules:
-    """The capsules of the shipped model (``models/iiwa7_r800.sdf``): a plant with a SceneGraph, read once."""
+def model_link_capsules(link_names=LINK_NAMES, tool=None) -> LinkCapsules:
+    """The capsules of the shipped model (``models/iiwa7_r800.sdf``), with ``tool`` (a ``ToolConfig``) on its flange."""
     from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
     from pydrake.systems.framework import DiagramBuilder
 
@@ -157,6 +157,6 @@ def model_link_capsules(link_names=LINK_NAMES) -> LinkCapsules:
 
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
-    add_iiwa(plant)
+    add_iiwa(plant, tool=tool)
     plant.Finalize()
     return read_link_capsules(plant, scene_graph, link_names)

@@ -3,11 +3,12 @@
 Runs every scenario of :data:`SCENARIOS` on two simulated plants
 (:data:`FRICTIONS`: frictionless joints, the worst case, and the published
 joint friction, the default) with three controllers each: the paper's controller
-(zone damping off, the walls on the link origins: the paper's numbers), with the
-zone damping of the README, "Choices and where the physics disagrees with the
-paper" (:data:`ZONE_DAMPING`, walls on the link origins), and the shipped
-controller (the walls on the links' bodies, ``wall_field.contact: body``, as the
-scenario files say), each into its own folder
+(zone damping off, the walls on the link origins where the paper puts them:
+``diagrams/paper/``, the paper's numbers), with the zone damping of the README,
+"Choices and where the physics disagrees with the paper" (:data:`ZONE_DAMPING`,
+the same geometry), and the shipped controller (the walls on the links' bodies,
+``wall_field.contact: body``, as the shipped scenario files say, whose walls
+stand further out so that the arm's body fits; :func:`controller_file`), each into its own folder
 ``DIR/<scenario>/<friction>/<controller>/`` (logs, ``metrics.json``, every figure, the
 diagram), then measures the edge of every scenario's constraints on the default plant
 (:mod:`drake_energy_ctrl.edge`) and writes ``DIR/report.md`` (and the same
@@ -143,6 +144,25 @@ def scenario_file(name: str) -> Path:
     return Path(str(resources.files("drake_energy_ctrl.scenarios") / name))
 
 
+#: Controllers that run on the paper's geometry (``diagrams/paper/``, walls on the link origins where
+#: the paper puts them), where a file for the scenario is there; ``body`` runs the shipped files.
+PAPER_GEOMETRY = ("paper", "zone_damping")
+
+
+def controller_file(spec: "PaperScenario", controller: str) -> Path:
+    """The scenario file a controller runs: the paper's geometry (``paper/``) for the paper's controllers.
+
+    The shipped files keep the arm's body out of the walls, for which their walls
+    stand further out than the paper's; the paper's own walls are in ``paper/``
+    (a scenario without walls, 3, has one file).
+    """
+    if controller in PAPER_GEOMETRY:
+        paper = scenario_file(f"paper/{spec.file}")
+        if paper.exists():
+            return paper
+    return scenario_file(spec.file)
+
+
 def with_controller(scenario, controller: str):
     """A copy of ``scenario`` with the named controller of :data:`CONTROLLERS`."""
     if controller not in CONTROLLERS:
@@ -199,7 +219,7 @@ def _run_scenario(job: dict) -> dict:
     from drake_energy_ctrl.scenario import load_scenario
 
     spec = next(s for s in SCENARIOS if s.key == job["key"])
-    scenario = with_controller(load_scenario(scenario_file(spec.file)), job["controller"])
+    scenario = with_controller(load_scenario(controller_file(spec, job["controller"])), job["controller"])
     scenario = with_friction(scenario, job["friction"])
     duration = scenario.duration if job["duration"] is None else min(job["duration"], scenario.duration)
     out = Path(job["out"])
@@ -232,7 +252,7 @@ def _run_edge(job: dict) -> dict:
     from drake_energy_ctrl.scenario import load_scenario
 
     spec = next(s for s in SCENARIOS if s.key == job["key"])
-    scenario = with_controller(load_scenario(scenario_file(spec.file)), job["controller"])
+    scenario = with_controller(load_scenario(controller_file(spec, job["controller"])), job["controller"])
     where = job["case"]
     label = f"{where['wall']}, {where['link']}" if "wall" in where else f"joint {where['joint']} ({where['side']} limit)"
     results = measure(EdgeCase(scenario, label, **where), steps=job["steps"])
@@ -329,7 +349,7 @@ def _body_figure(out: Path, runs: list[dict]) -> str | None:
     if not {"paper", "body"} <= set(found) or not all(found[c].exists() for c in ("paper", "body")):
         return None
     logs = {c: load_log(found[c]) for c in ("paper", "body")}
-    panels = {"paper's controller: walls on the link origins": (logs["paper"], logs["paper"].model),
+    panels = {"paper's controller: the paper's walls on the link origins": (logs["paper"], logs["paper"].model),
               "shipped controller: walls on the link bodies": (logs["body"], logs["body"].model)}
     path = body_vs_origins_figure(panels, out / "scenario1_multi_wall" / "body_vs_origins.png",
                                   "Scenario 1: distance of the nearest link origin and link body to each wall")

@@ -14,7 +14,6 @@ it, and ``logs.load_log`` re-reads the log into the same model.
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -225,12 +224,21 @@ def constrained_points(scenario) -> list[ConstrainedPoint]:
     return points
 
 
-@functools.lru_cache(maxsize=1)
-def link_capsules():
-    """The link capsules of the shipped model, read once from its SceneGraph (``body_geometry``)."""
+_LINK_CAPSULES: dict = {}
+
+
+def link_capsules(tool=None):
+    """The link capsules of the shipped model with ``tool`` (a ``ToolConfig``, or None) on its flange.
+
+    Read from the model's SceneGraph (``body_geometry``) once per tool; a tool's
+    collision shapes are capsules of link 7, the body they are welded to.
+    """
     from drake_energy_ctrl.body_geometry import model_link_capsules
 
-    return model_link_capsules(LINK_NAMES)
+    key = None if tool is None else repr(tool)
+    if key not in _LINK_CAPSULES:
+        _LINK_CAPSULES[key] = model_link_capsules(LINK_NAMES, tool=tool)
+    return _LINK_CAPSULES[key]
 
 
 def controller_parameters(scenario, plant) -> ControllerParameters:
@@ -240,7 +248,7 @@ def controller_parameters(scenario, plant) -> ControllerParameters:
     walls = WallSet([shape for shape, _ in shapes])
     points = constrained_points(scenario)
     body = np.array([w.contact_mode(f) == "body" for w in scenario.walls], dtype=bool)
-    capsules = link_capsules() if body.any() else None
+    capsules = link_capsules(scenario.tool) if body.any() else None
     rows = field_rows(points, capsules, body)
     acts_on = np.array(
         [[LINK_NAMES[r.link_index] in links for _, links in shapes] for r in rows], dtype=bool

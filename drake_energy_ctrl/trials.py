@@ -291,8 +291,10 @@ def judge(log, model, scenario) -> dict:
     t = np.asarray(log["time"], dtype=float)
     dt = np.diff(t, prepend=t[0])
     bad = []
+    # ``body_distance`` is NaN by design where a wall does not act on a body (metrics.body); it is
+    # computed from ``q``, which is checked here.
     finite = all(np.all(np.isfinite(np.asarray(v, dtype=float))) for k, v in log.items()
-                 if isinstance(v, np.ndarray) and v.dtype.kind in "fiu")
+                 if isinstance(v, np.ndarray) and v.dtype.kind in "fiu" and k != "body_distance")
     if not finite:
         bad.append("non_finite")
     d = metrics.min_wall_distance(log, model)

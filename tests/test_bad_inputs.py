@@ -57,11 +57,15 @@ def append(extra: str):
 
 
 def plane_in_front(gap_mm: float):
-    """Link 7 (at x = 0.416 m) in front of a plane ``gap_mm`` away: its field alone holds V(gap)."""
+    """Link 7's origin (at x = 0.416 m) in front of a plane ``gap_mm`` away: its field alone holds V(gap).
+
+    The plane acts on the link origin (``contact: origins``); the body of link 7 reaches
+    through it (a start pose the body check refuses, ``test_body_contact.py``).
+    """
     def edit(text):
         start, end = text.index("walls:"), text.index("joint_limits:")
         plane = (f"walls:\n  - {{name: P, links: [iiwa_link_7], shape: !Plane {{point: [{0.416 + gap_mm / 1000}, 0, 0],"
-                 f" normal: [-1, 0, 0]}}}}\n\n")
+                 f" normal: [-1, 0, 0]}}, contact: origins}}\n\n")
         return text[:start] + plane + text[end:]
     return edit
 

@@ -46,6 +46,7 @@ def _scenario(walls: str) -> str:
 name: body_by_hand
 duration: 1.0
 q0: {Q0.tolist()}
+wall_field: {{contact: origins}}   # the controller's rows do not matter here: the judge reads q
 walls:
 {walls}
 trajectory:

@@ -207,6 +207,7 @@ INTO_A_WALL = """
 name: field_energy
 duration: 2.0
 q0: [0.0, -0.15, 0.0, -1.9, 0.0, 0.35, 0.0]
+wall_field: {contact: origins}   # link 7's origin is driven into the plane (its body starts through it)
 walls:
   - name: P
     shape: !Plane {point: [0.446, 0.0, 0.0], normal: [-1.0, 0.0, 0.0]}

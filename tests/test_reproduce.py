@@ -17,7 +17,8 @@ import sys
 import pytest
 
 from drake_energy_ctrl.edge import EdgeCase, wall_force_edge
-from drake_energy_ctrl.reproduce import CONTROLLERS, EDGE_CONTROLLERS, FRICTIONS, SCENARIOS, reproduce, scenario_file, with_controller
+from drake_energy_ctrl.reproduce import (CONTROLLERS, EDGE_CONTROLLERS, FRICTIONS, SCENARIOS, controller_file, reproduce,
+                                         scenario_file, with_controller)
 from drake_energy_ctrl.scenario import load_scenario
 
 
@@ -33,8 +34,8 @@ def test_every_scenario_runs_on_both_plants_with_both_controllers_into_its_own_f
     out, data = short_reproduction
     assert len(data["runs"]) == len(SCENARIOS) * len(FRICTIONS) * len(CONTROLLERS)
     for spec in SCENARIOS:
-        scenario = load_scenario(scenario_file(spec.file))
         for friction, controller in ((f, c) for f in FRICTIONS for c in CONTROLLERS):
+            scenario = load_scenario(controller_file(spec, controller))
             folder = out / scenario_file(spec.file).stem / friction / controller
             metrics = json.loads((folder / "metrics.json").read_text())
             assert metrics["run"]["simulated_time_s"] == pytest.approx(0.4)
@@ -87,11 +88,12 @@ def test_the_energy_table_is_the_logged_peaks(short_reproduction):
 def test_report_has_the_claim_table_for_both_controllers(short_reproduction):
     out, data = short_reproduction
     text = (out / "report.md").read_text()
-    assert ("| scenario | claim | the paper's statement | bound | none friction, paper: measured | verdict | "
-            "none friction, zone damping: measured | verdict | published friction, paper: measured | verdict | "
-            "published friction, zone damping: measured | verdict |") in text
+    columns = " | ".join(f"{f} friction, {c.replace('_', ' ')}: measured | verdict" for f in FRICTIONS for c in CONTROLLERS)
+    assert f"| scenario | claim | the paper's statement | bound | {columns} |" in text
+    assert "published friction, body: measured" in columns and "none friction, paper: measured" in columns
     rows = [line for line in text.splitlines() if line.startswith("| ") and "`" in line.split("|")[2]]
-    n_claims = sum(len(load_scenario(scenario_file(s.file)).claims) for s in SCENARIOS)
+    # Every claim any controller's file lists, once per scenario (the shipped files add the body's).
+    n_claims = sum(len({c["name"] for r in data["runs"] if r["key"] == s.key for c in r["claims"]}) for s in SCENARIOS)
     assert len(rows) == n_claims
     # One row: the paper's words, the bound, both verdicts.
     row = next(r for r in rows if r.startswith("| 2:") and "`min_wall_distance`" in r)
@@ -144,3 +146,19 @@ def test_cli_refuses_bad_options_with_one_line(tmp_path):
         lines = [line for line in r.stderr.splitlines() if line.strip()]
         assert len(lines) == 1 and lines[0].startswith(f"error: {message}"), r.stderr
     assert not any(tmp_path.iterdir())  # refused before anything ran
+
+
+def test_the_paper_controllers_run_the_papers_geometry_and_body_contact_the_shipped_files():
+    import numpy as np
+
+    one = next(s for s in SCENARIOS if s.key == "1")
+    paper = load_scenario(controller_file(one, "paper"))
+    shipped = load_scenario(controller_file(one, "body"))
+    assert controller_file(one, "zone_damping") == controller_file(one, "paper") != controller_file(one, "body")
+    assert paper.wall_field.contact == "origins" and shipped.wall_field.contact == "body"
+    # The paper's C1 stands at x = 0.5 m; the shipped one further out, where the arm's body fits.
+    assert np.allclose(np.asarray(paper.walls[0].shape.corners)[:, 0], 0.5)
+    assert np.all(np.asarray(shipped.walls[0].shape.corners)[:, 0] > 0.5)
+    # A scenario without walls has one file for every controller.
+    three = next(s for s in SCENARIOS if s.key == "3")
+    assert controller_file(three, "paper") == controller_file(three, "body") == scenario_file(three.file)

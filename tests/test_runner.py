@@ -168,18 +168,18 @@ def test_sweep_on_a_scheduler_and_a_worker_started_as_processes(serial, tmp_path
 
 TUNE_SCENARIO = """
 name: tune_probe
-description: a 5 cm move along y right from the start, into the zone of a wall at y = 0.08 m
+description: an 8 cm move along y right from the start, the arm's body into the zone of a wall at y = 0.16 m
 duration: 0.5
 q0: [0.0, -0.15, 0.0, -1.7, 0.0, 0.35, 0.0]
 controller:
   Kt: [[2000, 0, 0], [0, 2000, 0], [0, 0, 2000]]
 walls:
   - name: side
-    shape: !Plane {point: [0.0, 0.08, 0.0], normal: [0.0, -1.0, 0.0]}
+    shape: !Plane {point: [0.0, 0.16, 0.0], normal: [0.0, -1.0, 0.0]}
 trajectory:
   waypoints:
     - {time: 0.0, position: [0.416, 0.0, 0.718]}
-    - {time: 0.4, position: [0.416, 0.05, 0.718]}
+    - {time: 0.4, position: [0.416, 0.08, 0.718]}
 """
 
 TUNE_SPEC = """
@@ -232,18 +232,18 @@ def test_bad_sweep_spec_is_one_line_and_exit_2(tmp_path, capsys):
 
 
 def test_reproduce_runs_its_jobs_on_the_runner(tmp_path):
-    from drake_energy_ctrl.reproduce import reproduce
+    from drake_energy_ctrl.reproduce import CONTROLLERS, FRICTIONS, reproduce
 
     serial = reproduce(tmp_path / "serial", scenarios=["1"], duration=0.3, edge=False, jobs=1, progress=False)
     dask = reproduce(tmp_path / "dask", scenarios=["1"], duration=0.3, edge=False, jobs=2, progress=False)
 
     def claims(data):
-        return {(r["key"], r["controller"]): [(c["name"], c["value"], c["passed"]) for c in r["claims"]]
+        return {(r["key"], r["friction"], r["controller"]): [(c["name"], c["value"], c["passed"]) for c in r["claims"]]
                 for r in data["runs"]}
 
-    assert set(claims(serial)) == {("1", "paper"), ("1", "zone_damping")}
+    assert set(claims(serial)) == {("1", f, c) for f in FRICTIONS for c in CONTROLLERS}
     assert claims(dask) == claims(serial)
-    assert (tmp_path / "dask" / "scenario1_multi_wall" / "paper" / "metrics.json").exists()
+    assert (tmp_path / "dask" / "scenario1_multi_wall" / "published" / "paper" / "metrics.json").exists()
 
 
 def test_the_shipped_specs_load():

@@ -304,6 +304,7 @@ LOOP = """
 name: box_and_keep_in
 duration: 9.0
 q0: [0.0, -0.15, 0.0, -1.7, 0.0, 0.35, 0.0]
+wall_field: {contact: origins}   # link 7's origin is led round the block's edge (its body would not fit)
 walls:
   - name: block
     shape: !Box {center: [0.56, 0.10, 0.80], size: [0.12, 0.12, 0.12]}

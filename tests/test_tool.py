@@ -393,12 +393,14 @@ def test_in_the_tool_scenario_the_tcp_is_the_end_effector_and_what_c1_holds(tool
     d = np.asarray(log["wall_distance"])
     # The logged end effector is the TCP point the walls act on.
     np.testing.assert_allclose(log["ee_position"], np.asarray(log["link_positions"])[:, tcp], atol=1e-12)
-    # C1 holds the TCP in its zone while link 7's origin stays far from it: the wall sees the tool.
-    assert d[:, tcp, c1].min() < 0.05 < 0.15 < d[:, link7, c1].min()
-    assert 0 < d[:, tcp, c1].min()
-    assert np.abs(np.asarray(log["wall_force"])[:, tcp]).max() > 1.0
-    # The desired TCP is 0.10 m behind C1 for seconds; the TCP stays in front of it.
-    assert np.asarray(log["ee_desired_position"])[:, 0].max() == pytest.approx(0.60, abs=1e-9)
+    # Body contact: C1 holds the gripper's shapes (capsules of link 7) in its zone while link 7's own
+    # body stays far from it: the wall sees the tool; the TCP point is in the zone too.
+    gripper = [i for i, n in enumerate(names) if n.startswith("iiwa_link_7/")]
+    assert gripper and d[:, gripper, c1].min() < 0.05 < 0.1 < d[:, link7, c1].min()
+    assert 0 < d[:, gripper, c1].min() and 0 < d[:, tcp, c1].min() < 0.05
+    assert np.abs(np.asarray(log["wall_force"])[:, gripper]).max() > 1.0
+    # The desired TCP is 0.08 m behind C1 for seconds; the TCP stays in front of it.
+    assert np.asarray(log["ee_desired_position"])[:, 0].max() == pytest.approx(0.66, abs=1e-9)
     # Held still for the first second (gravity compensation with the tool): within 0.1 mm of the start.
     t = np.asarray(log["time"])
     err = np.linalg.norm(np.asarray(log["ee_position"]) - np.asarray(log["ee_desired_position"]), axis=1)
@@ -409,13 +411,13 @@ def test_in_the_tool_scenario_the_tcp_is_the_end_effector_and_what_c1_holds(tool
 
 
 def test_a_start_pose_with_the_tcp_behind_a_wall_is_refused(scenario):
-    # Scenario 1's start pose points the gripper forward through C1 (x = 0.5 m): the TCP starts at x = 0.60 m,
+    # Scenario 1's start pose points the gripper forward through C1 (x = 0.58 m): the TCP starts at x = 0.60 m,
     # link 7's origin at 0.416 m in front of it.
     text = SCENARIO.read_text().replace("q0: [0.0, -0.5865, 0.0, -1.8157, 0.0, 0.6708, 0.0]",
                                         "q0: [0.0, -0.15, 0.0, -1.7, 0.0, 0.35, 0.0]")
     with pytest.raises(ScenarioError) as e:
         loads_scenario(text, source="my.yaml")
-    assert str(e.value) == ("my.yaml: q0: the tool's TCP 'tool_tcp' starts 0.100 m behind wall 'C1'; "
+    assert str(e.value) == ("my.yaml: q0: the tool's TCP 'tool_tcp' starts 0.020 m behind wall 'C1'; "
                             "choose a start pose on the allowed side")
 
 

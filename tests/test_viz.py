@@ -59,6 +59,9 @@ def test_scene_tree_after_building_scenario1_with_meshcat(meshcat):
 class _Torus(Wall):
     """A keep-out torus around the z axis: a shape with no Meshcat drawer (major radius R, minor r)."""
 
+    def capsule_distance(self, a_W, b_W, radius):
+        raise NotImplementedError("a stand-in for drawing: the view asks points only")
+
     def __init__(self, name, R=0.4, r=0.05, z=0.5):
         super().__init__(name)
         self.R, self.r, self.z = R, r, z
@@ -215,6 +218,9 @@ def test_fri_dry_run_draws_the_arm_from_measured_positions(meshcat, tmp_path):
 
 class _Solid(Wall):
     """A stand-in for the solid shapes' classes: the attributes their drawers read, and a sphere's queries."""
+
+    def capsule_distance(self, a_W, b_W, radius):
+        raise NotImplementedError("a stand-in for drawing: the view asks points only")
 
     def __init__(self, name, **attributes):
         super().__init__(name)

@@ -88,6 +88,8 @@ def check_with_model(s, plant=None) -> None:
                         f"q0: the origin of {name} starts {-dist:.3f} m behind wall {wall.name!r}; "
                         "choose a start pose on the allowed side"
                     )
+        if s.tool is not None:  # the TCP first: its message names the tool's own frame
+            _check_tcp_start(s, plant, q0, shapes)
         body = _start_body_distances(s, kin, shapes)
         for (w, name), dist in body.items():
             if dist <= 0:
@@ -95,8 +97,6 @@ def check_with_model(s, plant=None) -> None:
                     f"q0: the body of {name} starts {-1e3 * dist:.1f} mm into wall {shapes[w][0].name!r} "
                     "(contact: body); choose a start pose with every link clear of it"
                 )
-        if s.tool is not None:
-            _check_tcp_start(s, plant, q0, shapes)
         _check_start_energy(s, kin, shapes, body)
 
 
@@ -123,7 +123,7 @@ def _start_body_distances(s, kin, shapes) -> dict:
         return out
     from drake_energy_ctrl.run_model import link_capsules
 
-    capsules = link_capsules()
+    capsules = link_capsules(s.tool)
     a, b = capsules.in_world(kin.p_WL, kin.R_WL)
     for w, ((shape, links), on) in enumerate(zip(shapes, body)):
         if not on:
