@@ -36,7 +36,11 @@ wall_field:
   stiffness: 10.0             # L = 10 I3
   activation_distance: 0.05   # m
   gamma: 2.0
-  zone_damping: 0.0           # N s/m; 0 = the paper's controller
+  # Zone damping (README, "Choices and where the physics disagrees with the paper"): with body
+  # contact the hand presses link 7 into C1 and the bodies of links 5, 6 and 7 are all in its
+  # zone with no spring, only B, to damp them; without it link 6 rings (3 reversals, bound 2).
+  # The paper's controller (0 here, link origins) runs diagrams/paper/scenario4_manual_guidance.yaml.
+  zone_damping: 400.0         # N s/m
   contact: body               # the links' bodies (capsules); origins = the paper's link origins
 
 # Body contact: the walls of scenario 1 (where the arm's body starts clear of

@@ -20,13 +20,11 @@ from conftest import torque_steps_without_people
 
 DIAGRAMS = Path(__file__).resolve().parents[1] / "diagrams"
 
-#: Claims the shipped controller (body contact, no zone damping) measurably fails, and why.
-#: Scenario 4: in manual guidance the hand presses link 7 into C1 with 50 N, and the bodies of
-#: links 5, 6 and 7 are all inside C1's zone (31.6 mm for link 6); with no spring, only B
-#: damps them, and link 6 reverses 3 times with at least 1 mm (bound 2).  With the walls on
-#: the link origins only link 7 touches C1 (1 reversal).  Zone damping is the remedy the
-#: README offers for ringing at the walls.
-KNOWN_FAILURES = {"4": {"reversals_walls"}}
+#: Claims the shipped controller measurably fails, and why: none.  (Scenario 4 without its zone
+#: damping would: in manual guidance the hand presses link 7 into C1 with 50 N and the bodies of
+#: links 5, 6 and 7 are all inside C1's zone; with no spring, only B damps them and link 6
+#: reverses 3 times, bound 2.  ``test_scenario4_rings_without_zone_damping`` shows it.)
+KNOWN_FAILURES: dict[str, set[str]] = {}
 FILES = {"1": "scenario1_multi_wall.yaml", "2": "scenario2_multi_link.yaml", "3": "scenario3_joint_limits.yaml",
          "4": "scenario4_manual_guidance.yaml"}
 
@@ -77,3 +75,13 @@ def test_no_torque_step_without_people(shipped_run, record_property):
     step = torque_steps_without_people(log)
     record_property(f"scenario{key}_max_torque_step_Nm", round(float(step), 3))
     assert step < 5.0
+
+
+def test_scenario4_rings_without_zone_damping():
+    """Why the shipped scenario 4 has zone damping: with body contact and B alone, link 6 rings at C1."""
+    scenario = load_scenario(DIAGRAMS / FILES["4"])
+    assert scenario.wall_field.zone_damping > 0
+    scenario.wall_field.zone_damping = 0.0
+    _, claims, _ = run_scenario(scenario, None, progress=False, plots=False)
+    reversals = next(c for c in claims if c.name == "reversals_walls")
+    assert not reversals.passed and reversals.value >= 3, reversals.detail
