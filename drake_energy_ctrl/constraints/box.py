@@ -30,16 +30,10 @@ from drake_energy_ctrl.constraints.solid import (
     box_sdf_value,
     box_segment_candidates,
     finite_point,
+    finite_sizes,
     rotation_from_rpy,
 )
 from drake_energy_ctrl.validation import ConfigError
-
-
-def _sizes(size, what: str) -> np.ndarray:
-    s = np.asarray(size, dtype=float)
-    if s.shape != (3,) or not np.all(np.isfinite(s)) or np.any(s <= 0.0):
-        raise ValueError(f"{what}: the size must be 3 finite lengths > 0 m, got {size!r}")
-    return s
 
 
 class BoxWall(SolidWall):
@@ -48,9 +42,8 @@ class BoxWall(SolidWall):
     def __init__(self, center, size, R_WC, name: str):
         w = f"wall {name!r}"
         c = finite_point(center, f"{w}: the centre")
-        self._size = _sizes(size, w)
+        self._size = finite_sizes(size, w)
         self._h = 0.5 * self._size
-        self._size.setflags(write=False)
         super().__init__(name, c, R_WC)
 
     @property

@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from drake_energy_ctrl.constraints.base import as_points
-from drake_energy_ctrl.constraints.solid import SolidWall, box_sdf, finite_point, rotation_from_rpy
+from drake_energy_ctrl.constraints.solid import SolidWall, box_sdf, finite_point, finite_sizes, rotation_from_rpy
 from drake_energy_ctrl.validation import ConfigError
 
 
@@ -45,15 +45,12 @@ class KeepInBoxWall(SolidWall):
     def __init__(self, center, size, R_WC, edge_radius, name: str):
         w = f"wall {name!r}"
         c = finite_point(center, f"{w}: the centre")
-        s = np.asarray(size, dtype=float)
-        if s.shape != (3,) or not np.all(np.isfinite(s)) or np.any(s <= 0.0):
-            raise ValueError(f"{w}: the size must be 3 finite lengths > 0 m, got {size!r}")
+        s = finite_sizes(size, w)
         rho = float(edge_radius)
         if not np.isfinite(rho) or rho <= 0.0 or rho >= 0.5 * s.min():
             raise ValueError(
                 f"{w}: the edge_radius must be a finite number > 0 m and below half the smallest size "
                 f"({0.5 * s.min():g} m), got {edge_radius!r}")
-        s.setflags(write=False)
         self._size, self._rho = s, rho
         self._h_inner = 0.5 * s - rho
         super().__init__(name, c, R_WC)

@@ -70,6 +70,15 @@ def finite_point(value, what: str) -> np.ndarray:
     return p
 
 
+def finite_sizes(value, what: str) -> np.ndarray:
+    """3 finite edge lengths > 0 as a read-only array; ValueError naming ``what`` otherwise."""
+    s = np.asarray(value, dtype=float)
+    if s.shape != (3,) or not np.all(np.isfinite(s)) or np.any(s <= 0.0):
+        raise ValueError(f"{what}: the size must be 3 finite lengths > 0 m, got {value!r}")
+    s.setflags(write=False)
+    return s
+
+
 def box_sdf(x: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Signed distance of local points ``x`` (..., 3) to the box ``|x_i| <= h_i`` and its unit gradient.
 
