@@ -1,29 +1,42 @@
 #!/usr/bin/env python3
 """Benchmark (not a test) of the FRI loop at 1 kHz on loopback.
 
-Starts ``fri-sim`` (the robot side, a child process) and drives it with the
-FRI station in a Drake simulator for ``--seconds`` of COMMANDING_ACTIVE, then
-prints, from the robot's side (send of a monitoring message -> arrival of the
-reply that reflects it):
+Starts ``fri-sim`` (the robot side, a child process, real time:
+``--time-scale 1``) and drives it with the FRI station in a Drake simulator
+for ``--seconds`` of COMMANDING_ACTIVE, then prints, from the robot's side
+(send of a monitoring message -> arrival of the reply that reflects it, the
+kernel's receive time stamp):
 
-- the share of cycles answered within 1 ms and within 5 ms (unanswered ones
-  count against it),
-- the p50 / p99 / max reply latency,
+- the share of COMMANDING_ACTIVE cycles answered within 1 ms and within 5 ms
+  (unanswered ones count against it), and over all cycles;
+- the p50 / p99 / max reply latency;
+- robot aborts, and fri-sim's own stalls (ticks it sent more than one period
+  late because its loop was held up) as a share of its ticks;
 
-and, from the client's side, the time from receiving a message to sending its
-reply (p50 / p99), plus the station's fault counters.
+from the client's side, the time from a message's arrival (kernel time stamp)
+to its reply leaving (p50 / p99), the station's counters (``overruns``: replies
+later than one period, the station's watchdog), and a breakdown of where each
+cycle's wall time goes: waiting for the message, receive (wake-up and read),
+decode, checks and bookkeeping, the controller, encode, send, the log flush,
+and the simulator and loggers (the rest).
 
 The client is either the project's controller (``--scenario FILE``: the
-scenario's diagram built with ``robot: !Fri``; the fri-sim starts at its q0) or
-a zero-torque source (default), which measures the transport and station
+scenario's diagram and trajectory, built with ``robot: !Fri``, run as
+``drake-energy-ctrl simulate`` runs it: the run's loggers and the streamed
+log (``logs.LogStream``) on, unless ``--no-log``; fri-sim starts at its q0)
+or a zero-torque source (default), which measures the transport and station
 alone.
 
-    python scripts/bench_fri.py --seconds 60
+    python scripts/bench_fri.py --seconds 20
     python scripts/bench_fri.py --seconds 20 --scenario diagrams/scenario1_multi_wall.yaml
+    python scripts/bench_fri.py --seconds 60 --scenario diagrams/scenario1_multi_wall.yaml \\
+        --realtime-priority 50 --pin --json out/bench_fri.json
 """
 
 import argparse
+import collections
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -33,8 +46,95 @@ from pathlib import Path
 import numpy as np
 
 
+class Pieces:
+    """Wall time spent in each piece of the client's loop, accumulated over the run."""
+
+    def __init__(self):
+        self.total = collections.Counter()
+        self.count = collections.Counter()
+
+    def add(self, name, seconds):
+        self.total[name] += seconds
+        self.count[name] += 1
+
+    def timed(self, name, function):
+        def wrapper(*args, **kwargs):
+            t0 = time.perf_counter()
+            try:
+                return function(*args, **kwargs)
+            finally:
+                self.add(name, time.perf_counter() - t0)
+        return wrapper
+
+
+class _TimedSocket:
+    """The client's socket with a timed ``sendto`` (socket objects take no new attributes)."""
+
+    def __init__(self, sock, pieces):
+        self._sock, self._pieces = sock, pieces
+
+    def sendto(self, *args):
+        t0 = time.perf_counter()
+        try:
+            return self._sock.sendto(*args)
+        finally:
+            self._pieces.add("send", time.perf_counter() - t0)
+
+    def __getattr__(self, name):
+        return getattr(self._sock, name)
+
+
+def instrument(station, pieces):
+    """Wrap the FRI client's pieces with timers (benchmark only)."""
+    client = station.client
+    reader = client._reader
+    read = reader.read
+
+    def timed_read():
+        t0 = time.perf_counter()
+        try:
+            data, address, arrival = read()
+        except Exception:
+            pieces.add("receive", time.perf_counter() - t0)
+            raise
+        t1 = time.perf_counter()
+        arrival = min(max(arrival, t0), t1)
+        pieces.add("wait", arrival - t0)
+        pieces.add("receive", t1 - arrival)
+        return data, address, arrival
+
+    reader.read = timed_read
+    client._receive = pieces.timed("_receive", client._receive)
+    client._use = pieces.timed("checks", client._use)
+    client._torque_input = pieces.timed("controller", client._torque_input)
+    client._reply = pieces.timed("_reply", client._reply)
+    codec = client._codec
+    codec.decode_monitoring = pieces.timed("decode", codec.decode_monitoring)
+    codec.encode_command = pieces.timed("encode", codec.encode_command)
+    client._sock = _TimedSocket(client._sock, pieces)
+
+
+def breakdown(pieces, wall, cycles):
+    """(name, us per cycle) of every piece; 'simulator + loggers' is what the others leave of the wall time."""
+    t = {k: v for k, v in pieces.total.items()}
+    rows = [
+        ("wait for the message", t.get("wait", 0.0)),
+        ("receive (wake-up, read)", t.get("receive", 0.0)),
+        ("decode", t.get("decode", 0.0)),
+        ("checks and bookkeeping", t.get("_receive", 0.0) - t.get("wait", 0.0) - t.get("receive", 0.0)
+         - t.get("decode", 0.0) + t.get("checks", 0.0)),
+        ("controller (torque_commanded)", t.get("controller", 0.0)),
+        ("encode", t.get("encode", 0.0)),
+        ("send", t.get("send", 0.0)),
+        ("reply bookkeeping", t.get("_reply", 0.0) - t.get("encode", 0.0) - t.get("send", 0.0)),
+        ("log flush (LogStream)", t.get("flush", 0.0)),
+    ]
+    rows.append(("simulator + loggers (the rest)", wall - sum(v for _, v in rows)))
+    return [(name, 1e6 * seconds / max(cycles, 1)) for name, seconds in rows]
+
+
 def build_client(args):
-    """(diagram, station) for the chosen client."""
+    """(built or None, diagram, station, q0) for the chosen client."""
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import ConstantVectorSource
 
@@ -43,19 +143,47 @@ def build_client(args):
 
     if args.scenario:
         from drake_energy_ctrl.builder import build_diagram
-        from drake_energy_ctrl.scenario import load_scenario
-
-        from drake_energy_ctrl.scenario import Fri
+        from drake_energy_ctrl.scenario import Fri, load_scenario
 
         scenario = load_scenario(args.scenario)
+        scenario.duration = args.seconds
         scenario.robot = Fri(port=0, send_period=args.period, startup_timeout=30.0)
-        built = build_diagram(scenario, log=False)
-        return built.diagram, built.station, list(scenario.q0)
+        built = build_diagram(scenario, log=not args.no_log)
+        return built, built.diagram, built.station, list(scenario.q0)
     builder = DiagramBuilder()
     station = add_fri_station(builder, FriConfig(port=0, send_period=args.period, startup_timeout=30.0))
     zero = builder.AddSystem(ConstantVectorSource(np.zeros(7)))
     builder.Connect(zero.get_output_port(), station.GetInputPort("torque_commanded"))
-    return builder.Build(), station, [0.0, 0.5, 0.0, -1.0, 0.0, 1.0, 0.0]
+    return None, builder.Build(), station, [0.0, 0.5, 0.0, -1.0, 0.0, 1.0, 0.0]
+
+
+def run_client(args, built, diagram, station, pieces, out_dir):
+    """Simulate as ``run_scenario`` does (chunks, streamed log); return (simulator, wall s)."""
+    from pydrake.systems.analysis import Simulator
+
+    simulator = Simulator(diagram)
+    context = simulator.get_context()
+    stream = None
+    if built is not None and built.loggers:
+        from drake_energy_ctrl.logs import LogStream
+        from drake_energy_ctrl.run import _warm_up
+
+        stream = LogStream(built, out_dir)
+        stream.flush = pieces.timed("flush", stream.flush)
+        _warm_up(built, context)
+    simulator.Initialize()
+    pieces.total.clear()  # the startup (waiting for COMMANDING_ACTIVE) is not a cycle
+    pieces.count.clear()
+    end = args.seconds
+    chunk = max(0.05, end / 200.0)
+    wall0 = time.perf_counter()
+    t = 0.0
+    while t < end:
+        t = min(end, t + chunk)
+        simulator.AdvanceTo(t)
+        if stream is not None:
+            stream.flush(context)
+    return simulator, time.perf_counter() - wall0
 
 
 def main(argv=None) -> int:
@@ -63,15 +191,27 @@ def main(argv=None) -> int:
     parser.add_argument("--seconds", type=float, default=60.0, help="commanding time to measure, s")
     parser.add_argument("--period", type=float, default=0.001, help="FRI send period, s (default 1 ms)")
     parser.add_argument("--scenario", default="", help="drive fri-sim with this scenario's controller")
+    parser.add_argument("--no-log", action="store_true", help="with --scenario: no loggers, no streamed log")
     parser.add_argument("--spin", type=float, default=0.0003, help="fri-sim busy-poll before each tick, s")
     parser.add_argument("--json", default="", help="also write the figures to this JSON file")
     parser.add_argument("--realtime-priority", type=int, default=0,
-                        help="SCHED_FIFO priority for both fri-sim and the client (root); 0 = off")
+                        help="SCHED_FIFO priority of fri-sim (the client one below it); needs root or "
+                             "CAP_SYS_NICE; 0 = normal scheduling")
+    parser.add_argument("--pin", action="store_true", help="client on CPU 0, fri-sim on CPU 1")
     args = parser.parse_args(argv)
 
-    from pydrake.systems.analysis import Simulator
+    from drake_energy_ctrl.fri.realtime import RealtimeError, use_realtime
 
-    diagram, station, q0 = build_client(args)
+    try:  # before anything is built: fail at once, with one line
+        use_realtime(max(1, args.realtime_priority - 1) if args.realtime_priority > 0 else 0,
+                     [0] if args.pin else None)
+    except RealtimeError as error:
+        print(f"bench_fri: {error}", file=sys.stderr)
+        return 2
+
+    built, diagram, station, q0 = build_client(args)
+    pieces = Pieces()
+    instrument(station, pieces)
     with tempfile.TemporaryDirectory() as tmp:
         stats_path = Path(tmp) / "stats.json"
         robot = subprocess.Popen([
@@ -79,19 +219,12 @@ def main(argv=None) -> int:
             "--client-port", str(station.local_port()), "--send-period", str(args.period),
             "--q0", ",".join(map(str, q0)), "--active-duration", str(10.0 * args.seconds + 60.0),
             "--spin", str(args.spin), "--stats-json", str(stats_path), "--log-level", "WARNING",
-            "--realtime-priority", str(args.realtime_priority),
+            "--time-scale", "1", "--realtime-priority", str(args.realtime_priority),
+            *(["--cpus", "1"] if args.pin else []),
             # Measure, do not abort: a burst of late replies must not end the run.
             "--command-timeout", "5", "--fair-miss-share", "1.0"])
-        if args.realtime_priority > 0:
-            from drake_energy_ctrl.fri_sim.cli import set_realtime_priority
-
-            set_realtime_priority(max(1, args.realtime_priority - 1))
         try:
-            simulator = Simulator(diagram)
-            simulator.Initialize()
-            wall0 = time.perf_counter()
-            simulator.AdvanceTo(args.seconds)
-            wall = time.perf_counter() - wall0
+            simulator, wall = run_client(args, built, diagram, station, pieces, tmp)
             robot.terminate()
             robot.wait(timeout=30)
         finally:
@@ -108,9 +241,16 @@ def main(argv=None) -> int:
     processing = (log["reply_wall_time"] - log["wall_time"])[answered]
     context = station.GetMyContextFromRoot(simulator.get_context())
     status = FriStation.status(station.GetOutputPort("fri_status").Eval(context))
+    cycles = max(pieces.count["controller"], 1)  # replies sent after the start
+    pieces_us = breakdown(pieces, wall, cycles)
+    load = os.getloadavg()
 
     figures = {
         "client": "scenario " + args.scenario if args.scenario else "zero torque",
+        "logging": bool(built is not None and built.loggers),
+        "realtime_priority": args.realtime_priority,
+        "pinned": args.pin,
+        "load_average_1min": load[0],
         "period_ms": 1e3 * args.period,
         "commanding_s": args.seconds,
         "wall_s": wall,
@@ -124,21 +264,34 @@ def main(argv=None) -> int:
         "client_processing_p50_ms": 1e3 * float(np.percentile(processing, 50)),
         "client_processing_p99_ms": 1e3 * float(np.percentile(processing, 99)),
         "robot_aborts": stats["aborts"],
-        "robot_stalls": stats["overruns"],
+        "robot_stalls": stats["stalls"],
+        "robot_ticks_skipped": stats["overruns"],
+        "fri_within_1ms": stats["active_share_within_1ms"],
+        "fri_within_5ms": stats["active_share_within_5ms"],
+        "fri_client_p99_ms": 1e3 * float(np.percentile(processing, 99)),
+        "fri_aborts": stats["aborts"],
+        "fri_sim_stall_share": stats["stalls"] / max(stats["sent"], 1),
+        "breakdown_us_per_cycle": dict(pieces_us),
         "station": {k: status[k] for k in ("received", "sent", "missed", "late", "lost", "skipped", "stale",
-                                           "reordered", "implausible", "restarts")},
+                                           "reordered", "implausible", "restarts", "overruns")},
     }
-    print(f"FRI loop, {figures['client']}, {figures['period_ms']:.0f} ms period, "
-          f"{args.seconds:.0f} s commanding, {stats['sent']} cycles ({stats['sent_active']} commanding), "
-          f"wall {wall:.1f} s")
-    print(f"  answered within 1 ms: {100 * figures['share_within_1ms']:6.2f} %")
-    print(f"  answered within 5 ms: {100 * figures['share_within_5ms']:6.2f} %")
+    print(f"FRI loop, {figures['client']}, logging {'on' if figures['logging'] else 'off'}, "
+          f"{figures['period_ms']:.0f} ms period, {args.seconds:.0f} s commanding, {stats['sent']} cycles "
+          f"({stats['sent_active']} commanding), wall {wall:.1f} s, SCHED_FIFO "
+          f"{args.realtime_priority or 'off'}{', pinned' if args.pin else ''}, load average {load[0]:.2f}")
+    print(f"  commanding cycles answered within 1 ms: {100 * figures['fri_within_1ms']:6.2f} %, within 5 ms: "
+          f"{100 * figures['fri_within_5ms']:6.2f} % (all cycles: {100 * figures['share_within_1ms']:.2f} %, "
+          f"{100 * figures['share_within_5ms']:.2f} %)")
     print(f"  reply latency p50 {figures['latency_p50_ms']:.3f} ms, p99 {figures['latency_p99_ms']:.3f} ms, "
           f"max {figures['latency_max_ms']:.3f} ms")
     print(f"  client receive->reply p50 {figures['client_processing_p50_ms']:.3f} ms, "
           f"p99 {figures['client_processing_p99_ms']:.3f} ms")
-    print(f"  robot aborts {stats['aborts']}, robot-side stalls (ticks skipped) {stats['overruns']}; "
-          f"station {figures['station']}")
+    print(f"  robot aborts {stats['aborts']}; fri-sim stalls {stats['stalls']} "
+          f"({100 * figures['fri_sim_stall_share']:.3f} % of ticks), ticks skipped {stats['overruns']}")
+    print(f"  station {figures['station']}")
+    print("  client wall time per cycle, us:")
+    for name, us in pieces_us:
+        print(f"    {name:32s} {us:8.1f}")
     if args.json:
         Path(args.json).write_text(json.dumps(figures, indent=2) + "\n")
     return 0

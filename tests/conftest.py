@@ -54,3 +54,42 @@ def torque_steps_without_people(log):
     quiet = ~(people[1:] | people[:-1])
     assert quiet.sum() >= 1000, "the run has less than a second without a person to judge"
     return np.abs(np.diff(tau, axis=0)).max(axis=1)[quiet].max()
+
+
+class FriSimProcesses:
+    """Starts ``fri-sim`` (``python -m drake_energy_ctrl.fri_sim``) as child processes of a test.
+
+    ``fri_sim(client_port, *args, stats=None)`` starts one talking to the
+    client on 127.0.0.1:``client_port`` (``stats``: its ``--stats-json``
+    file) and returns the ``Popen``; ``fri_sim.processes`` lists them in
+    start order.  Whatever still runs after the test is killed.
+    """
+
+    def __init__(self):
+        self.processes = []
+
+    def __call__(self, client_port, *args, stats=None):
+        import subprocess
+        import sys
+
+        command = [sys.executable, "-m", "drake_energy_ctrl.fri_sim", "--client-port", str(client_port),
+                   "--log-level", "WARNING", *map(str, args)]
+        if stats is not None:
+            command += ["--stats-json", str(stats)]
+        child = subprocess.Popen(command)
+        self.processes.append(child)
+        return child
+
+    def close(self):
+        for child in self.processes:
+            if child.poll() is None:
+                child.kill()
+            child.wait(timeout=20)
+
+
+@pytest.fixture
+def fri_sim():
+    """See :class:`FriSimProcesses`."""
+    processes = FriSimProcesses()
+    yield processes
+    processes.close()

@@ -34,8 +34,6 @@ the same reason; the fault tests check the strict behaviour.
 """
 
 import dataclasses
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -64,17 +62,7 @@ def run(scenario):
     return built, simulator
 
 
-@pytest.fixture
-def child():
-    holder = []
-    yield holder
-    for process in holder:
-        if process.poll() is None:
-            process.kill()
-        process.wait(timeout=10)
-
-
-def test_scenario1_over_fri_matches_the_simulation(child, tmp_path):
+def test_scenario1_over_fri_matches_the_simulation(fri_sim, tmp_path):
     # Pure simulation, on fri-sim's plant: the simulated station without joint friction.
     reference = load_scenario(scenario_path())
     reference.duration = DURATION
@@ -96,17 +84,15 @@ def test_scenario1_over_fri_matches_the_simulation(child, tmp_path):
     built = build_diagram(scenario)
     station = built.station
     try:
-        child.append(subprocess.Popen([
-            sys.executable, "-m", "drake_energy_ctrl.fri_sim",
-            "--client-port", str(station.local_port()), "--send-period", str(scenario.robot.send_period),
-            "--q0", ",".join(map(str, scenario.q0)), "--active-duration", str(DURATION + 20.0),
-            "--lockstep", "--time-scale", "2", "--command-timeout", "0.4", "--fair-miss-share", "0.8",
-            "--log-level", "WARNING"]))
+        robot = fri_sim(
+            station.local_port(), "--send-period", scenario.robot.send_period,
+            "--q0", ",".join(map(str, scenario.q0)), "--active-duration", DURATION + 20.0,
+            "--lockstep", "--time-scale", "2", "--command-timeout", "0.4", "--fair-miss-share", "0.8")
         simulator = Simulator(built.diagram)
         simulator.Initialize()
         simulator.AdvanceTo(DURATION)
-        child[0].terminate()
-        assert child[0].wait(timeout=20) == 0
+        robot.terminate()
+        assert robot.wait(timeout=20) == 0
         fri = collect_log(built, simulator.get_context())
         context = station.GetMyContextFromRoot(simulator.get_context())
         status = station.status(station.GetOutputPort("fri_status").Eval(context))

@@ -41,7 +41,6 @@ from test_fri_station import (  # noqa: E402  (tests/ is on sys.path under pytes
     build,
     mon,
     outputs,
-    spawn_fri_sim,
 )
 
 S = SessionState
@@ -165,6 +164,11 @@ def run_lockstep(script, config=None, torque=TAU, wall_limit=60.0):
             k += 1
             simulator.AdvanceTo(k * H)
             trace.append(outputs(station, simulator))
+        # The reply to the last message left in the publish event that ended
+        # the last step; its bookkeeping (gate, sent torque, counters) reaches
+        # the Context with the next update, which then waits in vain.
+        simulator.AdvanceTo((k + 1) * H)
+        trace.append(outputs(station, simulator))
         robot.join()
         final = outputs(station, simulator)
         log = station.received_log()
@@ -331,7 +335,7 @@ def test_non_finite_controller_output_holds_and_fades():
     simulator = Simulator(diagram)
     try:
         simulator.Initialize()
-        simulator.AdvanceTo(6 * H)  # replies 0..5 sent, gate 1
+        simulator.AdvanceTo(5 * H)  # replies 0..5 sent (the last by the publish event at 5 H), gate 1
         context = source.GetMyMutableContextFromRoot(simulator.get_mutable_context())
         bad = TAU.copy()
         bad[2] = np.nan
@@ -356,17 +360,7 @@ FAST_SESSION = ["--send-period", str(PERIOD), "--quality-window", "40", "--comma
                 "--q0", "0,0.5,0,-1,0,1,0", "--lockstep"]
 
 
-@pytest.fixture
-def processes():
-    children = []
-    yield children
-    for child in children:
-        if child.poll() is None:
-            child.kill()
-        child.wait(timeout=10)
-
-
-def run_against_fri_sim(processes, tmp_path, fri_sim_args, ticks, until=None, config=None,
+def run_against_fri_sim(fri_sim, tmp_path, fri_sim_args, ticks, until=None, config=None,
                         torque=TAU * 0.1):
     """``ticks`` client updates against fri-sim in lockstep (or until ``until(trace)``).
 
@@ -377,8 +371,8 @@ def run_against_fri_sim(processes, tmp_path, fri_sim_args, ticks, until=None, co
                                  late_factor=10.0, torque_ramp_time=0.05)
     diagram, station, _ = build(config, torque=torque)
     stats_path = tmp_path / "stats.json"
-    processes.append(spawn_fri_sim(station.local_port(), *FAST_SESSION, *fri_sim_args,
-                                   "--active-duration", "30", stats=stats_path))
+    fri_sim(station.local_port(), *FAST_SESSION, *fri_sim_args,
+                                   "--active-duration", "30", stats=stats_path)
     simulator = Simulator(diagram)
     trace = []
     try:
@@ -389,17 +383,17 @@ def run_against_fri_sim(processes, tmp_path, fri_sim_args, ticks, until=None, co
             trace.append(outputs(station, simulator))
             if until is not None and until(trace):
                 break
-        processes[-1].terminate()
-        assert processes[-1].wait(timeout=20) == 0
+        fri_sim.processes[-1].terminate()
+        assert fri_sim.processes[-1].wait(timeout=20) == 0
         log = station.received_log()
     finally:
         station.close()
     return trace, json.loads(stats_path.read_text()), log
 
 
-def test_lossy_link_keeps_commanding(processes, tmp_path):
+def test_lossy_link_keeps_commanding(fri_sim, tmp_path):
     trace, stats, log = run_against_fri_sim(
-        processes, tmp_path, ["--seed", "5", "--faults-from", "0.5", "--loss-rate", "0.05",
+        fri_sim, tmp_path, ["--seed", "5", "--faults-from", "0.5", "--loss-rate", "0.05",
                               "--duplicate-rate", "0.05", "--reorder-rate", "0.05",
                               "--malformed-rate", "0.05"], ticks=300)
     status = trace[-1]["status"]
@@ -432,7 +426,7 @@ def assert_no_torque_jump_log(log, step, scale=TAU * 0.1):
         previous = torque
 
 
-def test_disconnect_aborts_the_robot_and_the_station_recovers(processes, tmp_path):
+def test_disconnect_aborts_the_robot_and_the_station_recovers(fri_sim, tmp_path):
     def recovered(trace):
         left = any(out["session_state"][0] != S.COMMANDING_ACTIVE for out in trace)
         return left and trace[-1]["session_state"][0] == S.COMMANDING_ACTIVE and trace[-1]["torque_scale"][0] == 1.0
@@ -442,7 +436,7 @@ def test_disconnect_aborts_the_robot_and_the_station_recovers(processes, tmp_pat
     config = FriConfig(port=0, send_period=PERIOD, startup_timeout=20.0, receive_timeout=0.05, late_factor=10.0,
                        torque_ramp_time=0.05)
     trace, stats, log = run_against_fri_sim(
-        processes, tmp_path, ["--disconnect-at", "0.8", "--reconnect-at", "1.1", "--restart-after", "0.05"],
+        fri_sim, tmp_path, ["--disconnect-at", "0.8", "--reconnect-at", "1.1", "--restart-after", "0.05"],
         ticks=1200, until=recovered, config=config)
     assert recovered(trace), [out["session_state"][0] for out in trace[-5:]]
     assert stats["aborts"] == 1
@@ -456,13 +450,13 @@ def test_disconnect_aborts_the_robot_and_the_station_recovers(processes, tmp_pat
     assert len(log["sequence_counter"]) == trace[-1]["status"]["received"]
 
 
-def test_late_replies_drop_quality_and_the_robot_stops(processes, tmp_path):
+def test_late_replies_drop_quality_and_the_robot_stops(fri_sim, tmp_path):
     # Every reply reaches the robot 12 ms late (> 2 periods): quality falls to
     # POOR, the robot aborts and holds; the station fades its torque out.
     def stopped(trace):
         return trace[-1]["session_state"][0] != S.COMMANDING_ACTIVE and trace[-1]["torque_scale"][0] == 0.0
 
-    trace, stats, log = run_against_fri_sim(processes, tmp_path, ["--faults-from", "0.6", "--reply-delay",
+    trace, stats, log = run_against_fri_sim(fri_sim, tmp_path, ["--faults-from", "0.6", "--reply-delay",
                                                                   "0.012"], ticks=800, until=stopped)
     assert stopped(trace)
     assert stats["aborts"] == 1 and stats["missed"] >= 10
@@ -472,9 +466,9 @@ def test_late_replies_drop_quality_and_the_robot_stops(processes, tmp_path):
     assert_no_torque_jump_log(log, PERIOD / 0.05)
 
 
-def test_jitter_reorders_and_delays_without_harm(processes, tmp_path):
+def test_jitter_reorders_and_delays_without_harm(fri_sim, tmp_path):
     trace, stats, log = run_against_fri_sim(
-        processes, tmp_path, ["--seed", "11", "--faults-from", "0.5", "--jitter", "0.012"], ticks=300)
+        fri_sim, tmp_path, ["--seed", "11", "--faults-from", "0.5", "--jitter", "0.012"], ticks=300)
     status = trace[-1]["status"]
     # 0-12 ms extra latency (robot time) at a 5 ms period: some messages
     # overtake others, several reach the client in one tick.
@@ -555,10 +549,10 @@ def test_close_fades_the_torque_out(tau, cycles):
     simulator = Simulator(diagram)
     try:
         simulator.Initialize()
-        simulator.AdvanceTo(n * H)   # updates 0..n: replies 0..n-1 sent, message n pending
+        simulator.AdvanceTo((n - 1) * H)  # publish events 0..n-1: replies 0..n-1 sent
     finally:
         t0 = time.perf_counter()
-        station.close()              # answers n.. with the torque faded out, then stops
+        station.close()              # receives n.. and answers with the torque faded out, then stops
         closed_in = time.perf_counter() - t0
     robot.join()
     torques = [r.joint_torque for r in robot.replies if r is not None]
@@ -598,7 +592,7 @@ def test_new_session_after_a_restart_is_recognised_at_once():
     assert S.MONITORING_WAIT in states and states[-1] == S.COMMANDING_ACTIVE
     status = final["status"]
     assert status["restarts"] == 1 and status["stale"] == 0 and status["implausible"] == 1
-    assert status["lost"] == 0 and status["missed"] <= 1  # (the last update waits in vain)
+    assert status["lost"] == 0 and status["missed"] <= 2  # (the updates after the script's end wait in vain)
     by_seq = {r.reflected_sequence_counter: r for r in replies[10:] if r is not None}
     assert by_seq[0].joint_torque is None and np.all(by_seq[2].joint_torque == 0)
     for k, gate in zip(range(3, 8), (0.25, 0.5, 0.75, 1.0, 1.0)):  # fades in again from 0
@@ -631,7 +625,7 @@ class _PD(LeafSystem):
         output.SetFromVector(self._kp * (self._q_target - q) - self._kd * v)
 
 
-def test_bit_flips_from_fri_sim_are_dropped_and_the_torque_never_steps(processes, tmp_path):
+def test_bit_flips_from_fri_sim_are_dropped_and_the_torque_never_steps(fri_sim, tmp_path):
     """fri-sim's bitflip fault over 127.0.0.1, in lockstep: no implausible sample reaches the controller.
 
     A PD law on the measured position and velocity (kp 400 N m/rad, kd 20 N m s/rad)
@@ -640,7 +634,7 @@ def test_bit_flips_from_fri_sim_are_dropped_and_the_torque_never_steps(processes
     keep the velocity estimate within speed_limit_factor x the joint limits,
     and never step the sent torque by more than ``max_torque_step``.
     """
-    from drake_energy_ctrl.stations.fri_client import _iiwa_limits
+    from drake_energy_ctrl.stations.fri_checks import iiwa_limits
 
     h, cycles, q0 = 0.001, 600, np.array([0.0, 0.5, 0.0, -1.0, 0.0, 1.0, 0.0])
     config = FriConfig(port=0, send_period=h, startup_timeout=30.0, receive_timeout=5.0, late_factor=10.0,
@@ -655,12 +649,12 @@ def test_bit_flips_from_fri_sim_are_dropped_and_the_torque_never_steps(processes
     stats_path = tmp_path / "stats.json"
     # Lockstep: the robot waits for each reply (at most 50 ms more for the
     # replies the client rightly never sends to a dropped message).
-    processes.append(spawn_fri_sim(
+    fri_sim(
         station.local_port(), "--send-period", str(h), "--q0", ",".join(map(str, q0)),
         "--lockstep", "--lockstep-timeout", "0.05", "--time-scale", "2", "--command-timeout", "0.4",
         "--fair-miss-share", "0.8", "--quality-window", "40", "--command-delay", "0.02",
         "--active-duration", "60", "--seed", "3", "--faults-from", "0.05", "--malformed-rate", "0.1",
-        "--malformed-kinds", "bitflip", stats=stats_path))
+        "--malformed-kinds", "bitflip", stats=stats_path)
     simulator = Simulator(diagram)
     trace = []
     try:
@@ -671,8 +665,8 @@ def test_bit_flips_from_fri_sim_are_dropped_and_the_torque_never_steps(processes
             simulator.AdvanceTo(k * h)
             trace.append(outputs(station, simulator))
             assert time.perf_counter() - t0 < 120.0
-        processes[-1].terminate()
-        assert processes[-1].wait(timeout=20) == 0
+        fri_sim.processes[-1].terminate()
+        assert fri_sim.processes[-1].wait(timeout=20) == 0
     finally:
         station.close()
     log = station.received_log()
@@ -685,7 +679,7 @@ def test_bit_flips_from_fri_sim_are_dropped_and_the_torque_never_steps(processes
     assert status["implausible"] + status["malformed"] <= injected
     assert stats["aborts"] == 0, stats["transitions"]
     # The velocity estimate stays within the speed limits times the factor.
-    _, _, v_max = _iiwa_limits()
+    _, _, v_max = iiwa_limits()
     v_bound = config.speed_limit_factor * v_max
     assert all(np.all(np.abs(out["velocity_estimated"]) <= v_bound + 1e-9) for out in trace)
     # Used samples move no faster than that between their robot time stamps.
@@ -700,7 +694,7 @@ def test_bit_flips_from_fri_sim_are_dropped_and_the_torque_never_steps(processes
     assert np.abs(sent).max() > 5.0  # the PD did command torque
 
 
-def test_fri_sim_restart_is_a_new_session_at_once(processes, tmp_path):
+def test_fri_sim_restart_is_a_new_session_at_once(fri_sim, tmp_path):
     """fri-sim ends its session and a new fri-sim starts on the same client port (counter from 0)."""
     h, q0 = 0.001, "0,0.5,0,-1,0,1,0"
     config = FriConfig(port=0, send_period=h, startup_timeout=30.0, receive_timeout=1.0, late_factor=10.0,
@@ -710,8 +704,8 @@ def test_fri_sim_restart_is_a_new_session_at_once(processes, tmp_path):
                 "--command-timeout", "0.4", "--fair-miss-share", "0.8", "--quality-window", "40",
                 "--command-delay", "0.02"]
     first_stats, second_stats = tmp_path / "first.json", tmp_path / "second.json"
-    processes.append(spawn_fri_sim(station.local_port(), *lockstep, "--active-duration", "0.3",
-                                   stats=first_stats))
+    fri_sim(station.local_port(), *lockstep, "--active-duration", "0.3",
+                                   stats=first_stats)
     simulator = Simulator(diagram)
     trace = []
     try:
@@ -722,20 +716,20 @@ def test_fri_sim_restart_is_a_new_session_at_once(processes, tmp_path):
             k += 1
             simulator.AdvanceTo(k * h)
             trace.append(outputs(station, simulator))
-            if len(processes) == 1 and processes[0].poll() is not None:
-                processes.append(spawn_fri_sim(station.local_port(), *lockstep, "--active-duration", "30",
-                                               stats=second_stats))
+            if len(fri_sim.processes) == 1 and fri_sim.processes[0].poll() is not None:
+                fri_sim(station.local_port(), *lockstep, "--active-duration", "30",
+                                               stats=second_stats)
             out = trace[-1]
             if (out["status"]["restarts"] and out["session_state"][0] == S.COMMANDING_ACTIVE
                     and out["torque_scale"][0] == 1.0):
                 break
-        processes[-1].terminate()
-        assert processes[-1].wait(timeout=20) == 0 and processes[0].returncode == 0
+        fri_sim.processes[-1].terminate()
+        assert fri_sim.processes[-1].wait(timeout=20) == 0 and fri_sim.processes[0].returncode == 0
     finally:
         station.close()
     log = station.received_log()
     status = trace[-1]["status"]
-    assert len(processes) == 2
+    assert len(fri_sim.processes) == 2
     assert status["restarts"] == 1 and status["stale"] == 0 and status["implausible"] == 0, status
     assert trace[-1]["session_state"][0] == S.COMMANDING_ACTIVE and trace[-1]["torque_scale"][0] == 1.0
     # The new session's very first message (counter 0, after the old session's
@@ -809,24 +803,24 @@ def test_fri_sim_commands_only_after_valid_replies_in_commanding_wait(valid_wait
         assert entered[wait + 1] == S.MONITORING_WAIT
 
 
-def test_receive_multiplier_two_against_fri_sim(processes, tmp_path):
+def test_receive_multiplier_two_against_fri_sim(fri_sim, tmp_path):
     """The station answers every 2nd message (as the SDK); fri-sim counts none of the others as missed."""
     h = 0.001
     config = FriConfig(port=0, send_period=h, startup_timeout=30.0, receive_timeout=5.0, late_factor=10.0)
     diagram, station, _ = build(config, torque=TAU * 0.1)
     stats_path = tmp_path / "stats.json"
-    processes.append(spawn_fri_sim(
+    fri_sim(
         station.local_port(), "--send-period", str(h), "--q0", "0,0.5,0,-1,0,1,0", "--lockstep",
         "--time-scale", "2", "--quality-window", "40", "--command-delay", "0.02", "--receive-multiplier", "2",
-        "--command-timeout", "0.4", "--active-duration", "30", stats=stats_path))
+        "--command-timeout", "0.4", "--active-duration", "30", stats=stats_path)
     simulator = Simulator(diagram)
     try:
         simulator.Initialize()
         assert outputs(station, simulator)["session_state"][0] == S.COMMANDING_ACTIVE
         simulator.AdvanceTo(0.3)
         out = outputs(station, simulator)
-        processes[-1].terminate()
-        assert processes[-1].wait(timeout=20) == 0
+        fri_sim.processes[-1].terminate()
+        assert fri_sim.processes[-1].wait(timeout=20) == 0
     finally:
         station.close(fade_out=False)
     stats = json.loads(stats_path.read_text())

@@ -17,7 +17,6 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from drake_energy_ctrl.run import run_scenario
 from drake_energy_ctrl.scenario import load_scenario
@@ -45,35 +44,20 @@ def fri_scenario(tmp_path, port, startup_timeout=30.0) -> Path:
     return path
 
 
-def spawn_fri_sim(port, *args, stats=None):
-    command = [sys.executable, "-m", "drake_energy_ctrl.fri_sim", "--client-port", str(port),
-               "--scenario", str(FRI_SCENARIO), "--lockstep",
-               "--quality-window", "40", "--command-delay", "0.02", "--log-level", "WARNING", *args]
-    if stats is not None:
-        command += ["--stats-json", str(stats)]
-    return subprocess.Popen(command)
-
-
-@pytest.fixture
-def processes():
-    children = []
-    yield children
-    for child in children:
-        if child.poll() is None:
-            child.kill()
-        child.wait(timeout=20)
+#: fri-sim as these tests run it: the scenario's robot settings, in lockstep, a short start.
+RUN_ARGS = ("--scenario", str(FRI_SCENARIO), "--lockstep", "--quality-window", "40", "--command-delay", "0.02")
 
 
 def _claim(claims, name):
     return next(c for c in claims if c.name == name)
 
 
-def test_a_clean_run_completes_and_its_fri_session_claim_holds(tmp_path, processes):
+def test_a_clean_run_completes_and_its_fri_session_claim_holds(tmp_path, fri_sim):
     port = free_port()
-    processes.append(spawn_fri_sim(port, "--active-duration", "30"))
+    fri_sim(port, *RUN_ARGS, "--active-duration", "30")
     log, claims, info = run_scenario(load_scenario(fri_scenario(tmp_path, port)), tmp_path / "out",
                                      progress=False, plots=False)
-    processes[0].terminate()
+    fri_sim.processes[0].terminate()
     assert info["status"] == "completed" and info["failure"] is None, info
     session = _claim(claims, "fri_session")
     assert session.passed and session.value == 0.0, session
@@ -81,7 +65,7 @@ def test_a_clean_run_completes_and_its_fri_session_claim_holds(tmp_path, process
     n = len(log["time"])
     assert n == round(DURATION / 0.001) + 1
     assert np.all(log["session_state"] == 4) and log["torque_sent"].shape == (n, 7)
-    assert log["torque_gate"][-1] == 1.0 and log["fri_status"].shape == (n, 15)
+    assert log["torque_gate"][-1] == 1.0 and log["fri_status"].shape == (n, 16)
     assert list(log["fri_status_names"][:3]) == ["received", "used", "sent"]
     status = dict(zip(log["fri_status_names"], log["fri_status"][-1]))
     # (The record goes on past the last tick: the fade-out's messages.)
@@ -93,10 +77,10 @@ def test_a_clean_run_completes_and_its_fri_session_claim_holds(tmp_path, process
     assert metrics["run"]["status"] == "completed" and metrics["run"]["fri_status"]["lost"] == 0
 
 
-def test_the_robot_ending_the_session_fails_the_run_with_exit_1(tmp_path, processes):
+def test_the_robot_ending_the_session_fails_the_run_with_exit_1(tmp_path, fri_sim):
     """fri-sim closes the session 0.3 s into commanding: the run stops there and exits 1, not 0."""
     port = free_port()
-    processes.append(spawn_fri_sim(port, "--active-duration", "0.3"))
+    fri_sim(port, *RUN_ARGS, "--active-duration", "0.3")
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     out = tmp_path / "out"
     r = subprocess.run([sys.executable, "-m", "drake_energy_ctrl.cli", "simulate", str(fri_scenario(tmp_path, port)),
@@ -127,16 +111,16 @@ def test_a_session_that_never_commands_fails_at_once(tmp_path):
     assert len(log["time"]) <= 101  # at most one chunk of 0.1 s before it stopped
 
 
-def test_a_lossy_link_fails_the_run_and_the_log_shows_every_gap(tmp_path, processes):
+def test_a_lossy_link_fails_the_run_and_the_log_shows_every_gap(tmp_path, fri_sim):
     """5 % of the monitoring messages lost (above max_lost_share, 1 %): the run completes but fails."""
     port = free_port()
     stats = tmp_path / "stats.json"
-    processes.append(spawn_fri_sim(port, "--active-duration", "30", "--seed", "3", "--faults-from", "0.3",
-                                   "--loss-rate", "0.05", stats=stats))
+    fri_sim(port, *RUN_ARGS, "--active-duration", "30", "--seed", "3", "--faults-from", "0.3",
+                                   "--loss-rate", "0.05", stats=stats)
     log, claims, info = run_scenario(load_scenario(fri_scenario(tmp_path, port)), tmp_path / "out",
                                      progress=False, plots=False)
-    processes[0].terminate()
-    assert processes[0].wait(timeout=20) == 0
+    fri_sim.processes[0].terminate()
+    assert fri_sim.processes[0].wait(timeout=20) == 0
     injected = json.loads(stats.read_text())["faults"]["lost"]
     assert info["status"] == "failed" and "of the robot's cycles were lost" in info["failure"], info
     session = _claim(claims, "fri_session")

@@ -12,8 +12,6 @@ Two kinds of robot peer:
 import json
 import math
 import socket
-import subprocess
-import sys
 import threading
 import time
 
@@ -350,25 +348,7 @@ def test_startup_timeout_without_robot_does_not_raise(closing, caplog):
 # --------------------------------------------------------------------------- against fri-sim
 
 
-def spawn_fri_sim(client_port, *args, stats=None):
-    command = [sys.executable, "-m", "drake_energy_ctrl.fri_sim", "--client-port", str(client_port),
-               "--log-level", "WARNING", *args]
-    if stats is not None:
-        command += ["--stats-json", str(stats)]
-    return subprocess.Popen(command)
-
-
-@pytest.fixture
-def processes():
-    children = []
-    yield children
-    for child in children:
-        if child.poll() is None:
-            child.kill()
-        child.wait(timeout=10)
-
-
-def test_open_loop_torque_matches_the_simulated_station(closing, processes, tmp_path):
+def test_open_loop_torque_matches_the_simulated_station(closing, fri_sim, tmp_path):
     """A constant torque through fri-sim moves the arm as the simulated station does."""
     from drake_energy_ctrl.stations.sim_station import add_simulated_iiwa_station
 
@@ -383,16 +363,16 @@ def test_open_loop_torque_matches_the_simulated_station(closing, processes, tmp_
     diagram, station, _ = build(config, torque=tau)
     closing.append(station)
     stats = tmp_path / "stats.json"
-    processes.append(spawn_fri_sim(
+    fri_sim(
         station.local_port(), "--q0", ",".join(map(str, Q0)), "--active-duration", str(duration + 5.0),
-        "--send-period", str(h), "--lockstep", "--command-timeout", "0.4", stats=stats))
+        "--send-period", str(h), "--lockstep", "--command-timeout", "0.4", stats=stats)
     simulator = Simulator(diagram)
     simulator.Initialize()
     assert outputs(station, simulator)["session_state"][0] == SessionState.COMMANDING_ACTIVE
     simulator.AdvanceTo(duration)
-    processes[0].terminate()  # ends the session at once (IDLE), before it sees missing replies
+    fri_sim.processes[0].terminate()  # ends the session at once (IDLE), before it sees missing replies
     fri = outputs(station, simulator)
-    assert processes[0].wait(timeout=20) == 0
+    assert fri_sim.processes[0].wait(timeout=20) == 0
     robot_stats = json.loads(stats.read_text())
 
     # The robot's clock: its plant advanced one step per tick since the first
@@ -427,20 +407,20 @@ def test_open_loop_torque_matches_the_simulated_station(closing, processes, tmp_
     np.testing.assert_allclose(log["torque_measured"][active][-1], -fri["torque_measured"])
 
 
-def test_fri27_session_against_fri_sim(closing, processes, tmp_path):
+def test_fri27_session_against_fri_sim(closing, fri_sim, tmp_path):
     """The framed 2.7 generation end to end: handshake, commanding, no rejects."""
     h = 0.005
     config = FriConfig(port=0, startup_timeout=20.0, send_period=h, protocol="fri2.7")
     diagram, station, _ = build(config, torque=np.zeros(7))
     closing.append(station)
     stats = tmp_path / "stats.json"
-    processes.append(spawn_fri_sim(station.local_port(), "--protocol", "fri2.7", "--send-period", str(h),
-                                   "--quality-window", "40", "--active-duration", "10", stats=stats))
+    fri_sim(station.local_port(), "--protocol", "fri2.7", "--send-period", str(h),
+                                   "--quality-window", "40", "--active-duration", "10", stats=stats)
     simulator = Simulator(diagram)
     simulator.Initialize()
     simulator.AdvanceTo(0.2)
-    processes[0].terminate()
-    assert processes[0].wait(timeout=20) == 0
+    fri_sim.processes[0].terminate()
+    assert fri_sim.processes[0].wait(timeout=20) == 0
     out = outputs(station, simulator)
     robot = json.loads(stats.read_text())
     assert out["session_state"][0] == SessionState.COMMANDING_ACTIVE

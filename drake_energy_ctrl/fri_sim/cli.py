@@ -95,6 +95,12 @@ def build_parser(prog: str = "drake-energy-ctrl fri-sim") -> argparse.ArgumentPa
     g.add_argument("--realtime-priority", type=int, default=0,
                    help="run under SCHED_FIFO at this priority (1-99; needs root or CAP_SYS_NICE), "
                         "as drake-iiwa-driver's --sched_fifo; 0 = normal scheduling")
+    g.add_argument("--max-catch-up", type=int, default=d.max_catch_up,
+                   help="ticks this loop may fall behind and still send (late) before it skips them "
+                        "(default %(default)s)")
+    g.add_argument("--cpus", default="",
+                   help="pin fri-sim to these CPUs (comma-separated numbers, os.sched_setaffinity); "
+                        "default: any")
     g.add_argument("--spin", type=float, default=d.spin,
                    help="busy-poll this long before each tick instead of sleeping, s (default %(default)s)")
     g = p.add_argument_group("faults")
@@ -143,6 +149,7 @@ def configs_from_args(args) -> tuple:
         command_delay=args.command_delay, wait_duration=args.wait_duration,
         restart_after=args.restart_after, command_timeout=args.command_timeout,
         quality_window=args.quality_window, receive_multiplier=args.receive_multiplier, spin=args.spin,
+        max_catch_up=args.max_catch_up,
         time_scale=args.time_scale, lockstep=args.lockstep, lockstep_timeout=args.lockstep_timeout,
         excellent_miss_share=args.excellent_miss_share, good_miss_share=args.good_miss_share,
         fair_miss_share=args.fair_miss_share, client_command_mode=args.client_command_mode,
@@ -177,6 +184,12 @@ def main(argv=None) -> int:
 
     if args.realtime_priority > 0:
         set_realtime_priority(args.realtime_priority)
+    if args.cpus:
+        try:
+            os.sched_setaffinity(0, {int(cpu) for cpu in args.cpus.split(",")})
+        except (AttributeError, OSError, ValueError) as error:
+            print(f"fri-sim: --cpus {args.cpus}: {error}", file=sys.stderr)
+            return 2
 
     previous = {}
     if threading.current_thread() is threading.main_thread():

@@ -44,7 +44,8 @@ class RobotSimConfig:
     # negative: never (the app's motion ended with an error).
     restart_after: float = -1.0
     # Sliding window for the connection quality, cycles.  A cycle is "on time"
-    # when the reply to its message arrives before the next tick.
+    # when the reply to its message arrives within one tick of the moment the
+    # message was sent (fri_sim/replies.py).
     quality_window: int = 200
     # Share of late/missing replies in the window at or below which the quality
     # is EXCELLENT, GOOD, FAIR; above the last it is POOR.  (The real thresholds
@@ -78,6 +79,11 @@ class RobotSimConfig:
     # real robot never waits.
     lockstep: bool = False
     lockstep_timeout: float = 2.0
+    # When this loop itself falls behind (machine load), ticks up to this many
+    # periods late are still sent, at once, and the schedule catches up; a
+    # longer stall skips the ticks that are gone (sequence gaps, as a robot
+    # controller that lost cycles).  Both count as stalls.
+    max_catch_up: int = 10
     # The Sunrise app's client command mode: "torque" (joint-impedance mode
     # with stiffness and damping 0; the reply's jointTorque is applied on top
     # of gravity compensation) or "position" (PositionControlMode; the joints
@@ -96,9 +102,10 @@ class RobotSimStats:
     replies: int = 0
     invalid_replies: int = 0       # undecodable, wrong id or inconsistent with the state
     foreign_datagrams: int = 0     # from an address other than the client's
-    on_time: int = 0               # messages answered before the next tick
-    missed: int = 0                # messages not answered before the next tick
-    overruns: int = 0              # simulator stalls: ticks skipped because they were over
+    on_time: int = 0               # messages answered within one tick of being sent
+    missed: int = 0                # messages not answered within one tick of being sent
+    stalls: int = 0                # ticks this loop sent more than one period late (its own stalls)
+    overruns: int = 0              # ticks skipped after a stall longer than max_catch_up periods
     aborts: int = 0
     active_cycles: int = 0
     sent_active: int = 0           # monitoring messages sent in COMMANDING_ACTIVE

@@ -41,7 +41,9 @@ for real time):
 4. Until T0 + (k+1) h s: receive and check replies, release delayed datagrams.
 """
 
+import collections
 import dataclasses
+import gc
 import logging
 import math
 import select
@@ -67,9 +69,11 @@ from drake_energy_ctrl.fri.codec import (
     SessionState,
     make_codec,
 )
+from drake_energy_ctrl.fri.udp import DatagramReader
 from drake_energy_ctrl.fri_sim.config import MEASURED_TORQUE_SIGN, RobotSimConfig, RobotSimStats  # noqa: F401
 from drake_energy_ctrl.fri_sim.faults import FaultConfig, FaultInjector
 from drake_energy_ctrl.fri_sim.joint_control import COMMAND_MODES, JointPositionControl, reply_problem
+from drake_energy_ctrl.fri_sim.replies import ReplyBook
 
 _log = logging.getLogger(__name__)
 
@@ -113,7 +117,10 @@ class FriRobotSimulator:
         self._plant = self._station.plant
         self._plant_context = self._plant.GetMyMutableContextFromRoot(self._context)
         self._torque_port = self._station.GetInputPort("torque_commanded")
-        self._torque_port.FixValue(self._station_context, np.zeros(NUM_JOINTS))
+        # One fixed input value, overwritten in place each tick (no per-tick allocation).
+        self._torque_value = self._torque_port.FixValue(self._station_context, np.zeros(NUM_JOINTS))
+        self._measured_ports = [self._station.GetOutputPort(name) for name in
+                                ("position_measured", "torque_measured", "torque_external")]
         self._simulator.Initialize()
         self._position_mode = c.client_command_mode == "position"
         self._joint_control = (JointPositionControl(self._plant, self._plant_context, self._h, c.position_bandwidth)
@@ -123,14 +130,13 @@ class FriRobotSimulator:
         self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         self._sock.bind((c.bind_host, c.port))
         self._sock.setblocking(False)
+        self._reader = DatagramReader(self._sock, 4096)
         self._client = (socket.gethostbyname(c.client_host), int(c.client_port))
 
         self._stop = threading.Event()
         self.stats = RobotSimStats()
-        self._latencies: list = []          # reply latency of each answered message, s
-        self._active_flags: list = []       # was that message sent while COMMANDING_ACTIVE?
-        self._t_send = {}                   # seq -> wall time sent (perf_counter)
-        self._answered = {}                 # seq -> wall time of first valid reply
+        hw = self._h * c.time_scale
+        self._book = ReplyBook(hw, c.receive_multiplier, keep=2 * c.quality_window)
         self._record_t: list = []
         self._record_q: list = []
         self._record_state: list = []
@@ -171,10 +177,12 @@ class FriRobotSimulator:
 
     # ------------------------------------------------------------------ internals
     def _measure(self):
-        q = self._station.GetOutputPort("position_measured").Eval(self._station_context).copy()
-        tau = self._station.GetOutputPort("torque_measured").Eval(self._station_context).copy()
-        tau_ext = self._station.GetOutputPort("torque_external").Eval(self._station_context).copy()
-        return q, tau, tau_ext
+        context = self._station_context
+        return tuple(port.Eval(context).copy() for port in self._measured_ports)
+
+    def _apply(self, torque) -> None:
+        """The drives' commanded torque from now on (the fixed input value, overwritten in place)."""
+        self._torque_value.GetMutableData().set_value(np.asarray(torque, dtype=float))
 
     def _quality(self, window) -> ConnectionQuality:
         c = self.config
@@ -211,23 +219,20 @@ class FriRobotSimulator:
                 return None
             if self._position_mode:
                 self._q_cmd_applied = np.asarray(command.joint_position, dtype=float)
-        seq = command.reflected_sequence_counter
-        if seq in self._t_send and seq not in self._answered:
-            self._answered[seq] = arrival
-            self._latencies.append(arrival - self._t_send[seq])
-            self._active_flags.append(self._sent_active.get(seq, False))
+        self._book.replied(command.reflected_sequence_counter, arrival)
         self.stats.replies += 1
         return command
 
     def _drain_socket(self, session_time):
         while True:
             try:
-                data, addr = self._sock.recvfrom(4096)
+                view, addr, arrival = self._reader.read()
             except (BlockingIOError, InterruptedError):
                 return
             except OSError as error:  # e.g. ICMP port unreachable surfaced on Linux
                 _log.debug("fri-sim: recvfrom: %s", error)
                 continue
+            data = bytes(view)  # it may wait in the link's queue (faults)
             if addr[0] != self._client[0]:
                 self.stats.foreign_datagrams += 1
                 continue
@@ -241,7 +246,7 @@ class FriRobotSimulator:
                     pass
                 self._faults.receive(data, session_time, session_time)
             else:
-                self._faults.receive(data, time.perf_counter(), session_time)
+                self._faults.receive(data, arrival, session_time)
 
     def _send_raw(self, data: bytes):
         try:
@@ -252,10 +257,9 @@ class FriRobotSimulator:
     # ------------------------------------------------------------------ main loop
     def run(self) -> RobotSimStats:
         """Run one FRI session until ``duration``/``active_duration`` or :meth:`stop`."""
-        c, h, stats, faults = self.config, self._h, self.stats, self._faults
+        c, h, stats, faults, book = self.config, self._h, self.stats, self._faults, self._book
         plant, plant_context, iiwa = self._plant, self._plant_context, self._station.iiwa
-        self._sent_active = {}
-        window = []                      # 1 on time / 0 missed, last quality_window cycles
+        window = collections.deque(maxlen=c.quality_window)  # 1 on time / 0 missed, last cycles
         state = SessionState.MONITORING_WAIT
         stats.transitions.append((0.0, int(state)))
         state_since = 0.0                # session time of the last state change
@@ -275,11 +279,6 @@ class FriRobotSimulator:
         delivered_max = -1               # newest monitoring message put on the wire
         self._arrived_upto = -1          # lockstep: newest message a reply (off the socket) reflects
 
-        def covered(seq):
-            # With receiveMultiplier N the client answers every N-th message
-            # (as KUKA's SDK does): a message counts as answered on time when
-            # one of the last N messages up to it was answered.
-            return any(j in self._answered for j in range(seq - n_mult + 1, seq + 1))
         send_period_ms = int(round(h * 1000))
         hw = h * c.time_scale            # wall-clock time per tick, s
 
@@ -291,6 +290,10 @@ class FriRobotSimulator:
                 wait_valid = 0
                 stats.transitions.append((session_time, int(new)))
 
+        # What the session built so far is long-lived: keep the cyclic garbage
+        # collector from walking it during the loop (its pauses are ms long).
+        gc.collect()
+        gc.freeze()
         T0 = time.perf_counter()
         unix0 = time.time()
         k = 0
@@ -299,12 +302,18 @@ class FriRobotSimulator:
             now = time.perf_counter()
             if c.lockstep:
                 T0 = max(T0, now - k * hw)  # the tick starts when the last one ended: none is ever skipped
-            if now - (T0 + k * hw) > hw:
-                # The simulator itself stalled (machine load): like a real-time
-                # controller, skip the ticks that are gone instead of sending a
-                # burst; the plant still advances through them.
-                stats.overruns += 1
-                k = int((now - T0) / hw)
+            lag = now - (T0 + k * hw)
+            if lag > hw:
+                # This loop itself is late (machine load): the robot keeps its
+                # own clock, so tick k goes out now, late, and the next ones
+                # follow on their schedule until it has caught up.  Only a stall
+                # longer than max_catch_up ticks skips the ticks that are gone
+                # (counter gaps; the plant still advances through them).
+                stats.stalls += 1
+                behind = int(lag / hw)
+                if behind > c.max_catch_up:
+                    stats.overruns += behind
+                    k += behind
             session_time = k * h
             if c.duration > 0 and session_time >= c.duration:
                 break
@@ -312,20 +321,14 @@ class FriRobotSimulator:
                     and session_time - first_active_time >= c.active_duration):
                 break
 
-            # -- on-time bookkeeping for the last message sent
-            if last_sent is not None:
-                on_time = covered(last_sent)
+            # -- on-time verdicts of the messages whose reply deadline has passed
+            # (lockstep: the last one, whose reply this tick waited for)
+            for on_time in book.judge(now, wait=not c.lockstep):
                 window.append(1 if on_time else 0)
-                if len(window) > c.quality_window:
-                    window.pop(0)
                 if on_time:
                     stats.on_time += 1
                 else:
                     stats.missed += 1
-                for old in [seq for seq in self._t_send if seq < k - 2 * c.quality_window]:
-                    self._t_send.pop(old, None)
-                    self._answered.pop(old, None)
-                    self._sent_active.pop(old, None)
             quality = self._quality(window)
 
             # -- 1. physics: one plant step per tick since the last one
@@ -334,11 +337,11 @@ class FriRobotSimulator:
                 if self._position_mode:
                     for _ in range(steps):  # the joint controller runs every plant step
                         torque = self._joint_control.torque(self._q_cmd_applied)
-                        self._torque_port.FixValue(self._station_context, torque)
+                        self._apply(torque)
                         plant_time += h
                         self._simulator.AdvanceTo(plant_time)
                 else:
-                    self._torque_port.FixValue(self._station_context, torque)
+                    self._apply(torque)
                     plant_time += steps * h
                     self._simulator.AdvanceTo(plant_time)
                 stats.active_cycles += steps
@@ -395,11 +398,10 @@ class FriRobotSimulator:
                     set_state(SessionState.MONITORING_WAIT, session_time)
 
             # -- 3. monitoring message k
-            q, tau_meas, tau_ext = self._measure()
             if state != SessionState.COMMANDING_ACTIVE:
                 # Held still: the drives hold gravity only.
-                self._torque_port.FixValue(self._station_context, np.zeros(NUM_JOINTS))
-                _, tau_meas, tau_ext = self._measure()
+                self._apply(np.zeros(NUM_JOINTS))
+            q, tau_meas, tau_ext = self._measure()
             if q_cmd is None:
                 q_cmd = q.copy()
             commanding = state in (SessionState.COMMANDING_WAIT, SessionState.COMMANDING_ACTIVE)
@@ -437,7 +439,7 @@ class FriRobotSimulator:
             faults.send(datagram, session_time if c.lockstep else time.perf_counter(), session_time, wrong_id,
                         tag=k)
             expect = None                # lockstep: the reply this tick waits for (to its newest delivery)
-            self._sent_active[k] = state == SessionState.COMMANDING_ACTIVE
+            book.sent(k, time.perf_counter(), state == SessionState.COMMANDING_ACTIVE)
             last_sent = k
             stats.sent += 1
             stats.sent_active += state == SessionState.COMMANDING_ACTIVE
@@ -451,7 +453,7 @@ class FriRobotSimulator:
                     # Time-stamp before sendto: on loopback sendto returns only
                     # after it has woken the receiver, which may already be replying.
                     if seq is not None:
-                        self._t_send.setdefault(seq, time.perf_counter())
+                        book.on_wire(seq, time.perf_counter())
                         # The client answers a delivery newer than all before it
                         # (unless it was replaced by malformed bytes).
                         if seq > delivered_max and seq not in faults.substituted:
@@ -474,7 +476,7 @@ class FriRobotSimulator:
                                 and command.joint_torque is not None):
                             torque = command.joint_torque
                 if c.lockstep:
-                    answered = covered(k) if n_mult > 1 else expect is None or self._arrived_upto >= expect
+                    answered = book.covered(k) if n_mult > 1 else expect is None or self._arrived_upto >= expect
                 else:
                     answered = True
                 if now >= deadline and (answered or now >= deadline + c.lockstep_timeout):
@@ -505,8 +507,8 @@ class FriRobotSimulator:
         stats = self.stats
         stats.final_state = int(state)
         stats.faults = dataclasses.asdict(self._faults.counts)
-        everything = np.array(self._latencies)
-        active = np.array([lat for lat, a in zip(self._latencies, self._active_flags) if a])
+        everything = np.array(self._book.latencies)
+        active = np.array([lat for lat, a in zip(self._book.latencies, self._book.active_flags) if a])
         # Shares are of the messages sent, so unanswered ones count against them.
         for prefix, latencies, sent in (("", everything, stats.sent),
                                         ("active_", active, stats.sent_active)):

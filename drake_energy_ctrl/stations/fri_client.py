@@ -9,7 +9,7 @@ lists its safe reactions to every fault.
 from __future__ import annotations
 
 import collections
-import functools
+import gc
 import logging
 import math
 import socket
@@ -21,7 +21,6 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from drake_energy_ctrl.fri.codec import (
-    NUM_JOINTS,
     CommandMessage,
     ConnectionQuality,
     FriDecodeError,
@@ -30,6 +29,7 @@ from drake_energy_ctrl.fri.codec import (
     make_codec,
 )
 from drake_energy_ctrl.fri.config import FriConfig
+from drake_energy_ctrl.fri.udp import DatagramReader
 from drake_energy_ctrl.stations.interface import (
     POSITION_MEASURED,
     TORQUE_COMMANDED,
@@ -37,153 +37,16 @@ from drake_energy_ctrl.stations.interface import (
     TORQUE_MEASURED,
     VELOCITY_ESTIMATED,
 )
-
-_log = logging.getLogger("drake_energy_ctrl.stations.fri_station")
-
-#: FRI-only output port names (beyond stations.interface).
-SESSION_STATE = "session_state"
-CONNECTION_QUALITY = "connection_quality"
-TORQUE_SCALE = "torque_scale"
-TORQUE_SENT = "torque_sent"
-FRI_STATUS = "fri_status"
-
-#: Entries of the ``fri_status`` output, in order (counts since construction,
-#: except ``fault`` which is 1.0 while a fault condition closes the gate).
-FRI_STATUS_FIELDS = (
-    "received",    # monitoring messages decoded (used or not)
-    "used",        # messages whose measurement was used
-    "sent",        # command messages sent
-    "missed",      # updates without any new message within receive_timeout
-    "late",        # messages arriving more than late_factor periods after the previous
-    "lost",        # sequence-counter gaps (robot messages never seen, less the reordered ones)
-    "stale",       # duplicates and other messages not newer than the last used
-    "skipped",     # older messages superseded by a newer queued one
-    "malformed",   # datagrams rejected by the codec or incomplete
-    "foreign",     # datagrams from an address other than FriConfig.host
-    "bad_input",   # updates with a non-finite torque_commanded
-    "fault",       # 1.0 while a fault condition holds the gate closed
-    "implausible", # decoded messages dropped by the plausibility checks
-    "reordered",   # messages that arrived after a newer one (once each; not lost, not stale)
-    "restarts",    # new robot sessions recognised (counter back to a small value while monitoring)
+from drake_energy_ctrl.stations.fri_checks import SampleChecks, iiwa_limits
+from drake_energy_ctrl.stations.fri_records import (  # noqa: F401  (re-exported: the station's names)
+    _COMMANDING, _GATE, _HAVE, _IPO, _Q, _QF, _QUALITY, _SEQ, _SESSION, _STATE_SIZE, _STATUS, _STATUS0,
+    _TAU, _TAU_EXT, _TAU_SENT, _TS_NSEC, _TS_SEC, _V, CONNECTION_QUALITY, FRI_STATUS, FRI_STATUS_FIELDS,
+    IMPLAUSIBLE, LOG_SCALARS, LOG_VECTORS, SESSION_STATE, SKIPPED, STALE, TORQUE_SCALE, TORQUE_SENT, USED,
+    ReceivedLog, _J, _log, _RateLimited, seq_diff,
 )
 
-# Discrete state layout.
-_J = NUM_JOINTS
-_Q, _V, _TAU, _TAU_EXT, _IPO, _QF, _TAU_SENT = (slice(i * _J, (i + 1) * _J) for i in range(7))
-_SESSION = 7 * _J
-_QUALITY = _SESSION + 1
-_GATE = _SESSION + 2
-_TS_SEC = _SESSION + 3
-_TS_NSEC = _SESSION + 4
-_HAVE = _SESSION + 5      # 1.0 once a measurement was used
-_SEQ = _SESSION + 6       # sequence counter of the last used message
-_STATUS0 = _SESSION + 7
-_STATUS = {name: _STATUS0 + i for i, name in enumerate(FRI_STATUS_FIELDS)}
-_STATE_SIZE = _STATUS0 + len(FRI_STATUS_FIELDS)
 
-_COMMANDING = (SessionState.COMMANDING_WAIT, SessionState.COMMANDING_ACTIVE)
-
-#: Columns of :meth:`FriClient.received_log` (scalars first, then 7-vectors).
-LOG_SCALARS = ("wall_time", "context_time", "sequence_counter", "reflected_sequence_counter",
-               "session_state", "quality", "robot_time", "disposition",
-               "reply_sequence_counter", "reply_wall_time")
-LOG_VECTORS = ("position_measured", "torque_measured", "torque_external", "ipo_position",
-               "torque_commanded_robot", "torque_sent")
-#: ``disposition`` values of the log.
-USED, SKIPPED, STALE, IMPLAUSIBLE = 0, 1, 2, 3
-
-
-class _RateLimited:
-    """Log a repeated condition at most once per ``interval`` seconds, with a count."""
-
-    def __init__(self, interval: float = 1.0):
-        self._interval = interval
-        self._last = {}
-        self._suppressed = collections.Counter()
-
-    def __call__(self, level, key, message, *args):
-        now = time.monotonic()
-        last = self._last.get(key)
-        if last is not None and now - last < self._interval:
-            self._suppressed[key] += 1
-            return
-        self._last[key] = now
-        suppressed = self._suppressed.pop(key, 0)
-        if suppressed:
-            message += f" ({suppressed} more since the last report)"
-        _log.log(level, message, *args)
-
-
-class ReceivedLog:
-    """A bounded-in-time but complete record of received monitoring messages.
-
-    Rows are kept in chunks; once more than ``max_rows`` are stored, the oldest
-    whole chunk is dropped.  One row per decoded monitoring message.
-    """
-
-    _CHUNK = 4096
-
-    def __init__(self, max_rows: int):
-        self._columns = len(LOG_SCALARS) + _J * len(LOG_VECTORS)
-        self._max_rows = max(int(max_rows), self._CHUNK)
-        self._chunks = collections.deque()
-        self._fill = self._CHUNK  # rows used in the last chunk
-        self.dropped = 0
-
-    def append(self, row: np.ndarray):
-        if self._fill == self._CHUNK:
-            self._chunks.append(np.full((self._CHUNK, self._columns), np.nan))
-            self._fill = 0
-            while (len(self._chunks) - 1) * self._CHUNK > self._max_rows:
-                self._chunks.popleft()
-                self.dropped += self._CHUNK
-        chunk = self._chunks[-1]
-        chunk[self._fill] = row
-        self._fill += 1
-        return chunk, self._fill - 1
-
-    def __len__(self):
-        if not self._chunks:
-            return 0
-        return (len(self._chunks) - 1) * self._CHUNK + self._fill
-
-    def as_dict(self, since: int = 0) -> dict:
-        """The rows as named columns; ``since``: only rows from this index on (counted from the first row ever)."""
-        start = max(0, int(since) - self.dropped)
-        parts, offset = [], 0
-        for i, chunk in enumerate(self._chunks):
-            rows = self._fill if i == len(self._chunks) - 1 else self._CHUNK
-            if offset + rows > start:
-                parts.append(chunk[max(0, start - offset):rows])
-            offset += rows
-        data = np.concatenate(parts) if parts else np.zeros((0, self._columns))
-        out = {name: data[:, i].copy() for i, name in enumerate(LOG_SCALARS)}
-        base = len(LOG_SCALARS)
-        for i, name in enumerate(LOG_VECTORS):
-            out[name] = data[:, base + i * _J: base + (i + 1) * _J].copy()
-        return out
-
-
-@functools.lru_cache(maxsize=1)
-def _iiwa_limits():
-    """The iiwa 7 joint limits, as parsed from the project's model (rad, rad/s)."""
-    from drake_energy_ctrl.model import joint_limits, make_controller_plant
-
-    limits = joint_limits(make_controller_plant())
-    return limits.lower.copy(), limits.upper.copy(), limits.velocity.copy()
-
-
-def _timestamp_diff(new, old_sec, old_nsec) -> float:
-    return (new[0] - old_sec) + 1e-9 * (new[1] - old_nsec)
-
-
-def _seq_diff(new: int, old: int) -> int:
-    """new - old as a signed difference of uint32 counters."""
-    d = (int(new) - int(old)) & 0xFFFFFFFF
-    return d - (1 << 32) if d >= (1 << 31) else d
-
-
-class FriClient(LeafSystem):
+class FriClient(SampleChecks, LeafSystem):
     """The FRI client: receives monitoring messages, answers with torque commands.
 
     See the module docstring for the timing, what is sent, the velocity filter
@@ -233,12 +96,13 @@ class FriClient(LeafSystem):
         self._rate = _RateLimited()
         self._log = ReceivedLog(math.ceil(config.log_duration / self._h))
         self._malformed = collections.deque(maxlen=32)
-        self._lower, self._upper, self._speed = _iiwa_limits()
+        self._lower, self._upper, self._speed = iiwa_limits()
         self._lower = self._lower - config.joint_range_margin
         self._upper = self._upper + config.joint_range_margin
         self._speed = self._speed * config.speed_limit_factor
         self._missing = collections.OrderedDict()  # counters seen missing (lost), newest last
-        self._last_x = None           # discrete state after the last update (for the fade-out)
+        self._live = None             # the state as the last event left it (reply bookkeeping included)
+        self._written = None          # what the last update wrote into the Context
 
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
@@ -248,6 +112,7 @@ class FriClient(LeafSystem):
             raise OSError(error.errno, f"FRI station cannot listen on {config.resolved_bind_host()}:"
                           f"{config.port}: {error.strerror}") from None
         self._closed = False
+        self._reader = DatagramReader(self._sock)
 
         # I/O bookkeeping (not in the Context; see the module docstring).
         self._pending = None          # (MonitoringMessage, address, log slot) awaiting a reply
@@ -260,6 +125,9 @@ class FriClient(LeafSystem):
         self._state_index = self.DeclareDiscreteState(_STATE_SIZE)
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
         self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._update)
+        # The reply: a publish event at the same instants, so it leaves as
+        # soon as the controller has run on the message (see fri_station.py).
+        self.DeclarePeriodicPublishEvent(self._h, 0.0, self._answer)
 
         xd = {self.xd_ticket()}
         for name, part in ((POSITION_MEASURED, _Q), (VELOCITY_ESTIMATED, _V),
@@ -317,6 +185,9 @@ class FriClient(LeafSystem):
                     _log.warning("FRI: fade-out failed: %s", error)
             self._closed = True
             self._sock.close()
+            if self._frozen:
+                gc.unfreeze()
+                self._frozen = False
 
     # ------------------------------------------------------------------ ports
     def _make_calc(self, part):
@@ -342,7 +213,7 @@ class FriClient(LeafSystem):
             else:
                 self._sock.setblocking(False)
             try:
-                data, address = self._sock.recvfrom(2048)
+                data, address, now = self._reader.read()
             except (socket.timeout, BlockingIOError, InterruptedError):
                 if best is not None or time.perf_counter() >= deadline:
                     return best
@@ -352,7 +223,6 @@ class FriClient(LeafSystem):
                 if time.perf_counter() >= deadline:
                     return best
                 continue
-            now = time.perf_counter()
             if self._host is not None and address[0] != self._host:
                 x[_STATUS["foreign"]] += 1
                 self._rate(logging.WARNING, "foreign", "FRI: dropped a datagram from %s:%d (expected %s)",
@@ -375,7 +245,7 @@ class FriClient(LeafSystem):
             have = x[_HAVE] > 0
             reference = best[0] if best is not None else None
             ref_seq = reference.sequence_counter if reference is not None else (int(x[_SEQ]) if have else None)
-            diff = _seq_diff(message.sequence_counter, ref_seq) if ref_seq is not None else 1
+            diff = seq_diff(message.sequence_counter, ref_seq) if ref_seq is not None else 1
             slot = self._log.append(self._log_row(message, now, context_time, STALE))
             if diff <= 0 and self._is_restart(x, message, reference):
                 x[_STATUS["restarts"]] += 1
@@ -432,76 +302,6 @@ class FriClient(LeafSystem):
             slot[0][slot[1], LOG_SCALARS.index("disposition")] = USED
             best = (message, address, slot)
 
-    def _is_restart(self, x: np.ndarray, message: MonitoringMessage, reference) -> bool:
-        """Is a message whose counter is not newer than the reference the start of a new session?
-
-        Yes if the robot is monitoring (a session starts in MONITORING_WAIT or
-        MONITORING_READY) and its time stamp is later than the reference's: a
-        reordered or duplicated message is older in both counter and time.
-        Without time stamps, a counter more than 1000 back.
-        """
-        if message.session_state not in (SessionState.MONITORING_WAIT, SessionState.MONITORING_READY):
-            return False
-        if reference is None and not x[_HAVE]:
-            return False
-        later = self._later(message, x, reference)
-        if later is None:
-            ref_seq = reference.sequence_counter if reference is not None else int(x[_SEQ])
-            return _seq_diff(message.sequence_counter, ref_seq) < -1000
-        return later
-
-    @staticmethod
-    def _later(message: MonitoringMessage, x: np.ndarray, reference) -> Optional[bool]:
-        """Is the message's time stamp later than the reference's (or the last used)?  None: unknown."""
-        if reference is not None:
-            ref_ts = reference.timestamp
-        else:
-            ref_ts = (x[_TS_SEC], x[_TS_NSEC]) if x[_HAVE] and (x[_TS_SEC] or x[_TS_NSEC]) else None
-        if message.timestamp is None or ref_ts is None:
-            return None
-        return _timestamp_diff(message.timestamp, *ref_ts) > 0.0
-
-    def _implausible(self, x: np.ndarray, message: MonitoringMessage, have: bool) -> Optional[str]:
-        """Why a decoded message newer than the last used one cannot be a real measurement, or None.
-
-        Checked against the last used message (the robot's own clock): the
-        measured position finite and within the joint range (plus
-        ``joint_range_margin``); the time stamp later than the last one and
-        consistent with the sequence counter (robot time advanced by the
-        counter's step times the send period, within half a period); the
-        position moved no farther than ``speed_limit_factor`` x the joint's
-        velocity limit allows in the elapsed robot time.
-        """
-        q = message.measured_joint_position
-        if q is not None:
-            q = np.asarray(q, dtype=float)
-            if not np.all(np.isfinite(q)):
-                return "measuredJointPosition is not finite"
-            outside = (q < self._lower) | (q > self._upper)
-            if np.any(outside):
-                j = int(np.argmax(outside))
-                return f"joint {j + 1} at {q[j]:.4f} rad is outside its range"
-        if not have:
-            return None
-        diff = _seq_diff(message.sequence_counter, x[_SEQ])
-        period = 1e-3 * message.send_period_ms if message.send_period_ms else self._h
-        dt = diff * period
-        if message.timestamp is not None and (x[_TS_SEC] or x[_TS_NSEC]):
-            dt = _timestamp_diff(message.timestamp, x[_TS_SEC], x[_TS_NSEC])
-            if not dt > 0.0:
-                return f"time stamp not later than the last one ({1e3 * dt:.3f} ms)"
-            if abs(dt - diff * period) > 0.5 * period:
-                return (f"time stamp advanced {1e3 * dt:.3f} ms for a counter step of {diff} "
-                        f"({1e3 * period:.0f} ms each)")
-        if q is not None:
-            jump = np.abs(q - x[_Q])
-            allowed = self._speed * dt + 1e-9
-            if np.any(jump > allowed):
-                j = int(np.argmax(jump - allowed))
-                return (f"joint {j + 1} moved {jump[j]:.5f} rad in {1e3 * dt:.3f} ms "
-                        f"(at most {allowed[j]:.5f} rad)")
-        return None
-
     def _log_row(self, m: MonitoringMessage, now, context_time, disposition) -> np.ndarray:
         row = np.full(len(LOG_SCALARS) + _J * len(LOG_VECTORS), np.nan)
         row[:8] = (now, context_time, m.sequence_counter, m.reflected_sequence_counter,
@@ -519,7 +319,7 @@ class FriClient(LeafSystem):
         x[_STATUS["used"]] += 1
         old_state, old_quality = int(x[_SESSION]), int(x[_QUALITY])
         have = x[_HAVE] > 0
-        gap = _seq_diff(message.sequence_counter, x[_SEQ]) if have else 1
+        gap = seq_diff(message.sequence_counter, x[_SEQ]) if have else 1
         if self._last_rx_wall is not None and now - self._last_rx_wall > config.late_factor * self._h:
             x[_STATUS["late"]] += 1
             self._rate(logging.WARNING, "late", "FRI: monitoring message %d arrived %.1f ms after the "
@@ -649,7 +449,7 @@ class FriClient(LeafSystem):
         if multiplier > 1:
             if self._multiplier_ref is None:
                 self._multiplier_ref = message.sequence_counter - 1
-            if _seq_diff(message.sequence_counter, self._multiplier_ref) < multiplier:
+            if seq_diff(message.sequence_counter, self._multiplier_ref) < multiplier:
                 return False
             self._multiplier_ref = message.sequence_counter
 
@@ -667,8 +467,15 @@ class FriClient(LeafSystem):
         x[_TAU_SENT] = sent_torque if sent_torque is not None else 0.0
         x[_STATUS["sent"]] += 1
         chunk, row = slot
+        sent_at = time.perf_counter()
         chunk[row, LOG_SCALARS.index("reply_sequence_counter")] = self._client_seq
-        chunk[row, LOG_SCALARS.index("reply_wall_time")] = time.perf_counter()
+        chunk[row, LOG_SCALARS.index("reply_wall_time")] = sent_at
+        took = sent_at - chunk[row, 0]  # since the message arrived (wall_time)
+        if took > self._h:
+            x[_STATUS["overruns"]] += 1
+            self._rate(logging.WARNING, "overrun", "FRI: the reply to message %d left %.2f ms after the "
+                       "message arrived (more than the %.0f ms send period)", message.sequence_counter,
+                       1e3 * took, 1e3 * self._h)
         base = len(LOG_SCALARS) + LOG_VECTORS.index("torque_sent") * _J
         chunk[row, base:base + _J] = x[_TAU_SENT]
         self._client_seq = (self._client_seq + 1) & 0xFFFFFFFF
@@ -687,7 +494,7 @@ class FriClient(LeafSystem):
         ``receive_timeout`` or the robot leaves COMMANDING_ACTIVE (it then
         applies no FRI torque).  Returns the number of replies sent.
         """
-        x = self._last_x
+        x = self._live
         if self._closed or x is None or not self._was_active or self._config.fade_out_cycles <= 0:
             return 0
         x = x.copy()
@@ -706,7 +513,7 @@ class FriClient(LeafSystem):
                 break
             sent += self._send_command(x, pending, tau0 * (1.0 - i / cycles))
         _log.info("FRI: torque faded out over %d replies", sent)
-        self._last_x = x
+        self._live = x
         return sent
 
     # ------------------------------------------------------------------ events
@@ -714,9 +521,17 @@ class FriClient(LeafSystem):
     silent_updates = 0    # updates in a row without a monitoring message
     _outage = False       # cycles were missed; fade out before fading in again
     _last_time = 0.0      # context time of the last update
+    _frozen = False       # gc.freeze() called at initialization (undone by close)
 
     def _initialize(self, context, discrete_state):
         x = np.array(context.get_discrete_state(self._state_index).value(), copy=True)
+        # What was built before the session is long-lived: keep the cyclic
+        # garbage collector from walking it during the 1 kHz loop (a full
+        # collection of a Drake diagram's objects takes milliseconds).
+        if not self._frozen:
+            gc.collect()
+            gc.freeze()
+            self._frozen = True
         self._pending = None
         deadline = time.perf_counter() + self._config.startup_timeout
         _log.info("FRI: waiting up to %.1f s on %s:%d for the robot to reach COMMANDING_ACTIVE",
@@ -737,26 +552,57 @@ class FriClient(LeafSystem):
             if received[0].session_state == SessionState.COMMANDING_ACTIVE:
                 break  # answered by the first periodic update, with the controller's torque
             self._reply(x, np.zeros(_J))
-        self._last_x, self._last_time = x.copy(), context.get_time()
+        self._last_time = context.get_time()
+        self._store(x, discrete_state)
+
+    def _store(self, x: np.ndarray, discrete_state) -> None:
         discrete_state.get_mutable_vector(self._state_index).SetFromVector(x)
+        self._written = x.copy()
+        self._live = x
+
+    def _state(self, context) -> np.ndarray:
+        """The state to continue from: the Context's, with the bookkeeping of the replies sent since.
+
+        A publish event cannot write the Context, so :meth:`_answer` updates
+        the client's copy of the state (``_live``), and the next update takes
+        it from there, as long as the Context still holds what the last update
+        wrote (else the Context was set from outside: it wins).
+        """
+        x = np.array(context.get_discrete_state(self._state_index).value(), copy=True)
+        if self._live is not None and np.array_equal(x, self._written, equal_nan=True):
+            return self._live.copy()
+        return x
+
+    def _torque_input(self, context) -> Optional[np.ndarray]:
+        if not self._input.HasValue(context):
+            return None
+        return np.array(self._input.Eval(context), copy=True)
+
+    def _answer(self, context):
+        """Publish event: answer the message the last update received, with the controller's torque now."""
+        if self._pending is None or self._live is None:
+            return
+        self._reply(self._live, self._torque_input(context))
 
     def _update(self, context, discrete_state):
-        x = np.array(context.get_discrete_state(self._state_index).value(), copy=True)
-        torque_in = None
-        if self._input.HasValue(context):
-            torque_in = np.array(self._input.Eval(context), copy=True)
-        self._reply(x, torque_in)
+        x = self._state(context)
+        if self._pending is not None:
+            # Not answered by a publish event (publishing disabled): answer it now.
+            self._reply(x, self._torque_input(context))
         received = self._receive(x, context.get_time(), self._config.receive_timeout)
         if received is None:
             x[_STATUS["missed"]] += 1
             self.silent_updates += 1
             if x[_HAVE]:
                 x[_STATUS["fault"]] = 1.0
+                # Nothing to answer, so nothing to fade now; the gate is held
+                # and, once messages come back, faded out and in again.
+                self._outage = True
             self._rate(logging.WARNING, "missed", "FRI: no monitoring message within %.0f ms; holding "
                        "the last measurement", 1e3 * self._config.receive_timeout)
         else:
             self.silent_updates = 0
             self._use(x, received[0], time.perf_counter())
             self._pending = received
-        self._last_x, self._last_time = x.copy(), context.get_time()
-        discrete_state.get_mutable_vector(self._state_index).SetFromVector(x)
+        self._last_time = context.get_time()
+        self._store(x, discrete_state)
