@@ -136,3 +136,19 @@ def test_the_reply_book_forgets_old_messages():
 def test_a_realtime_priority_out_of_range_is_one_clear_error():
     with pytest.raises(RealtimeError, match="^SCHED_FIFO priority must be 1 to 99, got 120$"):
         use_realtime(120)
+
+
+def test_the_fri_station_is_the_first_system_so_its_reply_precedes_the_loggers():
+    from pathlib import Path
+
+    from drake_energy_ctrl.builder import build_diagram
+    from drake_energy_ctrl.scenario import Fri, load_scenario
+
+    scenario = load_scenario(Path(__file__).resolve().parents[1] / "diagrams/scenario1_multi_wall.yaml")
+    scenario.robot = Fri(port=0)
+    built = build_diagram(scenario)
+    try:
+        systems = built.diagram.GetSystems()
+        assert systems[0] is built.station and built.loggers  # Drake publishes in this order
+    finally:
+        built.station.close(fade_out=False)

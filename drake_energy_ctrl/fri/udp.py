@@ -12,6 +12,8 @@ measure the real latency.  Elsewhere the arrival is the time of the read.
 
 from __future__ import annotations
 
+import math
+import select
 import socket
 import struct
 import sys
@@ -26,17 +28,22 @@ _ANCILLARY = 64
 class DatagramReader:
     """Reads one datagram at a time from ``sock`` into a reused buffer of ``size`` bytes.
 
-    :meth:`read` returns ``(data, address, arrival)``: ``data`` a memoryview of
-    the buffer, valid until the next read (copy it to keep it), ``arrival``
-    on the ``time.perf_counter()`` clock.  The socket's blocking mode and
-    timeout are the caller's; :meth:`read` raises what ``recvmsg_into``
-    raises (``BlockingIOError``, ``socket.timeout``, ``OSError``).
+    The socket is put in non-blocking mode for good (no mode switch, and its
+    system calls, per message): :meth:`wait` blocks until a datagram is
+    queued (``poll``), :meth:`read` returns ``(data, address, arrival)`` of
+    one: ``data`` a memoryview of the buffer, valid until the next read (copy
+    it to keep it), ``arrival`` on the ``time.perf_counter()`` clock.
+    :meth:`read` raises what ``recvmsg_into`` raises (``BlockingIOError``
+    when nothing is queued, ``OSError``).
     """
 
     def __init__(self, sock: socket.socket, size: int = 2048):
         self._sock = sock
         self._buffer = bytearray(size)
         self._view = memoryview(self._buffer)
+        sock.setblocking(False)
+        self._poll = select.poll()
+        self._poll.register(sock.fileno(), select.POLLIN | select.POLLERR)
         self.kernel_stamps = False
         if sys.platform.startswith("linux"):
             try:
@@ -44,6 +51,13 @@ class DatagramReader:
                 self.kernel_stamps = True
             except OSError:
                 pass
+
+    def wait(self, timeout: float) -> bool:
+        """Block up to ``timeout`` s until a datagram (or an error) is queued; False on timeout."""
+        try:
+            return bool(self._poll.poll(max(0, math.ceil(1e3 * timeout))))
+        except InterruptedError:
+            return False
 
     def read(self):
         if not self.kernel_stamps:

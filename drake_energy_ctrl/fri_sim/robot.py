@@ -292,7 +292,6 @@ class FriRobotSimulator:
 
         # What the session built so far is long-lived: keep the cyclic garbage
         # collector from walking it during the loop (its pauses are ms long).
-        gc.collect()
         gc.freeze()
         T0 = time.perf_counter()
         unix0 = time.time()

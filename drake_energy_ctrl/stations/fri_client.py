@@ -46,6 +46,11 @@ from drake_energy_ctrl.stations.fri_records import (  # noqa: F401  (re-exported
 )
 
 
+_DISPOSITION = LOG_SCALARS.index("disposition")
+_REPLY_SEQ = LOG_SCALARS.index("reply_sequence_counter")
+_REPLY_WALL = LOG_SCALARS.index("reply_wall_time")
+
+
 class FriClient(SampleChecks, LeafSystem):
     """The FRI client: receives monitoring messages, answers with torque commands.
 
@@ -207,14 +212,15 @@ class FriClient(SampleChecks, LeafSystem):
         deadline = time.perf_counter() + timeout
         best = None
         while True:
-            remaining = 0.0 if best is not None else deadline - time.perf_counter()
-            if remaining > 0.0:
-                self._sock.settimeout(remaining)
-            else:
-                self._sock.setblocking(False)
+            if best is None:
+                remaining = deadline - time.perf_counter()
+                if remaining <= 0.0 or not self._reader.wait(remaining):
+                    if time.perf_counter() >= deadline:
+                        return None
+                    continue
             try:
                 data, address, now = self._reader.read()
-            except (socket.timeout, BlockingIOError, InterruptedError):
+            except (BlockingIOError, InterruptedError):
                 if best is not None or time.perf_counter() >= deadline:
                     return best
                 continue
@@ -257,7 +263,7 @@ class FriClient(SampleChecks, LeafSystem):
                 self._multiplier_ref = None
                 if best is not None:
                     x[_STATUS["skipped"]] += 1
-                    best[2][0][best[2][1], LOG_SCALARS.index("disposition")] = SKIPPED
+                    best[2][0][best[2][1], _DISPOSITION] = SKIPPED
                 best, have, diff = None, False, 1
             elif diff <= 0:
                 if self._missing.pop(message.sequence_counter & 0xFFFFFFFF, None) is not None:
@@ -269,7 +275,7 @@ class FriClient(SampleChecks, LeafSystem):
                 elif self._later(message, x, reference):
                     # Older counter, later time: no reordering, and no new session either.
                     x[_STATUS["implausible"]] += 1
-                    slot[0][slot[1], LOG_SCALARS.index("disposition")] = IMPLAUSIBLE
+                    slot[0][slot[1], _DISPOSITION] = IMPLAUSIBLE
                     self._rate(logging.WARNING, "implausible", "FRI: dropped implausible message %d: "
                                "sequence counter went back (last %d) without a new session",
                                message.sequence_counter, ref_seq)
@@ -281,13 +287,13 @@ class FriClient(SampleChecks, LeafSystem):
             reason = self._implausible(x, message, have)
             if reason is not None:
                 x[_STATUS["implausible"]] += 1
-                slot[0][slot[1], LOG_SCALARS.index("disposition")] = IMPLAUSIBLE
+                slot[0][slot[1], _DISPOSITION] = IMPLAUSIBLE
                 self._rate(logging.WARNING, "implausible", "FRI: dropped implausible message %d: %s",
                            message.sequence_counter, reason)
                 continue
             if best is not None:
                 x[_STATUS["skipped"]] += 1
-                best[2][0][best[2][1], LOG_SCALARS.index("disposition")] = SKIPPED
+                best[2][0][best[2][1], _DISPOSITION] = SKIPPED
                 self._rate(logging.WARNING, "skipped", "FRI: message %d superseded by %d before it "
                            "was answered (client too slow)", best[0].sequence_counter,
                            message.sequence_counter)
@@ -299,7 +305,7 @@ class FriClient(SampleChecks, LeafSystem):
                     self._missing.popitem(last=False)
                 self._rate(logging.WARNING, "lost", "FRI: %d monitoring message(s) lost before %d",
                            diff - 1, message.sequence_counter)
-            slot[0][slot[1], LOG_SCALARS.index("disposition")] = USED
+            slot[0][slot[1], _DISPOSITION] = USED
             best = (message, address, slot)
 
     def _log_row(self, m: MonitoringMessage, now, context_time, disposition) -> np.ndarray:
@@ -468,8 +474,8 @@ class FriClient(SampleChecks, LeafSystem):
         x[_STATUS["sent"]] += 1
         chunk, row = slot
         sent_at = time.perf_counter()
-        chunk[row, LOG_SCALARS.index("reply_sequence_counter")] = self._client_seq
-        chunk[row, LOG_SCALARS.index("reply_wall_time")] = sent_at
+        chunk[row, _REPLY_SEQ] = self._client_seq
+        chunk[row, _REPLY_WALL] = sent_at
         took = sent_at - chunk[row, 0]  # since the message arrived (wall_time)
         if took > self._h:
             x[_STATUS["overruns"]] += 1
@@ -527,9 +533,9 @@ class FriClient(SampleChecks, LeafSystem):
         x = np.array(context.get_discrete_state(self._state_index).value(), copy=True)
         # What was built before the session is long-lived: keep the cyclic
         # garbage collector from walking it during the 1 kHz loop (a full
-        # collection of a Drake diagram's objects takes milliseconds).
+        # collection of a Drake diagram's objects takes milliseconds).  No
+        # collection first: it would take as long, and the robot is waiting.
         if not self._frozen:
-            gc.collect()
             gc.freeze()
             self._frozen = True
         self._pending = None
@@ -557,7 +563,7 @@ class FriClient(SampleChecks, LeafSystem):
 
     def _store(self, x: np.ndarray, discrete_state) -> None:
         discrete_state.get_mutable_vector(self._state_index).SetFromVector(x)
-        self._written = x.copy()
+        self._written = x.tobytes()
         self._live = x
 
     def _state(self, context) -> np.ndarray:
@@ -569,7 +575,7 @@ class FriClient(SampleChecks, LeafSystem):
         wrote (else the Context was set from outside: it wins).
         """
         x = np.array(context.get_discrete_state(self._state_index).value(), copy=True)
-        if self._live is not None and np.array_equal(x, self._written, equal_nan=True):
+        if self._live is not None and x.tobytes() == self._written:
             return self._live.copy()
         return x
 

@@ -7,15 +7,31 @@ updates.  The robot is in FRI torque mode (joint-impedance control mode,
 client command mode TORQUE): the KUKA compensates gravity itself
 (``compensates_gravity = True``) and superposes the commanded torque.
 
-Timing: one discrete update per robot cycle.  Each update (period
-``FriConfig.send_period``)
+Timing: one robot cycle per period ``FriConfig.send_period``, two events of
+:class:`FriClient` at each instant t_k = k h:
 
-1. answers the monitoring message received by the previous update, with the
-   ``torque_commanded`` input evaluated now (i.e. computed by the controller
-   from that message's measurement): the reply leaves as soon as the
-   controller has run;
-2. blocks (up to ``receive_timeout``) until the next monitoring message
-   arrives, and stores its measurement in the discrete state.
+1. a periodic discrete update at t_k blocks (up to ``receive_timeout``) until
+   the next monitoring message arrives, checks it and stores its measurement
+   in the discrete state;
+2. a periodic publish event, which Drake's Simulator runs at the end of the
+   step to t_(k+1), right after that update (nothing else happens in between
+   on a diagram without continuous state), evaluates ``torque_commanded`` on
+   the new measurement (the controller computes from the message it answers)
+   and sends the reply at once.  The station is the first system of the
+   diagram (``builder.add_station``), so its publish event runs before the
+   loggers' at the same instant: the reply does not wait for the logging.
+
+The torque sent is the one the loggers log at t_(k+1): the controller at
+time t_(k+1) on the measurement of message k.  A publish event cannot write
+the Context, so the reply's bookkeeping (gate, ``torque_sent``, counters)
+reaches the station's outputs with the next update, as it did when the
+updates sent the replies: after ``AdvanceTo(t)`` the outputs hold the
+measurement received at t - h and the replies sent up to t - h, and the
+reply sent at t shows after the next update.  (With publishing disabled the
+update answers the pending message itself before it receives.)  The watchdog:
+a reply that leaves more than one send period after its message arrived (the
+kernel's receive time stamp on Linux, ``fri/udp.py``) is counted in
+``fri_status[overruns]`` and logged (rate-limited).
 
 So the Drake simulator is paced by the robot's messages, not by a wall clock:
 run it with the default target realtime rate 0 (as fast as possible).  Drake
@@ -23,8 +39,11 @@ time advances by ``send_period`` per robot message; a missed cycle still
 advances it by one period.  The initialization event (``Simulator.Initialize``)
 answers the robot through MONITORING_WAIT, MONITORING_READY and
 COMMANDING_WAIT until the first COMMANDING_ACTIVE message (at most
-``startup_timeout``), so at t = 0 the outputs hold a real measurement and the
-robot accepts torques; call ``AdvanceTo`` promptly after ``Initialize``.
+``startup_timeout``), which the publish event at t = 0 answers, so at t = 0
+the outputs hold a real measurement and the robot accepts torques; call
+``AdvanceTo`` promptly after ``Initialize``.  The initialization also freezes
+the objects built so far out of the garbage collector's reach (``gc.freeze``;
+``close`` undoes it), so that no full collection pauses the 1 kHz loop.
 
 What is sent (fact sheet section 7, as the SDK does): nothing in IDLE; in
 MONITORING_WAIT/READY ``jointPosition`` = the robot's
