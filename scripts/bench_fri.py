@@ -88,21 +88,33 @@ def instrument(station, pieces):
     """Wrap the FRI client's pieces with timers (benchmark only)."""
     client = station.client
     reader = client._reader
-    read = reader.read
+    read, wait = reader.read, reader.wait
+    woke = [None]  # (start, end) of the last wait
+
+    def timed_wait(timeout):
+        t0 = time.perf_counter()
+        try:
+            return wait(timeout)
+        finally:
+            t1 = time.perf_counter()
+            woke[0] = (t0, t1)
+            pieces.add("wait", t1 - t0)
 
     def timed_read():
         t0 = time.perf_counter()
         try:
             data, address, arrival = read()
-        except Exception:
+        finally:
             pieces.add("receive", time.perf_counter() - t0)
-            raise
-        t1 = time.perf_counter()
-        arrival = min(max(arrival, t0), t1)
-        pieces.add("wait", arrival - t0)
-        pieces.add("receive", t1 - arrival)
+        if woke[0] is not None and arrival < woke[0][1]:
+            # The wait returned this late after the datagram arrived: the wake-up.
+            late = woke[0][1] - max(arrival, woke[0][0])
+            pieces.add("wait", -late)
+            pieces.add("wake-up", late)
+        woke[0] = None
         return data, address, arrival
 
+    reader.wait = timed_wait
     reader.read = timed_read
     client._receive = pieces.timed("_receive", client._receive)
     client._use = pieces.timed("checks", client._use)
@@ -119,10 +131,11 @@ def breakdown(pieces, wall, cycles):
     t = {k: v for k, v in pieces.total.items()}
     rows = [
         ("wait for the message", t.get("wait", 0.0)),
-        ("receive (wake-up, read)", t.get("receive", 0.0)),
+        ("wake-up (arrival -> wait returns)", t.get("wake-up", 0.0)),
+        ("receive (read)", t.get("receive", 0.0)),
         ("decode", t.get("decode", 0.0)),
-        ("checks and bookkeeping", t.get("_receive", 0.0) - t.get("wait", 0.0) - t.get("receive", 0.0)
-         - t.get("decode", 0.0) + t.get("checks", 0.0)),
+        ("checks and bookkeeping", t.get("_receive", 0.0) - t.get("wait", 0.0) - t.get("wake-up", 0.0)
+         - t.get("receive", 0.0) - t.get("decode", 0.0) + t.get("checks", 0.0)),
         ("controller (torque_commanded)", t.get("controller", 0.0)),
         ("encode", t.get("encode", 0.0)),
         ("send", t.get("send", 0.0)),

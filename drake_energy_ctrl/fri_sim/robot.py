@@ -39,6 +39,17 @@ for real time):
 2. Update quality and session state from the replies to messages up to k-1.
 3. Send monitoring message k (through the fault injector).
 4. Until T0 + (k+1) h s: receive and check replies, release delayed datagrams.
+
+The robot keeps its own clock: when this loop is late for tick k (the
+machine held it up) the tick goes out at once, late, and counts as a stall
+(``stats.stalls``); only a stall longer than ``max_catch_up`` ticks skips the
+ticks that are gone (``stats.overruns``; the counter and time stamps jump as
+a robot's that lost cycles).  A reply counts as on time when it arrived (the
+kernel's receive time stamp, ``fri/udp.py``) within one tick of its message
+leaving, judged once that deadline has passed (``fri_sim/replies.py``), so
+neither a late look by this loop nor a late send by it is held against the
+client.  The session's long-lived objects are frozen out of the garbage
+collector's reach (``gc.freeze``) before the loop starts.
 """
 
 import collections
