@@ -79,10 +79,11 @@ class RobotSimConfig:
     # real robot never waits.
     lockstep: bool = False
     lockstep_timeout: float = 2.0
-    # When this loop itself falls behind (machine load), ticks up to this many
-    # periods late are still sent, at once, and the schedule catches up; a
-    # longer stall skips the ticks that are gone (sequence gaps, as a robot
-    # controller that lost cycles).  Both count as stalls.
+    # When this loop itself falls behind (machine load), a tick up to this
+    # many periods late is still sent, at once, and the schedule moves with
+    # it (the next tick one period later: no burst); a longer stall skips the
+    # ticks that are gone (sequence gaps, as a robot controller that lost
+    # cycles).  More than one period late counts as a stall.
     max_catch_up: int = 10
     # The Sunrise app's client command mode: "torque" (joint-impedance mode
     # with stiffness and damping 0; the reply's jointTorque is applied on top

@@ -41,10 +41,12 @@ for real time):
 4. Until T0 + (k+1) h s: receive and check replies, release delayed datagrams.
 
 The robot keeps its own clock: when this loop is late for tick k (the
-machine held it up) the tick goes out at once, late, and counts as a stall
-(``stats.stalls``); only a stall longer than ``max_catch_up`` ticks skips the
-ticks that are gone (``stats.overruns``; the counter and time stamps jump as
-a robot's that lost cycles).  A reply counts as on time when it arrived (the
+machine held it up) the tick goes out at once, late (more than one period
+late counts as a stall, ``stats.stalls``), and the wall-clock schedule moves
+with it, so the next tick follows one period later instead of in a burst;
+only a stall longer than ``max_catch_up`` ticks skips the ticks that are gone
+(``stats.overruns``; the counter and time stamps jump as a robot's that lost
+cycles).  A reply counts as on time when it arrived (the
 kernel's receive time stamp, ``fri/udp.py``) within one tick of its message
 leaving, judged once that deadline has passed (``fri_sim/replies.py``), so
 neither a late look by this loop nor a late send by it is held against the
@@ -313,17 +315,21 @@ class FriRobotSimulator:
             if c.lockstep:
                 T0 = max(T0, now - k * hw)  # the tick starts when the last one ended: none is ever skipped
             lag = now - (T0 + k * hw)
-            if lag > hw:
+            if lag > 0.5 * hw:
                 # This loop itself is late (machine load): the robot keeps its
-                # own clock, so tick k goes out now, late, and the next ones
-                # follow on their schedule until it has caught up.  Only a stall
-                # longer than max_catch_up ticks skips the ticks that are gone
-                # (counter gaps; the plant still advances through them).
-                stats.stalls += 1
+                # own clock (counter, time stamps, plant: one period per tick),
+                # so tick k goes out now, late, and the schedule moves with it:
+                # the next tick follows one period later, not in a burst the
+                # client could only answer in part.  Only a stall longer than
+                # max_catch_up ticks skips the ticks that are gone (counter
+                # gaps; the plant still advances through them).
+                stats.stalls += lag > hw
                 behind = int(lag / hw)
                 if behind > c.max_catch_up:
                     stats.overruns += behind
                     k += behind
+                else:
+                    T0 += lag
             session_time = k * h
             if c.duration > 0 and session_time >= c.duration:
                 break
