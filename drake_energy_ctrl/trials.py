@@ -17,8 +17,9 @@ Trial ``i`` of seed ``S`` is a scenario drawn from ``numpy.random.SeedSequence([
 - ``wall_field.contact: body | origins`` when this version's scenarios have
   that field (:func:`contact_modes`); otherwise origins only (the row says which).
 
-Each log is judged (:func:`judge`): no constrained point (and no link body,
-where the body-distance metric exists) behind a wall; no joint past its
+Each log is judged (:func:`judge`): no constrained point behind a wall, and no
+link body behind a wall in body contact (in origins contact, the paper's rule,
+only the link origins are held, so a body may cross by design); no joint past its
 controller limit; every logged value finite; the commanded torque within the
 effort limits and its change per 1 ms tick at most :data:`MAX_TORQUE_STEP`;
 and the energy claim made honest: with ``W_in(t)`` the time integral of the
@@ -300,10 +301,13 @@ def judge(log, model, scenario) -> dict:
     d = metrics.min_wall_distance(log, model)
     if not d.passed:
         bad.append("behind_wall")
+    # The body is judged against the walls in body contact only: in origins contact (the paper's
+    # behaviour, eqs. 16-22 on the link frame origins) a link's body may cross a wall by design.
     body = getattr(metrics, "min_body_distance", None)
+    body_walls = [w.name for w in model.walls if w.contact == "body"]
     body_value = None
-    if body is not None:
-        c = body(log, model)
+    if body is not None and body_walls:
+        c = body(log, model, walls=body_walls)
         body_value = c.value
         if not c.passed:
             bad.append("body_behind_wall")

@@ -73,3 +73,22 @@ def test_the_judge_passes_the_real_run_and_sees_each_violation(real_log):
         g = _copy(log)
         spoil(g)
         assert name in judge(g, g.model, scenario)["violations"].split(","), name
+
+
+def test_the_judge_holds_bodies_only_to_walls_in_body_contact(real_log):
+    """A body crossing a wall is a violation in body contact, and the paper's behaviour in origins contact."""
+    import dataclasses
+
+    log, scenario = real_log
+    assert "body_distance" in log and len(log.model.walls) > 0
+    results = {}
+    for contact in ("body", "origins"):
+        g = _copy(log)
+        walls = tuple(dataclasses.replace(w, contact=contact) for w in log.model.walls)
+        g.model = dataclasses.replace(log.model, walls=walls)
+        bd = g["body_distance"]
+        bd[np.isnan(bd)] = 1.0  # every pair judged, whatever the drawn wall's links
+        bd[len(bd) // 2, 0, 0] = -0.01  # one body 10 mm through the first wall, mid-run
+        results[contact] = judge(g, g.model, scenario)["violations"].split(",")
+    assert "body_behind_wall" in results["body"]
+    assert "body_behind_wall" not in results["origins"]
