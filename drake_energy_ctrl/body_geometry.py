@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from drake_energy_ctrl.model import LINK_NAMES
+from drake_energy_ctrl.kernels.walls import capsule_ends
 
 
 @dataclass(frozen=True)
@@ -83,15 +84,15 @@ class LinkCapsules:
     def __init__(self, capsules):
         self.capsules = tuple(capsules)
         K = len(self.capsules)
-        self.link_index = np.array([c.link_index for c in self.capsules], dtype=int)
+        self.link_index = np.array([c.link_index for c in self.capsules], dtype=np.int64)
         self.a_L = np.array([c.a_L for c in self.capsules], dtype=float).reshape(K, 3)
         self.b_L = np.array([c.b_L for c in self.capsules], dtype=float).reshape(K, 3)
         self.radius = np.array([c.radius for c in self.capsules], dtype=float)
         for a in (self.link_index, self.a_L, self.b_L, self.radius):
             a.setflags(write=False)
-        # Both end points of every capsule as one (2K, 3) batch.
-        self._ab_L = np.concatenate((self.a_L, self.b_L))
-        self._ab_link = np.concatenate((self.link_index, self.link_index))
+        # Contiguous copies for the compiled kernel (``kernels.walls.capsule_ends``).
+        self._a_L = np.ascontiguousarray(self.a_L, dtype=float)
+        self._b_L = np.ascontiguousarray(self.b_L, dtype=float)
 
     def __len__(self) -> int:
         return len(self.capsules)
@@ -102,10 +103,11 @@ class LinkCapsules:
 
     def in_world(self, p_WL: np.ndarray, R_WL: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Axis end points in W, (K, 3) each, from the link origins ``p_WL`` (n, 3) and orientations ``R_WL`` (n, 3, 3)."""
-        i = self._ab_link
-        ab = p_WL[i] + np.matmul(R_WL[i], self._ab_L[:, :, None])[:, :, 0]
         K = len(self.capsules)
-        return ab[:K], ab[K:]
+        a, b = np.empty((K, 3)), np.empty((K, 3))
+        capsule_ends(np.ascontiguousarray(p_WL, dtype=float), np.ascontiguousarray(R_WL, dtype=float),
+                     self.link_index, self._a_L, self._b_L, a, b)
+        return a, b
 
 
 def read_link_capsules(plant, scene_graph, link_names=LINK_NAMES, plant_context=None) -> LinkCapsules:

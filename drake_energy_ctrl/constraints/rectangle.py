@@ -49,7 +49,7 @@ from typing import Optional
 import numpy as np
 
 from drake_energy_ctrl.constraints.base import Wall, as_points
-from drake_energy_ctrl.constraints.capsule_plate import segment_plate
+from drake_energy_ctrl.kernels.walls import capsules_rectangles
 from drake_energy_ctrl.validation import ConfigError
 
 #: Default tolerance, m, for corner sets: planarity, equal opposite sides and
@@ -61,7 +61,8 @@ CORNER_TOLERANCE = 1e-3
 class _StackedRectangles:
     """Frames of W rectangles as arrays, and the distance kernel on them."""
 
-    __slots__ = ("W", "A", "offset", "axes", "h1", "h2", "A3", "A3_flat", "offset3", "h3", "neg_h3", "bounded")
+    __slots__ = ("W", "A", "offset", "axes", "h1", "h2", "A3", "A3_flat", "offset3", "h3", "neg_h3", "bounded",
+                 "offset_rows", "half")
 
     def __init__(self, p_WC: np.ndarray, R_WC: np.ndarray, half_extents: np.ndarray):
         W = p_WC.shape[0]
@@ -79,6 +80,9 @@ class _StackedRectangles:
         self.offset3 = np.ascontiguousarray(self.offset.reshape(W, 3).T[:, :, None])  # (3, W, 1)
         self.h3 = np.ascontiguousarray(np.asarray(half_extents, dtype=float).T[:, :, None])  # (2, W, 1)
         self.neg_h3 = -self.h3
+        # The same frames for the compiled capsule kernel: (W, 3) offsets and (W, 2) half-extents.
+        self.offset_rows = np.ascontiguousarray(self.offset.reshape(W, 3))
+        self.half = np.ascontiguousarray(np.asarray(half_extents, dtype=float).reshape(W, 2))
         # Whether any wall has an edge (a side that can change); planes have none.
         self.bounded = bool(np.any(np.isfinite(half_extents)))
 
@@ -158,20 +162,24 @@ class _StackedRectangles:
         return p_W[..., None, :] - self.to_world(ds, dt, z)
 
     def capsule_distances(self, a_W: np.ndarray, b_W: np.ndarray, radius: np.ndarray, side=None):
-        """K capsules (end points (K, 3), radii (K,)) against all W walls (``capsule_plate.segment_plate``).
+        """K capsules (end points (K, 3), radii (K,)) against all W walls.
+
+        The rule of ``capsule_plate.segment_plate``, compiled (``kernels.walls.capsules_rectangles``).
 
         Returns ``d`` (W, K), the witness points ``p_W`` (W, K, 3), the directions ``u_W``
         (W, K, 3) in W and the side after this step (W, K).
         """
-        la = self.A3 @ a_W.T
-        la -= self.offset3
-        lb = self.A3 @ b_W.T
-        lb -= self.offset3
-        delta, lam, u_C, s = segment_plate(la, lb, self.h3, side)
-        u_W = np.matmul(u_C.transpose(1, 2, 0), self.axes)  # (W, K, 3)
-        q = a_W + lam[:, :, None] * (b_W - a_W)  # (W, K, 3) segment points
-        q -= radius[:, None] * u_W
-        return delta - radius, q, u_W, s
+        W, K = self.W, a_W.shape[0]
+        d, q, u_W, s = np.empty((W, K)), np.empty((W, K, 3)), np.empty((W, K, 3)), np.empty((W, K))
+        use_side = side is not None
+        side = self._ones(K) if side is None else np.ascontiguousarray(side, dtype=float)
+        capsules_rectangles(np.ascontiguousarray(a_W, dtype=float), np.ascontiguousarray(b_W, dtype=float),
+                            np.ascontiguousarray(radius, dtype=float), self.axes, self.offset_rows, self.half,
+                            side, use_side, d, q, u_W, s)
+        return d, q, u_W, s
+
+    def _ones(self, K: int) -> np.ndarray:
+        return np.ones((self.W, K))
 
 
 def _check_frame(name: str, p_WC, R_WC, half_extents):
@@ -434,6 +442,11 @@ class WallSet:
     def index(self, name: str) -> int:
         """Column of the wall called ``name`` in the results."""
         return self._names.index(name)
+
+    @property
+    def rectangle_stack(self):
+        """The stacked frames (``axes``, ``offset_rows``, ``half``) when every wall is a rectangle or plane, else None."""
+        return self._stack if not self._others else None
 
     @property
     def has_edges(self) -> bool:

@@ -1,0 +1,258 @@
+"""Compiled kernels of the wall fields in body contact (eqs. 16-22 of the paper on link capsules).
+
+The per-tick numerics of ``terms/wall_fields.py`` for capsules, as numba
+functions on scalars: about one microsecond for 7 capsules x 3 walls, where the
+vectorised numpy of ``constraints/capsule_plate.py`` costs some 60 calls on
+(3, W, K) arrays (about 70 us).  Three kernels, each writing into arrays the
+caller owns:
+
+- :func:`capsule_ends`: the capsules' axis end points in W from the link poses;
+- :func:`capsules_rectangles`: signed distance, witness point, direction and
+  side state of K capsules against W rectangles (and planes: half-extents
+  inf), the same rule and the same numbers (to round-off) as
+  ``capsule_plate.segment_plate`` (its docstring states the rule);
+- :func:`points_rectangles`: the same for points (origins contact), the
+  point rule of ``constraints/rectangle.py`` (its module docstring);
+- :func:`pair_field`: eqs. 19-20 (sigma and ``sigma l d``) and the optional zone
+  damping on every (wall, row) pair, the forces summed per row and mapped to
+  joint torques through the joint axes (``kinematics.KinematicsData``:
+  ``tau_j = [z_j; o_j x z_j] . sum over the rows joint j moves of [p x f; f]``).
+
+``tests/test_wall_kernels.py`` checks each against the numpy formulas.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+#: Stand-in for a zero axis component (a segment parallel to an edge line), as in ``capsule_plate``.
+_TINY = 1e-30
+
+
+@njit(cache=True)
+def capsule_ends(p_WL, R_WL, link, a_L, b_L, a_W, b_W):
+    """Axis end points in W of K capsules: ``a_W[k] = p_WL[link[k]] + R_WL[link[k]] a_L[k]`` (likewise b)."""
+    for k in range(link.shape[0]):
+        i = link[k]
+        for r in range(3):
+            a_W[k, r] = p_WL[i, r] + R_WL[i, r, 0] * a_L[k, 0] + R_WL[i, r, 1] * a_L[k, 1] + R_WL[i, r, 2] * a_L[k, 2]
+            b_W[k, r] = p_WL[i, r] + R_WL[i, r, 0] * b_L[k, 0] + R_WL[i, r, 1] * b_L[k, 1] + R_WL[i, r, 2] * b_L[k, 2]
+
+
+@njit(cache=True)
+def _clip(x, h):
+    return min(max(x, -h), h)
+
+
+@njit(cache=True)
+def _segment_plate(la, lb, h1, h2, side, use_side, out, knots, slope):
+    """One segment (wall-frame end points ``la``, ``lb``) against one plate; writes delta, lam, u (3), s into ``out``.
+
+    ``knots`` and ``slope`` are scratch arrays of 6 (no allocation per pair).
+    """
+    e0, e1, e2 = lb[0] - la[0], lb[1] - la[1], lb[2] - la[2]
+    inv0 = 1.0 / (_TINY if abs(e0) < _TINY else e0)
+    inv1 = 1.0 / (_TINY if abs(e1) < _TINY else e1)
+    p1, p2 = (-h1 - la[0]) * inv0, (h1 - la[0]) * inv0
+    q1, q2 = (-h2 - la[1]) * inv1, (h2 - la[1]) * inv1
+    lo0, hi0 = min(p1, p2), max(p1, p2)
+    lo1, hi1 = min(q1, q2), max(q1, q2)
+    knots[0], knots[1], knots[2], knots[3], knots[4], knots[5] = 0.0, lo0, lo1, hi0, hi1, 1.0
+    for i in range(6):
+        knots[i] = min(max(knots[i], 0.0), 1.0)
+    for i in range(1, 6):  # insertion sort of six numbers
+        key = knots[i]
+        j = i - 1
+        while j >= 0 and knots[j] > key:
+            knots[j + 1] = knots[j]
+            j -= 1
+        knots[j + 1] = key
+    # Half the slope of g^2 at each knot; it is nondecreasing in lambda (g^2 is convex).
+    for i in range(6):
+        x0 = la[0] + knots[i] * e0
+        x1 = la[1] + knots[i] * e1
+        slope[i] = (x0 - _clip(x0, h1)) * e0 + (x1 - _clip(x1, h2)) * e1 + (la[2] + knots[i] * e2) * e2
+    lam = 1.0 if slope[5] < 0.0 else 0.0
+    for i in range(5):
+        if slope[i] < 0.0 and not slope[i + 1] < 0.0:
+            k0, k1 = knots[i], knots[i + 1]
+            lam += k0 - slope[i] * (k1 - k0) / (slope[i + 1] - slope[i])
+    q0, q1_, q2_ = la[0] + lam * e0, la[1] + lam * e1, la[2] + lam * e2
+    o0, o1, o2 = q0 - _clip(q0, h1), q1_ - _clip(q1_, h2), q2_
+    D = math.sqrt(o0 * o0 + o1 * o1 + o2 * o2)
+    # The part of the segment over the rectangle, its end values of z, and the side.
+    in_lo = max(max(lo0, lo1), 0.0)
+    in_hi = min(min(hi0, hi1), 1.0)
+    over = in_lo <= in_hi
+    z_lo = la[2] + in_lo * e2
+    z_hi = la[2] + in_hi * e2
+    entering = -1.0 if z_lo + z_hi < 0.0 else 1.0
+    if not over:
+        s = 0.0
+    elif use_side and side != 0.0:
+        s = side
+    elif use_side:
+        s = entering
+    else:
+        s = 1.0
+    d_lo, d_hi = s * z_lo, s * z_hi
+    deepest = min(d_lo, d_hi)
+    pen = over and deepest < 0.0
+    if pen:
+        out[0] = deepest
+        out[1] = in_lo if d_lo <= d_hi else in_hi
+    else:
+        out[0] = D
+        out[1] = lam
+    if pen or D == 0.0:
+        out[2], out[3] = 0.0, 0.0
+        out[4] = s if s != 0.0 else (-1.0 if o2 < 0.0 else 1.0)
+    else:
+        out[2], out[3], out[4] = o0 / D, o1 / D, o2 / D
+    out[5] = s
+
+
+@njit(cache=True)
+def capsules_rectangles(a_W, b_W, radius, axes, offset, half, side, use_side, d, p, u, s_out):
+    """K capsules against W rectangles (planes: ``half`` inf), walls first.
+
+    Args:
+        a_W, b_W: (K, 3) axis end points in W, m; radius: (K,) m.
+        axes: (W, 3, 3), rows a1, a2, n of each wall frame; offset: (W, 3) ``axes @ p_WC``;
+            half: (W, 2) half-extents, m.
+        side: (W, K) stored side state (+1, -1, 0 undecided); ``use_side`` False: +1 everywhere.
+        d, p, u, s_out: outputs (W, K), (W, K, 3), (W, K, 3), (W, K): signed distance (m),
+            witness point in W (m), unit repelling direction in W, side after this step.
+    """
+    W, K = axes.shape[0], a_W.shape[0]
+    la = np.empty(3)
+    lb = np.empty(3)
+    out = np.empty(6)
+    knots = np.empty(6)  # scratch of _segment_plate
+    slope = np.empty(6)
+    for w in range(W):
+        for k in range(K):
+            for c in range(3):
+                la[c] = axes[w, c, 0] * a_W[k, 0] + axes[w, c, 1] * a_W[k, 1] + axes[w, c, 2] * a_W[k, 2] - offset[w, c]
+                lb[c] = axes[w, c, 0] * b_W[k, 0] + axes[w, c, 1] * b_W[k, 1] + axes[w, c, 2] * b_W[k, 2] - offset[w, c]
+            _segment_plate(la, lb, half[w, 0], half[w, 1], side[w, k], use_side, out, knots, slope)
+            r = radius[k]
+            d[w, k] = out[0] - r
+            lam = out[1]
+            for c in range(3):
+                uc = out[2] * axes[w, 0, c] + out[3] * axes[w, 1, c] + out[4] * axes[w, 2, c]
+                u[w, k, c] = uc
+                p[w, k, c] = a_W[k, c] + lam * (b_W[k, c] - a_W[k, c]) - r * uc
+            s_out[w, k] = out[5]
+
+
+@njit(cache=True)
+def points_rectangles(p_W, axes, offset, half, side, use_side, d, u, s_out):
+    """N points against W rectangles (planes: ``half`` inf), walls first.
+
+    A point beyond an edge (off the rectangle's extent) and off its plane takes
+    the side ``sign(z)``; over the rectangle the stored side holds, ``d = side z``
+    and ``u = side n``; elsewhere ``d`` is the Euclidean distance and ``u`` points
+    from the rectangle's nearest point to the point.
+
+    Args:
+        p_W: (N, 3) points in W, m; axes, offset, half: as :func:`capsules_rectangles`.
+        side: (W, N) stored side (+1, -1); ``use_side`` False: +1 everywhere.
+        d, u, s_out: outputs (W, N), (W, N, 3) in W, (W, N).
+    """
+    W, N = axes.shape[0], p_W.shape[0]
+    for w in range(W):
+        h1, h2 = half[w, 0], half[w, 1]
+        for k in range(N):
+            e0 = axes[w, 0, 0] * p_W[k, 0] + axes[w, 0, 1] * p_W[k, 1] + axes[w, 0, 2] * p_W[k, 2] - offset[w, 0]
+            e1 = axes[w, 1, 0] * p_W[k, 0] + axes[w, 1, 1] * p_W[k, 1] + axes[w, 1, 2] * p_W[k, 2] - offset[w, 1]
+            z = axes[w, 2, 0] * p_W[k, 0] + axes[w, 2, 1] * p_W[k, 1] + axes[w, 2, 2] * p_W[k, 2] - offset[w, 2]
+            ds, dt = e0 - _clip(e0, h1), e1 - _clip(e1, h2)
+            dist = math.sqrt(ds * ds + dt * dt + z * z)
+            beyond = ds != 0.0 or dt != 0.0
+            s = side[w, k] if use_side else 1.0
+            if beyond and z != 0.0:
+                s = 1.0 if z > 0.0 else -1.0
+            if not beyond or dist == 0.0:
+                d[w, k] = s * z
+                c0, c1, c2 = ds, dt, s
+            else:
+                d[w, k] = dist
+                c0, c1, c2 = ds / dist, dt / dist, z / dist
+            for c in range(3):
+                u[w, k, c] = c0 * axes[w, 0, c] + c1 * axes[w, 1, c] + c2 * axes[w, 2, c]
+            s_out[w, k] = s
+
+
+@njit(cache=True)
+def pair_field(d, u, p, mask, link, x, l, gamma, d_min, c_zone, joint_axes, v, sig, forces, torque):
+    """Eqs. 19-20 and zone damping on every (wall, row) pair; forces per row and the joint torques.
+
+    Args:
+        d: (W, R) signed distances, m; u: (W, R, 3) unit directions in W; p: (W, R, 3) where each
+            pair's force acts, m.
+        mask: (W, R) bool, whether the pair acts; link: (R,) zero-based link index of each row.
+        x, l: (W,) activation distance (m) and stiffness (N/m, the stiffness scale already applied);
+            gamma, d_min: eq. 19's exponent and the saturation distance (m).
+        c_zone: zone damping, N s/m (0: off); joint_axes: (6, n) Pluecker coordinates of the joint
+            axes in W (``KinematicsData.joint_axes``); v: (n,) joint velocities, rad/s.
+        sig (W, R), forces (R, 3) (N, in W, summed over walls) and torque (n,) (N m) are outputs.
+    """
+    W, R = d.shape
+    n = joint_axes.shape[1]
+    # Twist [w; v at Wo] of each link: the sum over the joints that move it.
+    twist = np.zeros((n, 6))
+    if c_zone > 0.0:
+        acc = np.zeros(6)
+        for j in range(n):
+            for c in range(6):
+                acc[c] += joint_axes[c, j] * v[j]
+                twist[j, c] = acc[c]
+    wrench = np.zeros((n, 6))  # per link, about Wo: [sum p x f; sum f]
+    forces[:, :] = 0.0
+    for w in range(W):
+        xw, inv_x, lw = x[w], 1.0 / x[w], l[w]
+        for r in range(R):
+            if not mask[w, r]:
+                sig[w, r] = 0.0
+                continue
+            dw = d[w, r]
+            d_eff = min(max(dw, d_min), xw)
+            s = (1.0 / d_eff - inv_x) ** gamma / gamma
+            sig[w, r] = s
+            mag = lw * d_eff * s
+            ux, uy, uz = u[w, r, 0], u[w, r, 1], u[w, r, 2]
+            px, py, pz = p[w, r, 0], p[w, r, 1], p[w, r, 2]
+            i = link[r]
+            if c_zone > 0.0 and dw < xw:
+                t = twist[i]
+                vx = t[1] * pz - t[2] * py + t[3]
+                vy = t[2] * px - t[0] * pz + t[4]
+                vz = t[0] * py - t[1] * px + t[5]
+                vu = ux * vx + uy * vy + uz * vz
+                if vu < 0.0:
+                    z = min(max(2.0 * (xw - dw) / xw, 0.0), 1.0)
+                    mag += -c_zone * (z * z * (3.0 - 2.0 * z)) * vu
+            if mag == 0.0:
+                continue
+            fx, fy, fz = ux * mag, uy * mag, uz * mag
+            forces[r, 0] += fx
+            forces[r, 1] += fy
+            forces[r, 2] += fz
+            wrench[i, 0] += py * fz - pz * fy
+            wrench[i, 1] += pz * fx - px * fz
+            wrench[i, 2] += px * fy - py * fx
+            wrench[i, 3] += fx
+            wrench[i, 4] += fy
+            wrench[i, 5] += fz
+    # tau_j = axis_j . (sum of the wrenches on links j..n-1).
+    acc = np.zeros(6)
+    for j in range(n - 1, -1, -1):
+        tj = 0.0
+        for c in range(6):
+            acc[c] += wrench[j, c]
+            tj += joint_axes[c, j] * acc[c]
+        torque[j] = tj
