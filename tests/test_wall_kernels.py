@@ -5,7 +5,9 @@ statement of the capsule-plate rule) on random, parallel, crossing and
 penetrating segments, planes included, with every stored side; ``pair_field``
 against eqs. 19-20 (``constraints.wall_field``), the zone-damping ramp and
 ``KinematicsData.point_forces_to_joint_torques`` on the plant's kinematics;
-``points_rectangles`` against ``WallSet.planar_distances_and_directions``;
+``WallSet.point_distances_in_world`` (``points_rectangles``, ``points_spheres``)
+against ``WallSet.planar_distances_and_directions``; ``capsules_spheres``
+against ``SphereWall.capsule_distance``;
 ``capsule_ends`` against the link poses.
 """
 
@@ -14,8 +16,8 @@ import pytest
 
 from drake_energy_ctrl.constraints.capsule_plate import segment_plate
 from drake_energy_ctrl.constraints.potential import wall_field, zone_ramp
-from drake_energy_ctrl.constraints import PlaneWall, RectangleWall, WallSet
-from drake_energy_ctrl.kernels.walls import capsule_ends, capsules_rectangles, pair_field, points_rectangles
+from drake_energy_ctrl.constraints import PlaneWall, RectangleWall, SphereWall, WallSet
+from drake_energy_ctrl.kernels.walls import capsule_ends, capsules_rectangles, capsules_spheres, pair_field
 from drake_energy_ctrl.kinematics import RobotKinematics, joint_selection
 from drake_energy_ctrl.model import LINK_NAMES, make_controller_plant
 
@@ -126,24 +128,48 @@ def test_pair_field_equals_the_field_formulas(rng, c_zone):
 
 
 @pytest.mark.parametrize("use_side", [False, True])
-def test_points_rectangles_equals_the_numpy_point_rule(rng, use_side):
+def test_compiled_point_distances_equal_the_numpy_point_rule(rng, use_side):
+    """Rectangles, a plane and a sphere: ``WallSet.point_distances_in_world`` against ``planar_distances_and_directions``."""
     walls = WallSet([
         RectangleWall.from_corners([[0.5, -0.3, 0.2], [0.5, -0.3, 0.8], [0.5, 0.3, 0.8], [0.5, 0.3, 0.2]], "C1",
                                    allowed_point=[0.0, 0.0, 0.5]),
         PlaneWall([0.0, 0.0, 0.1], [0.0, 0.3, 1.0], "floor"),
+        SphereWall([0.3, 0.2, 0.5], 0.08, "ball"),
         RectangleWall.from_corners([[0.2, -0.2, 0.6], [0.6, -0.2, 0.6], [0.6, 0.2, 0.6], [0.2, 0.2, 0.6]], "C2",
                                    allowed_point=[0.4, 0.0, 0.0]),
     ])
-    stack = walls.rectangle_stack
-    assert stack is not None
     p = rng.uniform([0.0, -0.6, -0.1], [1.0, 0.6, 1.0], size=(500, 3))
     p[:20, 0] = 0.5  # in C1's plane
-    side = rng.choice([-1.0, 1.0], size=(3, len(p)))
-    d, u, s = np.empty((3, len(p))), np.empty((3, len(p), 3)), np.empty((3, len(p)))
-    points_rectangles(p, stack.axes, stack.offset_rows, stack.half, side, use_side, d, u, s)
-    d_ref, u_C, s_ref = walls.planar_distances_and_directions(p, side if use_side else None)
-    u_ref = np.matmul(u_C.transpose(1, 2, 0), walls.R_WC.transpose(0, 2, 1))
-    np.testing.assert_allclose(d, d_ref, atol=1e-14)
-    np.testing.assert_allclose(u, u_ref, atol=1e-14)
-    np.testing.assert_array_equal(s, np.broadcast_to(s_ref, s.shape))
-    assert (d < 0).any() and (d > 0).any() and (s < 0).any()
+    p[20] = (0.3, 0.2, 0.5)  # the sphere's centre
+    side = rng.choice([-1.0, 1.0], size=(4, len(p)))
+    for ws in (walls, WallSet([walls.walls[0], walls.walls[1], walls.walls[3]])):  # with and without the sphere
+        s_in = side[: len(ws)]
+        d, u, s = ws.point_distances_in_world(p, s_in if use_side else None)
+        d_ref, u_C, s_ref = ws.planar_distances_and_directions(p, s_in if use_side else None)
+        u_ref = np.matmul(u_C.transpose(1, 2, 0), ws.R_WC.transpose(0, 2, 1))
+        np.testing.assert_allclose(d, d_ref, atol=1e-14)
+        np.testing.assert_allclose(u, u_ref, atol=1e-14)
+        np.testing.assert_array_equal(s, np.broadcast_to(s_ref, s.shape))
+        assert (d < 0).any() and (d > 0).any() and (s < 0).any()
+
+
+def test_capsules_against_spheres_equal_the_sphere_rule(rng):
+    ball = SphereWall([0.3, 0.2, 0.5], 0.08, "ball")
+    a = rng.uniform([0.0, -0.2, 0.2], [0.6, 0.6, 0.8], size=(300, 3))
+    b = a + rng.normal(scale=0.15, size=(300, 3))
+    b[:5] = a[:5]  # points
+    a[5], b[5] = (0.3, 0.2, 0.4), (0.3, 0.2, 0.6)  # through the centre
+    r = rng.uniform(0.0, 0.08, size=300)
+    d, p, u = np.empty((1, 300)), np.empty((1, 300, 3)), np.empty((1, 300, 3))
+    capsules_spheres(a, b, r, ball.center[None].copy(), np.array([ball.radius]), d, p, u)
+    d_ref, p_ref, u_ref = ball.capsule_distance(a, b, r)
+    np.testing.assert_allclose(d[0], d_ref, atol=1e-14)
+    np.testing.assert_allclose(p[0], p_ref, atol=1e-14)
+    np.testing.assert_allclose(u[0], u_ref, atol=1e-14)
+    assert (d < 0).any() and (d > 0).any()
+    # Through WallSet, mixed with a rectangle, the same columns.
+    ws = WallSet([RectangleWall.from_corners([[0.5, -0.3, 0.2], [0.5, -0.3, 0.8], [0.5, 0.3, 0.8], [0.5, 0.3, 0.2]],
+                                             "C1", allowed_point=[0.0, 0.0, 0.5]), ball])
+    d2, p2, u2, _ = ws.capsule_distances(a, b, r, None)
+    np.testing.assert_allclose(d2[1], d_ref, atol=1e-14)
+    np.testing.assert_allclose(p2[1], p_ref, atol=1e-14)

@@ -49,7 +49,7 @@ from typing import Optional
 import numpy as np
 
 from drake_energy_ctrl.constraints.base import Wall, as_points
-from drake_energy_ctrl.kernels.walls import capsules_rectangles
+from drake_energy_ctrl.kernels.walls import capsules_rectangles, capsules_spheres, points_rectangles, points_spheres
 from drake_energy_ctrl.validation import ConfigError
 
 #: Default tolerance, m, for corner sets: planarity, equal opposite sides and
@@ -402,6 +402,13 @@ class WallSet:
         rect = [i for i, w in enumerate(walls) if isinstance(w, RectangleWall)]
         self._rect = np.array(rect, dtype=int)
         self._others = tuple((i, w) for i, w in enumerate(walls) if not isinstance(w, RectangleWall))
+        # Keep-out spheres have compiled kernels too; the remaining shapes answer for themselves.
+        from drake_energy_ctrl.constraints.sphere import SphereWall
+
+        self._sph = np.array([i for i, w in self._others if isinstance(w, SphereWall)], dtype=int)
+        self._sph_c = np.array([walls[i].center for i in self._sph], dtype=float).reshape(-1, 3)
+        self._sph_r = np.array([walls[i].radius for i in self._sph], dtype=float)
+        self._rest = tuple((i, w) for i, w in self._others if not isinstance(w, SphereWall))
         rects = [walls[i] for i in rect]
         self._stack = _StackedRectangles(
             np.array([w.p_WC for w in rects], dtype=float).reshape(-1, 3),
@@ -442,11 +449,6 @@ class WallSet:
     def index(self, name: str) -> int:
         """Column of the wall called ``name`` in the results."""
         return self._names.index(name)
-
-    @property
-    def rectangle_stack(self):
-        """The stacked frames (``axes``, ``offset_rows``, ``half``) when every wall is a rectangle or plane, else None."""
-        return self._stack if not self._others else None
 
     @property
     def has_edges(self) -> bool:
@@ -556,9 +558,52 @@ class WallSet:
         if self._rect.size:
             d[self._rect], p[self._rect], u[self._rect], s[self._rect] = self._stack.capsule_distances(
                 a_W, b_W, radius, s[self._rect])
-        for i, wall in self._others:
+        if self._sph.size:
+            S = self._sph.size
+            d_s, p_s, u_s = np.empty((S, K)), np.empty((S, K, 3)), np.empty((S, K, 3))
+            capsules_spheres(np.ascontiguousarray(a_W, dtype=float), np.ascontiguousarray(b_W, dtype=float),
+                             np.ascontiguousarray(radius, dtype=float), self._sph_c, self._sph_r, d_s, p_s, u_s)
+            d[self._sph], p[self._sph], u[self._sph] = d_s, p_s, u_s
+        for i, wall in self._rest:
             d[i], p[i], u[i] = wall.capsule_distance(a_W, b_W, radius)[:3]
         return d, p, u, s
+
+    def point_distances_in_world(self, p_W: np.ndarray, side=None):
+        """N points against all walls, walls first, directions in W: the origins-contact path of the wall field.
+
+        Args:
+            p_W: (N, 3) float array of points in W, m.
+            side: side state (W, N) (+1, -1), or None (+1 everywhere).
+
+        Returns:
+            ``d`` (W, N) m, unit directions ``u_W`` (W, N, 3) and the side after this step (W, N);
+            rectangles, planes and spheres on the compiled kernels (``kernels.walls``).
+        """
+        p_W = np.ascontiguousarray(p_W, dtype=float)
+        W, N = len(self._walls), p_W.shape[0]
+        use_side = side is not None
+        s = np.ones((W, N)) if side is None else np.array(np.broadcast_to(side, (W, N)), dtype=float)
+        if not self._others:
+            d, u, s_new = np.empty((W, N)), np.empty((W, N, 3)), np.empty((W, N))
+            st = self._stack
+            points_rectangles(p_W, st.axes, st.offset_rows, st.half, s, use_side, d, u, s_new)
+            return d, u, s_new
+        d, u = np.empty((W, N)), np.empty((W, N, 3))
+        if self._rect.size:
+            R = self._rect.size
+            d_r, u_r, s_r = np.empty((R, N)), np.empty((R, N, 3)), np.empty((R, N))
+            st = self._stack
+            points_rectangles(p_W, st.axes, st.offset_rows, st.half, np.ascontiguousarray(s[self._rect]), use_side,
+                              d_r, u_r, s_r)
+            d[self._rect], u[self._rect], s[self._rect] = d_r, u_r, s_r
+        if self._sph.size:
+            S = self._sph.size
+            d_s, u_s = np.empty((S, N)), np.empty((S, N, 3))
+            points_spheres(p_W, self._sph_c, self._sph_r, d_s, u_s)
+            d[self._sph], u[self._sph] = d_s, u_s
+        for i, wall in self._rest:
+            d[i], u[i] = wall.distance_and_direction(p_W)
+        return d, u, s
 
     def sum_over_walls_in_world(self, vectors_C: np.ndarray) -> np.ndarray:
         """``sum_w R_WC[w] @ vectors_C[:, w, k]``: (3, W, N) wall-frame vectors to (N, 3) sums in W (one product)."""

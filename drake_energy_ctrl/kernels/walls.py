@@ -13,6 +13,9 @@ caller owns:
   ``capsule_plate.segment_plate`` (its docstring states the rule);
 - :func:`points_rectangles`: the same for points (origins contact), the
   point rule of ``constraints/rectangle.py`` (its module docstring);
+- :func:`capsules_spheres` and :func:`points_spheres`: keep-out spheres
+  (``constraints/sphere.py``: the nearest axis point ``q`` to the centre ``c``,
+  ``d = |q - c| - R - r``, ``u = (q - c) / |q - c|``, ``+z`` at the centre);
 - :func:`pair_field`: eqs. 19-20 (sigma and ``sigma l d``) and the optional zone
   damping on every (wall, row) pair, the forces summed per row and mapped to
   joint torques through the joint axes (``kinematics.KinematicsData``:
@@ -185,6 +188,46 @@ def points_rectangles(p_W, axes, offset, half, side, use_side, d, u, s_out):
             for c in range(3):
                 u[w, k, c] = c0 * axes[w, 0, c] + c1 * axes[w, 1, c] + c2 * axes[w, 2, c]
             s_out[w, k] = s
+
+
+@njit(cache=True)
+def _sphere_point(qx, qy, qz, c, R, out):
+    ox, oy, oz = qx - c[0], qy - c[1], qz - c[2]
+    dist = math.sqrt(ox * ox + oy * oy + oz * oz)
+    if dist == 0.0:
+        out[0], out[1], out[2], out[3] = -R, 0.0, 0.0, 1.0
+    else:
+        out[0], out[1], out[2], out[3] = dist - R, ox / dist, oy / dist, oz / dist
+
+
+@njit(cache=True)
+def capsules_spheres(a_W, b_W, radius, centers, radii, d, p, u):
+    """K capsules against S keep-out spheres (``centers`` (S, 3), ``radii`` (S,)): d (S, K), p, u (S, K, 3)."""
+    out = np.empty(4)
+    for w in range(centers.shape[0]):
+        c = centers[w]
+        for k in range(a_W.shape[0]):
+            e0, e1, e2 = b_W[k, 0] - a_W[k, 0], b_W[k, 1] - a_W[k, 1], b_W[k, 2] - a_W[k, 2]
+            L2 = e0 * e0 + e1 * e1 + e2 * e2
+            lam = ((c[0] - a_W[k, 0]) * e0 + (c[1] - a_W[k, 1]) * e1 + (c[2] - a_W[k, 2]) * e2) / (L2 if L2 > 0.0 else 1.0)
+            lam = min(max(lam, 0.0), 1.0)
+            qx, qy, qz = a_W[k, 0] + lam * e0, a_W[k, 1] + lam * e1, a_W[k, 2] + lam * e2
+            _sphere_point(qx, qy, qz, c, radii[w], out)
+            r = radius[k]
+            d[w, k] = out[0] - r
+            u[w, k, 0], u[w, k, 1], u[w, k, 2] = out[1], out[2], out[3]
+            p[w, k, 0], p[w, k, 1], p[w, k, 2] = qx - r * out[1], qy - r * out[2], qz - r * out[3]
+
+
+@njit(cache=True)
+def points_spheres(p_W, centers, radii, d, u):
+    """N points against S keep-out spheres: d (S, N), u (S, N, 3)."""
+    out = np.empty(4)
+    for w in range(centers.shape[0]):
+        for k in range(p_W.shape[0]):
+            _sphere_point(p_W[k, 0], p_W[k, 1], p_W[k, 2], centers[w], radii[w], out)
+            d[w, k] = out[0]
+            u[w, k, 0], u[w, k, 1], u[w, k, 2] = out[1], out[2], out[3]
 
 
 @njit(cache=True)

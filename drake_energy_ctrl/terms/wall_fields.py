@@ -64,8 +64,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from drake_energy_ctrl.constraints import WallSet
-from drake_energy_ctrl.constraints.potential import wall_field, zone_ramp
-from drake_energy_ctrl.kernels.walls import pair_field, points_rectangles
+from drake_energy_ctrl.kernels.walls import pair_field
 from drake_energy_ctrl.kinematics import KinematicsData, joint_selection
 from drake_energy_ctrl.terms.base import Signal, Term, port_scale
 from drake_energy_ctrl.terms.body_contact import BodyContact
@@ -177,7 +176,6 @@ class WallFields(LeafSystem):
         if np.any(~np.isfinite(self._x)) or np.any(self._x <= self._d_min):
             raise ConfigError(f"activation distances must exceed d_min {self._d_min}, got {self._x.tolist()}")
         self._link_index = np.array([p.link_index for p in self._points], dtype=np.int64)
-        self._ones_WP = np.ones((W, P))
         self._p_LP = np.array([p.p_LP for p in self._points], dtype=float).reshape(P, 3)
         self._n = num_joints
         self._inv_x = 1.0 / self._x
@@ -273,30 +271,12 @@ class WallFields(LeafSystem):
             values.p_WP = p_WP
             return values
         walls = self._walls
-        stack = walls.rectangle_stack
-        if stack is not None:  # every wall a rectangle or a plane: the compiled kernels
-            p_WP = np.ascontiguousarray(p_WP, dtype=float)
-            d, u, new_side = np.empty((W, P)), np.empty((W, P, 3)), np.empty((W, P))
-            use_side = side is not None
-            points_rectangles(p_WP, stack.axes, stack.offset_rows, stack.half,
-                              np.ascontiguousarray(side, dtype=float) if use_side else self._ones_WP, use_side,
-                              d, u, new_side)
-            sig, forces, torque = np.empty((W, P)), np.empty((P, 3)), np.empty(self._n)
-            pair_field(d, u, np.ascontiguousarray(np.broadcast_to(p_WP, (W, P, 3))), self._mask_T, self._link_index,
-                       self._x, stiffness_scale * self._l, self._gamma, self._d_min, self._c,
-                       np.ascontiguousarray(kin._axes()), np.ascontiguousarray(kin.v, dtype=float), sig, forces, torque)
-            return WallFieldValues(torque, d.T, sig.T, forces, p_WP, new_side)
-        d, u, new_side = walls.planar_distances_and_directions(np.asarray(p_WP, dtype=float), side)  # (W, P), (3, W, P) in C
-        sig, magnitude = wall_field(d, self._x_col, self._inv_x_col, stiffness_scale * self._l_col, self._gamma, self._d_min,
-                                    self._mask_T if self._partial else None)
-        if self._c > 0.0:
-            v_P = kin.point_velocities(self._link_index, p_WP, self._selection)  # (P, 3)
-            vu = np.vecdot(u, walls.in_wall_frames(v_P), axis=0)  # (W, P)
-            ramp = zone_ramp(d, self._x_col)
-            magnitude += np.where(self._mask_T & (d < self._x_col) & (vu < 0.0), -self._c * ramp * vu, 0.0)
-        u *= magnitude
-        forces = walls.sum_over_walls_in_world(u)
-        torque = kin.point_forces_to_joint_torques(self._link_index, p_WP, forces, self._selection)
+        p_WP = np.ascontiguousarray(p_WP, dtype=float)
+        d, u, new_side = walls.point_distances_in_world(p_WP, side)  # (W, P), (W, P, 3), (W, P)
+        sig, forces, torque = np.empty((W, P)), np.empty((P, 3)), np.empty(self._n)
+        pair_field(d, u, np.ascontiguousarray(np.broadcast_to(p_WP, (W, P, 3))), self._mask_T, self._link_index,
+                   self._x, stiffness_scale * self._l, self._gamma, self._d_min, self._c,
+                   np.ascontiguousarray(kin._axes()), np.ascontiguousarray(kin.v, dtype=float), sig, forces, torque)
         return WallFieldValues(torque, d.T, sig.T, forces, p_WP, new_side)
 
     def _evaluate_body(self, kin: KinematicsData, side, body_side, stiffness_scale: float = 1.0) -> WallFieldValues:
