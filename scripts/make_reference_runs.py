@@ -29,7 +29,7 @@ OUTS = {
     "published": ROOT / "tests" / "data" / "reference_runs_published.npz",
 }
 
-#: (scenario file in diagrams/, controller as ``reproduce`` runs it)
+#: (scenario file in diagrams/, controller as ``reproduce`` runs it, or ``shipped``: the file unchanged)
 CASES = (
     ("scenario1_multi_wall", "paper"),
     ("scenario1_multi_wall", "zone_damping"),
@@ -37,6 +37,11 @@ CASES = (
     ("scenario3_joint_limits", "zone_damping"),
     ("scenario4_manual_guidance", "paper"),
     ("edge_wrap", "paper"),
+    # The shipped files as shipped: body contact, their zone damping, scenario 5's tool.
+    ("scenario1_multi_wall", "shipped"),
+    ("scenario2_multi_link", "shipped"),
+    ("scenario4_manual_guidance", "shipped"),
+    ("scenario5_tool", "shipped"),
 )
 DURATION = 2.0  # s of each run
 EVERY = 20  # keep every 20th sample (20 ms)
@@ -53,7 +58,9 @@ def reference_runs(friction: str) -> dict[str, np.ndarray]:
     (model,) = [f for f in FRICTIONS if f.kind == friction]
     out = {}
     for name, controller in CASES:
-        scenario = with_controller(load_scenario(ROOT / "diagrams" / f"{name}.yaml"), controller)
+        scenario = load_scenario(ROOT / "diagrams" / f"{name}.yaml")
+        if controller != "shipped":
+            scenario = with_controller(scenario, controller)
         scenario.robot.friction = model()
         log, _, _ = run_scenario(scenario, None, duration=DURATION, progress=False, plots=False)
         for key in SIGNALS:
