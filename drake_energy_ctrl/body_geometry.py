@@ -91,8 +91,9 @@ class LinkCapsules:
         for a in (self.link_index, self.a_L, self.b_L, self.radius):
             a.setflags(write=False)
         # Contiguous copies for the compiled kernel (``kernels.walls.capsule_ends``).
-        self._a_L = np.ascontiguousarray(self.a_L, dtype=float)
-        self._b_L = np.ascontiguousarray(self.b_L, dtype=float)
+        self._a_L = np.array(self.a_L, dtype=float)  # writable copies: one kernel specialisation
+        self._b_L = np.array(self.b_L, dtype=float)
+        self._link = np.array(self.link_index)
 
     def __len__(self) -> int:
         return len(self.capsules)
@@ -106,7 +107,7 @@ class LinkCapsules:
         K = len(self.capsules)
         a, b = np.empty((K, 3)), np.empty((K, 3))
         capsule_ends(np.ascontiguousarray(p_WL, dtype=float), np.ascontiguousarray(R_WL, dtype=float),
-                     self.link_index, self._a_L, self._b_L, a, b)
+                     self._link, self._a_L, self._b_L, a, b)
         return a, b
 
 

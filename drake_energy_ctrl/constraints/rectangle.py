@@ -49,7 +49,8 @@ from typing import Optional
 import numpy as np
 
 from drake_energy_ctrl.constraints.base import Wall, as_points
-from drake_energy_ctrl.kernels.walls import capsules_rectangles, capsules_spheres, points_rectangles, points_spheres
+from drake_energy_ctrl.kernels.walls import (capsules_rectangles, capsules_spheres, kernel_array, points_rectangles,
+                                             points_spheres)
 from drake_energy_ctrl.validation import ConfigError
 
 #: Default tolerance, m, for corner sets: planarity, equal opposite sides and
@@ -82,7 +83,7 @@ class _StackedRectangles:
         self.neg_h3 = -self.h3
         # The same frames for the compiled capsule kernel: (W, 3) offsets and (W, 2) half-extents.
         self.offset_rows = np.ascontiguousarray(self.offset.reshape(W, 3))
-        self.half = np.ascontiguousarray(np.asarray(half_extents, dtype=float).reshape(W, 2))
+        self.half = np.array(half_extents, dtype=float).reshape(W, 2)  # a writable copy (one kernel specialisation)
         # Whether any wall has an edge (a side that can change); planes have none.
         self.bounded = bool(np.any(np.isfinite(half_extents)))
 
@@ -174,7 +175,7 @@ class _StackedRectangles:
         use_side = side is not None
         side = self._ones(K) if side is None else np.ascontiguousarray(side, dtype=float)
         capsules_rectangles(np.ascontiguousarray(a_W, dtype=float), np.ascontiguousarray(b_W, dtype=float),
-                            np.ascontiguousarray(radius, dtype=float), self.axes, self.offset_rows, self.half,
+                            kernel_array(radius), self.axes, self.offset_rows, self.half,
                             side, use_side, d, q, u_W, s)
         return d, q, u_W, s
 
@@ -562,7 +563,7 @@ class WallSet:
             S = self._sph.size
             d_s, p_s, u_s = np.empty((S, K)), np.empty((S, K, 3)), np.empty((S, K, 3))
             capsules_spheres(np.ascontiguousarray(a_W, dtype=float), np.ascontiguousarray(b_W, dtype=float),
-                             np.ascontiguousarray(radius, dtype=float), self._sph_c, self._sph_r, d_s, p_s, u_s)
+                             kernel_array(radius), self._sph_c, self._sph_r, d_s, p_s, u_s)
             d[self._sph], p[self._sph], u[self._sph] = d_s, p_s, u_s
         for i, wall in self._rest:
             d[i], p[i], u[i] = wall.capsule_distance(a_W, b_W, radius)[:3]

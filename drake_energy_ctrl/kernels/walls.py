@@ -31,6 +31,13 @@ import math
 import numpy as np
 from numba import njit
 
+def kernel_array(a) -> np.ndarray:
+    """``a`` as a writable, C-contiguous float array: one compiled specialisation per kernel (numba
+    compiles read-only arrays separately), a copy only when needed."""
+    a = np.ascontiguousarray(a, dtype=float)
+    return a if a.flags.writeable else a.copy()
+
+
 #: Stand-in for a zero axis component (a segment parallel to an edge line), as in ``capsule_plate``.
 _TINY = 1e-30
 
