@@ -49,7 +49,8 @@ from typing import Optional
 import numpy as np
 
 from drake_energy_ctrl.constraints.base import Wall, as_points
-from drake_energy_ctrl.constraints.capsule_plate import segment_plate
+from drake_energy_ctrl.kernels.walls import (capsules_rectangles, capsules_spheres, kernel_array, points_rectangles,
+                                             points_spheres)
 from drake_energy_ctrl.validation import ConfigError
 
 #: Default tolerance, m, for corner sets: planarity, equal opposite sides and
@@ -61,7 +62,8 @@ CORNER_TOLERANCE = 1e-3
 class _StackedRectangles:
     """Frames of W rectangles as arrays, and the distance kernel on them."""
 
-    __slots__ = ("W", "A", "offset", "axes", "h1", "h2", "A3", "A3_flat", "offset3", "h3", "neg_h3", "bounded")
+    __slots__ = ("W", "A", "offset", "axes", "h1", "h2", "A3", "A3_flat", "offset3", "h3", "neg_h3", "bounded",
+                 "offset_rows", "half")
 
     def __init__(self, p_WC: np.ndarray, R_WC: np.ndarray, half_extents: np.ndarray):
         W = p_WC.shape[0]
@@ -79,6 +81,9 @@ class _StackedRectangles:
         self.offset3 = np.ascontiguousarray(self.offset.reshape(W, 3).T[:, :, None])  # (3, W, 1)
         self.h3 = np.ascontiguousarray(np.asarray(half_extents, dtype=float).T[:, :, None])  # (2, W, 1)
         self.neg_h3 = -self.h3
+        # The same frames for the compiled capsule kernel: (W, 3) offsets and (W, 2) half-extents.
+        self.offset_rows = np.ascontiguousarray(self.offset.reshape(W, 3))
+        self.half = np.array(half_extents, dtype=float).reshape(W, 2)  # a writable copy (one kernel specialisation)
         # Whether any wall has an edge (a side that can change); planes have none.
         self.bounded = bool(np.any(np.isfinite(half_extents)))
 
@@ -158,20 +163,24 @@ class _StackedRectangles:
         return p_W[..., None, :] - self.to_world(ds, dt, z)
 
     def capsule_distances(self, a_W: np.ndarray, b_W: np.ndarray, radius: np.ndarray, side=None):
-        """K capsules (end points (K, 3), radii (K,)) against all W walls (``capsule_plate.segment_plate``).
+        """K capsules (end points (K, 3), radii (K,)) against all W walls.
+
+        The rule of ``capsule_plate.segment_plate``, compiled (``kernels.walls.capsules_rectangles``).
 
         Returns ``d`` (W, K), the witness points ``p_W`` (W, K, 3), the directions ``u_W``
         (W, K, 3) in W and the side after this step (W, K).
         """
-        la = self.A3 @ a_W.T
-        la -= self.offset3
-        lb = self.A3 @ b_W.T
-        lb -= self.offset3
-        delta, lam, u_C, s = segment_plate(la, lb, self.h3, side)
-        u_W = np.matmul(u_C.transpose(1, 2, 0), self.axes)  # (W, K, 3)
-        q = a_W + lam[:, :, None] * (b_W - a_W)  # (W, K, 3) segment points
-        q -= radius[:, None] * u_W
-        return delta - radius, q, u_W, s
+        W, K = self.W, a_W.shape[0]
+        d, q, u_W, s = np.empty((W, K)), np.empty((W, K, 3)), np.empty((W, K, 3)), np.empty((W, K))
+        use_side = side is not None
+        side = self._ones(K) if side is None else np.ascontiguousarray(side, dtype=float)
+        capsules_rectangles(np.ascontiguousarray(a_W, dtype=float), np.ascontiguousarray(b_W, dtype=float),
+                            kernel_array(radius), self.axes, self.offset_rows, self.half,
+                            side, use_side, d, q, u_W, s)
+        return d, q, u_W, s
+
+    def _ones(self, K: int) -> np.ndarray:
+        return np.ones((self.W, K))
 
 
 def _check_frame(name: str, p_WC, R_WC, half_extents):
@@ -394,6 +403,13 @@ class WallSet:
         rect = [i for i, w in enumerate(walls) if isinstance(w, RectangleWall)]
         self._rect = np.array(rect, dtype=int)
         self._others = tuple((i, w) for i, w in enumerate(walls) if not isinstance(w, RectangleWall))
+        # Keep-out spheres have compiled kernels too; the remaining shapes answer for themselves.
+        from drake_energy_ctrl.constraints.sphere import SphereWall
+
+        self._sph = np.array([i for i, w in self._others if isinstance(w, SphereWall)], dtype=int)
+        self._sph_c = np.array([walls[i].center for i in self._sph], dtype=float).reshape(-1, 3)
+        self._sph_r = np.array([walls[i].radius for i in self._sph], dtype=float)
+        self._rest = tuple((i, w) for i, w in self._others if not isinstance(w, SphereWall))
         rects = [walls[i] for i in rect]
         self._stack = _StackedRectangles(
             np.array([w.p_WC for w in rects], dtype=float).reshape(-1, 3),
@@ -543,9 +559,52 @@ class WallSet:
         if self._rect.size:
             d[self._rect], p[self._rect], u[self._rect], s[self._rect] = self._stack.capsule_distances(
                 a_W, b_W, radius, s[self._rect])
-        for i, wall in self._others:
+        if self._sph.size:
+            S = self._sph.size
+            d_s, p_s, u_s = np.empty((S, K)), np.empty((S, K, 3)), np.empty((S, K, 3))
+            capsules_spheres(np.ascontiguousarray(a_W, dtype=float), np.ascontiguousarray(b_W, dtype=float),
+                             kernel_array(radius), self._sph_c, self._sph_r, d_s, p_s, u_s)
+            d[self._sph], p[self._sph], u[self._sph] = d_s, p_s, u_s
+        for i, wall in self._rest:
             d[i], p[i], u[i] = wall.capsule_distance(a_W, b_W, radius)[:3]
         return d, p, u, s
+
+    def point_distances_in_world(self, p_W: np.ndarray, side=None):
+        """N points against all walls, walls first, directions in W: the origins-contact path of the wall field.
+
+        Args:
+            p_W: (N, 3) float array of points in W, m.
+            side: side state (W, N) (+1, -1), or None (+1 everywhere).
+
+        Returns:
+            ``d`` (W, N) m, unit directions ``u_W`` (W, N, 3) and the side after this step (W, N);
+            rectangles, planes and spheres on the compiled kernels (``kernels.walls``).
+        """
+        p_W = np.ascontiguousarray(p_W, dtype=float)
+        W, N = len(self._walls), p_W.shape[0]
+        use_side = side is not None
+        s = np.ones((W, N)) if side is None else np.array(np.broadcast_to(side, (W, N)), dtype=float)
+        if not self._others:
+            d, u, s_new = np.empty((W, N)), np.empty((W, N, 3)), np.empty((W, N))
+            st = self._stack
+            points_rectangles(p_W, st.axes, st.offset_rows, st.half, s, use_side, d, u, s_new)
+            return d, u, s_new
+        d, u = np.empty((W, N)), np.empty((W, N, 3))
+        if self._rect.size:
+            R = self._rect.size
+            d_r, u_r, s_r = np.empty((R, N)), np.empty((R, N, 3)), np.empty((R, N))
+            st = self._stack
+            points_rectangles(p_W, st.axes, st.offset_rows, st.half, np.ascontiguousarray(s[self._rect]), use_side,
+                              d_r, u_r, s_r)
+            d[self._rect], u[self._rect], s[self._rect] = d_r, u_r, s_r
+        if self._sph.size:
+            S = self._sph.size
+            d_s, u_s = np.empty((S, N)), np.empty((S, N, 3))
+            points_spheres(p_W, self._sph_c, self._sph_r, d_s, u_s)
+            d[self._sph], u[self._sph] = d_s, u_s
+        for i, wall in self._rest:
+            d[i], u[i] = wall.distance_and_direction(p_W)
+        return d, u, s
 
     def sum_over_walls_in_world(self, vectors_C: np.ndarray) -> np.ndarray:
         """``sum_w R_WC[w] @ vectors_C[:, w, k]``: (3, W, N) wall-frame vectors to (N, 3) sums in W (one product)."""
