@@ -6,10 +6,14 @@ them once per tick from the controller's own MultibodyPlant (never the simulated
 plant) and hands them to all terms on one abstract output port, so no term
 recomputes kinematics.
 
-One pass per tick: the state is set with one call, the seven link poses are read
-as one (n, 3, 4) array, then the mass matrix, bias term, gravity and the
-end-effector Jacobian are Drake calls on the same cached pose pass.  No Drake
-object is created per tick except the pose copies Drake returns.
+One pass per tick: for a serial chain of revolute joints (the iiwa, with or
+without a tool welded to it) one compiled kernel (``kernels/chain.py``, its
+model read from this plant at construction) gives the link poses, the
+end-effector pose and Jacobian, the mass matrix, bias term, gravity and kinetic
+energy.  Any other plant keeps Drake's own queries on one cached pose pass
+(``kernel=False`` asks for them too; they are the kernel's test oracle).  The
+pose ``X_WE`` is kept as the matrix ``A_WE`` and made a ``RigidTransform`` only
+when read, since building one costs more than the whole pass.
 
 The Jacobians of points fixed to links are never formed on the hot path.  For a
 serial chain whose joint ``j`` turns about the z axis ``z_j`` of link frame ``j``
@@ -39,9 +43,11 @@ import math
 import numpy as np
 
 from pydrake.common.value import AbstractValue
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.tree import JacobianWrtVariable, RevoluteJoint
 from pydrake.systems.framework import LeafSystem
+
+from drake_energy_ctrl.kernels.chain import chain_model, chain_pass
 
 _log = logging.getLogger(__name__)
 
@@ -71,7 +77,8 @@ class KinematicsData:
         q, v: joint positions (rad) and velocities (rad/s), shape (n,).
         p_WL: origins of the link frames 1..n in W, shape (n, 3), m.
         R_WL: orientations of the link frames, shape (n, 3, 3).
-        X_WE: pose of the end-effector frame E.
+        X_WE: pose of the end-effector frame E (given as None with ``A_WE``: it is
+            made from ``A_WE`` when first read).
         J_WE: spatial-velocity Jacobian of E about Eo, expressed in W,
             shape (6, n), rows [angular; translational].
         M: mass matrix including reflected rotor inertia, shape (n, n).
@@ -82,6 +89,8 @@ class KinematicsData:
             [z_j; o_j x z_j]: the spatial-velocity Jacobian of the last link
             about the world origin Wo.  ``tau = joint_axes^T [sum p x f; sum f]``
             is the joint torque of forces f at points p on the last link.
+        A_WE: X_WE as the (3, 4) matrix [R_WE | p_WE] (given as None: made from
+            ``X_WE`` when first read).
     """
 
     q: np.ndarray
@@ -95,6 +104,7 @@ class KinematicsData:
     tau_g: np.ndarray
     T: float
     joint_axes: np.ndarray | None = None
+    A_WE: np.ndarray | None = None
 
     def point_positions(self, link_index: np.ndarray, p_LP: np.ndarray) -> np.ndarray:
         """World positions of points P fixed to links.
@@ -157,6 +167,33 @@ class KinematicsData:
         return cross(twists[:, :3], p_WP) + twists[:, 3:]
 
 
+def _get_X_WE(self) -> RigidTransform:
+    if self._X_WE is None and self._A_WE is not None:
+        A = self._A_WE  # a product of rotations, orthonormal to round-off
+        self._X_WE = RigidTransform(RotationMatrix.MakeUnchecked(A[:, :3]), A[:, 3])
+    return self._X_WE
+
+
+def _set_X_WE(self, X_WE: RigidTransform | None):
+    self._X_WE = X_WE
+
+
+def _get_A_WE(self) -> np.ndarray:
+    if self._A_WE is None and self._X_WE is not None:
+        self._A_WE = self._X_WE.GetAsMatrix34()
+    return self._A_WE
+
+
+def _set_A_WE(self, A_WE: np.ndarray | None):
+    self._A_WE = A_WE
+
+
+# X_WE and A_WE are the dataclass's fields, each made from the other when first read (after the
+# dataclass is built, so that its __init__ sets them through these properties).
+KinematicsData.X_WE = property(_get_X_WE, _set_X_WE, doc="pose of the end-effector frame E")
+KinematicsData.A_WE = property(_get_A_WE, _set_A_WE, doc="X_WE as the (3, 4) matrix [R_WE | p_WE]")
+
+
 class RobotKinematics(LeafSystem):
     """Computes link poses, Jacobians, mass matrix and bias term once per tick.
 
@@ -182,9 +219,11 @@ class RobotKinematics(LeafSystem):
             link j.
         end_effector_frame: name of the end-effector frame E (the link 7
             frame, or a frame fixed to it).
+        kernel: compute with the compiled chain kernel when the plant is a
+            serial revolute chain (False: Drake's queries, the reference).
     """
 
-    def __init__(self, plant, link_names, end_effector_frame: str):
+    def __init__(self, plant, link_names, end_effector_frame: str, kernel: bool = True):
         super().__init__()
         self._plant = plant
         self._plant_context = plant.CreateDefaultContext()
@@ -205,6 +244,12 @@ class RobotKinematics(LeafSystem):
         self._zero3 = np.zeros(3)
         self._tip_frame = self._bodies[-1].body_frame()
         self._warned_not_finite = False
+        self._chain = None
+        if kernel:
+            try:
+                self._chain = chain_model(plant, link_names, end_effector_frame)
+            except ValueError as error:
+                _log.info("kinematics: %s; using Drake's queries", error)
 
         self._q_port = self.DeclareVectorInputPort("position", self._n)
         self._v_port = self.DeclareVectorInputPort("velocity", self._n)
@@ -261,8 +306,36 @@ class RobotKinematics(LeafSystem):
             tau_g=np.zeros(n), T=0.0,
         )
 
+    @property
+    def uses_kernel(self) -> bool:
+        """True when the compiled chain kernel computes the data (else Drake's queries)."""
+        return self._chain is not None
+
     def compute(self, q: np.ndarray, v: np.ndarray) -> KinematicsData:
-        """All kinematic and dynamic quantities at (q, v); the output port's calc."""
+        """All kinematic and dynamic quantities at (q, v); the output port's calc.
+
+        The data is new at every call (nothing aliases an earlier result or the
+        caller's arrays), so a stored ``KinematicsData`` stays valid.
+        """
+        chain = self._chain
+        if chain is None:
+            return self._compute_with_drake(q, v)
+        n = self._n
+        q = np.asarray(q, dtype=float)
+        v = np.asarray(v, dtype=float)
+        if q.shape != (n,) or v.shape != (n,):
+            raise ValueError(f"kinematics: q and v must have shape ({n},), got {q.shape} and {v.shape}")
+        empty = np.empty
+        q_out, v_out, p_WL, R_WL, A_WE = empty(n), empty(n), empty((n, 3)), empty((n, 3, 3)), empty((3, 4))
+        J_WE, M, Cv, tau_g, axes = empty((6, n)), empty((n, n)), empty(n), empty(n), empty((6, n))
+        T = chain_pass(q, v, chain.joints, chain.extra, q_out, v_out, p_WL, R_WL, A_WE, J_WE, M, Cv, tau_g, axes)
+        if T != T:  # NaN: a NaN or an infinity in q or v
+            return self._not_finite(q.copy(), v.copy())
+        return KinematicsData(q=q_out, v=v_out, p_WL=p_WL, R_WL=R_WL, X_WE=None, J_WE=J_WE, M=M, Cv=Cv,
+                              tau_g=tau_g, T=T, joint_axes=axes, A_WE=A_WE)
+
+    def _compute_with_drake(self, q: np.ndarray, v: np.ndarray) -> KinematicsData:
+        """``compute`` with Drake's queries on one cached pose pass."""
         plant, ctx, n = self._plant, self._plant_context, self._n
         x = np.concatenate((q, v), dtype=float)  # a copy: the data never aliases the caller's arrays
         if not math.isfinite(np.add.reduce(x)):  # NaN or inf anywhere (or a sum beyond 1e308)
@@ -310,7 +383,7 @@ class RobotKinematics(LeafSystem):
         return self._kin_port.Eval(context)
 
     def _calc_ee_position(self, context, output):
-        output.SetFromVector(self._kin(context).X_WE.translation())
+        output.SetFromVector(self._kin(context).A_WE[:, 3])
 
     def _calc_link_positions(self, context, output):
         output.SetFromVector(self._kin(context).p_WL.reshape(-1))

@@ -1,0 +1,1 @@
+"""Compiled (numba) kernels for the per-tick numerics of eq. (2)."""
