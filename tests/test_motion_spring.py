@@ -157,6 +157,31 @@ def test_joint_torque_is_minus_gradient_of_potential(kinematics, controller_plan
     np.testing.assert_allclose(tau, -grad, rtol=1e-5, atol=1e-6)
 
 
+@pytest.mark.parametrize("coupled", [False, True])
+def test_evaluate_equals_the_paper_form_mapped_to_the_joints(kinematics, controller_plant, coupled):
+    """The compiled tick (kernels/spring.py) equals eqs. 5, 6, 11 in matrix form, F_E_W = [R_WE m; R_WE f], J_WE^T F."""
+    rng = np.random.default_rng(41 + coupled)
+    Kt = _random_spd(rng, 1000)
+    Kt = 0.5 * (Kt + Kt.T)
+    Kr, Kc = _random_spd(rng, 50), (_random_sym(rng, 50) if coupled else np.zeros((3, 3)))
+    spring = MotionSpring(Kt, Kr, Kc)
+    for _ in range(50):
+        kin = kinematics.compute(random_configuration(rng, controller_plant), rng.normal(size=7))
+        X_WD = kin.X_WE @ RigidTransform(RollPitchYaw(rng.normal(scale=0.5, size=3)), rng.normal(scale=0.1, size=3))
+        Kt_scale = rng.uniform(0.0, 1.0)
+        tau, U, F_E_W = spring.evaluate(kin, X_WD, Kt_scale)
+        X_DE = X_WD.inverse() @ kin.X_WE
+        R, p = X_DE.rotation().matrix(), X_DE.translation()
+        G = (co_stiffness(Kt_scale * Kt), co_stiffness(Kr), co_stiffness(Kc))
+        m, f = spring_wrench_E(R, p, *G)
+        R_WE = kin.X_WE.rotation().matrix()
+        F_ref = np.concatenate([R_WE @ m, R_WE @ f])
+        scale = max(1.0, np.abs(F_ref).max())
+        np.testing.assert_allclose(F_E_W, F_ref, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(tau, kin.J_WE.T @ F_ref, rtol=0, atol=1e-12 * scale)
+        assert U == pytest.approx(spring_potential(R, p, *G), rel=1e-12, abs=1e-12)
+
+
 def test_lambda_scales_torque_and_wrench_not_potential(kinematics):
     spring = MotionSpring(2000 * np.eye(3), 100 * np.eye(3), np.zeros((3, 3)))
     kin = kinematics.compute(Q1, np.zeros(7))

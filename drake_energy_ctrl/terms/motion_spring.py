@@ -18,6 +18,11 @@ the spatial-velocity Jacobian of E (eqs. 8-9): ``tau_motion = J_WE^T F_E_W``.
 The energy scale lambda (eq. 12) multiplies all co-stiffnesses, hence the
 wrench and U; the system outputs U unscaled so that the energy scaler can
 compute lambda from it without an algebraic loop.
+
+The control loop runs the closed form of ``spring_wrench_and_potential`` and
+the mapping to joints as one compiled kernel (``kernels/spring.py``); the
+paper's matrix form (``spring_wrench_E``, ``spring_potential``) stays here as
+the reference it is tested against.
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
+from drake_energy_ctrl.kernels.spring import spring_evaluate, spring_wrench_potential
 from drake_energy_ctrl.terms.base import Signal, Term, port_scale
 from drake_energy_ctrl.validation import check_stiffness
 
@@ -83,7 +89,7 @@ def spring_potential(R: np.ndarray, p: np.ndarray, Gt: np.ndarray, Gr: np.ndarra
 
 def spring_wrench_and_potential(R: np.ndarray, p: np.ndarray, Kt: np.ndarray, Gr: np.ndarray,
                                 Gc: np.ndarray | None = None, trace_Gr: float | None = None):
-    """``spring_wrench_E`` and ``spring_potential`` in closed form: the control-loop kernel.
+    """``spring_wrench_E`` and ``spring_potential`` in closed form (compiled: ``kernels/spring.py``).
 
     The same formulas (eqs. 5, 6, 11) for a symmetric Kt (``Gt = G(Kt)``), with
     ``q = R^T p`` (p in E coordinates).  For a symmetric G,
@@ -105,23 +111,15 @@ def spring_wrench_and_potential(R: np.ndarray, p: np.ndarray, Kt: np.ndarray, Gr
     Returns:
         (m_E, f_E, U): moment (N m) and force (N) on E in E coordinates, and U (J).
     """
-    q = p @ R  # R^T p
-    Kp, Kq = np.array((p, q)) @ Kt  # Kt p, Kt q (Kt symmetric)
-    f_E = -0.5 * (Kp @ R + Kq)
-    g = (Gr @ R).tolist()
-    q0, q1, q2 = q.tolist()
-    k0, k1, k2 = Kq.tolist()
-    m_E = np.array((
-        g[1][2] - g[2][1] + 0.5 * (q1 * k2 - q2 * k1),
-        g[2][0] - g[0][2] + 0.5 * (q2 * k0 - q0 * k2),
-        g[0][1] - g[1][0] + 0.5 * (q0 * k1 - q1 * k0),
-    ))
-    U = (float(np.trace(Gr)) if trace_Gr is None else trace_Gr) - (g[0][0] + g[1][1] + g[2][2]) + 0.25 * (float(p @ Kp) + q0 * k0 + q1 * k1 + q2 * k2)
-    if Gc is not None:
-        P = hat(p)
-        m_E -= 2.0 * vee(antisym(Gc @ P @ R))
-        f_E -= 2.0 * vee(antisym(Gc @ R))
-        U += float(np.trace(Gc @ R.T @ P))
+    R = np.ascontiguousarray(R, dtype=float)
+    p = np.ascontiguousarray(p, dtype=float)
+    Kt = np.ascontiguousarray(Kt, dtype=float)
+    Gr = np.ascontiguousarray(Gr, dtype=float)
+    coupled = Gc is not None
+    Gc = np.ascontiguousarray(Gc, dtype=float) if coupled else np.zeros((3, 3))
+    trace_Gr = float(np.trace(Gr)) if trace_Gr is None else float(trace_Gr)
+    m_E, f_E = np.empty(3), np.empty(3)
+    U = spring_wrench_potential(R, p, Kt, 1.0, Gr, Gc, coupled, trace_Gr, m_E, f_E)
     return m_E, f_E, U
 
 
@@ -164,9 +162,10 @@ class MotionSpring(LeafSystem):
         Kr = check_stiffness("Kr", Kr)
         Kc = check_stiffness("Kc", Kc, psd=False)
         self._Gt, self._Gr, self._Gc = co_stiffness(Kt), co_stiffness(Kr), co_stiffness(Kc)
-        self._Gc_or_none = self._Gc if np.any(self._Gc) else None  # Kc = 0: skip the coupling terms
+        self._coupled = bool(np.any(self._Gc))  # Kc = 0: skip the coupling terms
         # The closed-form kernel uses Kt's symmetric part (check_stiffness admits 1e-9 of round-off asymmetry).
-        self._Kt = 0.5 * (Kt + Kt.T)
+        self._Kt = np.ascontiguousarray(0.5 * (Kt + Kt.T))
+        self._Gr, self._Gc = np.ascontiguousarray(self._Gr), np.ascontiguousarray(self._Gc)
         self._trace_Gr = float(np.trace(self._Gr))
         self._n = num_joints
         self._kin = self.DeclareAbstractInputPort("kinematics", AbstractValue.Make(object()))
@@ -195,15 +194,16 @@ class MotionSpring(LeafSystem):
         )
 
     def evaluate(self, kin, X_WD: RigidTransform, Kt_scale: float = 1.0):
-        """Unscaled (tau, U, F_E_W) at the given kinematics and desired pose (Kt times ``Kt_scale``)."""
-        A_WE = kin.X_WE.GetAsMatrix34()
-        A_WD = X_WD.GetAsMatrix34()
-        R_WE, R_DW = A_WE[:, :3], A_WD[:, :3].T
-        R = R_DW @ R_WE  # R_DE
-        p = R_DW @ (A_WE[:, 3] - A_WD[:, 3])  # p_DoEo_D
-        m_E, f_E, U = spring_wrench_and_potential(R, p, Kt_scale * self._Kt, self._Gr, self._Gc_or_none, self._trace_Gr)
-        F_E_W = (np.array((m_E, f_E)) @ R_WE.T).reshape(6)  # [R_WE m_E; R_WE f_E]
-        tau = kin.J_WE.T @ F_E_W
+        """Unscaled (tau, U, F_E_W) at the given kinematics and desired pose (Kt times ``Kt_scale``).
+
+        With ``R = R_DE``, ``p = p_DoEo_D``: ``spring_wrench_and_potential``'s
+        (m_E, f_E, U), ``F_E_W = [R_WE m_E; R_WE f_E]`` and ``tau = J_WE^T F_E_W``,
+        in one compiled kernel (``kernels/spring.py``).
+        """
+        J_WE = kin.J_WE
+        tau, F_E_W = np.empty(J_WE.shape[1]), np.empty(6)
+        U = spring_evaluate(kin.A_WE, X_WD.GetAsMatrix34(), self._Kt, float(Kt_scale), self._Gr, self._Gc,
+                            self._coupled, self._trace_Gr, J_WE, tau, F_E_W)
         return tau, U, F_E_W
 
     def _calc_unscaled(self, context, value):
