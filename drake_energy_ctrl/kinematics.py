@@ -250,6 +250,8 @@ class RobotKinematics(LeafSystem):
                 self._chain = chain_model(plant, link_names, end_effector_frame)
             except ValueError as error:
                 _log.info("kinematics: %s; using Drake's queries", error)
+            else:  # compile (or load from numba's cache) now, not in the first control tick
+                self.compute(np.zeros(self._n), np.zeros(self._n))
 
         self._q_port = self.DeclareVectorInputPort("position", self._n)
         self._v_port = self.DeclareVectorInputPort("velocity", self._n)

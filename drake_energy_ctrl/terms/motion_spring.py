@@ -168,6 +168,10 @@ class MotionSpring(LeafSystem):
         self._Gr, self._Gc = np.ascontiguousarray(self._Gr), np.ascontiguousarray(self._Gc)
         self._trace_Gr = float(np.trace(self._Gr))
         self._n = num_joints
+        # Compile (or load from numba's cache) now, not in the first control tick; the argument
+        # layouts are those of a tick on the chain kernel's data (X_WD.GetAsMatrix34() is Fortran-ordered).
+        spring_evaluate(np.eye(4)[:3], RigidTransform().GetAsMatrix34(), self._Kt, 1.0, self._Gr, self._Gc,
+                        self._coupled, self._trace_Gr, np.zeros((6, num_joints)), np.empty(num_joints), np.empty(6))
         self._kin = self.DeclareAbstractInputPort("kinematics", AbstractValue.Make(object()))
         self._X_WD = self.DeclareAbstractInputPort("X_WD", AbstractValue.Make(RigidTransform()))
         self._lambda = self.DeclareVectorInputPort("lambda", 1)
