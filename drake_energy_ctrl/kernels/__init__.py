@@ -1,1 +1,1 @@
-"""Compiled (numba) kernels of the per-tick numerics of eq. (2)."""
+"""Compiled (numba) kernels for the per-tick numerics of eq. (2)."""

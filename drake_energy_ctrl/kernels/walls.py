@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from drake_energy_ctrl.kernels.jit import njit
 
 def kernel_array(a) -> np.ndarray:
     """``a`` as a writable, C-contiguous float array: one compiled specialisation per kernel (numba
@@ -42,7 +42,7 @@ def kernel_array(a) -> np.ndarray:
 _TINY = 1e-30
 
 
-@njit(cache=True)
+@njit
 def capsule_ends(p_WL, R_WL, link, a_L, b_L, a_W, b_W):
     """Axis end points in W of K capsules: ``a_W[k] = p_WL[link[k]] + R_WL[link[k]] a_L[k]`` (likewise b)."""
     for k in range(link.shape[0]):
@@ -52,12 +52,12 @@ def capsule_ends(p_WL, R_WL, link, a_L, b_L, a_W, b_W):
             b_W[k, r] = p_WL[i, r] + R_WL[i, r, 0] * b_L[k, 0] + R_WL[i, r, 1] * b_L[k, 1] + R_WL[i, r, 2] * b_L[k, 2]
 
 
-@njit(cache=True)
+@njit
 def _clip(x, h):
     return min(max(x, -h), h)
 
 
-@njit(cache=True)
+@njit
 def _segment_plate(la, lb, h1, h2, side, use_side, out, knots, slope):
     """One segment (wall-frame end points ``la``, ``lb``) against one plate; writes delta, lam, u (3), s into ``out``.
 
@@ -125,7 +125,7 @@ def _segment_plate(la, lb, h1, h2, side, use_side, out, knots, slope):
     out[5] = s
 
 
-@njit(cache=True)
+@njit
 def capsules_rectangles(a_W, b_W, radius, axes, offset, half, side, use_side, d, p, u, s_out):
     """K capsules against W rectangles (planes: ``half`` inf), walls first.
 
@@ -159,7 +159,7 @@ def capsules_rectangles(a_W, b_W, radius, axes, offset, half, side, use_side, d,
             s_out[w, k] = out[5]
 
 
-@njit(cache=True)
+@njit
 def points_rectangles(p_W, axes, offset, half, side, use_side, d, u, s_out):
     """N points against W rectangles (planes: ``half`` inf), walls first.
 
@@ -197,7 +197,7 @@ def points_rectangles(p_W, axes, offset, half, side, use_side, d, u, s_out):
             s_out[w, k] = s
 
 
-@njit(cache=True)
+@njit
 def _sphere_point(qx, qy, qz, c, R, out):
     ox, oy, oz = qx - c[0], qy - c[1], qz - c[2]
     dist = math.sqrt(ox * ox + oy * oy + oz * oz)
@@ -207,7 +207,7 @@ def _sphere_point(qx, qy, qz, c, R, out):
         out[0], out[1], out[2], out[3] = dist - R, ox / dist, oy / dist, oz / dist
 
 
-@njit(cache=True)
+@njit
 def capsules_spheres(a_W, b_W, radius, centers, radii, d, p, u):
     """K capsules against S keep-out spheres (``centers`` (S, 3), ``radii`` (S,)): d (S, K), p, u (S, K, 3)."""
     out = np.empty(4)
@@ -226,7 +226,7 @@ def capsules_spheres(a_W, b_W, radius, centers, radii, d, p, u):
             p[w, k, 0], p[w, k, 1], p[w, k, 2] = qx - r * out[1], qy - r * out[2], qz - r * out[3]
 
 
-@njit(cache=True)
+@njit
 def points_spheres(p_W, centers, radii, d, u):
     """N points against S keep-out spheres: d (S, N), u (S, N, 3)."""
     out = np.empty(4)
@@ -237,7 +237,7 @@ def points_spheres(p_W, centers, radii, d, u):
             u[w, k, 0], u[w, k, 1], u[w, k, 2] = out[1], out[2], out[3]
 
 
-@njit(cache=True)
+@njit
 def pair_field(d, u, p, mask, link, x, l, gamma, d_min, c_zone, joint_axes, v, sig, forces, torque):
     """Eqs. 19-20 and zone damping on every (wall, row) pair; forces per row and the joint torques.
 
