@@ -2,13 +2,16 @@
 
 ``build_diagram(scenario)`` is the one entry point::
 
-    DesiredPoseSource --X_WD--> EnergyAwareController --torque_commanded--> station
+    DesiredPoseSource --X_WD--> EnergyAwareController --torque_commanded--> [CommandHold] --> station
           station --position_measured, velocity_estimated--> controller
     station --body_poses, body_spatial_velocities, state--> HumanHands (sim)
     HumanHands, ExternalPushes --applied_spatial_force, applied_generalized_force-->
           [AppliedForceAdder when both exist] --> station (sim)
 
-and a Drake ``VectorLogSink`` on every signal of ``logs.SIGNALS``.  The station
+and a Drake ``VectorLogSink`` on every signal of ``logs.SIGNALS``.  The
+``CommandHold`` (``command_hold.py``) is there only when the scenario sets
+``robot: !Sim {controller_period}``: the controller then runs every k-th plant
+step and the station holds its command in between.  The station
 is chosen by ``scenario.robot`` (``!Sim``, ``!Fri``, ``!Lcm``); all export the same ports
 (``stations.interface``), so nothing else changes between simulation and the
 real robot.
@@ -23,6 +26,7 @@ import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import DiagramBuilder
 
+from drake_energy_ctrl.command_hold import COMMAND, HELD, CommandHold, controller_ticks
 from drake_energy_ctrl.controller import EnergyAwareController
 from drake_energy_ctrl.desired_pose import DesiredPoseSource, DesiredPoseTrajectory, PoseWaypoint
 from drake_energy_ctrl.hands import AppliedForceAdder, HumanHands
@@ -51,6 +55,7 @@ class BuiltDiagram:
     desired: DesiredPoseSource | None
     pushes: ExternalPushes | None
     hands: HumanHands | None = None
+    hold: CommandHold | None = None  # robot: !Sim {controller_period}: the zero-order hold before the station
     model: RunModel | None = None  # the typed run model metrics and plots read
     loggers: dict = field(default_factory=dict)  # signal name -> VectorLogSink
     view: object = None  # viz.scene.CellViewParts when drawn in Meshcat
@@ -107,6 +112,20 @@ def add_station(builder: DiagramBuilder, scenario: Scenario):
     return station
 
 
+def add_command_hold(builder: DiagramBuilder, scenario: Scenario, controller, station) -> CommandHold | None:
+    """Connect the controller's command to the station, through a ``CommandHold`` when the scenario sets a
+    controller period (``robot: !Sim {controller_period}``); return the hold, or None (a direct connection)."""
+    command = controller.GetOutputPort("torque_commanded")
+    ticks = controller_ticks(scenario.robot)
+    if ticks is None:
+        builder.Connect(command, station.GetInputPort(TORQUE_COMMANDED))
+        return None
+    hold = builder.AddNamedSystem("command_hold", CommandHold(command.size(), ticks))
+    builder.Connect(command, hold.GetInputPort(COMMAND))
+    builder.Connect(hold.GetOutputPort(HELD), station.GetInputPort(TORQUE_COMMANDED))
+    return hold
+
+
 def build_diagram(scenario: Scenario, *, meshcat=None, log: bool = True, interactive: bool = False) -> BuiltDiagram:
     """Wire the scenario's station, controller, desired pose, pushes, hands and loggers.
 
@@ -130,7 +149,7 @@ def build_diagram(scenario: Scenario, *, meshcat=None, log: bool = True, interac
     )
     builder.Connect(station.GetOutputPort(POSITION_MEASURED), controller.GetInputPort("position"))
     builder.Connect(station.GetOutputPort(VELOCITY_ESTIMATED), controller.GetInputPort("velocity"))
-    builder.Connect(controller.GetOutputPort("torque_commanded"), station.GetInputPort(TORQUE_COMMANDED))
+    hold = add_command_hold(builder, scenario, controller, station)
 
     desired = desired_port = setpoints = None
     if not params.manual_guidance:
@@ -183,7 +202,7 @@ def build_diagram(scenario: Scenario, *, meshcat=None, log: bool = True, interac
 
     built = BuiltDiagram(
         diagram=None, scenario=scenario, station=station, controller=controller, desired=desired, pushes=pushes,
-        hands=hands, model=model, view=view, interactive=setpoints,
+        hands=hands, model=model, view=view, interactive=setpoints, hold=hold,
     )
     if log:
         period = scenario.logging.period or control_period(scenario)

@@ -6,6 +6,9 @@
 progress bar and a summary (duration, real-time factor, minimum wall distance,
 maximum E_total, which claims held).
 
+``simulate --controller-period 0.005`` runs the controller every 5 ms behind
+a zero-order hold while the plant steps at 1 ms (``command_hold.py``).
+
 ``simulate --meshcat`` draws the cell in Meshcat (on localhost) and writes
 ``replay.html``; ``--interactive`` adds sliders for the gains, bounds and target
 (``viz.interactive``).  ``view SCENARIO`` draws the cell at the start posture
@@ -35,6 +38,7 @@ traceback.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import logging
 import os
 import signal
@@ -61,6 +65,8 @@ def _print_summary(run_info: dict, claims, out_dir: Path | None) -> None:
     if run_info["max_E_total_J"] is not None:
         print(f"  max E_total        {run_info['max_E_total_J']:8.3f} J (E_max {run_info['E_max_J']:.3f} J)")
     print(f"  joint friction     {run_info['friction']}")
+    if run_info.get("controller_period_s") is not None:
+        print(f"  controller period  {1000 * run_info['controller_period_s']:8.2f} ms (zero-order hold on the command)")
     from drake_energy_ctrl.metrics import summary_lines
 
     for line in summary_lines(claims):
@@ -101,9 +107,27 @@ def _check_out_dir(out: Path) -> Path:
     return out
 
 
+def _with_controller_period(scenario, period):
+    """``--controller-period``: the simulated robot's controller period (``robot: !Sim {controller_period}``)."""
+    if period is None:
+        return scenario
+    from drake_energy_ctrl.config.robot import hold_steps
+    from drake_energy_ctrl.validation import ConfigError
+
+    if not scenario.simulated:
+        raise _BadInput(f"--controller-period: sets the simulated robot's controller period (robot: !Sim); "
+                        f"this scenario's robot is !{type(scenario.robot).__name__}")
+    try:
+        hold_steps(period, scenario.robot.time_step)
+    except ConfigError as e:
+        raise _BadInput(f"--controller-period{str(e).removeprefix('controller_period')}") from None
+    return dataclasses.replace(scenario, robot=dataclasses.replace(scenario.robot, controller_period=period))
+
+
 def _cmd_simulate(args) -> int:
     scenario = _load(args.scenario)
     _check_duration(args.duration)
+    scenario = _with_controller_period(scenario, args.controller_period)
     out = _check_out_dir(Path(args.out))
     meshcat = None
     if args.meshcat or args.interactive:
@@ -290,6 +314,9 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("scenario", help="scenario YAML file (see diagrams/)")
     s.add_argument("--out", required=True, help="output folder")
     s.add_argument("--duration", type=float, default=None, help="simulate this long instead (s)")
+    s.add_argument("--controller-period", type=float, default=None,
+                   help="run the controller every this many s, a whole number of plant steps, the station holding "
+                        "each command in between (robot: !Sim {controller_period})")
     s.add_argument("--meshcat", action="store_true", help="visualise in Meshcat and save replay.html")
     s.add_argument("--interactive", action="store_true",
                    help="Meshcat sliders for Kt, E_max, P_max, wall stiffness and the target (implies --meshcat)")

@@ -84,6 +84,9 @@ class ControllerParameters:
     bias_torque: np.ndarray | None = None  # tau_bias, N m per joint; None: off
     # The energy scaler bounds E_fields = T + lambda U + V_walls + V_jla instead of E_total (terms/energy_scaler.py).
     count_fields: bool = False
+    # The controller's ticks (command_hold.ControllerTicks) when it runs every k-th plant step behind a
+    # zero-order hold: its discrete state (the wall sides) updates at those ticks only.  None: every step.
+    ticks: object | None = None
 
     def for_plant(self, plant) -> "ControllerParameters":
         """These parameters with the limits left None read from ``plant`` (a copy; self if none is None)."""

@@ -15,6 +15,8 @@ name                   shape         meaning
 time                   (N,)          s
 q, v                   (N, n)        measured joint positions (rad), velocities (rad/s)
 tau_commanded          (N, n)        controller command, eq. (2), N m
+tau_held               (N, n)        the command the station received: with robot: !Sim {controller_period}
+                                     only, tau_commanded at the last controller tick (``command_hold``), N m
 tau_measured           (N, n)        torque the drives apply (incl. gravity comp.), N m
 tau_external           (N, n)        station's external torque estimate, N m
 tau_motion             (N, n)        spring term (scaled by lambda), N m
@@ -85,6 +87,8 @@ SIGNALS = {
     "tau_measured": ("station", "torque_measured"),
     "tau_external": ("station", "torque_external"),
     "torque_clipped": ("station", "torque_clipped"),
+    # robot: !Sim {controller_period} only: the zero-order hold's output (command_hold.CommandHold).
+    "tau_held": ("hold", "torque_held"),
     # The controller's signals follow the term registry (controller.LOGGED_OUTPUTS, from terms.TERMS).
     **{name: ("controller", port) for name, port in LOGGED_OUTPUTS.items()},
     "push_force": ("pushes", "push_force"),
@@ -105,6 +109,9 @@ SIGNALS = {
 
 #: The signals only a hardware station's link has (FRI); a simulated run's log has every other one.
 LINK_SIGNALS = frozenset({"session_state", "connection_quality", "torque_gate", "torque_sent", "fri_status"})
+
+#: The signal only a run with a zero-order hold on the command has (robot: !Sim {controller_period}).
+HOLD_SIGNALS = frozenset({"tau_held"})
 
 _SCALARS = {"T", "U", "lambda", "E_total", "beta", "P_motion", "saturated", "fault", "torque_clipped",
             "V_walls", "V_jla", "E_fields", "session_state", "connection_quality", "torque_gate"}

@@ -130,6 +130,8 @@ def run_scenario(scenario, out_dir: Path | None = None, *, duration: float | Non
         "failure": failure,
         # The simulated joints' friction model (stations.friction), or the real robot's own.
         "friction": scenario.robot.friction.kind if scenario.simulated else "robot's own",
+        # robot: !Sim {controller_period}: the controller's period behind the zero-order hold (None: every plant step).
+        "controller_period_s": getattr(scenario.robot, "controller_period", None),
         "simulated_time_s": simulated,
         "wall_time_s": wall,
         "real_time_factor": simulated / wall if wall > 0 else None,

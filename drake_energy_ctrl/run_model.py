@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from drake_energy_ctrl.command_hold import controller_ticks
 from drake_energy_ctrl.constraints import JointLimitParameters, WallSet
 from drake_energy_ctrl.controller import ControllerParameters
 from drake_energy_ctrl.model import LINK_NAMES, flange_pose_in_link7, joint_limits, make_controller_plant
@@ -286,6 +287,7 @@ def controller_parameters(scenario, plant) -> ControllerParameters:
         joint_zone_damping=jl.zone_damping if jl.enabled else 0.0,
         effort_limits=model.effort,
         count_fields=scenario.energy.count_fields,
+        ticks=controller_ticks(scenario.robot),
     )
 
 

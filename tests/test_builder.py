@@ -6,7 +6,7 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from drake_energy_ctrl.builder import build_diagram
-from drake_energy_ctrl.logs import LINK_SIGNALS, SIGNALS, collect_log
+from drake_energy_ctrl.logs import HOLD_SIGNALS, LINK_SIGNALS, SIGNALS, collect_log
 from drake_energy_ctrl.scenario import loads_scenario
 
 HOLD = """
@@ -49,7 +49,9 @@ def test_controller_never_adds_gravity_to_a_station_that_compensates_it(hold_run
 def test_every_signal_is_logged_with_its_shape(hold_run):
     built, sim, _ = hold_run
     log = collect_log(built, sim.get_context())
-    assert set(SIGNALS) - LINK_SIGNALS <= set(log), set(SIGNALS) - LINK_SIGNALS - set(log)
+    expected = set(SIGNALS) - LINK_SIGNALS - HOLD_SIGNALS  # no controller_period: no hold
+    assert expected <= set(log), expected - set(log)
+    assert not HOLD_SIGNALS & set(log)
     assert not LINK_SIGNALS & set(log)  # the simulated station has no FRI link
     N = len(log["time"])
     assert N == pytest.approx(1001, abs=1)

@@ -194,6 +194,18 @@ def test_station_sections_are_typed_by_their_tag():
     assert control_period(s) == 0.002
 
 
+def test_a_simulated_controller_period_is_a_whole_number_of_plant_steps():
+    from drake_energy_ctrl.builder import control_period
+
+    s = loads_scenario(GOOD + "robot: !Sim {time_step: 0.001, controller_period: 0.005}\n")
+    assert s.robot.controller_period == 0.005 and s.robot.controller_steps == 5
+    assert control_period(s) == 0.001  # the station (the plant) still steps, and logs, at 1 ms
+    assert loads_scenario(GOOD).robot.controller_steps == 1  # no field: every plant step
+    assert loads_scenario(GOOD + "robot: !Sim {time_step: 0.002, controller_period: 0.01}\n").robot.controller_steps == 5
+    with pytest.raises(ScenarioError, match=r"robot\.controller_period: must be a whole number of plant steps"):
+        loads_scenario(GOOD + "robot: !Sim {time_step: 0.002, controller_period: 0.005}\n")
+
+
 def test_a_station_set_in_code_is_checked_when_the_diagram_is_built():
     from drake_energy_ctrl.builder import build_diagram
     from drake_energy_ctrl.validation import ConfigError

@@ -4,6 +4,11 @@ One tagged section instead of a name beside three sections: the tag picks
 the station and the mapping is that station's configuration, checked when
 the scenario loads.  No ``robot:`` (or an untagged mapping) is ``!Sim``.
 
+The simulated robot's controller may run slower than its plant:
+``robot: !Sim {controller_period: 0.005}`` holds each command for 5 ms (a
+zero-order hold, ``command_hold.CommandHold``) while the plant steps at its
+own ``time_step``, as on a robot whose FRI send period is 5 ms.
+
 The simulated robot's joint friction is a tagged entry too:
 ``friction: !PublishedFriction {}`` (the default), ``!NoFriction {}`` or
 ``!CustomFriction {viscous: [7 values], coulomb: [7 values]}``; see
@@ -26,8 +31,29 @@ from drake_energy_ctrl.validation import ConfigError, check_finite, check_positi
 #: Longest simulated plant step, s: the controller runs once per step and its
 #: gains (Table I) are tuned for a 1 kHz-class loop.
 MAX_TIME_STEP = 0.01
+#: Longest controller period of the simulated robot, s (``Sim.controller_period``): ten times FRI's
+#: slowest useful send period; beyond it the walls' fields are no longer felt as springs.
+MAX_CONTROLLER_PERIOD = 0.1
 #: Bounds of a simulated run's target real-time rate (0, as fast as possible, is allowed too).
 MIN_REALTIME_RATE, MAX_REALTIME_RATE = 0.01, 100.0
+
+
+def hold_steps(controller_period: float | None, time_step: float) -> int:
+    """Plant steps per controller tick (None: 1); ``ConfigError`` naming ``controller_period``.
+
+    A tick must fall on a plant step: the period is a whole multiple of the step, at most
+    ``MAX_CONTROLLER_PERIOD``.
+    """
+    if controller_period is None:
+        return 1
+    period = check_positive("controller_period", controller_period)
+    if period > MAX_CONTROLLER_PERIOD:
+        raise ConfigError(f"controller_period: must be at most {MAX_CONTROLLER_PERIOD:g} s, got {period!r}")
+    steps = round(period / time_step)
+    if steps < 1 or abs(period / time_step - steps) > 1e-9 * steps:
+        raise ConfigError(f"controller_period: must be a whole number of plant steps (time_step {time_step:g} s: "
+                          f"{time_step:g}, {2 * time_step:g}, ... s), got {period!r}")
+    return steps
 
 
 @dataclasses.dataclass
@@ -114,6 +140,9 @@ class Sim:
     # !PublishedFriction {} (default), !NoFriction {} or
     # !CustomFriction {viscous: [7], coulomb: [7]}.
     friction: Friction = dataclasses.field(default_factory=FRICTIONS[0])
+    # The controller's period, s: a whole number of plant steps; the station holds each command
+    # (a zero-order hold) until the next controller tick.  None: the controller runs every plant step.
+    controller_period: typing.Optional[float] = None
 
     def validate(self) -> None:
         """Raise ``ConfigError`` naming the field."""
@@ -121,6 +150,7 @@ class Sim:
         if self.time_step > MAX_TIME_STEP:
             raise ConfigError(
                 f"time_step: must be <= {MAX_TIME_STEP} s for a stable 1 kHz-class controller, got {self.time_step!r}")
+        hold_steps(self.controller_period, self.time_step)
         rate = self.target_realtime_rate
         if not (rate == 0.0 or MIN_REALTIME_RATE <= rate <= MAX_REALTIME_RATE):
             # Slower than 1/100 of real time a 1 h run would take over four days.
@@ -133,6 +163,11 @@ class Sim:
     def control_period(self) -> float:
         """The station's update period, s: the plant step."""
         return self.time_step
+
+    @property
+    def controller_steps(self) -> int:
+        """Plant steps per controller tick: 1 without ``controller_period``."""
+        return hold_steps(self.controller_period, self.time_step)
 
 
 @dataclasses.dataclass
@@ -171,6 +206,7 @@ __all__ = [
     "Fri",
     "Friction",
     "Lcm",
+    "MAX_CONTROLLER_PERIOD",
     "MAX_TIME_STEP",
     "NoFriction",
     "PublishedFriction",

@@ -12,7 +12,8 @@ Below ``d_min`` and behind the wall the force is held at its value at
 
 Which face of a finite wall each point is on is discrete state of this system
 (``side``, one +1/-1 per wall and point, +1 at the start), updated after every
-simulator step by the rule of ``constraints/rectangle.py``: it follows the point
+simulator step (at each controller tick when a zero-order hold sets the
+controller's period, ``command_hold.py``) by the rule of ``constraints/rectangle.py``: it follows the point
 around an edge and never changes while the point is over the rectangle.  So a
 point that reaches the back of a wall around its edge is pushed away from the
 back face, and ``d``, sigma and the force are continuous in the configuration.
@@ -153,11 +154,14 @@ class WallFields(LeafSystem):
         capsules: the link capsules (``body_geometry.LinkCapsules``) for body contact, or None.
         body: (W,) bool, the walls in body mode (None: all in origins mode).  With any,
             the rows (and ``acts_on``) are ``field_row_names``'s.
+        ticks: the controller's ticks (``command_hold.ControllerTicks``) when it runs behind a
+            zero-order hold: the sides update at those plant steps only; None: after every step.
     """
 
     def __init__(self, walls: WallSet, points, acts_on, stiffness=10.0, activation_distance=0.05,
-                 gamma=2.0, d_min=1e-3, zone_damping=0.0, num_joints=7, capsules=None, body=None):
+                 gamma=2.0, d_min=1e-3, zone_damping=0.0, num_joints=7, capsules=None, body=None, ticks=None):
         super().__init__()
+        self._ticks = ticks
         self._walls = walls
         self._body = None
         if capsules is not None and body is not None and np.any(body):
@@ -317,6 +321,8 @@ class WallFields(LeafSystem):
         value.set_value(self.evaluate(self._kin.Eval(context), self._side(context), self._body_side(context), scale))
 
     def _update_sides(self, context, discrete_state):
+        if self._ticks is not None and not self._ticks.precedes_tick(context.get_time()):
+            return  # behind a hold the controller sees the state at its ticks only: the sides keep
         values = self._values.Eval(context)
         discrete_state.get_mutable_vector(self._side_state).SetFromVector(np.reshape(values.side, -1))
         if self._body_side_state is not None:
@@ -345,7 +351,7 @@ def _make(params, n: int) -> WallFields:
     acts_on = np.ones((P, W), dtype=bool) if params.acts_on is None else params.acts_on
     return WallFields(params.walls, params.points, acts_on, params.wall_stiffness, params.activation_distance,
                       params.gamma, params.d_min, params.wall_zone_damping, n,
-                      capsules=params.capsules, body=params.body_contact)
+                      capsules=params.capsules, body=params.body_contact, ticks=params.ticks)
 
 
 TERM = Term(
