@@ -205,6 +205,7 @@ class RobotKinematics(LeafSystem):
         self._zero3 = np.zeros(3)
         self._tip_frame = self._bodies[-1].body_frame()
         self._warned_not_finite = False
+        self._memo_key, self._memo = None, None  # the last (q, v) bytes and their KinematicsData
 
         self._q_port = self.DeclareVectorInputPort("position", self._n)
         self._v_port = self.DeclareVectorInputPort("velocity", self._n)
@@ -304,7 +305,15 @@ class RobotKinematics(LeafSystem):
     def _calc_kinematics(self, context, output):
         q = self._q_port.Eval(context)
         v = self._v_port.Eval(context)
-        output.set_value(self.compute(q, v))
+        # Memo on (q, v), keyed on the values (so safe for any number of contexts): a simulator step
+        # applies the per-step discrete updates (the wall field's side state) after the plant's step,
+        # which invalidates every cache of the diagram although q and v have not changed since the
+        # walls' update read them; the next tick then gets the same data without recomputing it.
+        key = q.tobytes() + v.tobytes()
+        if key != self._memo_key:
+            self._memo = self.compute(q, v)
+            self._memo_key = key
+        output.set_value(self._memo)
 
     def _kin(self, context) -> KinematicsData:
         return self._kin_port.Eval(context)

@@ -41,6 +41,17 @@ sources, one ``Eval`` of ``torque_commanded`` per tick after moving time (so
 every cache is stale), minus the cost of the sources, in thread CPU time.  The scaling run does
 this for 1, 3, 10, 30, 100 walls and 1, 4, 16 constrained points per link.
 
+The full controller of issue 10 (``full_scenario``): scenario 1 with a third
+wall, C3, a vertical side wall at y = -0.35 m (x from -0.2 to 0.8 m, z from 0
+to 1.2 m, the allowed side y > -0.35 m), so 7 links x 3 walls in body contact
+(the scenario's ``contact: body``), JLA and every term of eq. 2.  Its direct
+tick is timed tick by tick over at least 1000 ticks (``tick_us_median``,
+``tick_us_p99`` in ``--json``: per-tick thread CPU time of ``torque_commanded``,
+the logging outputs not evaluated), and broken down per piece
+(``piece_breakdown``: each system of the controller alone, its inputs fixed to
+the values they have on the same ticks, on the torque path and with every
+output evaluated as the loggers do).
+
 Before timing, the monolithic reference is checked against the diagram on a
 few states (torques equal to 1e-9 N m); the run stops if they differ.
 
@@ -85,7 +96,7 @@ from drake_energy_ctrl.constraints import RectangleWall, WallSet
 from drake_energy_ctrl.controller import ControllerParameters, EnergyAwareController
 from drake_energy_ctrl.kinematics import RobotKinematics
 from drake_energy_ctrl.model import LINK_NAMES, NUM_JOINTS, add_iiwa, make_controller_plant
-from drake_energy_ctrl.scenario import load_scenario
+from drake_energy_ctrl.scenario import load_scenario, loads_scenario
 from drake_energy_ctrl.stations.interface import POSITION_MEASURED, TORQUE_COMMANDED, VELOCITY_ESTIMATED
 from drake_energy_ctrl.stations.sim_station import STATE, add_simulated_iiwa_station
 from drake_energy_ctrl.terms.wall_fields import ConstrainedPoint
@@ -101,6 +112,26 @@ GOAL_VS_IDC = 0.6
 GOAL_VS_MONOLITHIC = 1.0 / 1.3
 GOAL_TICK_100_WALLS_US = 1000.0
 EQUALITY_TOL = 1e-9
+
+
+#: The third wall of the full controller (module docstring), in scenario 1's file form.
+THIRD_WALL = """
+  - name: C3          # vertical side wall at y = -0.35 m: restricts y (the full controller of bench.py)
+    shape: !Rectangle
+      corners: [[0.8, -0.35, 0.0], [-0.2, -0.35, 0.0], [-0.2, -0.35, 1.2], [0.8, -0.35, 1.2]]
+      allowed_point: [0.0, 0.0, 0.5]
+"""
+#: Direct ticks timed one by one for tick_us_median and tick_us_p99.
+FULL_TICKS = 1000
+
+
+def full_scenario(path: Path = SCENARIO):
+    """Scenario 1 with ``THIRD_WALL`` added to its walls: 7 links x 3 walls in body contact."""
+    text = Path(path).read_text()
+    head, sep, tail = text.partition("\njoint_limits:")
+    if not sep:
+        raise ValueError(f"{path}: no joint_limits section to put the third wall before")
+    return loads_scenario(head.rstrip("\n") + "\n" + THIRD_WALL.strip("\n") + "\n" + sep + tail, source=str(path))
 
 
 def log(msg: str) -> None:
@@ -237,11 +268,13 @@ def case_project_wiring(scenario):
     s = ctrl.systems
     q0 = np.asarray(scenario.q0, dtype=float)
     kin = s["kinematics"].compute(q0, np.zeros(NUM_JOINTS))
-    spring, walls = s["spring"].evaluate(kin, kin.X_WE), s["walls"].evaluate(kin)
+    walls_context = s["walls"].CreateDefaultContext()  # the initial side state (every point on the allowed face)
+    spring = s["spring"].evaluate(kin, kin.X_WE)
+    walls = s["walls"].evaluate(kin, s["walls"]._side(walls_context), s["walls"]._body_side(walls_context))
     tau_jla, d_jla = s["jla"].limits.torque(q0), s["jla"].limits.distance(q0)
     s["kinematics"].compute = lambda q, v: kin
-    s["spring"].evaluate = lambda k, X: spring
-    s["walls"].evaluate = lambda k, side=None: walls
+    s["spring"].evaluate = lambda k, X, *scale: spring  # (kin, X_WD, Kt_scale)
+    s["walls"].evaluate = lambda k, *state, **scale: walls  # (kin, side, body_side, stiffness_scale)
     s["jla"]._limits = SimpleNamespace(torque=lambda q: tau_jla, distance=lambda q: d_jla)
     return diagram, (plant, ctrl)
 
@@ -331,6 +364,86 @@ class TickTimer:
         sources = [d.GetOutputPort("q_source"), d.GetOutputPort("v_source")]
         self._loop(ports)  # warm up
         return self._loop(ports) - self._loop(sources)
+
+
+    def tick_samples_us(self) -> np.ndarray:
+        """Per-tick thread CPU times (us) of ``torque_commanded``, each less the sources' median per-tick cost."""
+        d, ctx = self.diagram, self.context
+        first = d.GetOutputPort("c0")
+        sources = [d.GetOutputPort("q_source"), d.GetOutputPort("v_source")]
+        clock = time.thread_time_ns
+
+        def samples(ports):
+            out = np.empty(len(self.times))
+            for i, t in enumerate(self.times):
+                t0 = clock()
+                ctx.SetTime(t)
+                for p in ports:
+                    p.Eval(ctx)
+                out[i] = clock() - t0
+            return out * 1e-3
+
+        samples([first])  # warm up
+        return samples([first]) - float(np.median(samples(sources)))
+
+
+#: The per-piece breakdown: each system of the controller (``EnergyAwareController.systems``) and the
+#: outputs it computes on the torque path, in the order of a tick.
+PIECES = (
+    ("kinematics", ("kinematics",)),
+    ("spring", ("potential_energy", "torque")),
+    ("energy", ("lambda",)),
+    ("damping", ("torque",)),
+    ("walls", ("torque",)),
+    ("jla", ("torque",)),
+    ("compensation", ("coriolis",)),
+    ("sum", ("torque_commanded",)),
+    ("field_energy", ()),  # read only by the loggers (and the scaler with count_fields)
+)
+
+
+def piece_breakdown(controller, q0, X_WD: RigidTransform, ticks: int = 500) -> dict:
+    """Thread CPU us per tick of each system of ``controller`` alone: {key: (torque path, every output)}.
+
+    Each system gets a context of its own whose inputs are fixed, tick by tick, to the values
+    they have in the controller diagram on the direct-tick path (``TickTimer``); a tick sets the
+    new input values (which makes the system's caches stale) and evaluates the system's outputs
+    on the torque path (``PIECES``), or every output (as the loggers do).  The cost of setting
+    the inputs alone is subtracted.  What the pieces do not add up to is the diagram's own routing.
+    """
+    timer = TickTimer(controller, q0, X_WD, ticks=ticks)
+    d, root = timer.diagram, timer.context
+    systems = controller.systems
+    pieces = [(key, systems[key], outs) for key, outs in PIECES if key in systems]
+    ports = {key: [p for p in (s.get_input_port(i) for i in range(s.num_input_ports()))] for key, s, _ in pieces}
+    inputs = {key: [] for key, _, _ in pieces}  # per tick: [(port index, AbstractValue)]
+    for t in timer.times:
+        root.SetTime(t)
+        d.GetOutputPort("c0").Eval(root)
+        for key, s, _ in pieces:
+            sub = s.GetMyContextFromRoot(root)
+            inputs[key].append([(i, p.EvalAbstract(sub).Clone()) for i, p in enumerate(ports[key]) if p.HasValue(sub)])
+    result = {}
+    for key, s, outs in pieces:
+        ctx = s.CreateDefaultContext()
+        fixed = [(ports[key][i].FixValue(ctx, v), ) for i, v in inputs[key][0]]
+        fixed = [f for (f,) in fixed]
+        torque_path = [s.GetOutputPort(o) for o in outs]
+        every = [s.get_output_port(i) for i in range(s.num_output_ports())]
+
+        def loop(evaluated):
+            t0 = time.thread_time()
+            for values in inputs[key]:
+                for f, (_, v) in zip(fixed, values):
+                    f.GetMutableData().SetFrom(v)
+                for p in evaluated:
+                    p.Eval(ctx)
+            return (time.thread_time() - t0) / len(inputs[key]) * 1e6
+
+        loop(every)  # warm up
+        base = loop([])
+        result[key] = (loop(torque_path) - base, loop(every) - base)
+    return result
 
 
 def scaling_walls(count: int) -> WallSet:
@@ -544,6 +657,13 @@ def main(argv=None) -> int:
         pose_us.append((time.thread_time() - t0) / len(sweep) * 1e6)
     direct["desired_pose"] = summary(pose_us)
 
+    log(f"full controller (7 links x 3 walls, body contact): {FULL_TICKS} direct ticks, per-piece breakdown ...")
+    full_params = controller_parameters(full_scenario(args.scenario), plant)
+    full_samples = TickTimer(EnergyAwareController(plant, full_params), q0, X_WD, ticks=FULL_TICKS).tick_samples_us()
+    full_tick = {"median": float(np.median(full_samples)), "p99": float(np.percentile(full_samples, 99)),
+                 "mean": float(np.mean(full_samples)), "n": int(full_samples.size)}
+    pieces = piece_breakdown(EnergyAwareController(plant, full_params), q0, X_WD, ticks=ticks)
+
     scaling = None
     if not args.no_scaling:
         log("scaling run ...")
@@ -593,6 +713,17 @@ def main(argv=None) -> int:
                  f"every output (as logged): {fmt_range(direct['project_all_outputs'])}; "
                  f"monolithic: {fmt_range(direct['monolithic'])}; scenario 1's desired pose "
                  f"(DesiredPoseTrajectory.value, per step of the scenario runs): {fmt_range(direct['desired_pose'])}")
+    lines.append("")
+    lines.append(f"Full controller (scenario 1 + C3: 7 links x 3 walls, body contact, JLA, every term), direct tick "
+                 f"over {full_tick['n']} ticks, per-tick thread CPU time: median {full_tick['median']:.1f} us, "
+                 f"p99 {full_tick['p99']:.1f} us (goal: median <= 100, p99 <= 250)")
+    lines.append("")
+    lines.append("| piece (each system alone, us per tick) | torque path | every output (as logged) |")
+    lines.append("|---|---|---|")
+    for key, (path_us, every_us) in pieces.items():
+        lines.append(f"| {key} | {path_us:.1f} | {every_us:.1f} |")
+    lines.append(f"| sum of the pieces | {sum(p for p, _ in pieces.values()):.1f} | "
+                 f"{sum(e for _, e in pieces.values()):.1f} |")
     noise = max(spread_pct(s) for s in step_us.values())
     lines.append(f"Noise: the largest min-max spread of a case's us per step is {noise:.0f}% of its median "
                  f"(2 shared cores; load average {os.getloadavg()[0]:.2f} at the end).")
@@ -634,6 +765,10 @@ def main(argv=None) -> int:
             "tick_us_project_all_outputs_direct": direct["project_all_outputs"]["median"],
             "tick_us_monolithic_direct": direct["monolithic"]["median"],
             "tick_us_monolithic": tick["monolithic"]["median"],
+            "tick_us_median": full_tick["median"],
+            "tick_us_p99": full_tick["p99"],
+            "tick_full_controller_us": full_tick,
+            "tick_pieces_us": {k: {"torque_path": a, "all_outputs": b} for k, (a, b) in pieces.items()},
             "rtf": rtf,
             "rtf_cpu_time": rtf_cpu,
             "step_us": step_us,

@@ -205,6 +205,7 @@ class WallFields(LeafSystem):
                 self._body_side_state = self.DeclareDiscreteState(np.ones(len(self._body.body_cols) * self._body.K))
                 deps.add(self.discrete_state_ticket(self._body_side_state))
             self.DeclarePerStepDiscreteUpdateEvent(self._update_sides)
+        self._memo_kin = self._memo_key = self._memo = None  # _calc_values' last inputs and result
         self._values = self.DeclareCacheEntry(
             "wall_field_values",
             ValueProducer(allocate=lambda: AbstractValue.Make(self._zero_values()), calc=self._calc_values),
@@ -314,7 +315,19 @@ class WallFields(LeafSystem):
 
     def _calc_values(self, context, value):
         scale = port_scale(self._stiffness_scale, context, MIN_STIFFNESS_SCALE)
-        value.set_value(self.evaluate(self._kin.Eval(context), self._side(context), self._body_side(context), scale))
+        kin, side, body_side = self._kin.Eval(context), self._side(context), self._body_side(context)
+        # Copies: the values may keep the side they were given, and the memo outlives this context's state.
+        side = None if side is None else side.copy()
+        body_side = None if body_side is None else body_side.copy()
+        # Memo on the inputs (the kinematics object, which RobotKinematics reuses for an unchanged
+        # state, the side states' values and the scale), so safe for any number of contexts: the
+        # side update of a simulator step and the next tick read the same state (see
+        # RobotKinematics._calc_kinematics) and, while no side changes, get one evaluation.
+        key = (None if side is None else side.tobytes(), None if body_side is None else body_side.tobytes(), scale)
+        if kin is not self._memo_kin or key != self._memo_key:
+            self._memo = self.evaluate(kin, side, body_side, scale)
+            self._memo_kin, self._memo_key = kin, key
+        value.set_value(self._memo)
 
     def _update_sides(self, context, discrete_state):
         values = self._values.Eval(context)
