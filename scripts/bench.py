@@ -72,7 +72,6 @@ import statistics
 import sys
 import time
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 
@@ -275,7 +274,8 @@ def case_project_wiring(scenario):
     s["kinematics"].compute = lambda q, v: kin
     s["spring"].evaluate = lambda k, X, *scale: spring  # (kin, X_WD, Kt_scale)
     s["walls"].evaluate = lambda k, *state, **scale: walls  # (kin, side, body_side, stiffness_scale)
-    s["jla"]._limits = SimpleNamespace(torque=lambda q: tau_jla, distance=lambda q: d_jla)
+    s["jla"].torque = lambda q, v: tau_jla
+    s["jla"].distance = lambda q: d_jla
     return diagram, (plant, ctrl)
 
 

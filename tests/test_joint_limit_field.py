@@ -53,3 +53,41 @@ def test_zone_damping_opposes_motion_towards_the_limit(kinematics, controller_pl
     assert damped[1] - plain[1] == pytest.approx(-2.5)
     away = _out(JointLimitField(params, zone_damping=10.0), kinematics.compute(q, -v), "torque")
     assert away[1] == pytest.approx(plain[1])
+
+
+@pytest.mark.parametrize("zone_damping", [0.0, 10.0])
+def test_compiled_kernels_equal_the_numpy_forms(controller_plant, zone_damping):
+    """kernels/jla.py against JointLimitParameters' numpy forms, at random states in and beyond the limits."""
+    from drake_energy_ctrl.terms.field_energy import FieldEnergy
+    from drake_energy_ctrl.terms.joint_limit_field import joint_limit_field_torque
+
+    model = joint_limits(controller_plant)
+    params = JointLimitParameters.from_model_limits(model.lower, model.upper, 0.05, q_activation_lower=0.2,
+                                                    q_activation_upper=0.3)
+    field = JointLimitField(params, zone_damping=zone_damping)
+    energy = FieldEnergy(np.zeros((1, 1), bool), 10.0, 0.05, 2.0, 1e-3, params)
+    rng = np.random.default_rng(3)
+    inside = 0
+    for _ in range(500):
+        q = rng.uniform(model.lower - 0.02, model.upper + 0.02)
+        v = rng.normal(size=7)
+        tau = field.torque(q, v)
+        np.testing.assert_allclose(tau, joint_limit_field_torque(params, q, v, zone_damping), rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(field.distance(q), params.distance(q), rtol=0, atol=1e-15)
+        assert energy.joint_limit_energy(q) == pytest.approx(float(np.sum(params.potential(q))), rel=1e-12, abs=1e-15)
+        inside += int(np.any(tau != 0.0))
+    assert inside > 100  # the states reach the zones (and beyond the limits, where the torque is held)
+
+
+def test_compiled_kernels_keep_a_nan_state(controller_plant):
+    """A NaN joint state gives NaN torque, distance and energy, so the torque sum sees the fault."""
+    from drake_energy_ctrl.terms.field_energy import FieldEnergy
+
+    model = joint_limits(controller_plant)
+    params = JointLimitParameters.from_model_limits(model.lower, model.upper, 0.05)
+    q = np.zeros(7)
+    q[2] = np.nan
+    for c in (0.0, 10.0):
+        assert np.isnan(JointLimitField(params, zone_damping=c).torque(q, np.ones(7))[2])
+    assert np.isnan(JointLimitField(params).distance(q)[2])
+    assert np.isnan(FieldEnergy(np.zeros((1, 1), bool), 10.0, 0.05, 2.0, 1e-3, params).joint_limit_energy(q))

@@ -40,6 +40,7 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from drake_energy_ctrl.constraints import JointLimitParameters
 from drake_energy_ctrl.constraints.potential import wall_potential
+from drake_energy_ctrl.kernels import jla
 from drake_energy_ctrl.validation import ConfigError, check_positive
 
 
@@ -83,6 +84,9 @@ class FieldEnergy(LeafSystem):
         self._gamma = check_positive("wall_field.gamma", gamma)
         self._d_min = check_positive("wall_field.d_min", d_min)
         self._limits = limits
+        self._jla_args = (np.ascontiguousarray(limits.q_lower), np.ascontiguousarray(limits.q_upper),
+                          1.0 / np.asarray(limits.q_activation_lower), 1.0 / np.asarray(limits.q_activation_upper),
+                          limits.omega, limits.dq_min)
         self._any_wall = bool(np.any(self._mask))
         self._kin = self.DeclareAbstractInputPort("kinematics", AbstractValue.Make(object()))
         self._d = self.DeclareVectorInputPort("wall_distance", P * W)
@@ -118,7 +122,7 @@ class FieldEnergy(LeafSystem):
         """V_jla at joint positions ``q``, J."""
         if self._limits.omega == 0.0:
             return 0.0
-        return float(np.sum(self._limits.potential(q)))
+        return jla.potential(np.asarray(q, dtype=float), *self._jla_args)  # the sum of JointLimitParameters.potential
 
     def _calc_values(self, context, value):
         d = self._d.Eval(context)

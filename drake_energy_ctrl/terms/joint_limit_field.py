@@ -24,6 +24,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from drake_energy_ctrl.constraints import JointLimitParameters
+from drake_energy_ctrl.kernels import jla
 from drake_energy_ctrl.terms.base import Signal, Term
 from drake_energy_ctrl.validation import check_positive
 
@@ -64,6 +65,11 @@ class JointLimitField(LeafSystem):
         self._limits = limits
         self._c = check_positive("joint_limits.zone_damping", zone_damping, strict=False)
         n = limits.num_joints
+        # The compiled kernel's arguments (kernels/jla.py), contiguous, once.
+        lo, hi = (np.ascontiguousarray(limits.q_lower), np.ascontiguousarray(limits.q_upper))
+        qa_l, qa_u = np.ascontiguousarray(limits.q_activation_lower), np.ascontiguousarray(limits.q_activation_upper)
+        self._bounds = (lo, hi)
+        self._args = (lo, hi, qa_l, qa_u, 1.0 / qa_l, 1.0 / qa_u, limits.omega, limits.dq_min, self._c)
         self._kin = self.DeclareAbstractInputPort("kinematics", AbstractValue.Make(object()))
         deps = {self._kin.ticket()}
         self.DeclareVectorOutputPort("torque", n, self._calc_torque, prerequisites_of_calc=deps)
@@ -77,12 +83,20 @@ class JointLimitField(LeafSystem):
     def zone_damping(self) -> float:
         return self._c
 
+    def torque(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """``joint_limit_field_torque`` at (q, v) with this system's limits and zone damping, compiled, N m."""
+        return jla.torque(q, v, *self._args)
+
+    def distance(self, q: np.ndarray) -> np.ndarray:
+        """``joint_limit_distance`` to this system's limits, compiled, rad."""
+        return jla.distance(q, *self._bounds)
+
     def _calc_torque(self, context, output):
         kin = self._kin.Eval(context)
-        output.SetFromVector(joint_limit_field_torque(self._limits, kin.q, kin.v, self._c))
+        output.SetFromVector(self.torque(kin.q, kin.v))
 
     def _calc_distance(self, context, output):
-        output.SetFromVector(self._limits.distance(self._kin.Eval(context).q))
+        output.SetFromVector(self.distance(self._kin.Eval(context).q))
 
 
 TERM = Term(
