@@ -1,1 +1,1 @@
-"""Compiled (numba) kernels of the per-tick numerics; each has the numpy form it is checked against."""
+"""Compiled (numba) kernels of the per-tick numerics of eq. (2)."""
