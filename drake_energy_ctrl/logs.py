@@ -1,8 +1,11 @@
 """Run logs: Drake loggers on every signal, collected into named arrays.
 
-Each signal of ``SIGNALS`` gets a ``VectorLogSink`` (``LogVectorOutput``) at
-the scenario's logging period.  After a run, ``collect_log`` turns the sinks
-into a ``RunLog``: a mapping of numpy arrays with the first axis over samples,
+Each signal of ``SIGNALS`` is logged by a Drake ``VectorLogSink`` at the
+scenario's logging period: the signals of one part of the diagram (the
+station, the controller, ...) go through one ``Multiplexer`` into one sink,
+since every sink costs a publish event per step whatever it logs, and each
+signal is a ``SignalLog``, its rows of that sink.  After a run, ``collect_log``
+turns the sinks into a ``RunLog``: a mapping of numpy arrays with the first axis over samples,
 plus ``model``, the run's ``RunModel`` (names, limits, walls: everything metrics
 and plots need).  A saved log keeps the scenario's YAML text, and ``load_log``
 re-reads it into the same model.
@@ -74,7 +77,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pydrake.systems.primitives import LogVectorOutput
+from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
 from drake_energy_ctrl.controller import LOGGED_OUTPUTS
 
@@ -110,9 +113,40 @@ _SCALARS = {"T", "U", "lambda", "E_total", "beta", "P_motion", "saturated", "fau
             "V_walls", "V_jla", "E_fields", "session_state", "connection_quality", "torque_gate"}
 
 
+class SignalLog:
+    """One signal of a shared ``VectorLogSink``: rows ``start`` to ``start + size`` of its log.
+
+    Reads like a sink of its own: ``FindLog(context)`` gives the signal's
+    samples (``data()`` (size, N), ``sample_times()``).  ``sink`` is the shared
+    sink (clearing its log clears every signal in it, see ``LogStream.flush``).
+    """
+
+    def __init__(self, sink, start: int, size: int):
+        self.sink, self.start, self.size = sink, start, size
+
+    def FindLog(self, context) -> "_SignalSamples":
+        return _SignalSamples(self.sink.FindLog(context), self.start, self.size)
+
+
+class _SignalSamples:
+    """The rows of one signal in a shared ``VectorLog``."""
+
+    def __init__(self, log, start: int, size: int):
+        self._log, self._rows = log, slice(start, start + size)
+
+    def data(self) -> np.ndarray:
+        return self._log.data()[self._rows]
+
+    def sample_times(self) -> np.ndarray:
+        return self._log.sample_times()
+
+    def num_samples(self) -> int:
+        return self._log.num_samples()
+
+
 def add_loggers(builder, built, period: float) -> dict:
-    """Add a VectorLogSink for every signal the built diagram has; return them by name."""
-    loggers = {}
+    """Log every signal the built diagram has, one sink per part; return the ``SignalLog`` of each by name."""
+    parts = {}  # part -> [(name, output port)], in the order of SIGNALS
     for name, (part, port) in SIGNALS.items():
         system = getattr(built, part, None)  # a part the run does not have (interactive): not logged
         if system is None or not system.HasOutputPort(port):
@@ -120,10 +154,36 @@ def add_loggers(builder, built, period: float) -> dict:
         output = system.GetOutputPort(port)
         if output.size() == 0:
             continue
-        sink = LogVectorOutput(output, builder, period)
-        sink.set_name(f"log_{name}")
-        loggers[name] = sink
+        parts.setdefault(part, []).append((name, output))
+    loggers = {}
+    for part, signals in parts.items():
+        sizes = [output.size() for _, output in signals]
+        mux = builder.AddNamedSystem(f"log_{part}_signals", Multiplexer(sizes))
+        for i, (_, output) in enumerate(signals):
+            builder.Connect(output, mux.get_input_port(i))
+        sink = LogVectorOutput(mux.get_output_port(), builder, period)
+        sink.set_name(f"log_{part}")
+        start = 0
+        for (name, _), size in zip(signals, sizes):
+            loggers[name] = SignalLog(sink, start, size)
+            start += size
     return loggers
+
+
+def _read_loggers(loggers: dict, root_context) -> tuple[dict, dict]:
+    """({name: (N, size) samples}, {name: (N,) times}) of every logger, each shared sink read once."""
+    logs = {}
+    raw, times = {}, {}
+    for name, logger in loggers.items():
+        sink = getattr(logger, "sink", logger)
+        if id(sink) not in logs:
+            found = sink.FindLog(root_context)
+            logs[id(sink)] = (found.data(), found.sample_times().copy())
+        data, t = logs[id(sink)]
+        rows = slice(logger.start, logger.start + logger.size) if sink is not logger else slice(None)
+        raw[name] = data[rows].T.copy()
+        times[name] = t
+    return raw, times
 
 
 class RunLog(dict):
@@ -136,12 +196,8 @@ class RunLog(dict):
 
 def collect_log(built, root_context) -> RunLog:
     """Read every logger of a finished (or stopped) run into a ``RunLog``."""
-    raw, time = {}, None
-    for name, sink in built.loggers.items():
-        found = sink.FindLog(root_context)
-        raw[name] = found.data().T.copy()  # (N, size)
-        if time is None:
-            time = found.sample_times().copy()
+    raw, times = _read_loggers(built.loggers, root_context)  # (N, size) each
+    time = next(iter(times.values())) if times else None
     return shape_log(built.model, raw, time, present=_present(built))
 
 
@@ -318,14 +374,14 @@ class LogStream:
 
     def flush(self, root_context, final: bool = False) -> None:
         """Write the samples logged since the last flush as one part; clear the loggers."""
-        raw, times = {}, {}
-        for name, sink in self._built.loggers.items():
-            found = sink.FindMutableLog(root_context)
+        raw, times = _read_loggers(self._built.loggers, root_context)
+        for name in raw:
             carry_t, carry_x = self._carry.pop(name, (np.zeros(0), None))
-            x = found.data().T.copy()
-            raw[name] = np.concatenate([carry_x, x]) if carry_x is not None else x
-            times[name] = np.concatenate([carry_t, found.sample_times()])
-            found.Clear()
+            if carry_x is not None:
+                raw[name] = np.concatenate([carry_x, raw[name]])
+            times[name] = np.concatenate([carry_t, times[name]])
+        for sink in {id(s): s for s in (getattr(g, "sink", g) for g in self._built.loggers.values())}.values():
+            sink.FindMutableLog(root_context).Clear()
         # A run stopped inside a step (Ctrl-C) may have published some loggers of
         # that step but not all: write the samples every signal has, keep the rest.
         n = min((len(t) for t in times.values()), default=0)
