@@ -94,7 +94,7 @@ class FieldEnergy(LeafSystem):
         self._lambda = self.DeclareVectorInputPort("lambda", 1)
         self._values = self.DeclareCacheEntry(
             "field_potentials",
-            ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(2)), calc=self._calc_values),
+            ValueProducer(allocate=lambda: AbstractValue.Make((0.0, 0.0)), calc=self._calc_values),
             prerequisites_of_calc={self._kin.ticket(), self._d.ticket()},
         )
         cached = {self._values.ticket()}
@@ -126,7 +126,7 @@ class FieldEnergy(LeafSystem):
 
     def _calc_values(self, context, value):
         d = self._d.Eval(context)
-        value.set_value(np.array([self.wall_energy(d), self.joint_limit_energy(self._kin.Eval(context).q)]))
+        value.set_value((self.wall_energy(d), self.joint_limit_energy(self._kin.Eval(context).q)))  # (V_walls, V_jla)
 
     def _out(self, i: int):
         def calc(context, output):
@@ -135,12 +135,14 @@ class FieldEnergy(LeafSystem):
         return calc
 
     def _calc_V_fields(self, context, output):
-        output.SetAtIndex(0, float(np.sum(self._values.Eval(context))))
+        V_walls, V_jla = self._values.Eval(context)
+        output.SetAtIndex(0, V_walls + V_jla)
 
     def _calc_E_fields(self, context, output):
         lam = float(self._lambda.Eval(context)[0])
         U = float(self._U.Eval(context)[0])
-        output.SetAtIndex(0, self._kin.Eval(context).T + lam * U + float(np.sum(self._values.Eval(context))))
+        V_walls, V_jla = self._values.Eval(context)
+        output.SetAtIndex(0, self._kin.Eval(context).T + lam * U + (V_walls + V_jla))
 
 
 def make_field_energy(params, walls) -> FieldEnergy:

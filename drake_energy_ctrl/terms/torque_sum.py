@@ -77,13 +77,13 @@ class TorqueSum(LeafSystem):
         deps = {p.ticket() for p in self._ports}
         self._warned = False
         # torque_commanded (the control loop's output) sums its inputs directly; saturated and fault,
-        # read only by loggers, share the unclipped sum through one cache entry.
-        self._raw_sum = self.DeclareCacheEntry(
-            "unclipped_sum",
-            ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(n)), calc=self._calc_raw),
+        # read only by loggers, share one cache entry holding both flags of the unclipped sum.
+        self._flags = self.DeclareCacheEntry(
+            "saturated_and_fault",
+            ValueProducer(allocate=lambda: AbstractValue.Make((0.0, 0.0)), calc=self._calc_flags),
             prerequisites_of_calc=deps,
         )
-        raw = {self._raw_sum.ticket()}
+        raw = {self._flags.ticket()}
         self.DeclareVectorOutputPort("torque_commanded", n, self._calc_torque, prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("saturated", 1, self._calc_saturated, prerequisites_of_calc=raw)
         self.DeclareVectorOutputPort("fault", 1, self._calc_fault, prerequisites_of_calc=raw)
@@ -104,8 +104,11 @@ class TorqueSum(LeafSystem):
                 tau = tau + port.Eval(context)
         return tau
 
-    def _calc_raw(self, context, value):
-        value.set_value(self._raw(context))
+    def _calc_flags(self, context, value):
+        """(saturated, fault) of the unclipped sum: a clip was active / a term was not finite."""
+        tau = self._raw(context)
+        finite = math.isfinite(np.add.reduce(tau))
+        value.set_value((float(finite and (np.abs(tau) > self._limits).any()), float(not finite)))
 
     def _calc_torque(self, context, output):
         tau = self._raw(context)
@@ -118,8 +121,7 @@ class TorqueSum(LeafSystem):
         output.SetFromVector(np.minimum(np.maximum(tau, self._neg_limits), self._limits))
 
     def _calc_saturated(self, context, output):
-        tau = self._raw_sum.Eval(context)
-        output.SetAtIndex(0, float(math.isfinite(np.add.reduce(tau)) and (np.abs(tau) > self._limits).any()))
+        output.SetAtIndex(0, self._flags.Eval(context)[0])
 
     def _calc_fault(self, context, output):
-        output.SetAtIndex(0, float(not math.isfinite(np.add.reduce(self._raw_sum.Eval(context)))))
+        output.SetAtIndex(0, self._flags.Eval(context)[1])
