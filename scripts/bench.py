@@ -29,6 +29,13 @@ One process, one run, every figure measured against a baseline of the same run
   that only runs the controller's kinematics pass) and ``project_wiring``
   ((b) with its numerical kernels replaced by constants).
 
+Every case that holds the start pose gets the same small joint-torque
+disturbance on the plant (``DISTURBANCE_NM``: a C++ ``Sine`` per joint, 0.5-1.1
+Hz, on the station's ``applied_generalized_force``), so that the robot never sits
+bitwise still: a controller at exact rest sees the same (q, v) every step, and
+the controller's memos (``RobotKinematics``, ``WallFields``) would then skip its
+numerics entirely, which no real robot's noisy sensors allow.
+
 Each repetition advances every case by the same simulated time from the same
 initial state; the order of the cases rotates from one repetition to the
 next, so drift and other load hit all alike.  Reported: medians over the
@@ -86,7 +93,7 @@ from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, Multibody
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.controllers import InverseDynamicsController
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource, TrajectorySource
+from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource, Sine, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_energy_ctrl.builder import build_diagram, desired_trajectory
@@ -97,7 +104,7 @@ from drake_energy_ctrl.kinematics import RobotKinematics
 from drake_energy_ctrl.model import LINK_NAMES, NUM_JOINTS, add_iiwa, make_controller_plant
 from drake_energy_ctrl.scenario import load_scenario, loads_scenario
 from drake_energy_ctrl.stations.interface import POSITION_MEASURED, TORQUE_COMMANDED, VELOCITY_ESTIMATED
-from drake_energy_ctrl.stations.sim_station import STATE, add_simulated_iiwa_station
+from drake_energy_ctrl.stations.sim_station import APPLIED_GENERALIZED_FORCE, STATE, add_simulated_iiwa_station
 from drake_energy_ctrl.terms.wall_fields import ConstrainedPoint
 from reference_controller import MonolithicController
 
@@ -133,6 +140,18 @@ def full_scenario(path: Path = SCENARIO):
     return loads_scenario(head.rstrip("\n") + "\n" + THIRD_WALL.strip("\n") + "\n" + sep + tail, source=str(path))
 
 
+#: Amplitude of the joint-torque disturbance of the hold cases (module docstring), N m.
+DISTURBANCE_NM = 0.05
+
+
+def _disturb(builder, port) -> None:
+    """Feed the hold cases' small sinusoidal joint-torque disturbance (C++ ``Sine``) to ``port``."""
+    k = np.arange(NUM_JOINTS, dtype=float)
+    sine = builder.AddNamedSystem("disturbance", Sine(np.full(NUM_JOINTS, DISTURBANCE_NM),
+                                                      2.0 * np.pi * (0.5 + 0.1 * k), 0.9 * k))
+    builder.Connect(sine.get_output_port(0), port)
+
+
 def log(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
 
@@ -150,6 +169,7 @@ def _idc(plant: MultibodyPlant) -> InverseDynamicsController:
 def case_plant(scenario):
     b = DiagramBuilder()
     station = add_simulated_iiwa_station(b, q0=np.asarray(scenario.q0), time_step=scenario.robot.control_period)
+    _disturb(b, station.GetInputPort(APPLIED_GENERALIZED_FORCE))
     zero = b.AddSystem(ConstantVectorSource(np.zeros(NUM_JOINTS)))
     b.Connect(zero.get_output_port(), station.GetInputPort(TORQUE_COMMANDED))
     return b.Build(), None
@@ -159,6 +179,7 @@ def case_idc(scenario):
     b = DiagramBuilder()
     q0 = np.asarray(scenario.q0, dtype=float)
     station = add_simulated_iiwa_station(b, q0=q0, time_step=scenario.robot.control_period)
+    _disturb(b, station.GetInputPort(APPLIED_GENERALIZED_FORCE))
     plant = MultibodyPlant(0.0)
     add_iiwa(plant)
     plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, 0.0])  # the station adds gravity itself
@@ -178,6 +199,7 @@ def case_idc_bare(scenario):
     iiwa = add_iiwa(sim_plant)
     sim_plant.Finalize()
     sim_plant.SetDefaultPositions(iiwa, q0)
+    _disturb(b, sim_plant.get_applied_generalized_force_input_port())
     plant = make_controller_plant()
     idc = b.AddSystem(_idc(plant))
     desired = b.AddSystem(ConstantVectorSource(np.concatenate([q0, np.zeros(NUM_JOINTS)])))
@@ -223,6 +245,7 @@ class KinematicsOnlyController(ZeroController):
 def case_python_floor(scenario, controller=ZeroController):
     b = DiagramBuilder()
     station = add_simulated_iiwa_station(b, q0=np.asarray(scenario.q0), time_step=scenario.robot.control_period)
+    _disturb(b, station.GetInputPort(APPLIED_GENERALIZED_FORCE))
     ctrl = b.AddNamedSystem("controller", controller())
     b.Connect(station.GetOutputPort(POSITION_MEASURED), ctrl.GetInputPort("position"))
     b.Connect(station.GetOutputPort(VELOCITY_ESTIMATED), ctrl.GetInputPort("velocity"))
@@ -235,6 +258,7 @@ def _controller_case(scenario, make_controller):
     b = DiagramBuilder()
     q0 = np.asarray(scenario.q0, dtype=float)
     station = add_simulated_iiwa_station(b, q0=q0, time_step=scenario.robot.control_period)
+    _disturb(b, station.GetInputPort(APPLIED_GENERALIZED_FORCE))
     plant = make_controller_plant()
     params = controller_parameters(scenario, plant)
     ctrl = b.AddNamedSystem("controller", make_controller(plant, params, not station.compensates_gravity))
