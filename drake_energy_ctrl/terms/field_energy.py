@@ -40,6 +40,7 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from drake_energy_ctrl.constraints import JointLimitParameters
 from drake_energy_ctrl.constraints.potential import wall_potential
+from drake_energy_ctrl.kernels import jla
 from drake_energy_ctrl.validation import ConfigError, check_positive
 
 
@@ -83,6 +84,9 @@ class FieldEnergy(LeafSystem):
         self._gamma = check_positive("wall_field.gamma", gamma)
         self._d_min = check_positive("wall_field.d_min", d_min)
         self._limits = limits
+        self._jla_args = (np.ascontiguousarray(limits.q_lower), np.ascontiguousarray(limits.q_upper),
+                          1.0 / np.asarray(limits.q_activation_lower), 1.0 / np.asarray(limits.q_activation_upper),
+                          limits.omega, limits.dq_min)
         self._any_wall = bool(np.any(self._mask))
         self._kin = self.DeclareAbstractInputPort("kinematics", AbstractValue.Make(object()))
         self._d = self.DeclareVectorInputPort("wall_distance", P * W)
@@ -90,7 +94,7 @@ class FieldEnergy(LeafSystem):
         self._lambda = self.DeclareVectorInputPort("lambda", 1)
         self._values = self.DeclareCacheEntry(
             "field_potentials",
-            ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(2)), calc=self._calc_values),
+            ValueProducer(allocate=lambda: AbstractValue.Make((0.0, 0.0)), calc=self._calc_values),
             prerequisites_of_calc={self._kin.ticket(), self._d.ticket()},
         )
         cached = {self._values.ticket()}
@@ -118,11 +122,11 @@ class FieldEnergy(LeafSystem):
         """V_jla at joint positions ``q``, J."""
         if self._limits.omega == 0.0:
             return 0.0
-        return float(np.sum(self._limits.potential(q)))
+        return jla.potential(np.asarray(q, dtype=float), *self._jla_args)  # the sum of JointLimitParameters.potential
 
     def _calc_values(self, context, value):
         d = self._d.Eval(context)
-        value.set_value(np.array([self.wall_energy(d), self.joint_limit_energy(self._kin.Eval(context).q)]))
+        value.set_value((self.wall_energy(d), self.joint_limit_energy(self._kin.Eval(context).q)))  # (V_walls, V_jla)
 
     def _out(self, i: int):
         def calc(context, output):
@@ -131,12 +135,14 @@ class FieldEnergy(LeafSystem):
         return calc
 
     def _calc_V_fields(self, context, output):
-        output.SetAtIndex(0, float(np.sum(self._values.Eval(context))))
+        V_walls, V_jla = self._values.Eval(context)
+        output.SetAtIndex(0, V_walls + V_jla)
 
     def _calc_E_fields(self, context, output):
         lam = float(self._lambda.Eval(context)[0])
         U = float(self._U.Eval(context)[0])
-        output.SetAtIndex(0, self._kin.Eval(context).T + lam * U + float(np.sum(self._values.Eval(context))))
+        V_walls, V_jla = self._values.Eval(context)
+        output.SetAtIndex(0, self._kin.Eval(context).T + lam * U + (V_walls + V_jla))
 
 
 def make_field_energy(params, walls) -> FieldEnergy:
