@@ -12,7 +12,8 @@ Below ``d_min`` and behind the wall the force is held at its value at
 
 Which face of a finite wall each point is on is discrete state of this system
 (``side``, one +1/-1 per wall and point, +1 at the start), updated after every
-simulator step by the rule of ``constraints/rectangle.py``: it follows the point
+simulator step (at each controller tick when a zero-order hold sets the
+controller's period, ``command_hold.py``) by the rule of ``constraints/rectangle.py``: it follows the point
 around an edge and never changes while the point is over the rectangle.  So a
 point that reaches the back of a wall around its edge is pushed away from the
 back face, and ``d``, sigma and the force are continuous in the configuration.
@@ -64,7 +65,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from drake_energy_ctrl.constraints import WallSet
-from drake_energy_ctrl.constraints.potential import wall_field, zone_ramp
+from drake_energy_ctrl.kernels.walls import pair_field
 from drake_energy_ctrl.kinematics import KinematicsData, joint_selection
 from drake_energy_ctrl.terms.base import Signal, Term, port_scale
 from drake_energy_ctrl.terms.body_contact import BodyContact
@@ -153,11 +154,14 @@ class WallFields(LeafSystem):
         capsules: the link capsules (``body_geometry.LinkCapsules``) for body contact, or None.
         body: (W,) bool, the walls in body mode (None: all in origins mode).  With any,
             the rows (and ``acts_on``) are ``field_row_names``'s.
+        ticks: the controller's ticks (``command_hold.ControllerTicks``) when it runs behind a
+            zero-order hold: the sides update at those plant steps only; None: after every step.
     """
 
     def __init__(self, walls: WallSet, points, acts_on, stiffness=10.0, activation_distance=0.05,
-                 gamma=2.0, d_min=1e-3, zone_damping=0.0, num_joints=7, capsules=None, body=None):
+                 gamma=2.0, d_min=1e-3, zone_damping=0.0, num_joints=7, capsules=None, body=None, ticks=None):
         super().__init__()
+        self._ticks = ticks
         self._walls = walls
         self._body = None
         if capsules is not None and body is not None and np.any(body):
@@ -175,7 +179,7 @@ class WallFields(LeafSystem):
             raise ConfigError(f"wall stiffness must be >= 0, got {self._l.tolist()}")
         if np.any(~np.isfinite(self._x)) or np.any(self._x <= self._d_min):
             raise ConfigError(f"activation distances must exceed d_min {self._d_min}, got {self._x.tolist()}")
-        self._link_index = np.array([p.link_index for p in self._points], dtype=int)
+        self._link_index = np.array([p.link_index for p in self._points], dtype=np.int64)
         self._p_LP = np.array([p.p_LP for p in self._points], dtype=float).reshape(P, 3)
         self._n = num_joints
         self._inv_x = 1.0 / self._x
@@ -205,6 +209,7 @@ class WallFields(LeafSystem):
                 self._body_side_state = self.DeclareDiscreteState(np.ones(len(self._body.body_cols) * self._body.K))
                 deps.add(self.discrete_state_ticket(self._body_side_state))
             self.DeclarePerStepDiscreteUpdateEvent(self._update_sides)
+        self._memo_kin = self._memo_key = self._memo = None  # _calc_values' last inputs and result
         self._values = self.DeclareCacheEntry(
             "wall_field_values",
             ValueProducer(allocate=lambda: AbstractValue.Make(self._zero_values()), calc=self._calc_values),
@@ -271,35 +276,23 @@ class WallFields(LeafSystem):
             values.p_WP = p_WP
             return values
         walls = self._walls
-        d, u, new_side = walls.planar_distances_and_directions(np.asarray(p_WP, dtype=float), side)  # (W, P), (3, W, P) in C
-        sig, magnitude = wall_field(d, self._x_col, self._inv_x_col, stiffness_scale * self._l_col, self._gamma, self._d_min,
-                                    self._mask_T if self._partial else None)
-        if self._c > 0.0:
-            v_P = kin.point_velocities(self._link_index, p_WP, self._selection)  # (P, 3)
-            vu = np.vecdot(u, walls.in_wall_frames(v_P), axis=0)  # (W, P)
-            ramp = zone_ramp(d, self._x_col)
-            magnitude += np.where(self._mask_T & (d < self._x_col) & (vu < 0.0), -self._c * ramp * vu, 0.0)
-        u *= magnitude
-        forces = walls.sum_over_walls_in_world(u)
-        torque = kin.point_forces_to_joint_torques(self._link_index, p_WP, forces, self._selection)
+        p_WP = np.ascontiguousarray(p_WP, dtype=float)
+        d, u, new_side = walls.point_distances_in_world(p_WP, side)  # (W, P), (W, P, 3), (W, P)
+        sig, forces, torque = np.empty((W, P)), np.empty((P, 3)), np.empty(self._n)
+        pair_field(d, u, np.ascontiguousarray(np.broadcast_to(p_WP, (W, P, 3))), self._mask_T, self._link_index,
+                   self._x, stiffness_scale * self._l, self._gamma, self._d_min, self._c,
+                   np.ascontiguousarray(kin._axes()), np.ascontiguousarray(kin.v, dtype=float), sig, forces, torque)
         return WallFieldValues(torque, d.T, sig.T, forces, p_WP, new_side)
 
     def _evaluate_body(self, kin: KinematicsData, side, body_side, stiffness_scale: float = 1.0) -> WallFieldValues:
         """Body contact: every (row, wall) pair on one (W, P) layout with its own application point."""
         body = self._body
         d, u, p, p_rows, new_side, new_body_side = body.evaluate(kin, side, body_side)
-        sig, magnitude = wall_field(d, self._x_col, self._inv_x_col, stiffness_scale * self._l_col, self._gamma, self._d_min,
-                                    self._mask_T if self._partial else None)
-        p_flat = p.reshape(-1, 3)
-        u_flat = u.reshape(-1, 3)
-        if self._c > 0.0:
-            v = kin.point_velocities(body.link_rep, p_flat, body.selection)  # (W P, 3)
-            vu = np.vecdot(u_flat, v).reshape(d.shape)
-            ramp = zone_ramp(d, self._x_col)
-            magnitude += np.where(self._mask_T & (d < self._x_col) & (vu < 0.0), -self._c * ramp * vu, 0.0)
-        f = u_flat * magnitude.reshape(-1, 1)
-        torque = kin.point_forces_to_joint_torques(body.link_rep, p_flat, f, body.selection)
-        forces = f.reshape(d.shape + (3,)).sum(axis=0)
+        W, P = d.shape
+        sig, forces, torque = np.empty((W, P)), np.empty((P, 3)), np.empty(self._n)
+        pair_field(np.ascontiguousarray(d), np.ascontiguousarray(u), np.ascontiguousarray(p), self._mask_T,
+                   body.link_index, self._x, stiffness_scale * self._l, self._gamma, self._d_min, self._c,
+                   np.ascontiguousarray(kin._axes()), np.ascontiguousarray(kin.v, dtype=float), sig, forces, torque)
         return WallFieldValues(torque, d.T, sig.T, forces, p_rows, new_side, p.transpose(1, 0, 2), new_body_side)
 
     def _side(self, context):
@@ -314,9 +307,23 @@ class WallFields(LeafSystem):
 
     def _calc_values(self, context, value):
         scale = port_scale(self._stiffness_scale, context, MIN_STIFFNESS_SCALE)
-        value.set_value(self.evaluate(self._kin.Eval(context), self._side(context), self._body_side(context), scale))
+        kin, side, body_side = self._kin.Eval(context), self._side(context), self._body_side(context)
+        # Copies: the values may keep the side they were given, and the memo outlives this context's state.
+        side = None if side is None else side.copy()
+        body_side = None if body_side is None else body_side.copy()
+        # Memo on the inputs (the kinematics object, which RobotKinematics reuses for an unchanged
+        # state, the side states' values and the scale), so safe for any number of contexts: the
+        # side update of a simulator step and the next tick read the same state (see
+        # RobotKinematics._calc_kinematics) and, while no side changes, get one evaluation.
+        key = (None if side is None else side.tobytes(), None if body_side is None else body_side.tobytes(), scale)
+        if kin is not self._memo_kin or key != self._memo_key:
+            self._memo = self.evaluate(kin, side, body_side, scale)
+            self._memo_kin, self._memo_key = kin, key
+        value.set_value(self._memo)
 
     def _update_sides(self, context, discrete_state):
+        if self._ticks is not None and not self._ticks.precedes_tick(context.get_time()):
+            return  # behind a hold the controller sees the state at its ticks only: the sides keep
         values = self._values.Eval(context)
         discrete_state.get_mutable_vector(self._side_state).SetFromVector(np.reshape(values.side, -1))
         if self._body_side_state is not None:
@@ -345,7 +352,7 @@ def _make(params, n: int) -> WallFields:
     acts_on = np.ones((P, W), dtype=bool) if params.acts_on is None else params.acts_on
     return WallFields(params.walls, params.points, acts_on, params.wall_stiffness, params.activation_distance,
                       params.gamma, params.d_min, params.wall_zone_damping, n,
-                      capsules=params.capsules, body=params.body_contact)
+                      capsules=params.capsules, body=params.body_contact, ticks=params.ticks)
 
 
 TERM = Term(
