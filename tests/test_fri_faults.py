@@ -233,7 +233,9 @@ def test_missing_messages_hold_the_measurement_and_fade_the_torque():
     after = [r.joint_torque for r in replies[9:] if r is not None]
     np.testing.assert_allclose([t[0] / TAU[0] for t in after],
                                [0.75, 0.5, 0.25, 0.0, 0.25, 0.5, 0.75, 1.0], atol=1e-12)
-    assert gates[-1] == 1.0 and trace[-2]["status"]["fault"] == 0.0  # (the last update waits in vain)
+    # The update that received the last message had no fault; the ones after it wait in vain.
+    last_received = next(out for out in trace if out["status"]["used"] == trace[-1]["status"]["used"])
+    assert gates[-1] == 1.0 and last_received["status"]["fault"] == 0.0
     assert final["status"]["lost"] == 0 and final["status"]["malformed"] == 0
     assert_no_torque_jump(replies, 0.25)
     # After the gap the velocity is the mean over it (dt from the timestamps), no spike.
@@ -257,7 +259,9 @@ def test_leaving_commanding_active_fades_torque_and_reentry_ramps_up():
     scale = [out["torque_scale"][0] for out in trace]
     assert 0.0 in scale and scale[-1] == 1.0
     assert any(out["status"]["fault"] == 1.0 for out in trace)  # left ACTIVE after being there
-    assert trace[-2]["status"]["fault"] == 0.0  # healthy again (the last update waits in vain)
+    # Healthy again when the last message came (the updates after it wait in vain).
+    last_received = next(out for out in trace if out["status"]["used"] == trace[-1]["status"]["used"])
+    assert last_received["status"]["fault"] == 0.0
 
 
 def test_quality_poor_fades_torque_but_keeps_answering():
