@@ -3,7 +3,12 @@
 - The torque of ``WallFields`` in body mode is ``-dV/dq`` of ``V = sum v(d)``
   over (capsule, wall) pairs, by central finite differences on random
   configurations placed near a rectangle's face, edge and corner, a plane and a
-  sphere (the witness point slides over the capsule as q moves).
+  sphere (the witness point slides over the capsule as q moves), with the force
+  at the witness point (``spread_force=False``).
+- The spread force (the default): a capsule turning through parallel to a plane
+  or a rectangle's face moves its force continuously (at the witness point the
+  torque jumps by the force times the capsule's length); where the axis is steep
+  the spread point stays within two sample spacings of the witness point.
 - A person's hand pushes the middle of the upper arm (between the link 3 and
   link 4 origins) against a wall's edge: with ``origins`` the arm's body goes
   through the wall (the origins pass beyond its edges), with ``body`` it does not.
@@ -29,10 +34,10 @@ def potential(d):
     return 0.5 * L * (np.log(X / d) - 2.0 * (X - d) / X + (X * X - d * d) / (2.0 * X * X))
 
 
-def _field(wall, mask):
+def _field(wall, mask, spread_force=False):
     points = [ConstrainedPoint(n, i) for i, n in enumerate(LINK_NAMES)]
     return WallFields(WallSet([wall]), points, mask.reshape(7, 1), L, X, 2.0, D_MIN, 0.0, 7,
-                      capsules=link_capsules(), body=[True])
+                      capsules=link_capsules(), body=[True], spread_force=spread_force)
 
 
 def _distances(kinematics, wall, q):
@@ -137,6 +142,87 @@ def test_torque_is_minus_the_gradient_of_the_body_potential(kind, kinematics, co
         np.testing.assert_allclose(tau, -grad, atol=1e-5 * max(1.0, np.abs(tau).max()))
 
 
+def _flat_sweep(kinematics, shape, spread_force):
+    """Link 4's capsule at Q, a wall 20 mm from it whose normal turns through perpendicular to the capsule's axis.
+
+    Returns the tilt angles (rad), the torques (N, 7), the force application points (N, 3) and the
+    capsule's sample spacing h (m).
+    """
+    q = np.array([0.0, 0.5, 0.0, -1.2, 0.0, 0.8, 0.0])
+    kin = kinematics.compute(q, np.zeros(7))
+    caps = link_capsules()
+    a, b = caps.in_world(kin.p_WL, kin.R_WL)
+    k = 3
+    w = (b[k] - a[k]) / np.linalg.norm(b[k] - a[k])
+    side = np.cross(w, [0.0, 1.0, 0.0])
+    side /= np.linalg.norm(side)  # perpendicular to the axis: the normal at zero tilt (pointing to the capsule)
+    mid = 0.5 * (a[k] + b[k])
+    mask = np.zeros((7, 1), bool)
+    mask[k] = True
+    angles = np.linspace(-0.3, 0.3, 601)
+    taus, apps = [], []
+    for theta in angles:
+        n = np.cos(theta) * side + np.sin(theta) * w  # the axis tilts by theta against the wall
+        centre = mid - (caps.radius[k] + 0.05) * n
+        if shape == "plane":
+            wall = PlaneWall(centre, n, "W")
+        else:
+            e1 = np.cross(n, [0.0, 1.0, 0.0])
+            e1 /= np.linalg.norm(e1)
+            wall = RectangleWall(centre, np.column_stack([e1, np.cross(n, e1), n]), [0.4, 0.4], "W")
+        d = wall.capsule_distance(a, b, caps.radius)[0][k]
+        wall = _moved(wall, (d - 0.02) * n)  # 20 mm from the capsule at every tilt
+        v = _field(wall, mask, spread_force).evaluate(kin)
+        taus.append(v.torque)
+        apps.append(v.witness[k, 0])
+    return angles, np.array(taus), np.array(apps), np.linalg.norm(b[k] - a[k]) / 32
+
+
+@pytest.mark.parametrize("shape", ["plane", "face"])
+def test_spread_force_turns_continuously_through_parallel(kinematics, shape):
+    angles, tau_w, app_w, h = _flat_sweep(kinematics, shape, spread_force=False)
+    _, tau_s, app_s, _ = _flat_sweep(kinematics, shape, spread_force=True)
+    jump_w = np.abs(np.diff(tau_w, axis=0)).max()
+    step_s = np.abs(np.diff(tau_s, axis=0)).max()
+    # At the witness point the force jumps from one end of the capsule to the other ...
+    assert np.linalg.norm(np.diff(app_w, axis=0), axis=1).max() > 0.1
+    assert jump_w > 1.0
+    # ... spread, it moves in steps of millimetres, its torque in steps 20 times smaller.
+    assert np.linalg.norm(np.diff(app_s, axis=0), axis=1).max() < 0.01
+    assert step_s < jump_w / 20
+    # Away from parallel (the ends of the sweep) both act near the same end: the spread's weights
+    # reach h / sin(tilt) along the axis from the witness point.
+    reach = h / np.sin(abs(angles[0]))
+    assert np.linalg.norm(app_s[0] - app_w[0]) < reach and np.linalg.norm(app_s[-1] - app_w[-1]) < reach
+
+
+@pytest.mark.parametrize("kind", ["face", "edge", "plane"])
+def test_spread_force_stays_near_the_witness_point_where_the_axis_is_steep(kind, kinematics, controller_plant, rng):
+    caps = link_capsules()
+    checked = 0
+    while checked < 10:
+        q, wall, mask = _near_wall(kinematics, controller_plant, rng, kind)
+        kin = kinematics.compute(q, np.zeros(7))
+        a, b = caps.in_world(kin.p_WL, kin.R_WL)
+        exact = _field(wall, mask, spread_force=False).evaluate(kin)
+        spread = _field(wall, mask, spread_force=True).evaluate(kin)
+        np.testing.assert_allclose(spread.distance, exact.distance, atol=0)
+        np.testing.assert_allclose(spread.forces, exact.forces, atol=1e-12)
+        n = wall.R_WC[:, 2]
+        for k in np.flatnonzero(mask & (exact.distance[:, 0] < X)):
+            axis = b[k] - a[k]
+            length = np.linalg.norm(axis)
+            if abs(axis @ n) / length < 0.5:  # steep: 30 degrees or more against the wall's plane
+                continue
+            checked += 1
+            assert np.linalg.norm(spread.witness[k, 0] - exact.witness[k, 0]) <= 2 * length / 32 + 1e-12
+            f = np.linalg.norm(exact.forces[k])
+            shift = np.linalg.norm(spread.witness[k, 0] - exact.witness[k, 0])
+            # one pair acts here: the torques differ by the force's moment about the shift, at most f * shift
+            if mask.sum() == 1:
+                assert np.abs(spread.torque - exact.torque).max() <= f * shift + 1e-9
+
+
 def test_origins_mode_ignores_the_body(kinematics):
     # A plane 3 cm below link 4's capsule, 12 cm below its origin: the body feels it, the origins do not.
     q = np.array([0.0, 0.5, 0.0, -1.2, 0.0, 0.8, 0.0])
@@ -154,8 +240,13 @@ def test_origins_mode_ignores_the_body(kinematics):
     assert np.all(vo.torque == 0.0)
     assert vb.distance[3, 0] == pytest.approx(0.03, abs=1e-9)
     assert np.abs(vb.torque).max() > 0.1
-    # The force acts at the witness point, the lowest point of link 4's capsule, pushing up.
-    assert vb.witness[3, 0, 2] == pytest.approx(low + 0.03, abs=1e-9)
+    # The force acts near the witness point, the lowest point of link 4's capsule, pushing up:
+    # the spread's weights reach h / sin(tilt) along the axis (h: 1/32 of the axis).
+    lowest = a[3] if a[3, 2] < b[3, 2] else b[3]
+    axis = b[3] - a[3]
+    reach = np.linalg.norm(axis) / 32 / (abs(axis[2]) / np.linalg.norm(axis))
+    assert vb.witness[3, 0, 2] >= low + 0.03 - 1e-9
+    assert np.linalg.norm(vb.witness[3, 0] - (lowest - [0, 0, caps.radius[3]])) <= reach
     assert vb.forces[3, 2] > 0
 
 

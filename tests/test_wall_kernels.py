@@ -56,8 +56,9 @@ def test_capsules_rectangles_equals_segment_plate(rng, use_side):
     r = rng.uniform(0.0, 0.08, size=K)
     side = rng.choice([-1.0, 0.0, 1.0], size=(W, K))
     offset = np.einsum("wjk,wk->wj", axes, p_WC)
-    d, p, u, s = np.empty((W, K)), np.empty((W, K, 3)), np.empty((W, K, 3)), np.empty((W, K))
-    capsules_rectangles(a, b, r, axes, offset, half, side, use_side, d, p, u, s)
+    d, p, u, s, p_app = np.empty((W, K)), np.empty((W, K, 3)), np.empty((W, K, 3)), np.empty((W, K)), np.empty((W, K, 3))
+    capsules_rectangles(a, b, r, axes, offset, half, side, use_side, d, p, u, s, p_app, np.full(W, -np.inf))
+    np.testing.assert_array_equal(p_app, p)  # nothing within reach: the force at the witness point
     A3 = np.ascontiguousarray(axes.transpose(1, 0, 2))  # (3, W, 3)
     la = A3 @ a.T - offset.T[:, :, None]
     lb = A3 @ b.T - offset.T[:, :, None]
@@ -173,3 +174,26 @@ def test_capsules_against_spheres_equal_the_sphere_rule(rng):
     d2, p2, u2, _ = ws.capsule_distances(a, b, r, None)
     np.testing.assert_allclose(d2[1], d_ref, atol=1e-14)
     np.testing.assert_allclose(p2[1], p_ref, atol=1e-14)
+
+
+@pytest.mark.parametrize("gamma", [2.0, 1.5, 3.0])
+def test_walls_potential_equals_the_closed_form(rng, gamma):
+    from drake_energy_ctrl.constraints.potential import SERIES_TERMS, wall_potential
+    from drake_energy_ctrl.kernels.walls import walls_potential
+
+    P, W = 9, 3
+    x = np.array([0.05, 0.08, 0.06])
+    l = np.array([10.0, 25.0, 4.0])
+    d_min = 1e-3
+    d = rng.uniform(-0.01, 0.1, size=(P, W))
+    d[0, 0] = 0.5 * d_min  # below the saturation distance
+    d[1, 1] = 0.9 * x[1]  # the upper series
+    mask = rng.uniform(size=(P, W)) < 0.8
+    ref = sum(wall_potential(d[i, w], x[w], l[w], gamma, d_min) for i in range(P) for w in range(W)
+              if mask[i, w])
+    got = walls_potential(d, mask, x, l, gamma, d_min, SERIES_TERMS)
+    assert got == pytest.approx(ref, rel=1e-12)
+    assert ref > 0.0
+    d[2, 2] = np.nan
+    mask[2, 2] = True
+    assert np.isnan(walls_potential(d, mask, x, l, gamma, d_min, SERIES_TERMS))

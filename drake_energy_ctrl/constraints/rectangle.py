@@ -63,7 +63,7 @@ class _StackedRectangles:
     """Frames of W rectangles as arrays, and the distance kernel on them."""
 
     __slots__ = ("W", "A", "offset", "axes", "h1", "h2", "A3", "A3_flat", "offset3", "h3", "neg_h3", "bounded",
-                 "offset_rows", "half")
+                 "offset_rows", "half", "_no_spread")
 
     def __init__(self, p_WC: np.ndarray, R_WC: np.ndarray, half_extents: np.ndarray):
         W = p_WC.shape[0]
@@ -84,6 +84,7 @@ class _StackedRectangles:
         # The same frames for the compiled capsule kernel: (W, 3) offsets and (W, 2) half-extents.
         self.offset_rows = np.ascontiguousarray(self.offset.reshape(W, 3))
         self.half = np.array(half_extents, dtype=float).reshape(W, 2)  # a writable copy (one kernel specialisation)
+        self._no_spread = np.full(W, -np.inf)
         # Whether any wall has an edge (a side that can change); planes have none.
         self.bounded = bool(np.any(np.isfinite(half_extents)))
 
@@ -162,22 +163,29 @@ class _StackedRectangles:
         ds, dt, z = self.offsets(p_W)
         return p_W[..., None, :] - self.to_world(ds, dt, z)
 
-    def capsule_distances(self, a_W: np.ndarray, b_W: np.ndarray, radius: np.ndarray, side=None):
+    def capsule_distances(self, a_W: np.ndarray, b_W: np.ndarray, radius: np.ndarray, side=None,
+                          spread_below=None):
         """K capsules (end points (K, 3), radii (K,)) against all W walls.
 
         The rule of ``capsule_plate.segment_plate``, compiled (``kernels.walls.capsules_rectangles``).
 
         Returns ``d`` (W, K), the witness points ``p_W`` (W, K, 3), the directions ``u_W``
-        (W, K, 3) in W and the side after this step (W, K).
+        (W, K, 3) in W and the side after this step (W, K); with ``spread_below`` ((W,) m, a
+        field's reach per wall) also where each pair's force acts (W, K, 3): the witness point
+        spread along an axis that lies (nearly) flat (``kernels.walls._spread_lambda``).
         """
         W, K = self.W, a_W.shape[0]
         d, q, u_W, s = np.empty((W, K)), np.empty((W, K, 3)), np.empty((W, K, 3)), np.empty((W, K))
+        p_app = np.empty((W, K, 3))
         use_side = side is not None
         side = self._ones(K) if side is None else np.ascontiguousarray(side, dtype=float)
+        below = self._no_spread if spread_below is None else kernel_array(spread_below)
         capsules_rectangles(np.ascontiguousarray(a_W, dtype=float), np.ascontiguousarray(b_W, dtype=float),
                             kernel_array(radius), self.axes, self.offset_rows, self.half,
-                            side, use_side, d, q, u_W, s)
-        return d, q, u_W, s
+                            side, use_side, d, q, u_W, s, p_app, below)
+        if spread_below is None:
+            return d, q, u_W, s
+        return d, q, u_W, s, p_app
 
     def _ones(self, K: int) -> np.ndarray:
         return np.ones((self.W, K))
@@ -539,26 +547,39 @@ class WallSet:
             e[:, i] = (u_i @ self._R_WC[i]).T
         return d, e, s
 
-    def capsule_distances(self, a_W: np.ndarray, b_W: np.ndarray, radius: np.ndarray, side=None):
+    def capsule_distances(self, a_W: np.ndarray, b_W: np.ndarray, radius: np.ndarray, side=None,
+                          spread_below=None):
         """K capsules against all walls, walls first: the body-contact fast path.
 
         Args:
             a_W, b_W: (K, 3) float arrays, the capsules' axis end points in W, m (not checked).
             radius: (K,) radii, m.
             side: side state (W, K) of the rectangles' pairs (+1, -1, 0 undecided), or None.
+            spread_below: (W,) m, or None: see Returns.
 
         Returns:
             ``d`` (W, K) m, witness points ``p_W`` (W, K, 3) and unit directions ``u_W``
-            (W, K, 3), both in W, and the side after this step (W, K).
+            (W, K, 3), both in W, and the side after this step (W, K).  With ``spread_below``
+            (a field's reach per wall) also where each pair's force acts (W, K, 3): for the
+            rectangles and planes the witness point spread along an axis that lies (nearly) flat,
+            so that the moment arm never jumps (``kernels.walls._spread_lambda``); for the other
+            shapes the witness point.
         """
         if not self._others:
-            return self._stack.capsule_distances(a_W, b_W, radius, side)
+            return self._stack.capsule_distances(a_W, b_W, radius, side, spread_below)
         W, K = len(self._walls), a_W.shape[0]
         d, p, u = np.empty((W, K)), np.empty((W, K, 3)), np.empty((W, K, 3))
         s = np.array(np.broadcast_to(1.0 if side is None else side, (W, K)), dtype=float)
+        p_app = None if spread_below is None else p
         if self._rect.size:
-            d[self._rect], p[self._rect], u[self._rect], s[self._rect] = self._stack.capsule_distances(
-                a_W, b_W, radius, s[self._rect])
+            if spread_below is None:
+                d[self._rect], p[self._rect], u[self._rect], s[self._rect] = self._stack.capsule_distances(
+                    a_W, b_W, radius, s[self._rect])
+            else:
+                p_app = np.empty((W, K, 3))
+                d[self._rect], p[self._rect], u[self._rect], s[self._rect], p_app[self._rect] = (
+                    self._stack.capsule_distances(a_W, b_W, radius, s[self._rect],
+                                                  np.asarray(spread_below, dtype=float)[self._rect]))
         if self._sph.size:
             S = self._sph.size
             d_s, p_s, u_s = np.empty((S, K)), np.empty((S, K, 3)), np.empty((S, K, 3))
@@ -567,7 +588,12 @@ class WallSet:
             d[self._sph], p[self._sph], u[self._sph] = d_s, p_s, u_s
         for i, wall in self._rest:
             d[i], p[i], u[i] = wall.capsule_distance(a_W, b_W, radius)[:3]
-        return d, p, u, s
+        if spread_below is None:
+            return d, p, u, s
+        if p_app is not p:
+            others = np.array([i for i, _ in self._others], dtype=int)
+            p_app[others] = p[others]
+        return d, p, u, s, p_app
 
     def point_distances_in_world(self, p_W: np.ndarray, side=None):
         """N points against all walls, walls first, directions in W: the origins-contact path of the wall field.

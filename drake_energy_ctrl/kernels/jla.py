@@ -21,10 +21,10 @@ forms at random states.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from drake_energy_ctrl.kernels.jit import njit
 
 
-@njit(cache=True)
+@njit
 def _held(d, low, high):
     """``min(max(d, low), high)`` that keeps a NaN."""
     if d < low:
@@ -34,7 +34,7 @@ def _held(d, low, high):
     return d
 
 
-@njit(cache=True)
+@njit
 def _ramp(d, x):
     """``constraints.potential.zone_ramp`` for one distance."""
     s = 2.0 * (x - d) / x
@@ -42,7 +42,7 @@ def _ramp(d, x):
     return s * s * (3.0 - 2.0 * s)
 
 
-@njit(cache=True)
+@njit
 def torque(q, v, q_lower, q_upper, qa_lower, qa_upper, inv_qa_lower, inv_qa_upper, omega, dq_min, c_joint):
     """tau_JLA (n,), N m, plus zone damping when ``c_joint`` > 0 (``joint_limit_field_torque``)."""
     n = q.shape[0]
@@ -59,7 +59,7 @@ def torque(q, v, q_lower, q_upper, qa_lower, qa_upper, inv_qa_lower, inv_qa_uppe
     return out
 
 
-@njit(cache=True)
+@njit
 def distance(q, q_lower, q_upper):
     """``min(q - q_lower, q_upper - q)`` (n,), rad, negative beyond a limit."""
     n = q.shape[0]
@@ -71,14 +71,14 @@ def distance(q, q_lower, q_upper):
     return out
 
 
-@njit(cache=True)
+@njit
 def _limit_potential(d, inv_qa, omega, dq_min, tau_min):
     v = 1.0 / _held(d, dq_min, 1.0 / inv_qa) - inv_qa
     v = 0.5 * omega * (v * v)
     return v + tau_min * (dq_min - d if dq_min - d > 0.0 else 0.0)
 
 
-@njit(cache=True)
+@njit
 def potential(q, q_lower, q_upper, inv_qa_lower, inv_qa_upper, omega, dq_min):
     """V_jla, the field's energy summed over joints and both limits, J (``JointLimitParameters.potential``)."""
     total = 0.0

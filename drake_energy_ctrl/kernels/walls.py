@@ -125,8 +125,53 @@ def _segment_plate(la, lb, h1, h2, side, use_side, out, knots, slope):
     out[5] = s
 
 
+#: Axis samples of a capsule for the spread application point (:func:`_spread_lambda`).
+SPREAD_SAMPLES = 33
+
+
 @njit
-def capsules_rectangles(a_W, b_W, radius, axes, offset, half, side, use_side, d, p, u, s_out):
+def _spread_lambda(la, lb, h1, h2, s, delta, lam):
+    """Where along the axis the force of a capsule-plate pair acts: the nearest point, spread where the axis lies flat.
+
+    The nearest (or deepest) point ``lam`` jumps from one end of the axis to
+    the other when the axis turns through parallel to the plate (all its points
+    equally near), and so would the joint torque of a force applied there (the
+    moment arm changes by the whole capsule).  Instead the force acts at the
+    mean of ``SPREAD_SAMPLES`` equally spaced axis points (spacing ``h``),
+    each weighted ``(1 - (d_m - delta) / h)^2`` while its own distance ``d_m``
+    (the point rule of the plate, with the pair's side ``s``) is within ``h``
+    of the pair's ``delta``: a continuous function of the pose.  The nearest
+    sample is within ``h / 2`` of the nearest point, so its weight is at least
+    1/4.  Where the axis is steep the weights sit within about ``h`` of ``lam``
+    (the application point moves by less than ``h / 2``); where it is flat
+    they spread over the flat part.  Distance, direction and force are the
+    nearest point's; only the moment arm is spread.
+    """
+    e0, e1, e2 = lb[0] - la[0], lb[1] - la[1], lb[2] - la[2]
+    L = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+    if L == 0.0:
+        return lam
+    M = SPREAD_SAMPLES
+    h = L / (M - 1)
+    num, den = 0.0, 0.0
+    for m in range(M):
+        t = m / (M - 1)
+        x0, x1, z = la[0] + t * e0, la[1] + t * e1, la[2] + t * e2
+        ds, dt = x0 - _clip(x0, h1), x1 - _clip(x1, h2)
+        if ds == 0.0 and dt == 0.0 and s != 0.0:
+            dm = s * z
+        else:
+            dm = math.sqrt(ds * ds + dt * dt + z * z)
+        g = (dm - delta) / h
+        if g < 1.0:
+            w = (1.0 - g) * (1.0 - g)
+            num += w * t
+            den += w
+    return num / den if den > 0.0 else lam
+
+
+@njit
+def capsules_rectangles(a_W, b_W, radius, axes, offset, half, side, use_side, d, p, u, s_out, p_app, spread_below):
     """K capsules against W rectangles (planes: ``half`` inf), walls first.
 
     Args:
@@ -136,6 +181,8 @@ def capsules_rectangles(a_W, b_W, radius, axes, offset, half, side, use_side, d,
         side: (W, K) stored side state (+1, -1, 0 undecided); ``use_side`` False: +1 everywhere.
         d, p, u, s_out: outputs (W, K), (W, K, 3), (W, K, 3), (W, K): signed distance (m),
             witness point in W (m), unit repelling direction in W, side after this step.
+        p_app: output (W, K, 3), where the pair's force acts (m, in W): the witness point, or
+            where ``d < spread_below[w]`` (a field's reach) the spread point of :func:`_spread_lambda`.
     """
     W, K = axes.shape[0], a_W.shape[0]
     la = np.empty(3)
@@ -157,6 +204,11 @@ def capsules_rectangles(a_W, b_W, radius, axes, offset, half, side, use_side, d,
                 u[w, k, c] = uc
                 p[w, k, c] = a_W[k, c] + lam * (b_W[k, c] - a_W[k, c]) - r * uc
             s_out[w, k] = out[5]
+            lam_app = lam
+            if d[w, k] < spread_below[w]:
+                lam_app = _spread_lambda(la, lb, half[w, 0], half[w, 1], out[5], out[0], lam)
+            for c in range(3):
+                p_app[w, k, c] = a_W[k, c] + lam_app * (b_W[k, c] - a_W[k, c]) - r * u[w, k, c]
 
 
 @njit
@@ -306,3 +358,67 @@ def pair_field(d, u, p, mask, link, x, l, gamma, d_min, c_zone, joint_axes, v, s
             acc[c] += wrench[j, c]
             tj += joint_axes[c, j] * acc[c]
         torque[j] = tj
+
+
+@njit
+def _binomial_terms(a, terms, out):
+    """Generalised binomial coefficients C(a, k), k = 0 .. terms-1, into ``out``."""
+    out[0] = 1.0
+    for k in range(1, terms):
+        out[k] = out[k - 1] * (a - (k - 1)) / k
+
+
+@njit
+def _field_integral(t0, gamma, terms, c_up, c_low):
+    """``G(t0)`` of ``constraints.potential._field_integral`` for one ``t0`` in (0, 1] (the same series)."""
+    _binomial_terms(1.0 - gamma, terms, c_up)
+
+    def upper(s):
+        total = 0.0
+        for k in range(terms):
+            e = gamma + k + 1.0
+            total += c_up[k] * (1.0 if k % 2 == 0 else -1.0) / e * s**e
+        return total
+
+    if t0 >= 0.5:
+        return upper(1.0 - t0)
+    total = upper(0.5)
+    m = round(gamma)
+    if abs(gamma - m) < 1e-12:
+        mi = int(m)
+        _binomial_terms(float(mi), mi + 1, c_low)
+        for j in range(mi + 1):
+            p = j + 2 - mi
+            part = (math.log(0.5) - math.log(t0)) if p == 0 else (0.5**p - t0**p) / p
+            total += c_low[j] * (1.0 if j % 2 == 0 else -1.0) * part
+    else:
+        _binomial_terms(gamma, terms, c_low)
+        for k in range(terms):
+            p = k + 2.0 - gamma
+            total += c_low[k] * (1.0 if k % 2 == 0 else -1.0) / p * (0.5**p - t0**p)
+    return total
+
+
+@njit
+def walls_potential(d, mask, x, l, gamma, d_min, terms):
+    """V_walls: the sum over acting pairs of ``constraints.potential.wall_potential`` (J).
+
+    Args:
+        d: (P, W) signed distances, m; mask: (P, W) bool, the pairs that act; x, l: (W,)
+            activation distances (m) and stiffnesses (N/m); gamma, d_min: eq. 19's exponent and
+            saturation distance (m); terms: the series' length (``potential.SERIES_TERMS``).
+    """
+    c_up = np.empty(terms)
+    c_low = np.empty(max(terms, int(abs(gamma)) + 2))
+    total = 0.0
+    P, W = d.shape
+    for i in range(P):
+        for w in range(W):
+            if not mask[i, w] or d[i, w] >= x[w]:
+                continue
+            xw = x[w]
+            d_eff = min(max(d[i, w], d_min), xw)
+            v = l[w] / gamma * xw ** (2.0 - gamma) * _field_integral(d_eff / xw, gamma, terms, c_up, c_low)
+            f_min = l[w] * d_min * (1.0 / d_min - 1.0 / xw) ** gamma / gamma
+            total += v + f_min * max(d_min - d[i, w], 0.0)
+    return total

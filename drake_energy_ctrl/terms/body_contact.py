@@ -9,7 +9,12 @@ capsule's link (the paper's point; only on the link's first capsule, so a
 second capsule on a link does not count its origin twice).  Extra points are
 points against every wall.  ``BodyContact.evaluate`` returns all pairs on one
 (W, R) layout, walls first, with the point where each pair's force acts, so the
-field, zone damping and the torque mapping treat every pair alike.
+field, zone damping and the torque mapping treat every pair alike.  Within a
+wall's reach (``reach``, its activation distance) a capsule's force on a
+rectangle or plane acts at the witness point spread along an axis that lies
+(nearly) flat (``kernels.walls._spread_lambda``): a capsule turning through
+parallel to a wall would otherwise move its force from one end to the other
+in one tick, a torque step of the force times the capsule's length.
 
 Everything is built once here; per tick only numpy arrays are made.
 """
@@ -50,9 +55,11 @@ class BodyContact:
         capsules: the link capsules (``body_geometry.LinkCapsules``).
         body: (W,) bool, True for the walls in body mode.
         num_joints: n.
+        reach: (W,) m, each wall's activation distance (where its field acts), or None (the
+            force at the witness point everywhere).
     """
 
-    def __init__(self, walls: WallSet, points, capsules, body, num_joints: int):
+    def __init__(self, walls: WallSet, points, capsules, body, num_joints: int, reach=None):
         body = np.asarray(body, dtype=bool).reshape(len(walls))
         self.capsules = capsules
         self.rows = tuple(body_rows(points, capsules))
@@ -61,6 +68,7 @@ class BodyContact:
         self.body = body
         self.body_cols = np.flatnonzero(body)
         self.body_walls = WallSet([walls.walls[i] for i in self.body_cols])
+        self.reach = None if reach is None else np.array(np.broadcast_to(reach, (len(walls),)), dtype=float)[self.body_cols]
         self.walls = walls
         first = np.zeros(R, bool)
         seen = set()
@@ -98,7 +106,7 @@ class BodyContact:
         W, R, K = len(self.walls), len(self.rows), self.K
         if self.capsules_only:  # every wall in body mode, no extra points: the capsule pairs are all
             a, b = self.capsules.in_world(kin.p_WL, kin.R_WL)
-            d, p, u, new_body_side = self.body_walls.capsule_distances(a, b, self.capsules.radius, body_side)
+            d, p, u, new_body_side = self._capsules(a, b, body_side)
             return d, u, p, kin.p_WL[self.link_index], point_side, new_body_side
         p_rows = kin.p_WL[self.link_index] + np.matmul(kin.R_WL[self.link_index], self.p_LP[:, :, None])[:, :, 0]
         d = np.zeros((W, R))
@@ -115,9 +123,16 @@ class BodyContact:
         new_body_side = body_side
         if self.body_cols.size:
             a, b = self.capsules.in_world(kin.p_WL, kin.R_WL)
-            d_b, p_b, u_b, new_body_side = self.body_walls.capsule_distances(a, b, self.capsules.radius, body_side)
+            d_b, p_b, u_b, new_body_side = self._capsules(a, b, body_side)
             cols = self.body_cols
             d[cols, :K] = d_b
             p[cols, :K] = p_b
             u[cols, :K] = u_b
         return d, u, p, p_rows, new_point_side, new_body_side
+
+    def _capsules(self, a, b, body_side):
+        """Capsule pairs of the body walls: ``d``, where each force acts, ``u``, the new side."""
+        if self.reach is None:
+            return self.body_walls.capsule_distances(a, b, self.capsules.radius, body_side)
+        d, _, u, side, p_app = self.body_walls.capsule_distances(a, b, self.capsules.radius, body_side, self.reach)
+        return d, p_app, u, side

@@ -39,7 +39,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from drake_energy_ctrl.constraints import JointLimitParameters
-from drake_energy_ctrl.constraints.potential import wall_potential
+from drake_energy_ctrl.constraints.potential import SERIES_TERMS
+from drake_energy_ctrl.kernels.walls import walls_potential
 from drake_energy_ctrl.kernels import jla
 from drake_energy_ctrl.validation import ConfigError, check_positive
 
@@ -88,6 +89,8 @@ class FieldEnergy(LeafSystem):
                           1.0 / np.asarray(limits.q_activation_lower), 1.0 / np.asarray(limits.q_activation_upper),
                           limits.omega, limits.dq_min)
         self._any_wall = bool(np.any(self._mask))
+        # Writable contiguous copies for the compiled kernel (one specialisation).
+        self._mask_c, self._x_c, self._l_c = np.array(self._mask), np.array(self._x), np.array(self._l)
         self._kin = self.DeclareAbstractInputPort("kinematics", AbstractValue.Make(object()))
         self._d = self.DeclareVectorInputPort("wall_distance", P * W)
         self._U = self.DeclareVectorInputPort("potential_energy", 1)
@@ -110,13 +113,11 @@ class FieldEnergy(LeafSystem):
         """V_walls at wall distances ``distance`` (P, W), J."""
         if not self._any_wall:
             return 0.0
-        d = np.asarray(distance, dtype=float).reshape(self._mask.shape)
-        # Only the pairs inside a zone (or not finite) hold energy; the rest are exactly 0.
-        active = self._mask & ~(d >= self._x)
-        if not np.any(active):
-            return 0.0
-        cols = np.nonzero(active)[1]
-        return float(np.sum(wall_potential(d[active], self._x[cols], self._l[cols], self._gamma, self._d_min)))
+        d = np.ascontiguousarray(np.asarray(distance, dtype=float).reshape(self._mask.shape))
+        # Only the pairs inside a zone (or not finite) hold energy; the rest are exactly 0.  The sum of
+        # wall_potential over them, compiled (kernels.walls.walls_potential).
+        return float(walls_potential(d, self._mask_c, self._x_c, self._l_c, float(self._gamma), float(self._d_min),
+                                     SERIES_TERMS))
 
     def joint_limit_energy(self, q) -> float:
         """V_jla at joint positions ``q``, J."""

@@ -48,7 +48,21 @@ the field of eqs. 16-22 acts at W on that distance, mapped with W's Jacobian::
 its gradient in q is ``u^T Jv_W`` at the minimiser (W held fixed to the link):
 the torque is ``-dV/dq`` of ``V = sum_kC v(d_kC)`` with ``v'(d) = -sigma l d``, and
 the field stays conservative while the witness point slides over the capsule.
-Zone damping acts at the witness point.  Extra points
+
+Except where a capsule lies flat to a rectangle or plane: turning through
+parallel, its nearest point jumps from one end to the other (every point is
+equally near), so the torque of the force at W steps by the force times the
+capsule's length in one tick (28 N m measured in a randomized trial, a
+link sliding along a wall face under a push).  So, within a wall's reach
+(``d`` below its activation distance), the force acts at W spread along the
+capsule's axis where the axis lies (nearly) flat (``kernels.walls._spread_lambda``:
+a weighted mean of 33 axis points within one sample spacing ``h`` of the
+pair's distance), a continuous function of the pose.  Its distance, direction
+and magnitude stay W's; the moment arm moves by less than ``h`` (1/32 of the
+capsule) where the axis is steep, and the torque then differs from ``-dV/dq``
+by that moment arm times the force (``spread_force=False``: the force at W,
+exactly ``-dV/dq``, with the jump; ``tests/test_body_contact.py`` checks both).
+Zone damping acts at the same point.  Extra points
 (``wall_field.extra_points``) stay points in both modes.  The rows of
 ``wall_distance`` and ``sigma`` are then the capsules (named after their links),
 then the extra points (``body_contact.py``); ``witness_points`` (P W 3) says
@@ -156,16 +170,21 @@ class WallFields(LeafSystem):
             the rows (and ``acts_on``) are ``field_row_names``'s.
         ticks: the controller's ticks (``command_hold.ControllerTicks``) when it runs behind a
             zero-order hold: the sides update at those plant steps only; None: after every step.
+        spread_force: body contact: the force of a capsule lying flat to a rectangle or plane
+            acts at its spread witness point (the default; see the module docstring), or
+            (False) at the witness point itself.
     """
 
     def __init__(self, walls: WallSet, points, acts_on, stiffness=10.0, activation_distance=0.05,
-                 gamma=2.0, d_min=1e-3, zone_damping=0.0, num_joints=7, capsules=None, body=None, ticks=None):
+                 gamma=2.0, d_min=1e-3, zone_damping=0.0, num_joints=7, capsules=None, body=None, ticks=None,
+                 spread_force: bool = True):
         super().__init__()
         self._ticks = ticks
         self._walls = walls
         self._body = None
         if capsules is not None and body is not None and np.any(body):
-            self._body = BodyContact(walls, points, capsules, body, num_joints)
+            reach = np.broadcast_to(np.asarray(activation_distance, dtype=float), (len(walls),))
+            self._body = BodyContact(walls, points, capsules, body, num_joints, reach=reach if spread_force else None)
             points = self._body.rows
         self._points = tuple(points)
         P, W = len(self._points), len(walls)
