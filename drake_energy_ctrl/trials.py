@@ -15,7 +15,9 @@ Trial ``i`` of seed ``S`` is a scenario drawn from ``numpy.random.SeedSequence([
   20 N m and 0.25 rad/s, pushes at most 50 N or 15 N m, ramped over >= 0.2 s);
 - joint friction on (published values) or off;
 - ``wall_field.contact: body | origins`` when this version's scenarios have
-  that field (:func:`contact_modes`); otherwise origins only (the row says which).
+  that field (:func:`contact_modes`), one per trial; otherwise origins only (the row
+  says which).  With body contact the walls stand :data:`BODY_CLEARANCE` further out,
+  and every link's capsule, not only its origin, starts outside every activation zone.
 
 Each log is judged (:func:`judge`): no constrained point behind a wall, and no
 link body behind a wall in body contact (in origins contact, the paper's rule,
@@ -90,6 +92,15 @@ class _Model:
 
     def origins(self, q) -> np.ndarray:
         return self.kin.compute(np.asarray(q, dtype=float), np.zeros(7)).p_WL
+
+    def capsules(self, q):
+        """``(a, b, radius, link_index)`` of the model's link capsules at ``q`` (``run_model.link_capsules``)."""
+        from drake_energy_ctrl.run_model import link_capsules
+
+        caps = link_capsules()
+        kin = self.kin.compute(np.asarray(q, dtype=float), np.zeros(7))
+        a, b = caps.in_world(kin.p_WL, kin.R_WL)
+        return a, b, caps.radius, caps.link_index
 
 
 def _unit(v) -> np.ndarray:
@@ -182,7 +193,11 @@ def _start_pose(rng, model: _Model, margin: float) -> np.ndarray:
     raise RuntimeError("no start pose found")
 
 
-def make_trial(seed: int, index: int, *, max_duration: float = 8.0, attempts: int = 30) -> dict:
+#: Extra distance of a drawn wall from its subject link's origin in body contact, m.
+BODY_CLEARANCE = 0.1
+
+
+def make_trial(seed: int, index: int, *, max_duration: float = 8.0, attempts: int = 60) -> dict:
     """The scenario of trial ``index`` of ``seed`` (a mapping for ``yaml_dump``), checked by the scenario loader."""
     from pydrake.common.yaml import yaml_dump
 
@@ -192,6 +207,12 @@ def make_trial(seed: int, index: int, *, max_duration: float = 8.0, attempts: in
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), int(index)]))
     model = _Model.get()
     modes = contact_modes()
+    # One contact mode per trial, kept over the draws: a body is refused near a wall more often than
+    # an origin, and a mode drawn per attempt would leave body contact under-represented.
+    contact = str(rng.choice(modes)) if len(modes) > 1 else None
+    # With body contact a wall is placed that much further from the subject link's origin: the
+    # link's body reaches up to about a capsule radius (<= 0.092 m) beyond its axis.
+    clearance = BODY_CLEARANCE if contact == "body" else 0.0
     last = None
     for _ in range(attempts):
         x = float(rng.uniform(0.03, 0.07))  # activation distance, m
@@ -201,7 +222,7 @@ def make_trial(seed: int, index: int, *, max_duration: float = 8.0, attempts: in
         walls = []
         for k in range(int(rng.integers(1, 4))):
             subject = int(rng.integers(3, 7))  # links 4..7 move the most
-            wall = _wall(rng, k, p[subject], u, float(rng.uniform(x + 0.02, x + 0.12)),
+            wall = _wall(rng, k, p[subject], u, float(rng.uniform(x + 0.02, x + 0.12)) + clearance,
                          str(rng.choice(["Rectangle", "Rectangle", "Plane", "Sphere"])))
             wall["links"] = LINKS if rng.random() < 0.7 else LINKS[subject:]
             walls.append(wall)
@@ -221,29 +242,41 @@ def make_trial(seed: int, index: int, *, max_duration: float = 8.0, attempts: in
             "pushes": pushes,
             "figures": [],
         }
-        if len(modes) > 1:
-            raw["wall_field"]["contact"] = str(rng.choice(modes))
+        if contact is not None:
+            raw["wall_field"]["contact"] = contact
         text = yaml_dump(raw)
         try:
             scenario = loads_scenario(text, source=raw["name"])
         except ConfigError as e:  # e.g. a wall behind another link's start: draw again
             last = e
             continue
-        if _starts_in_a_zone(scenario, p, x):
-            last = "a constrained point starts inside an activation zone"
+        if _starts_in_a_zone(scenario, p, x, model.capsules(q0)):
+            last = "a constrained point or body starts inside an activation zone"
             continue
         return raw
     raise RuntimeError(f"trial {index} of seed {seed}: no valid scenario in {attempts} draws (last: {last})")
 
 
-def _starts_in_a_zone(scenario, p_WL, x: float) -> bool:
-    """Is a constrained link origin within 5 mm of an activation zone at the start?"""
+def _starts_in_a_zone(scenario, p_WL, x: float, capsules=None) -> bool:
+    """Does a constrained link origin, or with body contact a link's capsule, start within 5 mm of an activation zone?
+
+    ``capsules``: ``(a, b, radius, link_index)`` of the link capsules at the start (``_Model.capsules``).
+    A body that starts inside a zone starts with the field's potential and its steep force
+    (measured: 5-8 N m torque steps in the first ticks, V_fields(0) up to 1.7 J): not the start
+    the trials are drawn to test.
+    """
     from drake_energy_ctrl.scenario import wall_shapes
 
-    for shape, links in wall_shapes(scenario):
-        d, _ = shape.distance_and_direction(p_WL[[LINKS.index(name) for name in links]])
+    for (shape, links), wall in zip(wall_shapes(scenario), scenario.walls):
+        subject = [LINKS.index(name) for name in links]
+        d, _ = shape.distance_and_direction(p_WL[subject])
         if np.min(d) < x + 0.005:
             return True
+        if capsules is not None and wall.contact_mode(scenario.wall_field) == "body":
+            a, b, r, link = capsules
+            rows = np.isin(link, subject)
+            if np.min(shape.capsule_distance(a[rows], b[rows], r[rows])[0]) < x + 0.005:
+                return True
     return False
 
 

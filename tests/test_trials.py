@@ -10,6 +10,7 @@ import pytest
 from drake_energy_ctrl.cli import main
 from drake_energy_ctrl.runner import Engine, read_table
 from drake_energy_ctrl.trials import MAX_TORQUE_STEP, contact_modes, judge, make_trial, run_trials
+from drake_energy_ctrl.model import LINK_NAMES
 
 
 def test_a_trial_is_a_pure_function_of_its_seed():
@@ -92,3 +93,26 @@ def test_the_judge_holds_bodies_only_to_walls_in_body_contact(real_log):
         results[contact] = judge(g, g.model, scenario)["violations"].split(",")
     assert "body_behind_wall" in results["body"]
     assert "body_behind_wall" not in results["origins"]
+
+
+def test_drawn_bodies_start_outside_every_activation_zone():
+    """With body contact a link's capsule, not only its origin, starts clear of every zone (5 mm margin)."""
+    from pydrake.common.yaml import yaml_dump
+
+    from drake_energy_ctrl.run_model import link_capsules
+    from drake_energy_ctrl.scenario import loads_scenario, wall_shapes
+    from drake_energy_ctrl.trials import _Model
+
+    model, caps = _Model.get(), link_capsules()
+    body_walls = 0
+    for index in range(40):
+        scenario = loads_scenario(yaml_dump(make_trial(11, index, max_duration=1.0)))
+        a, b, r, link = model.capsules(scenario.q0)
+        x = scenario.wall_field.activation_distance
+        for (shape, links), wall in zip(wall_shapes(scenario), scenario.walls):
+            if wall.contact_mode(scenario.wall_field) != "body":
+                continue
+            body_walls += 1
+            rows = np.isin(caps.link_index, [LINK_NAMES.index(n) for n in links])
+            assert shape.capsule_distance(a[rows], b[rows], r[rows])[0].min() >= x + 0.005
+    assert body_walls > 5
