@@ -174,6 +174,12 @@ def test_capsules_against_spheres_equal_the_sphere_rule(rng):
     d2, p2, u2, _ = ws.capsule_distances(a, b, r, None)
     np.testing.assert_allclose(d2[1], d_ref, atol=1e-14)
     np.testing.assert_allclose(p2[1], p_ref, atol=1e-14)
+    # With a reach, the sphere's force acts at its witness point, the rectangle's is spread (within reach only).
+    d3, p3, _, _, app = ws.capsule_distances(a, b, r, None, np.array([0.05, 0.05]))
+    np.testing.assert_array_equal(app[1], p3[1])
+    near = d3[0] < 0.05
+    assert near.any() and (~near).any()
+    np.testing.assert_array_equal(app[0][~near], p3[0][~near])
 
 
 @pytest.mark.parametrize("gamma", [2.0, 1.5, 3.0])

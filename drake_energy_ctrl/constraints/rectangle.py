@@ -570,16 +570,11 @@ class WallSet:
         W, K = len(self._walls), a_W.shape[0]
         d, p, u = np.empty((W, K)), np.empty((W, K, 3)), np.empty((W, K, 3))
         s = np.array(np.broadcast_to(1.0 if side is None else side, (W, K)), dtype=float)
-        p_app = None if spread_below is None else p
+        p_rect = None
         if self._rect.size:
-            if spread_below is None:
-                d[self._rect], p[self._rect], u[self._rect], s[self._rect] = self._stack.capsule_distances(
-                    a_W, b_W, radius, s[self._rect])
-            else:
-                p_app = np.empty((W, K, 3))
-                d[self._rect], p[self._rect], u[self._rect], s[self._rect], p_app[self._rect] = (
-                    self._stack.capsule_distances(a_W, b_W, radius, s[self._rect],
-                                                  np.asarray(spread_below, dtype=float)[self._rect]))
+            below = None if spread_below is None else np.asarray(spread_below, dtype=float)[self._rect]
+            d[self._rect], p[self._rect], u[self._rect], s[self._rect], *p_rect = self._stack.capsule_distances(
+                a_W, b_W, radius, s[self._rect], below)
         if self._sph.size:
             S = self._sph.size
             d_s, p_s, u_s = np.empty((S, K)), np.empty((S, K, 3)), np.empty((S, K, 3))
@@ -590,9 +585,9 @@ class WallSet:
             d[i], p[i], u[i] = wall.capsule_distance(a_W, b_W, radius)[:3]
         if spread_below is None:
             return d, p, u, s
-        if p_app is not p:
-            others = np.array([i for i, _ in self._others], dtype=int)
-            p_app[others] = p[others]
+        p_app = p.copy()  # the other shapes' force acts at their witness point
+        if p_rect:
+            p_app[self._rect] = p_rect[0]
         return d, p, u, s, p_app
 
     def point_distances_in_world(self, p_W: np.ndarray, side=None):

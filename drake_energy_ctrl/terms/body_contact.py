@@ -26,7 +26,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from drake_energy_ctrl.constraints import WallSet
-from drake_energy_ctrl.kinematics import joint_selection
 
 
 @dataclass(frozen=True)
@@ -54,14 +53,14 @@ class BodyContact:
         points: the field's constrained points (link origins, then extra points).
         capsules: the link capsules (``body_geometry.LinkCapsules``).
         body: (W,) bool, True for the walls in body mode.
-        num_joints: n.
         reach: (W,) m, each wall's activation distance (where its field acts), or None (the
             force at the witness point everywhere).
     """
 
-    def __init__(self, walls: WallSet, points, capsules, body, num_joints: int, reach=None):
+    def __init__(self, walls: WallSet, points, capsules, body, reach=None):
         body = np.asarray(body, dtype=bool).reshape(len(walls))
         self.capsules = capsules
+        self._radius = np.array(capsules.radius, dtype=float)  # writable: the kernels take it without a copy per tick
         self.rows = tuple(body_rows(points, capsules))
         R, W, K = len(self.rows), len(walls), len(capsules)
         self.K = K
@@ -83,12 +82,8 @@ class BodyContact:
         self.p_LP = np.array([r.p_LP for r in self.rows], dtype=float).reshape(R, 3)
         # The points evaluated on the point path: all rows when a wall is in origins mode, else the extra points.
         self.point_rows = np.arange(R) if not np.all(body) else np.flatnonzero(~is_capsule)
-        self.point_walls = walls
-        self.link_rep = np.tile(self.link_index, W)  # (W R,) the link of each pair, wall-major
-        self.selection = joint_selection(self.link_rep, num_joints)
         self.has_edges = self.body_walls.has_edges
         self.capsules_only = bool(np.all(body)) and R == K
-        self.point_has_edges = walls.has_edges and self.point_rows.size > 0
 
     def evaluate(self, kin, point_side=None, body_side=None):
         """All pairs at one kinematic state.
@@ -114,12 +109,9 @@ class BodyContact:
         p = np.broadcast_to(p_rows, (W, R, 3)).copy()
         new_point_side = np.ones((W, R)) if point_side is None else np.array(point_side, dtype=float)
         if self.point_rows.size:
-            pts = p_rows[self.point_rows]
             s = None if point_side is None else point_side[:, self.point_rows]
-            d_p, u_C, s_new = self.walls.planar_distances_and_directions(pts, s)
-            d[:, self.point_rows] = d_p
-            u[:, self.point_rows] = np.matmul(u_C.transpose(1, 2, 0), self.walls.R_WC.transpose(0, 2, 1))
-            new_point_side[:, self.point_rows] = s_new
+            d[:, self.point_rows], u[:, self.point_rows], new_point_side[:, self.point_rows] = (
+                self.walls.point_distances_in_world(p_rows[self.point_rows], s))
         new_body_side = body_side
         if self.body_cols.size:
             a, b = self.capsules.in_world(kin.p_WL, kin.R_WL)
@@ -133,6 +125,6 @@ class BodyContact:
     def _capsules(self, a, b, body_side):
         """Capsule pairs of the body walls: ``d``, where each force acts, ``u``, the new side."""
         if self.reach is None:
-            return self.body_walls.capsule_distances(a, b, self.capsules.radius, body_side)
-        d, _, u, side, p_app = self.body_walls.capsule_distances(a, b, self.capsules.radius, body_side, self.reach)
+            return self.body_walls.capsule_distances(a, b, self._radius, body_side)
+        d, _, u, side, p_app = self.body_walls.capsule_distances(a, b, self._radius, body_side, self.reach)
         return d, p_app, u, side

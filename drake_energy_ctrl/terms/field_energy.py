@@ -76,7 +76,7 @@ class FieldEnergy(LeafSystem):
     def __init__(self, acts_on, stiffness, activation_distance, gamma: float, d_min: float,
                  limits: JointLimitParameters):
         super().__init__()
-        self._mask = np.asarray(acts_on, dtype=bool)
+        self._mask = np.array(acts_on, dtype=bool)  # writable and contiguous, as the kernels take it
         if self._mask.ndim != 2:
             raise ConfigError(f"field energy: acts_on must be (rows, walls), got shape {self._mask.shape}")
         P, W = self._mask.shape
@@ -89,8 +89,6 @@ class FieldEnergy(LeafSystem):
                           1.0 / np.asarray(limits.q_activation_lower), 1.0 / np.asarray(limits.q_activation_upper),
                           limits.omega, limits.dq_min)
         self._any_wall = bool(np.any(self._mask))
-        # Writable contiguous copies for the compiled kernel (one specialisation).
-        self._mask_c, self._x_c, self._l_c = np.array(self._mask), np.array(self._x), np.array(self._l)
         self._kin = self.DeclareAbstractInputPort("kinematics", AbstractValue.Make(object()))
         self._d = self.DeclareVectorInputPort("wall_distance", P * W)
         self._U = self.DeclareVectorInputPort("potential_energy", 1)
@@ -116,7 +114,7 @@ class FieldEnergy(LeafSystem):
         d = np.ascontiguousarray(np.asarray(distance, dtype=float).reshape(self._mask.shape))
         # Only the pairs inside a zone (or not finite) hold energy; the rest are exactly 0.  The sum of
         # wall_potential over them, compiled (kernels.walls.walls_potential).
-        return float(walls_potential(d, self._mask_c, self._x_c, self._l_c, float(self._gamma), float(self._d_min),
+        return float(walls_potential(d, self._mask, self._x, self._l, float(self._gamma), float(self._d_min),
                                      SERIES_TERMS))
 
     def joint_limit_energy(self, q) -> float:

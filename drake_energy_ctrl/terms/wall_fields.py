@@ -80,7 +80,7 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from drake_energy_ctrl.constraints import WallSet
 from drake_energy_ctrl.kernels.walls import pair_field
-from drake_energy_ctrl.kinematics import KinematicsData, joint_selection
+from drake_energy_ctrl.kinematics import KinematicsData
 from drake_energy_ctrl.terms.base import Signal, Term, port_scale
 from drake_energy_ctrl.terms.body_contact import BodyContact
 from drake_energy_ctrl.validation import ConfigError, check_positive
@@ -184,7 +184,7 @@ class WallFields(LeafSystem):
         self._body = None
         if capsules is not None and body is not None and np.any(body):
             reach = np.broadcast_to(np.asarray(activation_distance, dtype=float), (len(walls),))
-            self._body = BodyContact(walls, points, capsules, body, num_joints, reach=reach if spread_force else None)
+            self._body = BodyContact(walls, points, capsules, body, reach=reach if spread_force else None)
             points = self._body.rows
         self._points = tuple(points)
         P, W = len(self._points), len(walls)
@@ -201,12 +201,8 @@ class WallFields(LeafSystem):
         self._link_index = np.array([p.link_index for p in self._points], dtype=np.int64)
         self._p_LP = np.array([p.p_LP for p in self._points], dtype=float).reshape(P, 3)
         self._n = num_joints
-        self._inv_x = 1.0 / self._x
-        self._partial = not np.all(self._mask)
-        # Walls x points layout of the fast path.
+        # Walls x rows layout of the kernels.
         self._mask_T = np.ascontiguousarray(self._mask.T)
-        self._x_col, self._inv_x_col, self._l_col = self._x[:, None], self._inv_x[:, None], self._l[:, None]
-        self._selection = joint_selection(self._link_index, num_joints)  # (n, P)
         # The default points (every link origin, base to tip) are the link poses themselves.
         self._origins_in_order = (
             P == num_joints and np.array_equal(self._link_index, np.arange(P)) and not np.any(self._p_LP)
@@ -220,7 +216,6 @@ class WallFields(LeafSystem):
         if self._body is not None:
             self._mask_T &= self._body.valid
             self._mask = np.ascontiguousarray(self._mask_T.T)
-            self._partial = not np.all(self._mask)
         if walls.has_edges and P * W > 0:
             self._side_state = self.DeclareDiscreteState(np.ones(W * P))
             deps.add(self.discrete_state_ticket(self._side_state))
