@@ -61,10 +61,6 @@ class ControllerTicks:
         """The controller period, s."""
         return self.steps * self.time_step
 
-    def step_index(self, time: float) -> int:
-        """The plant step that starts at ``time`` (the nearest: event times are n dt up to rounding)."""
-        return int(round(time / self.time_step))
-
     def is_tick(self, time: float) -> bool:
         """Does a controller tick start at ``time``?  (A time between plant steps is no tick.)"""
         n = time / self.time_step
