@@ -18,13 +18,13 @@ without starting any station (``viz.view``).
 
 ``reproduce --out DIR`` runs the paper's four scenarios with the paper's
 controller and with zone damping, measures the edge of their constraints and
-writes ``DIR/report.md`` (see :mod:`drake_energy_ctrl.reproduce`).
+writes ``DIR/report.md`` (see :mod:`drake_energy_ctrl.studies.reproduce`).
 
 ``sweep SPEC --out DIR`` and ``tune SPEC --out DIR`` run many simulations on
-the runner (:mod:`drake_energy_ctrl.runner`: a local Dask cluster by default,
+the runner (:mod:`drake_energy_ctrl.studies.runner`: a local Dask cluster by default,
 ``--workers 0`` serial, ``--scheduler tcp://HOST:8786`` an existing cluster);
-see :mod:`drake_energy_ctrl.sweep` and :mod:`drake_energy_ctrl.tune`.  ``trials --runs N
---seed S --out DIR`` runs randomized trials on it (:mod:`drake_energy_ctrl.trials`) and
+see :mod:`drake_energy_ctrl.studies.sweep` and :mod:`drake_energy_ctrl.studies.tune`.  ``trials --runs N
+--seed S --out DIR`` runs randomized trials on it (:mod:`drake_energy_ctrl.studies.trials`) and
 exits 1 when a trial violated a claim.
 
 Exit status: 0 when the run completed (``--strict``: and every claim held), 1
@@ -47,7 +47,7 @@ import tempfile
 import threading
 from pathlib import Path
 
-from drake_energy_ctrl.run import run_scenario, write_diagram
+from drake_energy_ctrl.studies.run import run_scenario, write_diagram
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -67,7 +67,7 @@ def _print_summary(run_info: dict, claims, out_dir: Path | None) -> None:
     print(f"  joint friction     {run_info['friction']}")
     if run_info.get("controller_period_s") is not None:
         print(f"  controller period  {1000 * run_info['controller_period_s']:8.2f} ms (zero-order hold on the command)")
-    from drake_energy_ctrl.metrics import summary_lines
+    from drake_energy_ctrl.analysis.metrics import summary_lines
 
     for line in summary_lines(claims):
         print(f"  {line}")
@@ -76,7 +76,7 @@ def _print_summary(run_info: dict, claims, out_dir: Path | None) -> None:
 
 
 def _load(path: str):
-    from drake_energy_ctrl.scenario import load_scenario
+    from drake_energy_ctrl.config import load_scenario
 
     return load_scenario(path)
 
@@ -112,7 +112,7 @@ def _with_controller_period(scenario, period):
     if period is None:
         return scenario
     from drake_energy_ctrl.config.robot import hold_steps
-    from drake_energy_ctrl.validation import ConfigError
+    from drake_energy_ctrl.common.validation import ConfigError
 
     if not scenario.simulated:
         raise _BadInput(f"--controller-period: sets the simulated robot's controller period (robot: !Sim); "
@@ -138,7 +138,7 @@ def _cmd_simulate(args) -> int:
     _, claims, run_info = run_scenario(scenario, out, duration=args.duration, progress=not args.quiet,
                                        plots=not args.no_plots, meshcat=meshcat, interactive=args.interactive)
     _print_summary(run_info, claims, out)
-    from drake_energy_ctrl.metrics import all_passed
+    from drake_energy_ctrl.analysis.metrics import all_passed
 
     if run_info["status"] != "completed":
         print(f"error: the run {run_info['status']}: {run_info['failure']}", file=sys.stderr)
@@ -150,7 +150,7 @@ def _cmd_simulate(args) -> int:
 
 def _cmd_view(args) -> int:
     from drake_energy_ctrl.viz import make_meshcat
-    from drake_energy_ctrl.viz.view import show
+    from drake_energy_ctrl.wiring.view import show
 
     scenario = _load(args.scenario)
     if args.wait is not None and not args.wait >= 0:
@@ -166,7 +166,7 @@ def _cmd_view(args) -> int:
 
 
 def _cmd_diagram(args) -> int:
-    from drake_energy_ctrl.builder import build_diagram
+    from drake_energy_ctrl.wiring.builder import build_diagram
 
     scenario = _load(args.scenario)
     out = Path(args.out)
@@ -178,7 +178,7 @@ def _cmd_diagram(args) -> int:
 
 
 def _cmd_reproduce(args) -> int:
-    from drake_energy_ctrl.reproduce import SCENARIOS, reproduce
+    from drake_energy_ctrl.studies.reproduce import SCENARIOS, reproduce
 
     _check_duration(args.duration)
     if args.edge_steps < 1:
@@ -206,8 +206,8 @@ def _cmd_reproduce(args) -> int:
 
 
 def _engine(args):
-    """The runner's engine from ``--workers`` / ``--scheduler`` (drake_energy_ctrl.runner)."""
-    from drake_energy_ctrl.runner import Engine
+    """The runner's engine from ``--workers`` / ``--scheduler`` (drake_energy_ctrl.studies.runner)."""
+    from drake_energy_ctrl.studies.runner import Engine
 
     if args.workers is not None and args.workers < 0:
         raise _BadInput(f"--workers: must be >= 0 (0: serial), got {args.workers}")
@@ -233,7 +233,7 @@ def _add_engine_args(p) -> None:
 
 
 def _cmd_sweep(args) -> int:
-    from drake_energy_ctrl.sweep import run_sweep
+    from drake_energy_ctrl.studies.sweep import run_sweep
 
     engine = _engine(args)
     out = _check_out_dir(Path(args.out))
@@ -247,7 +247,7 @@ def _cmd_sweep(args) -> int:
 
 
 def _cmd_tune(args) -> int:
-    from drake_energy_ctrl.tune import tune
+    from drake_energy_ctrl.studies.tune import tune
 
     engine = _engine(args)
     out = _check_out_dir(Path(args.out))
@@ -265,7 +265,7 @@ def _cmd_tune(args) -> int:
 
 
 def _cmd_trials(args) -> int:
-    from drake_energy_ctrl.trials import run_trials
+    from drake_energy_ctrl.studies.trials import run_trials
 
     engine = _engine(args)
     if args.runs < 1:
@@ -370,7 +370,7 @@ def main(argv=None) -> int:
         # SIGTERM ends a run like Ctrl-C: the torque fades out, the log is written.
         signal.signal(signal.SIGTERM, signal.default_int_handler)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
-    from drake_energy_ctrl.validation import ConfigError
+    from drake_energy_ctrl.common.validation import ConfigError
 
     try:
         if args.command == "simulate":

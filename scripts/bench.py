@@ -96,16 +96,16 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource, Sine, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from drake_energy_ctrl.builder import build_diagram, desired_trajectory
-from drake_energy_ctrl.run_model import controller_parameters
+from drake_energy_ctrl.wiring.builder import build_diagram, desired_trajectory
+from drake_energy_ctrl.wiring.run_model import controller_parameters
 from drake_energy_ctrl.constraints import RectangleWall, WallSet
-from drake_energy_ctrl.controller import ControllerParameters, EnergyAwareController
-from drake_energy_ctrl.kinematics import RobotKinematics
-from drake_energy_ctrl.model import LINK_NAMES, NUM_JOINTS, add_iiwa, make_controller_plant
-from drake_energy_ctrl.scenario import load_scenario, loads_scenario
+from drake_energy_ctrl.control.controller import ControllerParameters, EnergyAwareController
+from drake_energy_ctrl.robot.kinematics import RobotKinematics
+from drake_energy_ctrl.robot.model import LINK_NAMES, NUM_JOINTS, add_iiwa, make_controller_plant
+from drake_energy_ctrl.config import load_scenario, loads_scenario
 from drake_energy_ctrl.stations.interface import POSITION_MEASURED, TORQUE_COMMANDED, VELOCITY_ESTIMATED
 from drake_energy_ctrl.stations.sim_station import APPLIED_GENERALIZED_FORCE, STATE, add_simulated_iiwa_station
-from drake_energy_ctrl.terms.wall_fields import ConstrainedPoint
+from drake_energy_ctrl.control.terms.wall_fields import ConstrainedPoint
 from reference_controller import MonolithicController
 
 SCENARIO = ROOT / "diagrams" / "scenario1_multi_wall.yaml"

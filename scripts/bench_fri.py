@@ -151,12 +151,12 @@ def build_client(args):
     from pydrake.systems.framework import DiagramBuilder
     from pydrake.systems.primitives import ConstantVectorSource
 
-    from drake_energy_ctrl.fri.config import FriConfig
-    from drake_energy_ctrl.stations.fri_station import add_fri_station
+    from drake_energy_ctrl.stations.fri.config import FriConfig
+    from drake_energy_ctrl.stations.fri.station import add_fri_station
 
     if args.scenario:
-        from drake_energy_ctrl.builder import build_diagram
-        from drake_energy_ctrl.scenario import Fri, load_scenario
+        from drake_energy_ctrl.wiring.builder import build_diagram
+        from drake_energy_ctrl.config import Fri, load_scenario
 
         scenario = load_scenario(args.scenario)
         scenario.duration = args.seconds
@@ -178,8 +178,8 @@ def run_client(args, built, diagram, station, pieces, out_dir):
     context = simulator.get_context()
     stream = None
     if built is not None and built.loggers:
-        from drake_energy_ctrl.logs import LogStream
-        from drake_energy_ctrl.run import _warm_up
+        from drake_energy_ctrl.wiring.logs import LogStream
+        from drake_energy_ctrl.studies.run import _warm_up
 
         stream = LogStream(built, out_dir)
         stream.flush = pieces.timed("flush", stream.flush)
@@ -213,7 +213,7 @@ def main(argv=None) -> int:
     parser.add_argument("--pin", action="store_true", help="client on CPU 0, fri-sim on CPU 1")
     args = parser.parse_args(argv)
 
-    from drake_energy_ctrl.fri.realtime import RealtimeError, use_realtime
+    from drake_energy_ctrl.stations.fri.realtime import RealtimeError, use_realtime
 
     try:  # before anything is built: fail at once, with one line
         use_realtime(max(1, args.realtime_priority - 1) if args.realtime_priority > 0 else 0,
@@ -247,7 +247,7 @@ def main(argv=None) -> int:
             station.close()
         stats = json.loads(stats_path.read_text())
 
-    from drake_energy_ctrl.stations.fri_station import FriStation
+    from drake_energy_ctrl.stations.fri.station import FriStation
 
     log = station.received_log()
     answered = np.isfinite(log["reply_wall_time"])

@@ -30,9 +30,9 @@ _FIRST_TICK = """
 import time
 t0 = time.perf_counter()
 import numpy as np
-from drake_energy_ctrl.kinematics import RobotKinematics
-from drake_energy_ctrl.model import LINK_NAMES, make_controller_plant
-from drake_energy_ctrl.terms.motion_spring import MotionSpring
+from drake_energy_ctrl.robot.kinematics import RobotKinematics
+from drake_energy_ctrl.robot.model import LINK_NAMES, make_controller_plant
+from drake_energy_ctrl.control.terms.motion_spring import MotionSpring
 t1 = time.perf_counter()
 kin = RobotKinematics(make_controller_plant(), LINK_NAMES, "iiwa_link_7").compute(np.zeros(7), np.zeros(7))
 t2 = time.perf_counter()
@@ -46,9 +46,9 @@ def _per_call(calls: int, repetitions: int) -> None:
     from pydrake.math import RigidTransform
 
     from drake_energy_ctrl.config.scenario import load_scenario
-    from drake_energy_ctrl.kinematics import RobotKinematics
-    from drake_energy_ctrl.model import LINK_NAMES, make_controller_plant
-    from drake_energy_ctrl.terms.motion_spring import MotionSpring
+    from drake_energy_ctrl.robot.kinematics import RobotKinematics
+    from drake_energy_ctrl.robot.model import LINK_NAMES, make_controller_plant
+    from drake_energy_ctrl.control.terms.motion_spring import MotionSpring
 
     scenario = load_scenario(ROOT / "diagrams" / "scenario1_multi_wall.yaml")
     plant = make_controller_plant()

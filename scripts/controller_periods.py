@@ -2,7 +2,7 @@
 
 Runs the shipped scenario files (``diagrams/``, published joint friction) with
 ``robot.controller_period`` at each period (the plant at 1 ms) through the
-project's runner, then prints the claim table (``drake_energy_ctrl/controller_periods.py``)
+project's runner, then prints the claim table (``drake_energy_ctrl/studies/controller_periods.py``)
 and writes it, with the rows, into ``--out``::
 
     .venv/bin/python scripts/controller_periods.py --out out/controller_periods            # serial
@@ -26,8 +26,8 @@ def _periods(text: str) -> tuple[float, ...]:
 
 
 def main(argv=None) -> int:
-    from drake_energy_ctrl.controller_periods import PERIODS, run_study
-    from drake_energy_ctrl.validation import ConfigError
+    from drake_energy_ctrl.studies.controller_periods import PERIODS, run_study
+    from drake_energy_ctrl.common.validation import ConfigError
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--out", default="out/controller_periods", help="output folder (rows, report.md, report.json)")
@@ -56,7 +56,7 @@ def main(argv=None) -> int:
     except ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    from drake_energy_ctrl.controller_periods import claim_table
+    from drake_energy_ctrl.studies.controller_periods import claim_table
 
     print("\n".join(claim_table(data)))
     print(f"\nwrote {args.out}/report.md, report.json ({data['wall_time_s']:.0f} s)")

@@ -40,7 +40,7 @@ from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.solvers import Solve
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_energy_ctrl.model import LINK_NAMES, add_iiwa, joint_limits
+from drake_energy_ctrl.robot.model import LINK_NAMES, add_iiwa, joint_limits
 
 MARGIN = 0.05  # controller limits = model limits - 0.05 rad
 

@@ -51,9 +51,9 @@ SIGNALS = ("q", "v", "tau_commanded", "tau_walls", "tau_jla", "E_total", "lambda
 def reference_runs(friction: str) -> dict[str, np.ndarray]:
     """The stored signals of every case with the named friction model, keyed ``<scenario>/<controller>/<signal>``."""
     from drake_energy_ctrl.config.robot import FRICTIONS
-    from drake_energy_ctrl.reproduce import with_controller
-    from drake_energy_ctrl.run import run_scenario
-    from drake_energy_ctrl.scenario import load_scenario
+    from drake_energy_ctrl.studies.reproduce import with_controller
+    from drake_energy_ctrl.studies.run import run_scenario
+    from drake_energy_ctrl.config import load_scenario
 
     (model,) = [f for f in FRICTIONS if f.kind == friction]
     out = {}

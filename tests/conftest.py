@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from drake_energy_ctrl.kinematics import RobotKinematics
-from drake_energy_ctrl.model import LINK_NAMES, make_controller_plant
+from drake_energy_ctrl.robot.kinematics import RobotKinematics
+from drake_energy_ctrl.robot.model import LINK_NAMES, make_controller_plant
 
 #: A configuration away from singularities and limits (the model's test pose).
 Q1 = np.array([0.0, 0.5, 0.0, -1.2, 0.0, 0.8, 0.0])
@@ -34,9 +34,9 @@ def random_configuration(rng, plant):
 def run_paper_scenario(path, controller: str, out=None, duration=None, plots=False):
     """Run a shipped scenario with ``controller`` ("paper" or "zone_damping", as
     ``drake-energy-ctrl reproduce`` runs it); return (log, {claim name: Claim})."""
-    from drake_energy_ctrl.run import run_scenario
-    from drake_energy_ctrl.reproduce import with_controller
-    from drake_energy_ctrl.scenario import load_scenario
+    from drake_energy_ctrl.studies.run import run_scenario
+    from drake_energy_ctrl.studies.reproduce import with_controller
+    from drake_energy_ctrl.config import load_scenario
 
     scenario = with_controller(load_scenario(path), controller)
     log, claims, _ = run_scenario(scenario, out, duration=duration, progress=False, plots=plots)

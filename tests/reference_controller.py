@@ -1,7 +1,7 @@
 """The whole control law of eq. (2) in one LeafSystem: a reference for tests and the benchmark.
 
 ``EnergyAwareController`` is a Diagram of one system per term, built from the
-registry ``drake_energy_ctrl.terms.TERMS``.  ``MonolithicController`` computes
+registry ``drake_energy_ctrl.control.terms.TERMS``.  ``MonolithicController`` computes
 the same torque in a single calc, with none of the ports in between: it runs
 the shared kinematics (``RobotKinematics.compute``), the energy scale of
 eq. (12) (``energy_scale`` of the spring's unscaled energy), then each term's
@@ -33,12 +33,12 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import LeafSystem
 
-from drake_energy_ctrl.controller import ControllerParameters
-from drake_energy_ctrl.kinematics import RobotKinematics
-from drake_energy_ctrl.model import LINK_NAMES
-from drake_energy_ctrl.terms import TERMS
-from drake_energy_ctrl.terms.energy_scaler import energy_scale
-from drake_energy_ctrl.validation import check_finite
+from drake_energy_ctrl.control.controller import ControllerParameters
+from drake_energy_ctrl.robot.kinematics import RobotKinematics
+from drake_energy_ctrl.robot.model import LINK_NAMES
+from drake_energy_ctrl.control.terms import TERMS
+from drake_energy_ctrl.control.terms.energy_scaler import energy_scale
+from drake_energy_ctrl.common.validation import check_finite
 
 _log = logging.getLogger(__name__)
 

@@ -15,8 +15,8 @@ from typing import Any, Sequence
 import numpy as np
 
 from drake_energy_ctrl.constraints import JointLimitParameters, RectangleWall, WallSet
-from drake_energy_ctrl.model import joint_limits, make_controller_plant
-from drake_energy_ctrl.run_model import HandInfo, RunModel, WallInfo
+from drake_energy_ctrl.robot.model import joint_limits, make_controller_plant
+from drake_energy_ctrl.wiring.run_model import HandInfo, RunModel, WallInfo
 
 _LIMITS = joint_limits(make_controller_plant())  # the model's hard limits and effort limits
 _HARD_UPPER = _LIMITS.upper

@@ -8,12 +8,12 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource
 
-from drake_energy_ctrl import plots
-from drake_energy_ctrl.controller import EXPORTED_OUTPUTS, ControllerParameters, EnergyAwareController
-from drake_energy_ctrl.logs import SIGNALS, add_loggers
-from drake_energy_ctrl.terms import TERMS, TORQUE_TERMS
-from drake_energy_ctrl.terms.bias_torque import BiasTorque
-from drake_energy_ctrl.validation import ConfigError
+from drake_energy_ctrl.analysis import plots
+from drake_energy_ctrl.control.controller import EXPORTED_OUTPUTS, ControllerParameters, EnergyAwareController
+from drake_energy_ctrl.wiring.logs import SIGNALS, add_loggers
+from drake_energy_ctrl.control.terms import TERMS, TORQUE_TERMS
+from drake_energy_ctrl.control.terms.bias_torque import BiasTorque
+from drake_energy_ctrl.common.validation import ConfigError
 
 from conftest import Q1
 from reference_controller import MonolithicController

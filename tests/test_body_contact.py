@@ -19,9 +19,9 @@ import numpy as np
 import pytest
 
 from drake_energy_ctrl.constraints import PlaneWall, RectangleWall, SphereWall, WallSet
-from drake_energy_ctrl.model import LINK_NAMES
-from drake_energy_ctrl.run_model import link_capsules
-from drake_energy_ctrl.terms.wall_fields import ConstrainedPoint, WallFields
+from drake_energy_ctrl.robot.model import LINK_NAMES
+from drake_energy_ctrl.robot.body_geometry import link_capsules
+from drake_energy_ctrl.control.terms.wall_fields import ConstrainedPoint, WallFields
 
 from conftest import random_configuration
 
@@ -286,8 +286,8 @@ def _bar_corners():
 
 
 def _edge_run(contact):
-    from drake_energy_ctrl.run import run_scenario
-    from drake_energy_ctrl.scenario import loads_scenario
+    from drake_energy_ctrl.studies.run import run_scenario
+    from drake_energy_ctrl.config import loads_scenario
 
     text = _EDGE_SCENARIO.format(duration=4.0, contact=contact, corners=_bar_corners())
     log, _, _ = run_scenario(loads_scenario(text), None, progress=False, plots=False)
@@ -313,7 +313,7 @@ def edge_runs():
 
 
 def test_origins_let_the_arm_through_the_edge_and_body_contact_does_not(edge_runs, kinematics):
-    from drake_energy_ctrl.scenario import loads_scenario
+    from drake_energy_ctrl.config import loads_scenario
 
     scenario = loads_scenario(_EDGE_SCENARIO.format(duration=4.0, contact="body", corners=_bar_corners()))
     wall = scenario.walls[0].shape.build("bar")
@@ -331,8 +331,8 @@ def test_origins_let_the_arm_through_the_edge_and_body_contact_does_not(edge_run
 
 
 def test_the_contact_mode_is_read_per_wall():
-    from drake_energy_ctrl.run_model import RunModel
-    from drake_energy_ctrl.scenario import loads_scenario
+    from drake_energy_ctrl.wiring.run_model import RunModel
+    from drake_energy_ctrl.config import loads_scenario
 
     text = _EDGE_SCENARIO.format(duration=1.0, contact="origins", corners=_bar_corners())
     text = text.replace("    links: [iiwa_link_3, iiwa_link_4]\n", "    links: [iiwa_link_3, iiwa_link_4]\n    contact: body\n")
@@ -346,8 +346,8 @@ def test_the_contact_mode_is_read_per_wall():
 
 
 def test_a_start_pose_with_a_body_in_a_wall_is_refused():
-    from drake_energy_ctrl.scenario import loads_scenario
-    from drake_energy_ctrl.validation import ConfigError
+    from drake_energy_ctrl.config import loads_scenario
+    from drake_energy_ctrl.common.validation import ConfigError
 
     # A plane 5 cm below link 2's origin: the origin is in front, the shoulder's body is through it.
     text = "name: x\nq0: [0, 0, 0, 0, 0, 0, 0]\nwalls: [{name: P, shape: !Plane {point: [0, 0, 0.29], normal: [0, 0, 1]}, links: [iiwa_link_2]}]\n"
@@ -362,7 +362,7 @@ def test_a_start_pose_with_a_body_in_a_wall_is_refused():
      r"walls\[0\]\.contact: must be one of body, origins, got 'point'"),
 ])
 def test_a_bad_contact_mode_is_one_line_naming_the_field(where, message):
-    from drake_energy_ctrl.scenario import ScenarioError, loads_scenario
+    from drake_energy_ctrl.config import ScenarioError, loads_scenario
 
     with pytest.raises(ScenarioError, match=message):
         loads_scenario("name: x\n" + where)

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
-from drake_energy_ctrl.metrics import BodyDistance, min_body_distance
-from drake_energy_ctrl.model import LINK_NAMES, iiwa_sdf_path
-from drake_energy_ctrl.run_model import RunModel
-from drake_energy_ctrl.scenario import loads_scenario
+from drake_energy_ctrl.analysis.metrics import BodyDistance, min_body_distance
+from drake_energy_ctrl.robot.model import LINK_NAMES, iiwa_sdf_path
+from drake_energy_ctrl.wiring.run_model import RunModel
+from drake_energy_ctrl.config import loads_scenario
 
 from conftest import random_configuration
 
@@ -131,10 +131,10 @@ def test_a_logged_run_of_scenario_1_matches_a_direct_scene_graph_query(tmp_path)
     from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, CoulombFriction
     from pydrake.systems.framework import DiagramBuilder
 
-    from drake_energy_ctrl.logs import load_log
-    from drake_energy_ctrl.model import add_iiwa
-    from drake_energy_ctrl.run import run_scenario
-    from drake_energy_ctrl.scenario import load_scenario
+    from drake_energy_ctrl.wiring.logs import load_log
+    from drake_energy_ctrl.robot.model import add_iiwa
+    from drake_energy_ctrl.studies.run import run_scenario
+    from drake_energy_ctrl.config import load_scenario
 
     log, claims, info = run_scenario(load_scenario(SCENARIO1), tmp_path, duration=1.0, progress=False, plots=False)
     d = log["body_distance"]

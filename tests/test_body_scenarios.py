@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drake_energy_ctrl.run import run_scenario
-from drake_energy_ctrl.scenario import load_scenario
+from drake_energy_ctrl.studies.run import run_scenario
+from drake_energy_ctrl.config import load_scenario
 
 from conftest import torque_steps_without_people
 
@@ -43,7 +43,7 @@ def test_the_shipped_scenarios_use_body_contact():
 
 
 def test_every_body_stays_in_front_of_every_wall_and_every_claim_holds(shipped_run, kinematics, record_property):
-    from drake_energy_ctrl.run_model import link_capsules
+    from drake_energy_ctrl.robot.body_geometry import link_capsules
 
     key, scenario, log, claims = shipped_run
     model = log.model

@@ -5,9 +5,9 @@ import pytest
 
 from pydrake.systems.analysis import Simulator
 
-from drake_energy_ctrl.builder import build_diagram
-from drake_energy_ctrl.logs import HOLD_SIGNALS, LINK_SIGNALS, SIGNALS, collect_log
-from drake_energy_ctrl.scenario import loads_scenario
+from drake_energy_ctrl.wiring.builder import build_diagram
+from drake_energy_ctrl.wiring.logs import HOLD_SIGNALS, LINK_SIGNALS, SIGNALS, collect_log
+from drake_energy_ctrl.config import loads_scenario
 
 HOLD = """
 name: hold

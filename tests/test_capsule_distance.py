@@ -10,7 +10,7 @@ and the link capsules against the model's collision geometry.
 import numpy as np
 import pytest
 
-from drake_energy_ctrl.body_geometry import LinkCapsule, LinkCapsules, model_link_capsules, shape_capsule
+from drake_energy_ctrl.robot.body_geometry import LinkCapsule, LinkCapsules, model_link_capsules, shape_capsule
 from drake_energy_ctrl.constraints import PlaneWall, RectangleWall, SphereWall, WallSet, wall_field
 
 C1 = RectangleWall.from_corners([[0.5, -0.3, 0.2], [0.5, -0.3, 0.8], [0.5, 0.3, 0.8], [0.5, 0.3, 0.2]], "C1",
@@ -195,7 +195,7 @@ def test_the_link_capsules_are_the_model_collision_cylinders():
     from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
     from pydrake.systems.framework import DiagramBuilder
 
-    from drake_energy_ctrl.model import LINK_NAMES, add_iiwa
+    from drake_energy_ctrl.robot.model import LINK_NAMES, add_iiwa
 
     caps = model_link_capsules()
     assert [c.name for c in caps.capsules] == list(LINK_NAMES)
@@ -224,8 +224,8 @@ def test_a_body_welded_to_a_link_belongs_to_that_link():
     from pydrake.multibody.tree import SpatialInertia
     from pydrake.systems.framework import DiagramBuilder
 
-    from drake_energy_ctrl.body_geometry import read_link_capsules
-    from drake_energy_ctrl.model import add_iiwa
+    from drake_energy_ctrl.robot.body_geometry import read_link_capsules
+    from drake_energy_ctrl.robot.model import add_iiwa
 
     builder = DiagramBuilder()
     plant, sg = AddMultibodyPlantSceneGraph(builder, time_step=0.0)

@@ -29,8 +29,8 @@ from pydrake.multibody.tree import (
 from drake_energy_ctrl.config.scenario import load_scenario
 from drake_energy_ctrl.kernels import jit
 from drake_energy_ctrl.kernels.chain import chain_model, chain_pass
-from drake_energy_ctrl.kinematics import RobotKinematics
-from drake_energy_ctrl.model import FLANGE_FRAME, LINK_NAMES, add_iiwa, make_controller_plant
+from drake_energy_ctrl.robot.kinematics import RobotKinematics
+from drake_energy_ctrl.robot.model import FLANGE_FRAME, LINK_NAMES, add_iiwa, make_controller_plant
 
 SCENARIO5 = Path(__file__).resolve().parents[1] / "diagrams" / "scenario5_tool.yaml"
 TOL = 1e-10

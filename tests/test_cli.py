@@ -141,7 +141,7 @@ def test_wall_potential_is_the_work_of_the_wall_force():
 @pytest.mark.parametrize("gap_mm, refused", [(5.0, True), (11.0, True), (13.0, False)])
 def test_a_start_pose_whose_wall_fields_hold_more_than_e_max_is_refused(tmp_path, capsys, gap_mm, refused):
     """Link 7 starts at x = 0.416 m: a plane at x = 0.416 + gap pushes it with V(gap) (E_max = 2 J at 11.6 mm)."""
-    from drake_energy_ctrl.scenario import load_scenario
+    from drake_energy_ctrl.config import load_scenario
 
     text = SCENARIO.read_text()
     start = text.index("walls:")

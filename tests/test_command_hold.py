@@ -16,14 +16,14 @@ import pytest
 from pydrake.common.value import AbstractValue
 from pydrake.systems.analysis import Simulator
 
-from drake_energy_ctrl.builder import build_diagram
-from drake_energy_ctrl.command_hold import ControllerTicks
+from drake_energy_ctrl.wiring.builder import build_diagram
+from drake_energy_ctrl.control.command_hold import ControllerTicks
 from drake_energy_ctrl.constraints import WallSet
-from drake_energy_ctrl.logs import collect_log
-from drake_energy_ctrl.model import LINK_NAMES, make_controller_plant
-from drake_energy_ctrl.run_model import RunModel
-from drake_energy_ctrl.scenario import loads_scenario
-from drake_energy_ctrl.terms.wall_fields import ConstrainedPoint, WallFields
+from drake_energy_ctrl.wiring.logs import collect_log
+from drake_energy_ctrl.robot.model import LINK_NAMES, make_controller_plant
+from drake_energy_ctrl.wiring.run_model import RunModel
+from drake_energy_ctrl.config import loads_scenario
+from drake_energy_ctrl.control.terms.wall_fields import ConstrainedPoint, WallFields
 
 # Link 7 pulled 14 cm towards C1 (scenario 1's rectangle, so the sides are state) in 0.4 s, into its zone,
 # link 4 pushed down: every term acts within the 0.5 s the runs last.

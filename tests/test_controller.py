@@ -5,10 +5,10 @@ import pytest
 
 from pydrake.common.value import AbstractValue
 
-from drake_energy_ctrl.controller import EXPORTED_OUTPUTS, LOGGED_OUTPUTS, ControllerParameters, EnergyAwareController
-from drake_energy_ctrl.logs import SIGNALS
-from drake_energy_ctrl.model import joint_limits
-from drake_energy_ctrl.terms import TERMS, TORQUE_TERMS
+from drake_energy_ctrl.control.controller import EXPORTED_OUTPUTS, LOGGED_OUTPUTS, ControllerParameters, EnergyAwareController
+from drake_energy_ctrl.wiring.logs import SIGNALS
+from drake_energy_ctrl.robot.model import joint_limits
+from drake_energy_ctrl.control.terms import TERMS, TORQUE_TERMS
 
 from conftest import Q1
 

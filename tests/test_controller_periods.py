@@ -3,8 +3,8 @@ run through the runner, and the table's verdicts."""
 
 import pytest
 
-from drake_energy_ctrl.controller_periods import PERIOD_FIELD, PERIODS, breaks_first, claim_table, run_study, tasks
-from drake_energy_ctrl.reproduce import SCENARIOS, scenario_file
+from drake_energy_ctrl.studies.controller_periods import PERIOD_FIELD, PERIODS, breaks_first, claim_table, run_study, tasks
+from drake_energy_ctrl.studies.reproduce import SCENARIOS, scenario_file
 
 
 def test_one_task_per_scenario_and_period_with_the_shipped_file():

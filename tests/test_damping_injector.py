@@ -5,8 +5,8 @@ import pytest
 
 from pydrake.common.value import AbstractValue
 
-from drake_energy_ctrl.terms.damping_injector import DampingInjector, damping_scale
-from drake_energy_ctrl.validation import ConfigError
+from drake_energy_ctrl.control.terms.damping_injector import DampingInjector, damping_scale
+from drake_energy_ctrl.common.validation import ConfigError
 
 from conftest import Q1
 

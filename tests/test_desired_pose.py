@@ -5,7 +5,7 @@ import pytest
 
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
-from drake_energy_ctrl.desired_pose import DesiredPoseSource, DesiredPoseTrajectory, PoseWaypoint
+from drake_energy_ctrl.control.desired_pose import DesiredPoseSource, DesiredPoseTrajectory, PoseWaypoint
 
 
 def _traj():

@@ -13,15 +13,15 @@ import pytest
 from pydrake.multibody.tree import JacobianWrtVariable
 
 from drake_energy_ctrl.constraints import JointLimitParameters, PlaneWall, RectangleWall, WallSet, wall_field
-from drake_energy_ctrl.kinematics import cross
-from drake_energy_ctrl.model import LINK_NAMES
-from drake_energy_ctrl.terms.motion_spring import (
+from drake_energy_ctrl.robot.kinematics import cross
+from drake_energy_ctrl.robot.model import LINK_NAMES
+from drake_energy_ctrl.control.terms.motion_spring import (
     co_stiffness,
     spring_potential,
     spring_wrench_and_potential,
     spring_wrench_E,
 )
-from drake_energy_ctrl.terms.wall_fields import ConstrainedPoint, WallFields
+from drake_energy_ctrl.control.terms.wall_fields import ConstrainedPoint, WallFields
 
 from conftest import random_configuration
 from field_formulas import joint_limit_torque, sigma, wall_force, wall_force_magnitude, wall_zone_damping_force

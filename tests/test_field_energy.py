@@ -17,10 +17,10 @@ from pydrake.common.value import AbstractValue
 
 from drake_energy_ctrl.constraints import JointLimitParameters
 from drake_energy_ctrl.constraints.potential import joint_limit_potential, wall_field, wall_potential
-from drake_energy_ctrl.scenario import ScenarioError, loads_scenario
-from drake_energy_ctrl.terms.energy_scaler import EnergyScaler, energy_scale
-from drake_energy_ctrl.terms.field_energy import FieldEnergy
-from drake_energy_ctrl.validation import ConfigError
+from drake_energy_ctrl.config import ScenarioError, loads_scenario
+from drake_energy_ctrl.control.terms.energy_scaler import EnergyScaler, energy_scale
+from drake_energy_ctrl.control.terms.field_energy import FieldEnergy
+from drake_energy_ctrl.common.validation import ConfigError
 
 from conftest import Q1
 
@@ -223,11 +223,11 @@ energy: {count_fields: COUNT}
 
 def _run_into_a_wall(count_fields: bool):
     """A 2 s run of :data:`INTO_A_WALL` with the wall and the target placed relative to link 7's start."""
-    from drake_energy_ctrl.run import run_scenario
+    from drake_energy_ctrl.studies.run import run_scenario
 
-    from drake_energy_ctrl.model import make_controller_plant
-    from drake_energy_ctrl.kinematics import RobotKinematics
-    from drake_energy_ctrl.model import LINK_NAMES
+    from drake_energy_ctrl.robot.model import make_controller_plant
+    from drake_energy_ctrl.robot.kinematics import RobotKinematics
+    from drake_energy_ctrl.robot.model import LINK_NAMES
 
     scenario = loads_scenario(INTO_A_WALL.replace("COUNT", "true" if count_fields else "false"))
     plant = make_controller_plant()

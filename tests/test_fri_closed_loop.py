@@ -40,11 +40,11 @@ import pytest
 
 from pydrake.systems.analysis import Simulator
 
-from drake_energy_ctrl.builder import build_diagram
-from drake_energy_ctrl.logs import collect_log
-from drake_energy_ctrl.metrics import evaluate_claims
+from drake_energy_ctrl.wiring.builder import build_diagram
+from drake_energy_ctrl.wiring.logs import collect_log
+from drake_energy_ctrl.analysis.metrics import evaluate_claims
 from drake_energy_ctrl.config.robot import NoFriction
-from drake_energy_ctrl.scenario import Fri, load_scenario
+from drake_energy_ctrl.config import Fri, load_scenario
 
 SCENARIO = "diagrams/scenario1_multi_wall.yaml"
 DURATION = 3.0

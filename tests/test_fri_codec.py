@@ -13,8 +13,8 @@ import zlib
 import numpy as np
 import pytest
 
-from drake_energy_ctrl.fri import codec as fc
-from drake_energy_ctrl.fri.codec import (
+from drake_energy_ctrl.stations.fri import codec as fc
+from drake_energy_ctrl.stations.fri.codec import (
     COMMAND_MESSAGE_ID,
     MONITORING_MESSAGE_ID,
     CommandMessage,

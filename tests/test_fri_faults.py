@@ -22,7 +22,7 @@ import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
-from drake_energy_ctrl.fri.codec import (
+from drake_energy_ctrl.stations.fri.codec import (
     CommandMessage,
     ConnectionQuality,
     FriDecodeError,
@@ -30,9 +30,9 @@ from drake_energy_ctrl.fri.codec import (
     MonitoringMessage,
     SessionState,
 )
-from drake_energy_ctrl.fri.config import FriConfig
+from drake_energy_ctrl.stations.fri.config import FriConfig
 from drake_energy_ctrl.fri_sim.faults import MALFORMED_KINDS, FaultConfig, FaultInjector
-from drake_energy_ctrl.stations.fri_station import add_fri_station
+from drake_energy_ctrl.stations.fri.station import add_fri_station
 from test_fri_station import (  # noqa: E402  (tests/ is on sys.path under pytest)
     CODEC,
     H,
@@ -638,7 +638,7 @@ def test_bit_flips_from_fri_sim_are_dropped_and_the_torque_never_steps(fri_sim, 
     keep the velocity estimate within speed_limit_factor x the joint limits,
     and never step the sent torque by more than ``max_torque_step``.
     """
-    from drake_energy_ctrl.stations.fri_checks import iiwa_limits
+    from drake_energy_ctrl.stations.fri.checks import iiwa_limits
 
     h, cycles, q0 = 0.001, 600, np.array([0.0, 0.5, 0.0, -1.0, 0.0, 1.0, 0.0])
     config = FriConfig(port=0, send_period=h, startup_timeout=30.0, receive_timeout=5.0, late_factor=10.0,

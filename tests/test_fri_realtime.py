@@ -24,11 +24,11 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import Gain
 
-from drake_energy_ctrl.fri.codec import SessionState
-from drake_energy_ctrl.fri.config import FriConfig
-from drake_energy_ctrl.fri.realtime import RealtimeError, use_realtime
+from drake_energy_ctrl.stations.fri.codec import SessionState
+from drake_energy_ctrl.stations.fri.config import FriConfig
+from drake_energy_ctrl.stations.fri.realtime import RealtimeError, use_realtime
 from drake_energy_ctrl.fri_sim.replies import ReplyBook
-from drake_energy_ctrl.stations.fri_station import FRI_STATUS_FIELDS, add_fri_station
+from drake_energy_ctrl.stations.fri.station import FRI_STATUS_FIELDS, add_fri_station
 from test_fri_station import LockStepRobot, mon, outputs
 
 S = SessionState
@@ -141,8 +141,8 @@ def test_a_realtime_priority_out_of_range_is_one_clear_error():
 def test_the_fri_station_is_the_first_system_so_its_reply_precedes_the_loggers():
     from pathlib import Path
 
-    from drake_energy_ctrl.builder import build_diagram
-    from drake_energy_ctrl.scenario import Fri, load_scenario
+    from drake_energy_ctrl.wiring.builder import build_diagram
+    from drake_energy_ctrl.config import Fri, load_scenario
 
     scenario = load_scenario(Path(__file__).resolve().parents[1] / "diagrams/scenario1_multi_wall.yaml")
     scenario.robot = Fri(port=0)

@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_energy_ctrl.run import run_scenario
-from drake_energy_ctrl.scenario import load_scenario
+from drake_energy_ctrl.studies.run import run_scenario
+from drake_energy_ctrl.config import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 FRI_SCENARIO = ROOT / "diagrams" / "scenario1_multi_wall_fri.yaml"
@@ -94,7 +94,7 @@ def test_the_robot_ending_the_session_fails_the_run_with_exit_1(tmp_path, fri_si
     session = next(c for c in metrics["claims"] if c["name"] == "fri_session")
     assert not session["passed"] and "left COMMANDING_ACTIVE for IDLE" in session["detail"]
     assert metrics["run"]["simulated_time_s"] < DURATION  # stopped when the robot stopped
-    from drake_energy_ctrl.logs import load_log
+    from drake_energy_ctrl.wiring.logs import load_log
 
     log = load_log(out / "log.npz")
     assert log["session_state"][0] == 4 and log["session_state"][-1] == 0  # ACTIVE, then IDLE

@@ -17,7 +17,7 @@ import threading
 import numpy as np
 import pytest
 
-from drake_energy_ctrl.fri.codec import CommandMessage, FriV1Codec, SessionState
+from drake_energy_ctrl.stations.fri.codec import CommandMessage, FriV1Codec, SessionState
 from drake_energy_ctrl.fri_sim.robot import FriRobotSimulator, RobotSimConfig
 
 S = SessionState

@@ -22,15 +22,15 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from drake_energy_ctrl.fri.codec import (
+from drake_energy_ctrl.stations.fri.codec import (
     CommandMessage,
     ConnectionQuality,
     FriV1Codec,
     MonitoringMessage,
     SessionState,
 )
-from drake_energy_ctrl.fri.config import FriConfig
-from drake_energy_ctrl.stations.fri_station import (
+from drake_energy_ctrl.stations.fri.config import FriConfig
+from drake_energy_ctrl.stations.fri.station import (
     FRI_STATUS_FIELDS,
     LOG_SCALARS,
     FriStation,
@@ -247,7 +247,7 @@ def test_replies_follow_the_state_table(closing):
 
 @pytest.mark.parametrize("protocol", ["fri2.5", "fri2.7"])
 def test_fri2_replies_header_only_while_monitoring(closing, protocol):
-    from drake_energy_ctrl.fri.codec import make_codec
+    from drake_energy_ctrl.stations.fri.codec import make_codec
 
     codec = make_codec(protocol)
     config = FriConfig(port=0, receive_timeout=0.5, startup_timeout=3.0, torque_ramp_time=0.0,

@@ -8,7 +8,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from drake_energy_ctrl.config.robot import CustomFriction, NoFriction, PublishedFriction, Sim
 from drake_energy_ctrl.config.scenario import loads_scenario
-from drake_energy_ctrl.run_model import scenario_text
+from drake_energy_ctrl.wiring.run_model import scenario_text
 from drake_energy_ctrl.stations.friction import (
     PUBLISHED_COULOMB,
     PUBLISHED_VISCOUS,
@@ -17,7 +17,7 @@ from drake_energy_ctrl.stations.friction import (
     JointFriction,
 )
 from drake_energy_ctrl.stations.sim_station import SimulatedIiwaStation
-from drake_energy_ctrl.validation import ConfigError
+from drake_energy_ctrl.common.validation import ConfigError
 
 FV = np.array(PUBLISHED_VISCOUS)
 FS = np.array(PUBLISHED_COULOMB)
@@ -187,7 +187,7 @@ def test_none_model_applies_nothing():
     """``!NoFriction`` builds a station without a friction system, whose free joint keeps its speed.
 
     (That its runs equal the frictionless runs of before, bit for bit, is ``test_reference_runs``.)"""
-    from drake_energy_ctrl.builder import add_station
+    from drake_energy_ctrl.wiring.builder import add_station
 
     scenario = loads_scenario("name: x\nrobot: !Sim {friction: !NoFriction {}}\nq0: [0, 0, 0, 0, 0, 0, 0]\n")
     builder = DiagramBuilder()
@@ -204,7 +204,7 @@ def test_none_model_applies_nothing():
 
 
 def test_published_model_is_wired_by_default_and_the_controller_plant_stays_frictionless():
-    from drake_energy_ctrl.builder import add_station
+    from drake_energy_ctrl.wiring.builder import add_station
 
     builder = DiagramBuilder()
     station = add_station(builder, loads_scenario("name: x\n"))
@@ -278,7 +278,7 @@ def test_friction_is_not_external_or_measured_torque():
 
 def test_run_info_and_summary_say_which_friction_model_ran(capsys):
     from drake_energy_ctrl.cli import _print_summary
-    from drake_energy_ctrl.run import run_scenario
+    from drake_energy_ctrl.studies.run import run_scenario
 
     for tag, kind in (("!NoFriction {}", "none"), ("!PublishedFriction {}", "published")):
         scenario = loads_scenario(f"name: x\nduration: 0.05\nrobot: !Sim {{friction: {tag}}}\n")

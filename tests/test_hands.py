@@ -1,7 +1,7 @@
 """The simulated hands: bounded target speed, capped force, contact and release, direction.
 
 Every test drives the real simulated station (a discrete MultibodyPlant whose
-drives compensate gravity) with the hands of ``drake_energy_ctrl.hands``; with
+drives compensate gravity) with the hands of ``drake_energy_ctrl.people.hands``; with
 a zero torque command the robot is free, so what moves it is the hand.
 """
 
@@ -12,8 +12,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from drake_energy_ctrl.hands import AppliedForceAdder, HumanHands, TargetPath, cap_norm, release_scale
-from drake_energy_ctrl.scenario import CartesianHand, JointHand, ScenarioError, loads_scenario
+from drake_energy_ctrl.people.hands import AppliedForceAdder, HumanHands, TargetPath, cap_norm, release_scale
+from drake_energy_ctrl.config import CartesianHand, JointHand, ScenarioError, loads_scenario
 from drake_energy_ctrl.stations.sim_station import add_simulated_iiwa_station
 
 Q0 = np.array([0.0, -0.15, 0.0, -1.7, 0.0, 0.35, 0.0])
@@ -162,8 +162,8 @@ def test_joint_hand_turns_its_joint_only_and_towards_its_goal():
 
 
 def test_adder_merges_the_forces_of_hands_and_pushes_in_a_scenario():
-    from drake_energy_ctrl.builder import build_diagram
-    from drake_energy_ctrl.logs import collect_log
+    from drake_energy_ctrl.wiring.builder import build_diagram
+    from drake_energy_ctrl.wiring.logs import collect_log
 
     text = """
 name: both
@@ -186,8 +186,8 @@ hands:
     assert list(log["hand_names"]) == ["h7", "h2"]
     # The station sees the push, the Cartesian hand and the joint hand at once: its external torque
     # is J4^T F_push + J7^T F_hand + the joint hand's torque (all three nonzero).
-    from drake_energy_ctrl.kinematics import RobotKinematics
-    from drake_energy_ctrl.model import LINK_NAMES, make_controller_plant
+    from drake_energy_ctrl.robot.kinematics import RobotKinematics
+    from drake_energy_ctrl.robot.model import LINK_NAMES, make_controller_plant
 
     kin = RobotKinematics(make_controller_plant(), LINK_NAMES, "iiwa_link_7")
     for i in (300, len(log["time"]) - 1):

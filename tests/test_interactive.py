@@ -18,16 +18,16 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource
 from pydrake.common.value import AbstractValue
 
-from drake_energy_ctrl.builder import build_diagram
+from drake_energy_ctrl.wiring.builder import build_diagram
 from drake_energy_ctrl.constraints import WallSet
 from drake_energy_ctrl.constraints.plane import PlaneWall
-from drake_energy_ctrl.controller import ControllerParameters, EnergyAwareController
-from drake_energy_ctrl.kinematics import RobotKinematics
-from drake_energy_ctrl.logs import collect_log
-from drake_energy_ctrl.model import LINK_NAMES, make_controller_plant
-from drake_energy_ctrl.scenario import load_scenario
-from drake_energy_ctrl.terms.damping_injector import damping_scale
-from drake_energy_ctrl.terms.wall_fields import MIN_STIFFNESS_SCALE
+from drake_energy_ctrl.control.controller import ControllerParameters, EnergyAwareController
+from drake_energy_ctrl.robot.kinematics import RobotKinematics
+from drake_energy_ctrl.wiring.logs import collect_log
+from drake_energy_ctrl.robot.model import LINK_NAMES, make_controller_plant
+from drake_energy_ctrl.config import load_scenario
+from drake_energy_ctrl.control.terms.damping_injector import damping_scale
+from drake_energy_ctrl.control.terms.wall_fields import MIN_STIFFNESS_SCALE
 from drake_energy_ctrl.viz import make_meshcat
 from drake_energy_ctrl.viz.interactive import (RAMP_TIME, SAMPLE_PERIOD, InteractiveSetpoints, MeshcatSliderSource,
                                                changes, sliders_for)
@@ -195,7 +195,7 @@ def test_simulate_interactive_writes_the_changes_file(tmp_path):
     import json
 
     from drake_energy_ctrl.cli import main
-    from drake_energy_ctrl.logs import load_log
+    from drake_energy_ctrl.wiring.logs import load_log
 
     out = tmp_path / "run"
     assert main(["simulate", str(SCENARIO1), "--out", str(out), "--duration", "0.2", "--interactive", "--no-plots",

@@ -6,8 +6,8 @@ import pytest
 from pydrake.common.value import AbstractValue
 
 from drake_energy_ctrl.constraints import JointLimitParameters
-from drake_energy_ctrl.model import joint_limits
-from drake_energy_ctrl.terms.joint_limit_field import JointLimitField
+from drake_energy_ctrl.robot.model import joint_limits
+from drake_energy_ctrl.control.terms.joint_limit_field import JointLimitField
 
 
 def _out(system, kin, port):
@@ -58,8 +58,8 @@ def test_zone_damping_opposes_motion_towards_the_limit(kinematics, controller_pl
 @pytest.mark.parametrize("zone_damping", [0.0, 10.0])
 def test_compiled_kernels_equal_the_numpy_forms(controller_plant, zone_damping):
     """kernels/jla.py against JointLimitParameters' numpy forms, at random states in and beyond the limits."""
-    from drake_energy_ctrl.terms.field_energy import FieldEnergy
-    from drake_energy_ctrl.terms.joint_limit_field import joint_limit_field_torque
+    from drake_energy_ctrl.control.terms.field_energy import FieldEnergy
+    from drake_energy_ctrl.control.terms.joint_limit_field import joint_limit_field_torque
 
     model = joint_limits(controller_plant)
     params = JointLimitParameters.from_model_limits(model.lower, model.upper, 0.05, q_activation_lower=0.2,
@@ -81,7 +81,7 @@ def test_compiled_kernels_equal_the_numpy_forms(controller_plant, zone_damping):
 
 def test_compiled_kernels_keep_a_nan_state(controller_plant):
     """A NaN joint state gives NaN torque, distance and energy, so the torque sum sees the fault."""
-    from drake_energy_ctrl.terms.field_energy import FieldEnergy
+    from drake_energy_ctrl.control.terms.field_energy import FieldEnergy
 
     model = joint_limits(controller_plant)
     params = JointLimitParameters.from_model_limits(model.lower, model.upper, 0.05)

@@ -5,8 +5,8 @@ import pytest
 
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from drake_energy_ctrl.kinematics import RobotKinematics
-from drake_energy_ctrl.model import FLANGE_FRAME, LINK_NAMES
+from drake_energy_ctrl.robot.kinematics import RobotKinematics
+from drake_energy_ctrl.robot.model import FLANGE_FRAME, LINK_NAMES
 
 from conftest import random_configuration
 

@@ -22,7 +22,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from drake.lcmt_iiwa_status import lcmt_iiwa_status
 
-from drake_energy_ctrl.model import add_iiwa, make_controller_plant
+from drake_energy_ctrl.robot.model import add_iiwa, make_controller_plant
 from drake_energy_ctrl.stations.interface import check_station_ports
 from drake_energy_ctrl.stations.lcm_station import LcmConfig, LcmStation, add_lcm_station
 

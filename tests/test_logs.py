@@ -5,9 +5,9 @@ import csv
 import numpy as np
 import pytest
 
-from drake_energy_ctrl.logs import RunLog, load_log, save_log
-from drake_energy_ctrl.run_model import RunModel
-from drake_energy_ctrl.scenario import load_scenario
+from drake_energy_ctrl.wiring.logs import RunLog, load_log, save_log
+from drake_energy_ctrl.wiring.run_model import RunModel
+from drake_energy_ctrl.config import load_scenario
 
 from test_scenario1 import SCENARIO
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drake_energy_ctrl.logs import load_log
+from drake_energy_ctrl.wiring.logs import load_log
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "diagrams" / "scenario1_multi_wall.yaml"

@@ -15,10 +15,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drake_energy_ctrl.run import run_scenario
-from drake_energy_ctrl.metrics import evaluate_claims
-from drake_energy_ctrl.metrics.specs import FreelyMovable, MinWallDistance, TrackingOffset
-from drake_energy_ctrl.scenario import load_scenario, loads_scenario
+from drake_energy_ctrl.studies.run import run_scenario
+from drake_energy_ctrl.analysis.metrics import evaluate_claims
+from drake_energy_ctrl.analysis.metrics.specs import FreelyMovable, MinWallDistance, TrackingOffset
+from drake_energy_ctrl.config import load_scenario, loads_scenario
 
 DIAGRAMS = Path(__file__).resolve().parents[1] / "diagrams"
 Q1 = "[0.0, -0.15, 0.0, -1.7, 0.0, 0.35, 0.0]"

@@ -11,9 +11,9 @@ import math
 import numpy as np
 import pytest
 
-from drake_energy_ctrl import metrics as m
+from drake_energy_ctrl.analysis import metrics as m
 from drake_energy_ctrl.constraints import JointLimitParameters, PlaneWall, RectangleWall
-from drake_energy_ctrl.logs import RunLog
+from drake_energy_ctrl.wiring.logs import RunLog
 
 from synthetic import SYNTHETIC_WALLS, refresh_synthetic_walls, synthetic_run, with_changes
 
@@ -603,18 +603,25 @@ def test_each_claim_dataclass_lists_exactly_its_functions_parameters():
     import dataclasses
     import inspect
 
-    from drake_energy_ctrl.metrics.specs import CLAIM_SPECS, SPEC_OF_KIND
+    from drake_energy_ctrl.analysis.metrics.specs import CLAIM_FUNCTIONS, CLAIM_SPECS, SPEC_OF_KIND
+    from drake_energy_ctrl.config.claims import spec_name
 
     assert set(SPEC_OF_KIND) == set(m.CLAIM_KINDS)
     for cls in CLAIM_SPECS:
-        params = [p for p, par in inspect.signature(cls.function).parameters.items()
+        function = CLAIM_FUNCTIONS[cls]
+        assert cls.kind == function.__name__
+        params = [p for p, par in inspect.signature(function).parameters.items()
                   if par.kind is inspect.Parameter.KEYWORD_ONLY]
         assert [f.name for f in dataclasses.fields(cls)] == params, cls.__name__
         assert all(f.default is None for f in dataclasses.fields(cls)), cls.__name__  # None: the function's default
+        # The name the loader checks for duplicates is the one the function reports.
+        for spec in (cls(), *([cls(joints=[2])] if "joints" in params else [])):
+            assert spec_name(spec) == function({}, None, **{k: v for k, v in dataclasses.asdict(spec).items()
+                                                            if v is not None}).name, cls.__name__
 
 
 def test_typed_claim_entries_measure_what_their_mappings_do(corner):
-    from drake_energy_ctrl.metrics.specs import EnergyBound, MinWallDistance, Reversals
+    from drake_energy_ctrl.analysis.metrics.specs import EnergyBound, MinWallDistance, Reversals
 
     typed = m.evaluate_claims(*corner, [MinWallDistance(links=["iiwa_link_7"]), EnergyBound(slack=0.02),
                                         Reversals(walls=["C1"], name="rev_C1")])

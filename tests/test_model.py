@@ -1,4 +1,4 @@
-"""Tests of the iiwa 7 R800 model file and drake_energy_ctrl.model.
+"""Tests of the iiwa 7 R800 model file and drake_energy_ctrl.robot.model.
 
 Reference numbers are the ``drake_iiwa7`` reference values of the design
 parameter table (iiwa7_r800_parameters.yaml, computed with pydrake 1.51.1:
@@ -21,7 +21,7 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.multibody.tree import RevoluteJoint
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_energy_ctrl.model import (
+from drake_energy_ctrl.robot.model import (
     BASE_LINK,
     FLANGE_FRAME,
     JOINT_NAMES,

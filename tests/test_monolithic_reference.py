@@ -12,12 +12,12 @@ import pytest
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RollPitchYaw
 
-from drake_energy_ctrl.run_model import controller_parameters
+from drake_energy_ctrl.wiring.run_model import controller_parameters
 from drake_energy_ctrl.constraints import PlaneWall, WallSet
-from drake_energy_ctrl.controller import ControllerParameters, EnergyAwareController
-from drake_energy_ctrl.model import LINK_NAMES
-from drake_energy_ctrl.scenario import load_scenario
-from drake_energy_ctrl.terms.wall_fields import ConstrainedPoint
+from drake_energy_ctrl.control.controller import ControllerParameters, EnergyAwareController
+from drake_energy_ctrl.robot.model import LINK_NAMES
+from drake_energy_ctrl.config import load_scenario
+from drake_energy_ctrl.control.terms.wall_fields import ConstrainedPoint
 
 from conftest import Q1, random_configuration
 from reference_controller import MonolithicController

@@ -6,7 +6,7 @@ import pytest
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
-from drake_energy_ctrl.terms.motion_spring import (
+from drake_energy_ctrl.control.terms.motion_spring import (
     MotionSpring,
     co_stiffness,
     hat,
@@ -14,7 +14,7 @@ from drake_energy_ctrl.terms.motion_spring import (
     spring_wrench_E,
     vee,
 )
-from drake_energy_ctrl.validation import ConfigError
+from drake_energy_ctrl.common.validation import ConfigError
 
 from conftest import Q1, random_configuration
 

@@ -25,7 +25,7 @@ import numpy as np
 import pytest
 
 from drake_energy_ctrl.config.scenario import loads_scenario
-from drake_energy_ctrl.run import run_scenario
+from drake_energy_ctrl.studies.run import run_scenario
 
 DURATION = 4.0
 B_OFF = 1e-9  # N m s/rad: B must be positive definite; this much damps nothing measurable

@@ -6,8 +6,8 @@ import matplotlib.image
 import numpy as np
 import pytest
 
-from drake_energy_ctrl import plots
-from drake_energy_ctrl.logs import RunLog
+from drake_energy_ctrl.analysis import plots
+from drake_energy_ctrl.wiring.logs import RunLog
 
 from synthetic import synthetic_run, with_changes
 
@@ -56,7 +56,7 @@ def test_missing_signal_skips_that_figure_with_a_message(tmp_path, _runs, caplog
     log, model = fresh(_runs, "joints")
     del log["tau_jla"]
     skipped = []
-    with caplog.at_level(logging.WARNING, logger="drake_energy_ctrl.plots"):
+    with caplog.at_level(logging.WARNING, logger="drake_energy_ctrl.analysis.plots"):
         paths = plots.make_plots(log, model, tmp_path, skipped=skipped)
     assert "fig7_joint_limits.png" not in [p.name for p in paths]
     assert len(paths) == len(plots.FIGURES) - 1

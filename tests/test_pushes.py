@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from drake_energy_ctrl.pushes import ExternalPushes, push_profile
-from drake_energy_ctrl.scenario import CartesianPush, JointPush
+from drake_energy_ctrl.people.pushes import ExternalPushes, push_profile
+from drake_energy_ctrl.config import CartesianPush, JointPush
 from drake_energy_ctrl.stations.sim_station import SimulatedIiwaStation
 
 

@@ -16,10 +16,10 @@ import sys
 
 import pytest
 
-from drake_energy_ctrl.edge import EdgeCase, wall_force_edge
-from drake_energy_ctrl.reproduce import (CONTROLLERS, EDGE_CONTROLLERS, FRICTIONS, SCENARIOS, controller_file, reproduce,
+from drake_energy_ctrl.studies.edge import EdgeCase, wall_force_edge
+from drake_energy_ctrl.studies.reproduce import (CONTROLLERS, EDGE_CONTROLLERS, FRICTIONS, SCENARIOS, controller_file, reproduce,
                                          scenario_file, with_controller)
-from drake_energy_ctrl.scenario import load_scenario
+from drake_energy_ctrl.config import load_scenario
 
 
 @pytest.fixture(scope="module")
@@ -48,7 +48,7 @@ def test_every_scenario_runs_on_both_plants_with_both_controllers_into_its_own_f
 
 def test_zone_damping_is_on_only_in_the_second_controller(short_reproduction):
     out, _ = short_reproduction
-    from drake_energy_ctrl.logs import load_log
+    from drake_energy_ctrl.wiring.logs import load_log
 
     for friction in FRICTIONS:
         paper = load_log(out / "scenario2_multi_link" / friction / "paper" / "log.npz").model
@@ -68,7 +68,7 @@ def test_each_plant_has_its_friction(short_reproduction):
 def test_the_energy_table_is_the_logged_peaks(short_reproduction):
     import numpy as np
 
-    from drake_energy_ctrl.logs import load_log
+    from drake_energy_ctrl.wiring.logs import load_log
 
     out, data = short_reproduction
     text = (out / "report.md").read_text()

@@ -17,9 +17,9 @@ import pytest
 pytest.importorskip("distributed")
 
 from drake_energy_ctrl.cli import main  # noqa: E402
-from drake_energy_ctrl.runner import JOURNAL, Engine, read_table, run_tasks  # noqa: E402
-from drake_energy_ctrl.sweep import run_sweep  # noqa: E402
-from drake_energy_ctrl.tune import tune  # noqa: E402
+from drake_energy_ctrl.studies.runner import JOURNAL, Engine, read_table, run_tasks  # noqa: E402
+from drake_energy_ctrl.studies.sweep import run_sweep  # noqa: E402
+from drake_energy_ctrl.studies.tune import tune  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Columns that depend on the machine, not on the run.
@@ -120,7 +120,7 @@ def test_a_raising_task_is_a_row_with_its_error(tmp_path):
 
 def test_an_unknown_task_function_is_refused_before_anything_runs(tmp_path):
     with pytest.raises(AttributeError):
-        run_tasks("drake_energy_ctrl.sweep_task:no_such_function", [{"key": "a"}], tmp_path, engine=Engine(workers=0))
+        run_tasks("drake_energy_ctrl.studies.sweep_task:no_such_function", [{"key": "a"}], tmp_path, engine=Engine(workers=0))
     assert not (tmp_path / JOURNAL).exists() or not (tmp_path / JOURNAL).read_text()
 
 
@@ -209,7 +209,7 @@ def test_tune_finds_the_best_of_its_grid(tmp_path):
     assert result["best"]["objective"] == pytest.approx(known["tracking_error"], rel=1e-12)
     assert sum(c["round"] == 0 for c in result["candidates"]) == 2  # it searched from 2 samples, not enumerated
     best_file = tmp_path / "out" / "best_probe.yaml"
-    from drake_energy_ctrl.scenario import load_scenario
+    from drake_energy_ctrl.config import load_scenario
 
     tuned = load_scenario(best_file)
     assert tuned.controller.Kt[1][1] == known["controller.Kt[1][1]"]
@@ -232,7 +232,7 @@ def test_bad_sweep_spec_is_one_line_and_exit_2(tmp_path, capsys):
 
 
 def test_reproduce_runs_its_jobs_on_the_runner(tmp_path):
-    from drake_energy_ctrl.reproduce import CONTROLLERS, FRICTIONS, reproduce
+    from drake_energy_ctrl.studies.reproduce import CONTROLLERS, FRICTIONS, reproduce
 
     serial = reproduce(tmp_path / "serial", scenarios=["1"], duration=0.3, edge=False, jobs=1, progress=False)
     dask = reproduce(tmp_path / "dask", scenarios=["1"], duration=0.3, edge=False, jobs=2, progress=False)
@@ -247,8 +247,8 @@ def test_reproduce_runs_its_jobs_on_the_runner(tmp_path):
 
 
 def test_the_shipped_specs_load():
-    from drake_energy_ctrl.sweep import SweepSpec, load_spec, points
-    from drake_energy_ctrl.tune import TuneSpec, _initial
+    from drake_energy_ctrl.studies.sweep import SweepSpec, load_spec, points
+    from drake_energy_ctrl.studies.tune import TuneSpec, _initial
 
     sweep = load_spec(ROOT / "diagrams" / "sweeps" / "wall_field.yaml", SweepSpec)
     assert len(points(sweep)) == 9 and sweep.scenario == "scenario1_multi_wall.yaml"

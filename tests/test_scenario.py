@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drake_energy_ctrl.scenario import Fri, Lcm, ScenarioError, Sim, load_scenario, loads_scenario
+from drake_energy_ctrl.config import Fri, Lcm, ScenarioError, Sim, load_scenario, loads_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = sorted((ROOT / "diagrams").glob("*.yaml"))
@@ -132,7 +132,7 @@ def test_missing_file_is_a_scenario_error(tmp_path):
 
 def test_plane_wall_keeps_its_normal_and_a_rectangle_is_oriented_by_allowed_point():
     from drake_energy_ctrl.constraints import PlaneWall, RectangleWall
-    from drake_energy_ctrl.scenario import wall_shapes
+    from drake_energy_ctrl.config import wall_shapes
 
     s = loads_scenario(GOOD.replace(
         "      corners: [[0.5, -1.0, 0.0], [0.5, -1.0, 0.9], [0.5, 1.0, 0.9], [0.5, 1.0, 0.0]]\n",
@@ -156,7 +156,7 @@ def test_the_wall_shape_type_is_the_union_of_the_registry():
     from drake_energy_ctrl.constraints.rectangle import Rectangle
     from drake_energy_ctrl.constraints.shapes import SHAPES
     from drake_energy_ctrl.constraints.sphere import Sphere
-    from drake_energy_ctrl.scenario import WallConfig
+    from drake_energy_ctrl.config import WallConfig
 
     assert SHAPES == (Rectangle, Plane, Sphere, Box, Cylinder, KeepInBox)
     assert typing.get_args(typing.get_type_hints(WallConfig)["shape"]) == SHAPES
@@ -189,13 +189,13 @@ def test_station_sections_are_typed_by_their_tag():
     s = loads_scenario(GOOD + "robot: !Lcm {url: 'udpm://239.255.76.67:7667?ttl=0', period: 0.002}\n")
     assert type(s.robot) is Lcm and (s.robot.url, s.robot.period, s.robot.status_channel) == (
         "udpm://239.255.76.67:7667?ttl=0", 0.002, "IIWA_STATUS")
-    from drake_energy_ctrl.builder import control_period
+    from drake_energy_ctrl.wiring.builder import control_period
 
     assert control_period(s) == 0.002
 
 
 def test_a_simulated_controller_period_is_a_whole_number_of_plant_steps():
-    from drake_energy_ctrl.builder import control_period
+    from drake_energy_ctrl.wiring.builder import control_period
 
     s = loads_scenario(GOOD + "robot: !Sim {time_step: 0.001, controller_period: 0.005}\n")
     assert s.robot.controller_period == 0.005 and s.robot.controller_steps == 5
@@ -207,8 +207,8 @@ def test_a_simulated_controller_period_is_a_whole_number_of_plant_steps():
 
 
 def test_a_station_set_in_code_is_checked_when_the_diagram_is_built():
-    from drake_energy_ctrl.builder import build_diagram
-    from drake_energy_ctrl.validation import ConfigError
+    from drake_energy_ctrl.wiring.builder import build_diagram
+    from drake_energy_ctrl.common.validation import ConfigError
 
     s = loads_scenario(GOOD)
     s.robot = Fri()

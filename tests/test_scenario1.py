@@ -14,11 +14,11 @@ from pathlib import Path
 
 import pytest
 
-from drake_energy_ctrl.run import run_scenario
-from drake_energy_ctrl.scenario import load_scenario
+from drake_energy_ctrl.studies.run import run_scenario
+from drake_energy_ctrl.config import load_scenario
 
 from drake_energy_ctrl.config.robot import NoFriction
-from drake_energy_ctrl.reproduce import with_controller
+from drake_energy_ctrl.studies.reproduce import with_controller
 
 from conftest import torque_steps_without_people
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drake_energy_ctrl.scenario import load_scenario
+from drake_energy_ctrl.config import load_scenario
 
 from conftest import run_paper_scenario, torque_steps_without_people
 
@@ -35,7 +35,7 @@ def paper_run():
 
 
 def test_scenario_lists_the_claims_of_experiments_md():
-    kinds = [type(c).function.__name__ for c in load_scenario(SCENARIO).claims]
+    kinds = [type(c).kind for c in load_scenario(SCENARIO).claims]
     assert kinds[:4] == ["min_wall_distance", "sigma_rises", "return_to_desired", "energy_bound"]
 
 

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from drake_energy_ctrl.scenario import load_scenario
+from drake_energy_ctrl.config import load_scenario
 
 from conftest import run_paper_scenario, torque_steps_without_people
 

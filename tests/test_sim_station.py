@@ -10,7 +10,7 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from drake_energy_ctrl.model import JOINT_NAMES, make_controller_plant
+from drake_energy_ctrl.robot.model import JOINT_NAMES, make_controller_plant
 from drake_energy_ctrl.stations.interface import STATION_INPUTS, STATION_OUTPUTS, check_station_ports
 from drake_energy_ctrl.stations.sim_station import SimulatedIiwaStation, add_simulated_iiwa_station
 

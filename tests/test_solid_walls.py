@@ -13,8 +13,8 @@ from drake_energy_ctrl.constraints.box import Box, BoxWall
 from drake_energy_ctrl.constraints.cylinder import Cylinder
 from drake_energy_ctrl.constraints.keep_in_box import KeepInBox
 from drake_energy_ctrl.constraints.potential import wall_field, wall_potential
-from drake_energy_ctrl.run import run_scenario
-from drake_energy_ctrl.scenario import ScenarioError, loads_scenario
+from drake_energy_ctrl.studies.run import run_scenario
+from drake_energy_ctrl.config import ScenarioError, loads_scenario
 
 from field_formulas import WallFieldParameters
 
@@ -388,7 +388,7 @@ def test_meshcat_draws_the_real_solids_as_themselves(caplog):
     """The viz drawers read the solids' own attributes (a Meshcat server on localhost, no browser)."""
     import logging
 
-    from drake_energy_ctrl.run_model import WallInfo
+    from drake_energy_ctrl.wiring.run_model import WallInfo
     from drake_energy_ctrl.viz import make_meshcat
     from drake_energy_ctrl.viz.walls import draw_wall
 

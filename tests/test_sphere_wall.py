@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from drake_energy_ctrl.constraints import PlaneWall, RectangleWall, SphereWall, WallSet
-from drake_energy_ctrl.model import LINK_NAMES
-from drake_energy_ctrl.run import run_scenario
-from drake_energy_ctrl.scenario import loads_scenario
-from drake_energy_ctrl.terms.wall_fields import ConstrainedPoint, WallFields
+from drake_energy_ctrl.robot.model import LINK_NAMES
+from drake_energy_ctrl.studies.run import run_scenario
+from drake_energy_ctrl.config import loads_scenario
+from drake_energy_ctrl.control.terms.wall_fields import ConstrainedPoint, WallFields
 
 from conftest import random_configuration
 
@@ -108,7 +108,7 @@ def test_a_trajectory_through_the_sphere_is_held_outside_it():
 
 
 def test_a_bad_sphere_is_refused_with_one_line():
-    from drake_energy_ctrl.scenario import ScenarioError
+    from drake_energy_ctrl.config import ScenarioError
 
     with pytest.raises(ScenarioError, match=r"walls\[0\]\.shape\.radius: .*radius must be a finite number > 0"):
         loads_scenario(SCENARIO.replace("radius: 0.05", "radius: -1"))

@@ -25,10 +25,10 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from drake_energy_ctrl.config.tool import ToolConfig, kuka_load_data
-from drake_energy_ctrl.kinematics import RobotKinematics
-from drake_energy_ctrl.model import FLANGE_FRAME, LINK_NAMES, add_iiwa, make_controller_plant
-from drake_energy_ctrl.run_model import RunModel
-from drake_energy_ctrl.scenario import ScenarioError, load_scenario, loads_scenario
+from drake_energy_ctrl.robot.kinematics import RobotKinematics
+from drake_energy_ctrl.robot.model import FLANGE_FRAME, LINK_NAMES, add_iiwa, make_controller_plant
+from drake_energy_ctrl.wiring.run_model import RunModel
+from drake_energy_ctrl.config import ScenarioError, load_scenario, loads_scenario
 from drake_energy_ctrl.stations.sim_station import SimulatedIiwaStation
 
 from conftest import random_configuration
@@ -372,7 +372,7 @@ def test_readme_declaring_a_tool_example_loads():
 
 @pytest.fixture(scope="module")
 def tool_run(tmp_path_factory, scenario):
-    from drake_energy_ctrl.run import run_scenario
+    from drake_energy_ctrl.studies.run import run_scenario
 
     out = tmp_path_factory.mktemp("scenario5")
     log, claims, info = run_scenario(scenario, out, progress=False)
@@ -422,7 +422,7 @@ def test_a_start_pose_with_the_tcp_behind_a_wall_is_refused(scenario):
 
 
 def test_fig3_tracks_the_tcp_when_it_is_the_end_effector(scenario):
-    from drake_energy_ctrl.plots.common import _ee_link
+    from drake_energy_ctrl.analysis.plots.common import _ee_link
 
     assert _ee_link(RunModel.from_scenario(scenario), None) == "tool_tcp"
     assert _ee_link(RunModel.from_scenario(load_scenario(ROOT / "diagrams" / "scenario1_multi_wall.yaml")),

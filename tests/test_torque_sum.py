@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from drake_energy_ctrl.terms import TORQUE_TERMS
-from drake_energy_ctrl.terms.torque_sum import TorqueSum
+from drake_energy_ctrl.control.terms import TORQUE_TERMS
+from drake_energy_ctrl.control.terms.torque_sum import TorqueSum
 
 LIMITS = np.array([176, 176, 110, 110, 110, 40, 40.0])
 #: The five terms of eq. (2) the paper's controller sums, with their signs from the registry.

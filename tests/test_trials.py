@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 
 from drake_energy_ctrl.cli import main
-from drake_energy_ctrl.runner import Engine, read_table
-from drake_energy_ctrl.trials import MAX_TORQUE_STEP, contact_modes, judge, make_trial, run_trials
-from drake_energy_ctrl.model import LINK_NAMES
+from drake_energy_ctrl.studies.runner import Engine, read_table
+from drake_energy_ctrl.studies.trials import MAX_TORQUE_STEP, contact_modes, judge, make_trial, run_trials
+from drake_energy_ctrl.robot.model import LINK_NAMES
 
 
 def test_a_trial_is_a_pure_function_of_its_seed():
-    from drake_energy_ctrl.scenario import loads_scenario
+    from drake_energy_ctrl.config import loads_scenario
     from pydrake.common.yaml import yaml_dump
 
     a, b, other = make_trial(5, 2), make_trial(5, 2), make_trial(5, 3)
@@ -45,8 +45,8 @@ def real_log():
     """One real short trial's log."""
     from pydrake.common.yaml import yaml_dump
 
-    from drake_energy_ctrl.run import run_scenario
-    from drake_energy_ctrl.scenario import loads_scenario
+    from drake_energy_ctrl.studies.run import run_scenario
+    from drake_energy_ctrl.config import loads_scenario
 
     scenario = loads_scenario(yaml_dump(make_trial(7, 0, max_duration=0.6)))
     log, _, _ = run_scenario(scenario, None, progress=False, plots=False)
@@ -54,7 +54,7 @@ def real_log():
 
 
 def _copy(log):
-    from drake_energy_ctrl.logs import RunLog
+    from drake_energy_ctrl.wiring.logs import RunLog
 
     return RunLog({k: (np.array(v, copy=True) if isinstance(v, np.ndarray) else v) for k, v in log.items()},
                   model=log.model)
@@ -99,9 +99,9 @@ def test_drawn_bodies_start_outside_every_activation_zone():
     """With body contact a link's capsule, not only its origin, starts clear of every zone (5 mm margin)."""
     from pydrake.common.yaml import yaml_dump
 
-    from drake_energy_ctrl.run_model import link_capsules
-    from drake_energy_ctrl.scenario import loads_scenario, wall_shapes
-    from drake_energy_ctrl.trials import _Model
+    from drake_energy_ctrl.robot.body_geometry import link_capsules
+    from drake_energy_ctrl.config import loads_scenario, wall_shapes
+    from drake_energy_ctrl.studies.trials import _Model
 
     model, caps = _Model.get(), link_capsules()
     body_walls = 0

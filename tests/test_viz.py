@@ -15,14 +15,14 @@ import pytest
 
 from pydrake.systems.analysis import Simulator
 
-from drake_energy_ctrl.builder import build_diagram
+from drake_energy_ctrl.wiring.builder import build_diagram
 from drake_energy_ctrl.constraints.base import Wall
 from drake_energy_ctrl.constraints.plane import PlaneWall
 from drake_energy_ctrl.constraints.rectangle import RectangleWall
 from drake_energy_ctrl.constraints.sphere import SphereWall
-from drake_energy_ctrl.model import LINK_NAMES
-from drake_energy_ctrl.run_model import WallInfo
-from drake_energy_ctrl.scenario import Fri, load_scenario
+from drake_energy_ctrl.robot.model import LINK_NAMES
+from drake_energy_ctrl.wiring.run_model import WallInfo
+from drake_energy_ctrl.config import Fri, load_scenario
 from drake_energy_ctrl.viz import make_meshcat
 from drake_energy_ctrl.viz.cell import SIGMA_LEVELS, sigma_at_d_min, sigma_level
 from drake_energy_ctrl.viz.replay import scene_paths
@@ -127,8 +127,8 @@ def test_points_are_coloured_by_sigma_from_grey_to_red(meshcat):
 
 def test_view_on_an_fri_scenario_starts_no_station(meshcat, tmp_path):
     from drake_energy_ctrl.cli import main
-    from drake_energy_ctrl.stations.fri_station import FriStation
-    from drake_energy_ctrl.viz.view import build_view
+    from drake_energy_ctrl.stations.fri.station import FriStation
+    from drake_energy_ctrl.wiring.view import build_view
 
     view = build_view(load_scenario(SCENARIO1_FRI), meshcat)
     systems = view.diagram.GetSystems()
@@ -171,7 +171,7 @@ def test_fri_dry_run_draws_the_arm_from_measured_positions(meshcat, tmp_path):
     import subprocess
     import sys
 
-    from drake_energy_ctrl.logs import collect_log
+    from drake_energy_ctrl.wiring.logs import collect_log
     from drake_energy_ctrl.viz.replay import write_replay
 
     duration = 0.5
@@ -253,7 +253,7 @@ def test_boxes_cylinders_and_keep_in_boxes_are_drawn_by_their_class_name(meshcat
 
 
 def test_the_tool_is_drawn_on_the_flange_also_without_a_simulated_plant(meshcat):
-    from drake_energy_ctrl.viz.view import build_view
+    from drake_energy_ctrl.wiring.view import build_view
 
     scenario = load_scenario(ROOT / "diagrams" / "scenario5_tool.yaml")
     view = build_view(scenario, meshcat)

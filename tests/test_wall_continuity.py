@@ -16,8 +16,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.analysis import Simulator
 
 from drake_energy_ctrl.constraints import RectangleWall, WallSet
-from drake_energy_ctrl.model import LINK_NAMES
-from drake_energy_ctrl.terms.wall_fields import ConstrainedPoint, WallFields
+from drake_energy_ctrl.robot.model import LINK_NAMES
+from drake_energy_ctrl.control.terms.wall_fields import ConstrainedPoint, WallFields
 
 from field_formulas import WallFieldParameters
 

@@ -7,9 +7,9 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 
 from drake_energy_ctrl.constraints import PlaneWall, RectangleWall, WallSet
-from drake_energy_ctrl.kinematics import KinematicsData
-from drake_energy_ctrl.model import LINK_NAMES
-from drake_energy_ctrl.terms.wall_fields import ConstrainedPoint, WallFields
+from drake_energy_ctrl.robot.kinematics import KinematicsData
+from drake_energy_ctrl.robot.model import LINK_NAMES
+from drake_energy_ctrl.control.terms.wall_fields import ConstrainedPoint, WallFields
 
 from conftest import Q1, random_configuration
 

@@ -18,8 +18,8 @@ from drake_energy_ctrl.constraints.capsule_plate import segment_plate
 from drake_energy_ctrl.constraints.potential import wall_field, zone_ramp
 from drake_energy_ctrl.constraints import PlaneWall, RectangleWall, SphereWall, WallSet
 from drake_energy_ctrl.kernels.walls import capsule_ends, capsules_rectangles, capsules_spheres, pair_field
-from drake_energy_ctrl.kinematics import RobotKinematics, joint_selection
-from drake_energy_ctrl.model import LINK_NAMES, make_controller_plant
+from drake_energy_ctrl.robot.kinematics import RobotKinematics, joint_selection
+from drake_energy_ctrl.robot.model import LINK_NAMES, make_controller_plant
 
 
 def _random_frames(rng, W):

@@ -21,7 +21,7 @@ import typing
 
 from pydrake.common.yaml import yaml_dump, yaml_load_typed
 
-from drake_energy_ctrl.validation import ConfigError, suggest
+from drake_energy_ctrl.common.validation import ConfigError, suggest
 
 #: What a scalar of each type must be, for the message when pydrake refuses one.
 _SCALAR = {

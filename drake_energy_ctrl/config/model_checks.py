@@ -1,7 +1,7 @@
 """The scenario checks that need the robot model, in one place.
 
 A section's ``validate()`` checks its values alone; here they are checked
-against the iiwa model (``drake_energy_ctrl.model``): every link, joint and
+against the iiwa model (``drake_energy_ctrl.robot.model``): every link, joint and
 frame named exists, the joint limits lie within the model's, the start pose
 ``q0`` lies within the joint range (and, simulated, within the controller's
 limits), and no constrained point of the start pose is behind a wall.
@@ -11,8 +11,8 @@ Each failure raises ``ConfigError`` naming the field.
 import numpy as np
 
 from drake_energy_ctrl.config.people import CartesianHand, CartesianPush
-from drake_energy_ctrl.model import JOINT_NAMES, LINK_NAMES, joint_limits, make_controller_plant
-from drake_energy_ctrl.validation import ConfigError, check_choice, within
+from drake_energy_ctrl.robot.model import JOINT_NAMES, LINK_NAMES, joint_limits, make_controller_plant
+from drake_energy_ctrl.common.validation import ConfigError, check_choice, within
 
 
 def check_with_model(s, plant=None) -> None:
@@ -75,7 +75,7 @@ def check_with_model(s, plant=None) -> None:
     # A start pose with a constrained point behind a wall would be pushed
     # through the robot's own links: refuse it.
     if s.simulated and s.walls:
-        from drake_energy_ctrl.kinematics import RobotKinematics
+        from drake_energy_ctrl.robot.kinematics import RobotKinematics
 
         kin = RobotKinematics(plant, LINK_NAMES, frame).compute(q0, np.zeros(7))
         shapes = wall_shapes(s)
@@ -121,7 +121,7 @@ def _start_body_distances(s, kin, shapes) -> dict:
     body = [w.contact_mode(s.wall_field) == "body" for w in s.walls]
     if not any(body):
         return out
-    from drake_energy_ctrl.run_model import link_capsules
+    from drake_energy_ctrl.robot.body_geometry import link_capsules
 
     capsules = link_capsules(s.tool)
     a, b = capsules.in_world(kin.p_WL, kin.R_WL)

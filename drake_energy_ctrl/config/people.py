@@ -1,6 +1,6 @@
 """Simulated people and scripted forces: ``hands:`` and ``pushes:`` entries.
 
-A hand (``drake_energy_ctrl.hands``) or a push (``drake_energy_ctrl.pushes``)
+A hand (``drake_energy_ctrl.people.hands``) or a push (``drake_energy_ctrl.people.pushes``)
 acts either on a point of a link (Cartesian) or on a joint; each kind is its
 own dataclass, chosen by the entry's tag::
 
@@ -21,8 +21,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from drake_energy_ctrl.hands import JOINT_HAND_DEFAULTS, LINK_HAND_DEFAULTS
-from drake_energy_ctrl.validation import ConfigError, check_finite, check_positive
+from drake_energy_ctrl.people.hands import JOINT_HAND_DEFAULTS, LINK_HAND_DEFAULTS
+from drake_energy_ctrl.common.validation import ConfigError, check_finite, check_positive
 
 #: Upper bound on a hand's target speed: a person's hand, m/s or rad/s.
 MAX_HAND_SPEED = 2.0

@@ -18,7 +18,7 @@ The simulated robot's joint friction is a tagged entry too:
 import dataclasses
 import typing
 
-from drake_energy_ctrl.fri.config import FriConfig
+from drake_energy_ctrl.stations.fri.config import FriConfig
 from drake_energy_ctrl.stations.friction import (
     PUBLISHED_COULOMB,
     PUBLISHED_VISCOUS,
@@ -26,7 +26,7 @@ from drake_energy_ctrl.stations.friction import (
     FrictionLaw,
 )
 from drake_energy_ctrl.stations.lcm_config import LcmConfig
-from drake_energy_ctrl.validation import ConfigError, check_finite, check_positive, within
+from drake_energy_ctrl.common.validation import ConfigError, check_finite, check_positive, within
 
 #: Longest simulated plant step, s: the controller runs once per step and its
 #: gains (Table I) are tuned for a 1 kHz-class loop.

@@ -13,7 +13,7 @@ Loading checks everything before anything runs: an unknown key or tag, a
 value of the wrong type or length (``load_typed``), a value out of range (each
 section's ``validate()``), an unknown link, joint or frame, joint limits
 beyond the model's, a start pose with a constrained point behind a wall
-(``config.model_checks``), and the claims (``metrics.validate_claim_specs``).
+(``config.model_checks``), and the claims (``config.claims``).
 Each raises ``ScenarioError`` with one line naming the file, the field and the
 value, e.g. ``scenario.yaml: walls[1].shape.corners: wall 'C2': corners are
 not a planar rectangle: ...``.
@@ -33,9 +33,10 @@ from drake_energy_ctrl.config.people import Hand, Push
 from drake_energy_ctrl.config.robot import Robot, Sim
 from drake_energy_ctrl.config.tool import ToolConfig
 from drake_energy_ctrl.constraints.shapes import SHAPES, WallShape
-from drake_energy_ctrl.metrics.specs import SPEC_OF_KIND, ClaimSpec
-from drake_energy_ctrl.model import LINK_NAMES
-from drake_energy_ctrl.validation import (
+from drake_energy_ctrl.config.claims import SPEC_OF_KIND, ClaimSpec, validate_claim_specs
+from drake_energy_ctrl.config.figures import FIGURES
+from drake_energy_ctrl.robot.model import LINK_NAMES
+from drake_energy_ctrl.common.validation import (
     ConfigError,
     check_choice,
     check_finite,
@@ -339,10 +340,10 @@ class Scenario:
     # Simulated people's hands (simulation only): !CartesianHand or !JointHand.
     hands: list[Hand] = field(default_factory=list)
     logging: LoggingConfig = field(default_factory=LoggingConfig)
-    # Figures to draw (drake_energy_ctrl.plots.FIGURES): fig3, fig4, fig6, fig7, overview.
+    # Figures to draw (drake_energy_ctrl.config.figures.FIGURES): fig3, fig4, fig6, fig7, overview.
     figures: list[str] = field(default_factory=lambda: ["fig3", "fig4", "fig6", "fig7", "overview"])
     # Claims to check from the logs, one tagged entry per claim
-    # (drake_energy_ctrl/metrics/specs.py: !MinWallDistance {}, !EnergyBound {slack: 0.01}, ...).
+    # (drake_energy_ctrl/config/claims.py: !MinWallDistance {}, !EnergyBound {slack: 0.01}, ...).
     claims: list[ClaimSpec] = field(default_factory=list)
 
     @property
@@ -392,8 +393,6 @@ class Scenario:
                     raise ConfigError(f"contact: {float(hand.contact)!r} s is not before the end of the run "
                                       f"(duration {self.duration} s)")
             names.add(hand.name)
-        from drake_energy_ctrl.plots import FIGURES
-
         for i, name in enumerate(self.figures):
             if name not in FIGURES:
                 raise ConfigError(f"figures[{i}]: unknown figure {name!r} (figures: {', '.join(FIGURES)})")
@@ -486,8 +485,6 @@ def validate_scenario(s: Scenario) -> None:
     """
     s.validate()
     check_with_model(s)
-
-    from drake_energy_ctrl.metrics import validate_claim_specs
 
     try:
         validate_claim_specs(s.claims)

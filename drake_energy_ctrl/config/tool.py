@@ -20,7 +20,7 @@ orientation (z out of the flange, along joint 7's axis).
 - ``tcp``: the tool centre point frame T, ``{name, xyz, rpy}`` in F; its name
   (default ``tool_tcp``) can be the controller's ``end_effector_frame``.
 
-``drake_energy_ctrl.model.add_tool`` makes the tool a rigid body welded to the
+``drake_energy_ctrl.robot.model.add_tool`` makes the tool a rigid body welded to the
 flange (so it moves with link 7) in the simulated plant and in the
 controller's plant, and the TCP a frame fixed to link 7.  The real robot's own
 controller compensates gravity with the load data configured on the robot:
@@ -38,7 +38,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from drake_energy_ctrl.validation import ConfigError, check_finite, check_positive, within
+from drake_energy_ctrl.robot.model import shape_pose
+from drake_energy_ctrl.common.validation import ConfigError, check_finite, check_positive, within
 
 #: The iiwa 7 R800's rated payload, kg (KUKA's LBR iiwa data sheet).
 MAX_TOOL_MASS = 7.0
@@ -161,11 +162,6 @@ TOOL_SHAPES = (Box, Cylinder, Sphere, Capsule)
 ToolShape = typing.Union[TOOL_SHAPES]
 
 
-def shape_pose(shape):
-    """Pose X_FS of a collision shape in the flange frame F (a ``RigidTransform``)."""
-    return _pose(shape.xyz, shape.rpy)
-
-
 @dataclass
 class TcpConfig:
     """The tool centre point frame T: its name and its pose in the flange frame."""
@@ -282,7 +278,7 @@ def _fmt(a) -> str:
 @functools.lru_cache(maxsize=1)
 def _model_names() -> frozenset:
     """Names of every frame (and so every body) of the iiwa model: a tool or TCP may not reuse one."""
-    from drake_energy_ctrl.model import make_controller_plant
+    from drake_energy_ctrl.robot.model import make_controller_plant
 
     plant = make_controller_plant()
     return frozenset(plant.get_frame(i).name() for i in plant.GetFrameIndices(plant.GetModelInstanceByName("iiwa")))

@@ -8,7 +8,7 @@
 - ``potential``: the kernels of the saturated wall field (eqs. 19-20), of
   joint-limit avoidance (eqs. 23-24) and of the optional zone damping.
 
-No Drake systems here: the torque terms in ``drake_energy_ctrl.terms`` wrap
+No Drake systems here: the torque terms in ``drake_energy_ctrl.control.terms`` wrap
 these in LeafSystems.
 """
 

@@ -33,7 +33,7 @@ from drake_energy_ctrl.constraints.solid import (
     finite_sizes,
     rotation_from_rpy,
 )
-from drake_energy_ctrl.validation import ConfigError
+from drake_energy_ctrl.common.validation import ConfigError
 
 
 class BoxWall(SolidWall):

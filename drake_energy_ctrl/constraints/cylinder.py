@@ -29,7 +29,7 @@ from typing import Optional
 import numpy as np
 
 from drake_energy_ctrl.constraints.solid import SolidWall, finite_point, frame_with_z, rotation_from_rpy
-from drake_energy_ctrl.validation import ConfigError
+from drake_energy_ctrl.common.validation import ConfigError
 
 
 class CylinderWall(SolidWall):

@@ -36,7 +36,7 @@ import numpy as np
 
 from drake_energy_ctrl.constraints.base import as_points
 from drake_energy_ctrl.constraints.solid import SolidWall, box_sdf, finite_point, finite_sizes, rotation_from_rpy
-from drake_energy_ctrl.validation import ConfigError
+from drake_energy_ctrl.common.validation import ConfigError
 
 
 class KeepInBoxWall(SolidWall):

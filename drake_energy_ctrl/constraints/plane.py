@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from drake_energy_ctrl.constraints.rectangle import RectangleWall
-from drake_energy_ctrl.validation import ConfigError
+from drake_energy_ctrl.common.validation import ConfigError
 
 
 class PlaneWall(RectangleWall):

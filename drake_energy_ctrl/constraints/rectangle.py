@@ -51,7 +51,7 @@ import numpy as np
 from drake_energy_ctrl.constraints.base import Wall, as_points
 from drake_energy_ctrl.kernels.walls import (capsules_rectangles, capsules_spheres, kernel_array, points_rectangles,
                                              points_spheres)
-from drake_energy_ctrl.validation import ConfigError
+from drake_energy_ctrl.common.validation import ConfigError
 
 #: Default tolerance, m, for corner sets: planarity, equal opposite sides and
 #: right angles (measured as how far a corner sits from where a right angle puts

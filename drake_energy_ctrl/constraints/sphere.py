@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from drake_energy_ctrl.constraints.base import Wall, as_points
-from drake_energy_ctrl.validation import ConfigError
+from drake_energy_ctrl.common.validation import ConfigError
 
 
 class SphereWall(Wall):

@@ -21,7 +21,7 @@ import numpy as np
 from drake_energy_ctrl.fri_sim.faults import MALFORMED_KINDS, FaultConfig
 from drake_energy_ctrl.fri_sim.joint_control import COMMAND_MODES
 from drake_energy_ctrl.fri_sim.robot import FriRobotSimulator, RobotSimConfig
-from drake_energy_ctrl.model import NUM_JOINTS
+from drake_energy_ctrl.robot.model import NUM_JOINTS
 
 _log = logging.getLogger("drake_energy_ctrl.fri_sim")
 
@@ -131,9 +131,9 @@ def configs_from_args(args) -> tuple:
     d = RobotSimConfig()
     client_port, send_period, protocol, q0 = d.client_port, d.send_period, d.protocol, d.q0
     if args.scenario:
-        from drake_energy_ctrl.scenario import load_scenario
+        from drake_energy_ctrl.config import load_scenario
 
-        from drake_energy_ctrl.scenario import Fri
+        from drake_energy_ctrl.config import Fri
 
         scenario = load_scenario(args.scenario)
         fri = scenario.robot if isinstance(scenario.robot, Fri) else Fri()  # another station: FRI's defaults

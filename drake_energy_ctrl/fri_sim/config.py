@@ -7,7 +7,7 @@
 import dataclasses
 import math
 
-from drake_energy_ctrl.fri.codec import NUM_JOINTS, SessionState
+from drake_energy_ctrl.stations.fri.codec import NUM_JOINTS, SessionState
 
 #: The iiwa reports measuredTorque negated with respect to Drake's convention
 #: (Drake's manipulation README, "Conventions"); so does this simulator.

@@ -67,7 +67,7 @@ from typing import Optional
 
 import numpy as np
 
-from drake_energy_ctrl.fri.codec import (
+from drake_energy_ctrl.stations.fri.codec import (
     COMMAND_MESSAGE_ID,
     NUM_JOINTS,
     ClientCommandMode,
@@ -82,7 +82,7 @@ from drake_energy_ctrl.fri.codec import (
     SessionState,
     make_codec,
 )
-from drake_energy_ctrl.fri.udp import DatagramReader
+from drake_energy_ctrl.stations.fri.udp import DatagramReader
 from drake_energy_ctrl.fri_sim.config import MEASURED_TORQUE_SIGN, RobotSimConfig, RobotSimStats  # noqa: F401
 from drake_energy_ctrl.fri_sim.faults import FaultConfig, FaultInjector
 from drake_energy_ctrl.fri_sim.joint_control import COMMAND_MODES, JointPositionControl, reply_problem

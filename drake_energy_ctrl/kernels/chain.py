@@ -1,6 +1,6 @@
 """The controller plant's serial revolute chain as one compiled kernel: the kinematics pass.
 
-``RobotKinematics`` (``drake_energy_ctrl/kinematics.py``) needs, every tick, the
+``RobotKinematics`` (``drake_energy_ctrl/robot/kinematics.py``) needs, every tick, the
 link poses, the end-effector pose and Jacobian, the mass matrix M(q), the bias
 term C(q, v) v, the gravity torques tau_g(q) and T = 1/2 v^T M v.  Drake
 computes them in C++, but each query is a Python call with its own argument

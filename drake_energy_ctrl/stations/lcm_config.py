@@ -10,7 +10,7 @@ import ipaddress
 import math
 import re
 
-from drake_energy_ctrl.validation import ConfigError
+from drake_energy_ctrl.common.validation import ConfigError
 
 #: LCM providers a URL may name (``provider://...``).
 LCM_PROVIDERS = ("udpm", "memq", "tcpq", "file")

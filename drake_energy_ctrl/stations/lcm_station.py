@@ -45,7 +45,7 @@ from pydrake.systems.primitives import Gain
 from drake.lcmt_iiwa_command import lcmt_iiwa_command
 from drake.lcmt_iiwa_status import lcmt_iiwa_status
 
-from drake_energy_ctrl.model import NUM_JOINTS
+from drake_energy_ctrl.robot.model import NUM_JOINTS
 from drake_energy_ctrl.stations.interface import (
     POSITION_MEASURED,
     TORQUE_COMMANDED,

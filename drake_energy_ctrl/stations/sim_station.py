@@ -3,7 +3,7 @@
 The station is a Diagram holding
 
 - a discrete MultibodyPlant (time step ``time_step``, default 1 ms) with the
-  iiwa of :mod:`drake_energy_ctrl.model` (and a tool on its flange, if given),
+  iiwa of :mod:`drake_energy_ctrl.robot.model` (and a tool on its flange, if given),
   and its SceneGraph;
 - :class:`IiwaTorqueDrive`, the drives: it adds gravity compensation (computed
   on a separate controller plant, as Drake's ``SimIiwaDriver`` does in
@@ -48,7 +48,7 @@ from pydrake.multibody.tree import JacobianWrtVariable, ModelInstanceIndex
 from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import Demultiplexer
 
-from drake_energy_ctrl.model import NUM_JOINTS, add_iiwa, joint_limits, make_controller_plant
+from drake_energy_ctrl.robot.model import NUM_JOINTS, add_iiwa, joint_limits, make_controller_plant
 from drake_energy_ctrl.stations.friction import FrictionLaw, JointFriction
 from drake_energy_ctrl.stations.interface import (
     POSITION_MEASURED,

@@ -47,7 +47,7 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import Demultiplexer
 
-from drake_energy_ctrl.terms.wall_fields import MIN_STIFFNESS_SCALE
+from drake_energy_ctrl.control.terms.wall_fields import MIN_STIFFNESS_SCALE
 
 #: s: every change of a slider or the pose widget reaches the controller linearly over this time.
 RAMP_TIME = 1.0

@@ -18,7 +18,7 @@ from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, SceneGr
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
-from drake_energy_ctrl.model import add_iiwa
+from drake_energy_ctrl.robot.model import add_iiwa
 
 ROBOT_PREFIX = "robot"
 ROBOT_ALPHA = 0.55

@@ -1,0 +1,212 @@
+"""From a scenario to a wired Drake diagram: station, controller, hands, pushes, loggers.
+
+``build_diagram(scenario)`` is the one entry point::
+
+    DesiredPoseSource --X_WD--> EnergyAwareController --torque_commanded--> [CommandHold] --> station
+          station --position_measured, velocity_estimated--> controller
+    station --body_poses, body_spatial_velocities, state--> HumanHands (sim)
+    HumanHands, ExternalPushes --applied_spatial_force, applied_generalized_force-->
+          [AppliedForceAdder when both exist] --> station (sim)
+
+and a Drake ``VectorLogSink`` on every signal of ``logs.SIGNALS``.  The
+``CommandHold`` (``command_hold.py``) is there only when the scenario sets
+``robot: !Sim {controller_period}``: the controller then runs every k-th plant
+step and the station holds its command in between.  The station
+is chosen by ``scenario.robot`` (``!Sim``, ``!Fri``, ``!Lcm``); all export the same ports
+(``stations.interface``), so nothing else changes between simulation and the
+real robot.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.systems.framework import DiagramBuilder
+
+from drake_energy_ctrl.control.command_hold import COMMAND, HELD, CommandHold, controller_ticks
+from drake_energy_ctrl.control.controller import EnergyAwareController
+from drake_energy_ctrl.control.desired_pose import DesiredPoseSource, DesiredPoseTrajectory, PoseWaypoint
+from drake_energy_ctrl.people.hands import AppliedForceAdder, HumanHands
+from drake_energy_ctrl.robot.kinematics import RobotKinematics
+from drake_energy_ctrl.robot.model import LINK_NAMES, make_controller_plant
+from drake_energy_ctrl.people.pushes import ExternalPushes
+from drake_energy_ctrl.wiring.run_model import RunModel
+from drake_energy_ctrl.config import Fri, Lcm, Scenario, Sim
+from drake_energy_ctrl.stations.interface import (
+    POSITION_MEASURED,
+    TORQUE_COMMANDED,
+    VELOCITY_ESTIMATED,
+    check_station_ports,
+)
+from drake_energy_ctrl.common.validation import within
+
+
+@dataclass
+class BuiltDiagram:
+    """A built run: the diagram, its parts, and what the logs need."""
+
+    diagram: object
+    scenario: Scenario
+    station: object
+    controller: EnergyAwareController
+    desired: DesiredPoseSource | None
+    pushes: ExternalPushes | None
+    hands: HumanHands | None = None
+    hold: CommandHold | None = None  # robot: !Sim {controller_period}: the zero-order hold before the station
+    model: RunModel | None = None  # the typed run model metrics and plots read
+    loggers: dict = field(default_factory=dict)  # signal name -> VectorLogSink
+    view: object = None  # viz.scene.CellViewParts when drawn in Meshcat
+    interactive: object = None  # viz.interactive.InteractiveSetpoints under --interactive
+
+
+def start_pose(scenario: Scenario, plant) -> RigidTransform:
+    """X_WE at the scenario's start configuration q0."""
+    kin = RobotKinematics(plant, LINK_NAMES, scenario.controller.end_effector_frame)
+    return kin.compute(np.asarray(scenario.q0, dtype=float), np.zeros(len(scenario.q0))).X_WE
+
+
+def desired_trajectory(scenario: Scenario, plant) -> DesiredPoseTrajectory:
+    """The desired pose through the scenario's waypoints; no waypoints: the start pose."""
+    X_WE0 = start_pose(scenario, plant)
+    waypoints = []
+    for wp in scenario.trajectory.waypoints:
+        R = RollPitchYaw(wp.rpy).ToRotationMatrix() if wp.rpy is not None else X_WE0.rotation()
+        waypoints.append(PoseWaypoint(wp.time, RigidTransform(R, np.asarray(wp.position, dtype=float))))
+    return DesiredPoseTrajectory(waypoints or [PoseWaypoint(0.0, X_WE0)])
+
+
+def control_period(scenario: Scenario) -> float:
+    """The station's update period, s: the plant step, the FRI send period or the LCM period."""
+    return scenario.robot.control_period
+
+
+def add_station(builder: DiagramBuilder, scenario: Scenario):
+    """Add the station ``scenario.robot`` configures and return it.
+
+    Raises ``ConfigError`` naming ``robot.<field>`` for a bad station setting
+    (a scenario built in code need not have been validated).
+    """
+    robot = scenario.robot
+    with within("robot"):
+        robot.validate()
+    if isinstance(robot, Sim):
+        from drake_energy_ctrl.stations.sim_station import add_simulated_iiwa_station
+
+        q0 = np.asarray(scenario.q0, dtype=float)
+        station = add_simulated_iiwa_station(builder, time_step=robot.time_step, q0=q0, friction=robot.friction.law(),
+                                             tool=scenario.tool)
+    elif isinstance(robot, Fri):
+        from drake_energy_ctrl.stations.fri.station import add_fri_station
+
+        station = add_fri_station(builder, robot)
+    elif isinstance(robot, Lcm):
+        from drake_energy_ctrl.stations.lcm_station import add_lcm_station
+
+        station = add_lcm_station(builder, robot)
+    else:
+        raise TypeError(f"robot: must be Sim, Fri or Lcm, got {robot!r}")
+    check_station_ports(station)
+    return station
+
+
+def add_command_hold(builder: DiagramBuilder, scenario: Scenario, controller, station) -> CommandHold | None:
+    """Connect the controller's command to the station, through a ``CommandHold`` when the scenario sets a
+    controller period (``robot: !Sim {controller_period}``); return the hold, or None (a direct connection)."""
+    command = controller.GetOutputPort("torque_commanded")
+    ticks = controller_ticks(scenario.robot)
+    if ticks is None:
+        builder.Connect(command, station.GetInputPort(TORQUE_COMMANDED))
+        return None
+    hold = builder.AddNamedSystem("command_hold", CommandHold(command.size(), ticks))
+    builder.Connect(command, hold.GetInputPort(COMMAND))
+    builder.Connect(hold.GetOutputPort(HELD), station.GetInputPort(TORQUE_COMMANDED))
+    return hold
+
+
+def build_diagram(scenario: Scenario, *, meshcat=None, log: bool = True, interactive: bool = False) -> BuiltDiagram:
+    """Wire the scenario's station, controller, desired pose, pushes, hands and loggers.
+
+    Args:
+        scenario: a validated ``Scenario``.
+        meshcat: an optional ``Meshcat`` to draw the cell in (``viz``): walls, bands,
+            the arm (simulated or measured), points, target and live values.
+        log: add the Drake loggers of ``logs.SIGNALS``.
+        interactive: add Meshcat sliders for the gains, bounds and target
+            (``viz.interactive``; needs ``meshcat``).
+    """
+    from drake_energy_ctrl.wiring.logs import add_loggers
+
+    builder = DiagramBuilder()
+    station = add_station(builder, scenario)
+    plant = make_controller_plant(scenario.tool)
+    model = RunModel.from_scenario(scenario, plant)
+    params = model.controller
+    controller = builder.AddSystem(
+        EnergyAwareController(plant, params, add_gravity=not getattr(station, "compensates_gravity", False))
+    )
+    builder.Connect(station.GetOutputPort(POSITION_MEASURED), controller.GetInputPort("position"))
+    builder.Connect(station.GetOutputPort(VELOCITY_ESTIMATED), controller.GetInputPort("velocity"))
+    hold = add_command_hold(builder, scenario, controller, station)
+
+    desired = desired_port = setpoints = None
+    if not params.manual_guidance:
+        desired = builder.AddNamedSystem("desired_pose", DesiredPoseSource(desired_trajectory(scenario, plant)))
+        desired_port = desired.GetOutputPort("X_WD")
+    if interactive:
+        if meshcat is None:
+            raise ValueError("interactive: needs a Meshcat (--meshcat)")
+        from drake_energy_ctrl.viz.interactive import add_interactive
+
+        setpoints, desired_port = add_interactive(builder, meshcat, controller, model, desired_port)
+    if desired_port is not None:
+        builder.Connect(desired_port, controller.GetInputPort("X_WD"))
+
+    pushes = hands = None
+    if (scenario.pushes or scenario.hands) and not scenario.simulated:
+        raise ValueError("pushes, hands: act on the simulated robot only (robot: !Sim)")
+    sources = []
+    if scenario.pushes:
+        pushes = builder.AddNamedSystem("pushes", ExternalPushes(station.plant, scenario.pushes))
+        sources.append(pushes)
+    if scenario.hands:
+        hands = builder.AddNamedSystem("hands", HumanHands(station.plant, scenario.hands, scenario.robot.time_step))
+        for port in ("body_poses", "body_spatial_velocities", "state"):
+            builder.Connect(station.GetOutputPort(port), hands.GetInputPort(port))
+        sources.append(hands)
+    if len(sources) == 1:
+        (source,) = sources
+    elif sources:
+        source = builder.AddNamedSystem(
+            "applied_forces",
+            AppliedForceAdder(len(sources), station.plant.num_velocities(),
+                              station.plant.get_applied_spatial_force_input_port().Allocate()),
+        )
+        for i, system in enumerate(sources):
+            builder.Connect(system.GetOutputPort("applied_spatial_force"), source.GetInputPort(f"applied_spatial_force_{i}"))
+            builder.Connect(system.GetOutputPort("applied_generalized_force"),
+                            source.GetInputPort(f"applied_generalized_force_{i}"))
+    if sources:
+        builder.Connect(source.GetOutputPort("applied_spatial_force"), station.GetInputPort("applied_spatial_force"))
+        builder.Connect(
+            source.GetOutputPort("applied_generalized_force"), station.GetInputPort("applied_generalized_force")
+        )
+
+    view = None
+    if meshcat is not None:
+        from drake_energy_ctrl.viz import add_cell_view
+
+        view = add_cell_view(builder, station, controller, meshcat, model, desired_port)
+
+    built = BuiltDiagram(
+        diagram=None, scenario=scenario, station=station, controller=controller, desired=desired, pushes=pushes,
+        hands=hands, model=model, view=view, interactive=setpoints, hold=hold,
+    )
+    if log:
+        period = scenario.logging.period or control_period(scenario)
+        built.loggers = add_loggers(builder, built, period)
+    built.diagram = builder.Build()
+    built.diagram.set_name(f"scenario_{scenario.name}")
+    return built
