@@ -2,7 +2,7 @@
 
 - ``base.Wall``: what a wall shape answers (signed distance, repelling direction).
 - ``rectangle.RectangleWall`` (from four corners), ``plane.PlaneWall`` (point and
-  normal), ``sphere.SphereWall`` (a keep-out sphere) and ``rectangle.WallSet``
+  normal), ``sphere.SphereWall`` (a keep-out sphere) and ``wall_set.WallSet``
   (many walls on many points at once); ``shapes.SHAPES`` registers the shapes a
   scenario can name.
 - ``potential``: the kernels of the saturated wall field (eqs. 19-20), of
@@ -21,8 +21,9 @@ from drake_energy_ctrl.constraints.potential import (
     wall_field,
     zone_ramp,
 )
-from drake_energy_ctrl.constraints.rectangle import CORNER_TOLERANCE, RectangleWall, WallSet
+from drake_energy_ctrl.constraints.rectangle import CORNER_TOLERANCE, RectangleWall
 from drake_energy_ctrl.constraints.sphere import SphereWall
+from drake_energy_ctrl.constraints.wall_set import WallSet
 
 __all__ = [
     "CORNER_TOLERANCE",
