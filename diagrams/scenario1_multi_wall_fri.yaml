@@ -13,7 +13,7 @@ description: >
   no constrained point crosses a wall, E_total stays below E_max, the end
   effector returns to the trajectory within 5 mm once it has left the walls,
   and the oscillation count (reported; the paper's controller rings at the
-  walls in this model, see controller.md 5b).
+  walls in this model without joint friction, see docs/theory.md).
 duration: 20.0
 # The same run as scenario1_multi_wall.yaml, on a robot over FRI: a real iiwa
 # (set robot.host to the robot controller's address, KONI: 192.170.10.2) or the

@@ -8,7 +8,7 @@ name: scenario2_multi_link
 description: >
   Three people's hands push links 4, 6 and 7 of the iiwa down onto the
   horizontal wall C3 (z = 0.17 m, acting on links 4, 6 and 7 only; the paper's
-  0.1 m is out of link 4's reach, see controller.md section 7) at the same
+  0.1 m is out of link 4's reach, see docs/theory.md) at the same
   time, while the controller holds the start pose (automatic mode, Table I).
   The arm starts with its forearm along the axis of joint 2 (q3 = pi/2,
   q4 = -pi/2), so links 4, 6 and 7 lie on one line 0.35 m above the floor
@@ -18,7 +18,7 @@ description: >
   gives way once it stores E_max, the links enter C3's 50 mm activation zone
   and the wall field holds them about 25-30 mm in front of it. All three are
   inside the zone together for about 5.5 s; the hands let go at 9.0 s and the
-  robot returns to its desired pose. The claims (experiments.md): none of
+  robot returns to its desired pose. The claims (the paper's section IV): none of
   links 4, 6, 7 crosses C3; each link's sigma rises once it is inside 0.05 m;
   after the release the end effector returns to within 5 mm of the desired
   pose within 5 s; E_total stays below E_max. Also checked: the setup itself

@@ -17,7 +17,7 @@ description: >
   2.044 rad) to where they meet tau_JLA (about 0.09 rad from the limits) the
   end effector moves the 0.2 m the first hand dragged it. All three joints are
   inside their 0.2 rad activation zones together for about 7 s; every hand
-  lets go at 11.5 s. The claims (experiments.md): no joint passes its
+  lets go at 11.5 s. The claims (the paper's section IV): no joint passes its
   controller limit (the model's limit less 0.05 rad) and none touches the
   hard stop; all three zones active together for at least 4 s; no
   oscillation (reversals with 0.01 rad hysteresis, at most 2 per approach).

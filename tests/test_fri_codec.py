@@ -2,7 +2,7 @@
 
 Expected bytes are built with a tiny hand-written protobuf writer below, not
 with the generated module, so the tests check the schema's field numbers,
-wire types and packing against the fact sheet rather than against itself.
+wire types and packing against the FRI field tables rather than against itself.
 """
 
 import os

@@ -19,7 +19,7 @@ description: >
   no constrained point crosses a wall, E_total stays below E_max, the end
   effector returns to the trajectory within 5 mm once it has left the walls,
   and the oscillation count (reported; the paper's controller rings at the
-  walls in this model, see controller.md 5b).
+  walls in this model without joint friction, see docs/theory.md).
 duration: 20.0
 robot: !Sim           # or !Fri {...}, !Lcm {...}: the same controller on another station
   time_step: 0.001    # s, plant step = control period (FRI cycle)

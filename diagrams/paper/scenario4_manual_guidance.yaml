@@ -22,7 +22,7 @@ description: >
   50 N; it lets go at 6.5 s (over 0.5 s). At 7.5 s a hand turns joint 4
   towards its lower limit (target -2.3 rad, beyond the hard stop) at
   0.25 rad/s with at most 20 N m, and lets go at 12.0 s. The claims
-  (experiments.md: walls and joint limits hold exactly as in scenarios 1-3
+  (the paper's section IV: walls and joint limits hold exactly as in scenarios 1-3
   while the robot is otherwise freely movable): no constrained point crosses
   a wall; the end effector's sigma at C1 rises once it is inside 0.05 m; no
   joint passes its controller limit or touches the hard stop; no oscillation

@@ -3,7 +3,7 @@
 KUKA's controller in joint-position mode (``ClientCommandMode.POSITION``, the
 motion in ``PositionControlMode``) makes the joints follow the client's
 ``jointPosition`` through its own stiff position control; the client sends no
-torque (SDK 2.7 refuses a torque outside TORQUE mode, fact sheet section 7).
+torque (SDK 2.7 refuses a torque outside TORQUE mode).
 Here that control is
 
     tau = M(q) (wn^2 (q_cmd - q) - 2 zeta wn v) + C(q, v) v
@@ -17,7 +17,7 @@ bandwidth of 10 Hz keeps ``wn h`` small enough at the plant step h (up to
 
 A commanded position that moves farther in one period than the joint's
 velocity limit allows (times ``axis_delta_factor``) is refused, as the real
-controller stops with "Illegal axis delta" (fact sheet section 9).
+controller stops with "Illegal axis delta".
 """
 
 import math

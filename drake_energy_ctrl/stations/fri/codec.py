@@ -12,7 +12,7 @@ A codec is two layers:
   protobuf messages, and
 - a *framing* that maps one serialized message to one UDP payload.
 
-:class:`FriV1Codec` is FRI 1.x (variant A of the fact sheet: SDK 1.11 to 1.16):
+:class:`FriV1Codec` is FRI 1.x (SDK 1.11 to 1.16):
 raw protobuf, the datagram *is* the message, schema ``fri_messages.proto``.
 The 2.x generations use the v2 schema ``fri_messages_v2.proto``:
 :class:`FriV25Codec` (variant B, SDK 2.5) sends it raw, :class:`FriV27Codec`
@@ -76,7 +76,7 @@ MAX_DATAGRAM_SIZE = 1500
 
 
 class SessionState(enum.IntEnum):
-    """``FRISessionState``: who may command what (fact sheet section 7)."""
+    """``FRISessionState``: who may command what."""
 
     IDLE = 0
     MONITORING_WAIT = 1

@@ -14,7 +14,7 @@ import math
 from drake_energy_ctrl.stations.fri.codec import CODECS, ConnectionQuality
 from drake_energy_ctrl.common.validation import ConfigError
 
-#: iiwa 7 R800 effort limits, N m (the project model's values; fact sheet section 9).
+#: iiwa 7 R800 effort limits, N m (the project model's values, models/iiwa7_r800.sdf).
 IIWA7_EFFORT_LIMITS = [176.0, 176.0, 110.0, 110.0, 110.0, 40.0, 40.0]
 
 #: Joint positions the client sends in torque mode while commanding.

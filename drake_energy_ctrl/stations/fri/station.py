@@ -45,7 +45,7 @@ the outputs hold a real measurement and the robot accepts torques; call
 the objects built so far out of the garbage collector's reach (``gc.freeze``;
 ``close`` undoes it), so that no full collection pauses the 1 kHz loop.
 
-What is sent (fact sheet section 7, as the SDK does): nothing in IDLE; in
+What is sent (as the SDK does): nothing in IDLE; in
 MONITORING_WAIT/READY ``jointPosition`` = the robot's
 ``commandedJointPosition`` (mirror, FRI 1.x) or a header only (FRI 2.x); in
 COMMANDING_WAIT ``jointPosition`` and a zero ``jointTorque``; in
