@@ -17,6 +17,6 @@ LBR iiwa 7 R800.  The folders are the layers, each importing only those below it
 
 from drake_energy_ctrl import _moved
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 _moved.install()

@@ -309,6 +309,9 @@ def _parser() -> argparse.ArgumentParser:
         description="Energy-aware impedance control with virtual walls and joint-limit avoidance (KUKA LBR iiwa 7).",
     )
     p.add_argument("-v", "--verbose", action="store_true", help="log warnings and info from the systems")
+    from drake_energy_ctrl import __version__
+
+    p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
     s = sub.add_parser("simulate", help="run a scenario; write logs, metrics.json and plots")
     s.add_argument("scenario", help="scenario YAML file (see diagrams/)")

@@ -277,7 +277,6 @@ class FriRobotSimulator:
         stats.transitions.append((0.0, int(state)))
         state_since = 0.0                # session time of the last state change
         quality_good_since = None        # session time quality became >= GOOD
-        ever_active = False
         aborted = False
         first_active_time = None
         torque = np.zeros(NUM_JOINTS)    # last valid commanded torque, N m
@@ -396,7 +395,6 @@ class FriRobotSimulator:
                 elif wait_valid > 0 and session_time - state_since >= c.wait_duration - 1e-9:
                     set_state(SessionState.COMMANDING_ACTIVE, session_time)
                     last_valid_reply = session_time if c.lockstep else now
-                    ever_active = True
                     if first_active_time is None:
                         first_active_time = session_time
             elif state in (SessionState.MONITORING_WAIT, SessionState.MONITORING_READY):

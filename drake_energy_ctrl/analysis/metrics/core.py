@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Callable, Mapping, Sequence
+from typing import Callable, Mapping
 
 import numpy as np
 
@@ -23,9 +23,10 @@ import numpy as np
 WALL_HYSTERESIS = 1e-3
 JOINT_HYSTERESIS = 1e-2
 
-# The number of the first joint (the paper counts from 1) and the joint-number check live with the claim specs.
-from drake_energy_ctrl.config.claims import FIRST_JOINT  # noqa: E402
-from drake_energy_ctrl.config.claims import joint_indices as _joint_indices  # noqa: E402
+# The number of the first joint (the paper counts from 1) and the joint-number check live with the claim specs
+# (re-exported here for metrics.robot).
+from drake_energy_ctrl.config.claims import FIRST_JOINT  # noqa: E402, F401
+from drake_energy_ctrl.config.claims import joint_indices as _joint_indices  # noqa: E402, F401
 
 
 class LogProblem(Exception):

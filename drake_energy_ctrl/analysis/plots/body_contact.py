@@ -61,7 +61,7 @@ def body_vs_origins_figure(runs: dict, path, title: str = "") -> Path:
     data = {label: origin_and_body_distances(log, model) for label, (log, model) in runs.items()}
     finite = [d[np.isfinite(d)] for _, _, d in data.values()]
     lowest = min([-80.0] + [1e3 * float(d.min()) - 10.0 for d in finite if d.size])
-    for ax, (label, (log, model)) in zip(axes[0], runs.items()):
+    for ax, (label, (_log, model)) in zip(axes[0], runs.items()):
         t, d_o, d_b = data[label]
         for w, wall in enumerate(model.walls):
             (line,) = ax.plot(t, 1e3 * d_o[:, w], "--", label=f"{wall.name}: nearest link origin")

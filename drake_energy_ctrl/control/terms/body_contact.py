@@ -62,7 +62,7 @@ class BodyContact:
         self.capsules = capsules
         self._radius = np.array(capsules.radius, dtype=float)  # writable: the kernels take it without a copy per tick
         self.rows = tuple(body_rows(points, capsules))
-        R, W, K = len(self.rows), len(walls), len(capsules)
+        R, K = len(self.rows), len(capsules)
         self.K = K
         self.body = body
         self.body_cols = np.flatnonzero(body)
