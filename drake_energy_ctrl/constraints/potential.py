@@ -152,7 +152,7 @@ def wall_field(d, x, inv_x, l, gamma: float, d_min: float, mask=None):
 
 
 #: Terms of each series in :func:`_field_integral` (non-integer gamma); the ratio of successive terms is at
-#: most 1/2 once k exceeds |gamma| + 1, so the tail after them is below 2^-(terms - gamma - 2) of the largest term.
+#: most 1/2 once k exceeds ``|gamma| + 1``, so the tail after them is below 2^-(terms - gamma - 2) of the largest term.
 SERIES_TERMS = 64
 
 

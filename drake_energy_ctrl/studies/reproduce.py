@@ -24,11 +24,11 @@ The zone damping used here (README, "Choices and where the physics disagrees wit
 - walls: ``c_wall = 400 N s/m`` (the prototype's value), 0.4-0.85 of critical
   for the end effector (effective mass 45 kg along x and 9 kg along z at
   scenario 1's start, mostly the drives' reflected rotor inertia) against the
-  wall field's stiffness where a 50 N push rests (|dF/dd| = 6 kN/m at
+  wall field's stiffness where a 50 N push rests (``|dF/dd|`` = 6 kN/m at
   d = 25 mm);
 - joints: ``c_joint = 50 N m s/rad``, 0.4 of critical for joint 2 and 0.8 for
   joint 6 against the joint-limit field's stiffness where a 20 N m push rests
-  (|dtau/dq| = 0.8 kN m/rad at 0.09 rad from the limit; joint inertias 5.85
+  (``|dtau/dq|`` = 0.8 kN m/rad at 0.09 rad from the limit; joint inertias 5.85
   and 1.41 kg m^2 at scenario 3's pushed pose).  The paper's B = 5 N m s/rad
   alone gives 0.04 and 0.07 of critical there.
 

@@ -53,7 +53,7 @@ TASK = "drake_energy_ctrl.studies.trials:run_trial"
 MAX_TORQUE_STEP = 5.0
 #: Energy slack of the claim (as ``!EnergyBound {slack: 0.01}``).
 ENERGY_SLACK = 0.01
-#: |tau_external| below this (N m) counts as "nothing external has acted".
+#: ``|tau_external|`` below this (N m) counts as "nothing external has acted".
 EXTERNAL_EPS = 1e-9
 #: A nominal pose the start poses are drawn around (forearm forward, tool down-forward), rad.
 Q_NOMINAL = np.array([0.0, 0.35, 0.0, -1.45, 0.0, 0.9, 0.0])

@@ -6,14 +6,14 @@ input ports (``Kt_scale``, ``E_max_scale``, ``P_max_scale``,
 ``stiffness_scale``, see ``controller.EnergyAwareController``), never by
 rebuilding:
 
-==========================  ========================  ======================================
-slider                      range                     controller input
-==========================  ========================  ======================================
-``Kt scale``                0 .. 1                    ``Kt_scale``: Kt times the value
-``E_max [J]``               0 .. the scenario's E_max  ``E_max_scale``: value / E_max
-``P_max [W]``               0 .. the scenario's P_max  ``P_max_scale``: value / P_max
-``wall stiffness scale``    0.5 .. 1                  ``stiffness_scale``: every wall's l times it
-==========================  ========================  ======================================
+==========================  ===========================  ======================================
+slider                      range                        controller input
+==========================  ===========================  ======================================
+``Kt scale``                0 .. 1                       ``Kt_scale``: Kt times the value
+``E_max [J]``               0 .. the scenario's E_max    ``E_max_scale``: value / E_max
+``P_max [W]``               0 .. the scenario's P_max    ``P_max_scale``: value / P_max
+``wall stiffness scale``    0.5 .. 1                     ``stiffness_scale``: every wall's l times it
+==========================  ===========================  ======================================
 
 Safety, in three layers: each slider's range ends at the scenario's value;
 ``SetpointRamp`` clamps every request to that range again and moves to it

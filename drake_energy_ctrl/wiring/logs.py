@@ -113,7 +113,7 @@ SIGNALS = {
 #: The signals only a hardware station's link has (FRI); a simulated run's log has every other one.
 LINK_SIGNALS = frozenset({"session_state", "connection_quality", "torque_gate", "torque_sent", "fri_status"})
 
-#: The signal only a run with a zero-order hold on the command has (robot: !Sim {controller_period}).
+#: The signal only a run with a zero-order hold on the command has (``robot: !Sim {controller_period}``).
 HOLD_SIGNALS = frozenset({"tau_held"})
 
 _SCALARS = {"T", "U", "lambda", "E_total", "beta", "P_motion", "saturated", "fault", "torque_clipped",

@@ -9,7 +9,7 @@ kind (``config.claims``)::
 
 Code may also pass mappings with a ``kind`` (``{"kind": "energy_bound",
 "slack": 0.01}``).  Claim kinds (tag, then snake-case kind), each with its
-parameters (every one optional; ``name`` overrides the default name shown first):
+parameters (every one optional; ``name`` overrides the default name shown first)::
 
     ``!MinWallDistance`` ``min_wall_distance`` (min_wall_distance) links, walls:
         min signed distance > 0 m.

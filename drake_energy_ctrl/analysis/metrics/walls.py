@@ -209,7 +209,7 @@ def return_to_desired(
     The release instant is ``release_time`` when given (a hand lets go), else the
     first sample after which the desired point stays outside the activation zone
     of every wall in ``walls`` (default: all walls of the run).  The value is the
-    time from the release until the end-effector error |ee - desired| falls
+    time from the release until the end-effector error ``|ee - desired|`` falls
     within ``tol`` and stays there to the end of the log, which must go on for at
     least ``min_hold`` seconds after that.  Passes when the value <= ``bound`` (s).
     """

@@ -171,7 +171,7 @@ def plot_fig6(
 
     ``wall`` defaults to the axis-aligned wall that most links enter (C3 in
     scenario 2), ``links`` to the links it acts on that enter its zone.  The
-    force is this wall's, sigma * l * |d| with the wall's stiffness l; without
+    force is this wall's, ``sigma * l * |d|`` with the wall's stiffness l; without
     ``sigma`` it is the logged ``wall_force``, which sums all walls.
     """
     _need(log, "fig6", "time", "link_positions", "wall_distance")

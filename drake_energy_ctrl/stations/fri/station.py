@@ -123,7 +123,7 @@ MONITORING_*, IDLE)             follow the state table above; on re-entering
                                 COMMANDING_ACTIVE the torque fades in from 0.
 quality below ``min_quality``   gate ramps to 0 while replies continue (so the
 (default: POOR)                 quality can recover); ramps up again after.
-``torque_commanded`` not       the last finite command is used instead and
+``torque_commanded`` not        the last finite command is used instead and
 finite (NaN, inf)               the gate ramps to 0.
 any ``sendto`` error            logged; the next cycle tries again.
 ==============================  ==============================================
