@@ -13,7 +13,6 @@ talks to the KUKA controller instead (docs: "The FRI station and fri-sim").
 """
 
 import argparse
-import dataclasses
 import subprocess
 import sys
 from importlib.resources import files

@@ -5,7 +5,6 @@ working folder (its outputs land there), and must exit 0 and print what it says
 it prints.  The notebook is executed cell by cell on a real ipykernel.
 """
 
-import os
 import subprocess
 import sys
 from pathlib import Path
