@@ -1,7 +1,66 @@
-"""Shared fixtures: the controller plant and its kinematics system."""
+"""Shared fixtures (the controller plant and its kinematics system, fri-sim processes) and the test tiers.
+
+The markers (registered in pyproject.toml) are applied here by test module, so a
+new test in a marked module is marked too.  The fast tier for contributors::
+
+    pytest -m "not slow and not fri and not browser and not dask"
+"""
 
 import numpy as np
 import pytest
+
+#: Marks by test module: ``fri`` talks FRI over UDP on 127.0.0.1 (a scripted robot or fri-sim),
+#: ``browser`` opens headless Chromium, ``dask`` starts Dask clusters, ``slow`` simulates whole
+#: scenarios or many runs.
+MODULE_MARKS = {
+    "test_fri_closed_loop": ("fri", "slow"),
+    "test_fri_faults": ("fri",),
+    "test_fri_realtime": ("fri",),
+    "test_fri_runs": ("fri", "slow"),
+    "test_fri_sim_position": ("fri",),
+    "test_fri_station": ("fri",),
+    "test_replay_browser": ("browser", "slow"),
+    "test_runner": ("dask", "slow"),
+    "test_examples": ("slow",),
+    "test_body_scenarios": ("slow",),
+    "test_reproduce": ("slow",),
+    "test_reference_runs": ("slow",),
+    "test_metric_violations": ("slow",),
+    "test_plots": ("slow",),
+    "test_logs_survive": ("slow",),
+    "test_scenario1": ("slow",),
+    "test_scenario2": ("slow",),
+    "test_scenario3": ("slow",),
+    "test_scenario4": ("slow",),
+    "test_trials": ("slow",),
+    "test_controller_periods": ("slow",),
+    "test_passivity": ("slow",),
+}
+
+#: Marks of single tests in otherwise fast modules (module name, test function name).
+TEST_MARKS = {
+    ("test_viz", "test_fri_dry_run_draws_the_arm_from_measured_positions"): ("fri", "slow"),
+    ("test_cli", "test_short_simulation_writes_logs_metrics_and_plots"): ("slow",),
+    ("test_cli", "test_diagram_command_writes_graphviz"): ("slow",),
+    ("test_field_energy", "test_logged_field_energy_is_the_sum_of_its_parts"): ("slow",),
+    ("test_body_contact", "test_origins_let_the_arm_through_the_edge_and_body_contact_does_not"): ("slow",),
+    ("test_command_hold", "test_the_hold_is_there_only_with_the_field"): ("slow",),
+    ("test_tool", "test_the_tool_scenario_meets_its_claims"): ("slow",),
+    ("test_tool", "test_in_the_tool_scenario_the_tcp_is_the_end_effector_and_what_c1_holds"): ("slow",),
+    ("test_solid_walls", "test_closed_loop_link_7_held_at_the_block_corner_and_inside_the_cell"): ("slow",),
+    ("test_viz", "test_simulate_meshcat_writes_a_replay_with_the_walls_and_the_values"): ("slow",),
+    ("test_wall_continuity", "test_edge_wrap_scenario_crosses_no_wall_and_keeps_the_energy_bound"): ("slow",),
+    ("test_wall_continuity", "test_edge_wrap_scenario_has_no_torque_step"): ("slow",),
+    ("test_sphere_wall", "test_a_trajectory_through_the_sphere_is_held_outside_it"): ("slow",),
+}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        module = item.module.__name__.rpartition(".")[2] if item.module is not None else ""
+        names = MODULE_MARKS.get(module, ()) + TEST_MARKS.get((module, item.originalname), ())
+        for name in names:
+            item.add_marker(getattr(pytest.mark, name))
 
 from drake_energy_ctrl.robot.kinematics import RobotKinematics
 from drake_energy_ctrl.robot.model import LINK_NAMES, make_controller_plant

@@ -12,7 +12,7 @@ from drake_energy_ctrl.constraints import (
 
 from field_formulas import WallFieldParameters
 
-# Table I of the paper, as the README reads it (C3 at z = 0.2 m).
+# Table I of the paper, as docs/theory.md reads it (C3 at z = 0.2 m).
 C1_CORNERS = [(0.5, -1, 0), (0.5, -1, 0.9), (0.5, 1, 0.9), (0.5, 1, 0)]  # x = 0.5, allowed x < 0.5
 C2_CORNERS = [(0.5, -1, 0.9), (-1, -1, 0.9), (-1, 1, 0.9), (0.5, 1, 0.9)]  # z = 0.9, allowed z < 0.9
 

@@ -226,8 +226,8 @@ def test_invalid_utf8_is_one_line(tmp_path):
 
 
 def _readme_section() -> str:
-    readme = (ROOT / "README.md").read_text()
-    return readme[readme.index("## Writing a scenario"):readme.index("## Log signals")]
+    """The user guide's scenario page and its people page (the hands' error lines), as a reader sees them."""
+    return "\n".join((ROOT / "docs" / "user" / page).read_text() for page in ("scenarios.md", "people.md"))
 
 
 def test_the_readme_example_loads_and_its_error_lines_are_what_the_loader_says():
@@ -235,7 +235,7 @@ def test_the_readme_example_loads_and_its_error_lines_are_what_the_loader_says()
 
     section = _readme_section()
     example = re.search(r"```yaml\n(.*?)```", section, re.S).group(1)
-    example = "\n".join(line for line in example.splitlines() if "B: ..." not in line)  # elided in the README
+    example = "\n".join(line for line in example.splitlines() if "B: ..." not in line)  # elided in the docs
     s = loads_scenario(example, source="my.yaml")
     assert [type(w.shape).__name__ for w in s.walls] == ["Rectangle", "Plane", "Box", "Cylinder", "KeepInBox"]
     assert [type(h).__name__ for h in s.hands] == ["CartesianHand", "JointHand"]

@@ -3,7 +3,7 @@
 The paper's controller must keep every link out of C1 and C2, keep E_total
 below E_max, return to the trajectory and not oscillate (at most 2 reversals per
 approach) on the default simulated robot, whose joints have the published
-friction (README, "Writing a scenario").  Zone damping (README, "Choices and
+friction (docs/user/scenarios.md).  Zone damping (docs/theory.md, "Choices and
 where the physics disagrees with the paper") is checked on the worst case, a
 frictionless plant (``friction: !NoFriction {}``), where the paper's controller
 alone rings at C1 (3 reversals): with it every claim must hold without help

@@ -1,7 +1,7 @@
 """Scenario 2 of the paper (multiple link restriction): its claims, from the logs of a real run.
 
 Hands push links 4, 6 and 7 onto C3 together for about 5.5 s and let go at
-9.0 s.  With zone damping (README, "Choices and where the physics disagrees with the paper") every claim of the scenario file
+9.0 s.  With zone damping (docs/theory.md, "Choices and where the physics disagrees with the paper") every claim of the scenario file
 must hold.  The paper's controller must keep the links out of C3 and the energy
 bounded too; its reversal count is recorded (``record_property``), not
 asserted.  The run is cut at 12.5 s: the end effector is back within 5 mm

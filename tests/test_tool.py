@@ -343,14 +343,14 @@ def test_kuka_load_data_of_a_diagonal_inertia_are_its_diagonal(tool):
 
 
 def test_readme_declaring_a_tool_example_loads():
-    text = (ROOT / "README.md").read_text()
-    section = text[text.index("## Declaring a tool"):]
+    text = (ROOT / "docs" / "user" / "tool.md").read_text()
+    section = text[text.index("# Declaring a tool"):]
     block = section[section.index("```yaml") + len("```yaml"):]
     block = block[:block.index("```")]
     example = "name: readme\n" + block
     s = loads_scenario(example)
     assert isinstance(s.tool, ToolConfig) and s.controller.end_effector_frame == s.tool.tcp.name
-    assert s.tool.collision == load_scenario(SCENARIO).tool.collision  # the README shows the shipped gripper
+    assert s.tool.collision == load_scenario(SCENARIO).tool.collision  # the docs show the shipped gripper
     # Its error lines are what the loader says.
     section = section[:section.index("\n## ")]
     shown = {line.strip()[len("error: "):] for line in section.splitlines() if line.strip().startswith("error: my.yaml: ")}

@@ -18,7 +18,7 @@ feeds each torque, with its sign, to the sum::
                                                with count_fields)
 
 The loop over the registry runs once, at construction; the diagram it builds is
-the one wired by hand before (README, "Adding a term").
+the one wired by hand before (docs/dev/terms.md).
 
 The same controller drives the simulated robot, a real iiwa over FRI or a
 robot behind Drake's LCM driver; the station says whether it compensates

@@ -1,6 +1,6 @@
 """Simulated people: hands that pull a link point (or turn a joint) at a bounded speed and force.
 
-A person is not a constant force source (README, "People: hands:"):
+A person is not a constant force source (docs/user/people.md):
 a hand moves at a bounded speed and pushes with a bounded force.  Each hand
 of a scenario (``scenario.CartesianHand`` or ``scenario.JointHand``) is
 modelled as a spring-damper between the point it holds and a *target*, where

@@ -4,7 +4,7 @@ Runs every scenario of :data:`SCENARIOS` on two simulated plants
 (:data:`FRICTIONS`: frictionless joints, the worst case, and the published
 joint friction, the default) with three controllers each: the paper's controller
 (zone damping off, the walls on the link origins where the paper puts them:
-``diagrams/paper/``, the paper's numbers), with the zone damping of the README,
+``diagrams/paper/``, the paper's numbers), with the zone damping of docs/theory.md,
 "Choices and where the physics disagrees with the paper" (:data:`ZONE_DAMPING`,
 the same geometry), and the shipped controller (the walls on the links' bodies,
 ``wall_field.contact: body``, as the shipped scenario files say, whose walls
@@ -19,7 +19,7 @@ where the physics disagreed with the paper; the energy table (the peaks of the p
 joint-limit fields store, ``terms/field_energy.py``); the measured edge; links to the
 figures.
 
-The zone damping used here (README, "Choices and where the physics disagrees with the paper"):
+The zone damping used here (docs/theory.md, "Choices and where the physics disagrees with the paper"):
 
 - walls: ``c_wall = 400 N s/m`` (the prototype's value), 0.4-0.85 of critical
   for the end effector (effective mass 45 kg along x and 9 kg along z at
@@ -511,7 +511,7 @@ def write_report(data: dict, path) -> Path:
     lines += [f"- {x}" for x in found] or ["- Every claim that was exercised held with the paper's controller."]
     lines += [
         "- Wall C3 is at z = 0.2 m, not 0.1 m: link 4's origin cannot go below 0.14 m on the iiwa 7 "
-        "(README, \"Choices and where the physics disagrees with the paper\").",
+        "(docs/theory.md, \"Choices and where the physics disagrees with the paper\").",
         "- The motion spring holds at most sqrt(2 E_max Kt) = 89 N: beyond that it gives way at once and the "
         "robot is compliant (lambda about 0.05 in scenarios 2 and 3). The people in scenarios 2-4 are hands "
         "that move at 0.05-0.25 m/s (rad/s) and press with at most 20-60 N (N m), as a person "

@@ -10,7 +10,7 @@ Trial ``i`` of seed ``S`` is a scenario drawn from ``numpy.random.SeedSequence([
   outside every activation zone;
 - a trajectory that drives the end effector through the walls' planes, then
   sideways across a rectangle's edge or corner, and back (at most 0.2 m/s);
-- random hands and pushes within the edge the README states for the paper's
+- random hands and pushes within the edge docs/results/paper.md states for the paper's
   scenarios (Cartesian hands at most 60 N and 0.25 m/s, joint hands at most
   20 N m and 0.25 rad/s, pushes at most 50 N or 15 N m, ramped over >= 0.2 s);
 - joint friction on (published values) or off;
@@ -154,7 +154,7 @@ def _trajectory(rng, p_ee, u, reach: float) -> tuple[list[dict], float]:
 
 
 def _people(rng, duration: float) -> tuple[list[dict], list[dict]]:
-    """Random hands and pushes within the README's edge."""
+    """Random hands and pushes within the edge of docs/results/paper.md."""
     hands, pushes = [], []
     if rng.random() < 0.5:
         contact = float(rng.uniform(0.2, 0.6 * duration))

@@ -1,4 +1,4 @@
-"""Origin distance vs body distance over time: what body contact changes (README, "Body contact vs link origins").
+"""Origin distance vs body distance over time: what body contact changes (docs/user/walls.md, "Body contact vs link origins").
 
 The paper's walls act on the link-frame origins; with ``wall_field: {contact:
 body}`` they act on each link's collision geometry (its capsule,

@@ -3,7 +3,7 @@
 ``TERMS`` lists them in the order of eq. (2); ``EnergyAwareController`` is built
 from it (``terms/base.py`` says what a ``Term`` declares), and the exported
 outputs, ``logs.SIGNALS`` and the overview's torque panel follow from it.
-Adding a term is its own module plus one line here (README, "Adding a term").
+Adding a term is its own module plus one line here (docs/dev/terms.md).
 """
 
 from importlib import import_module

@@ -7,7 +7,7 @@ one), makes the declared couplings (``inputs``), feeds the torque (``torque``
 port) to the sum's input named ``name`` with ``sign``, and exports ``signals``.
 Nothing of this runs per tick: the diagram it builds is the same as one wired by
 hand.  ``logs.SIGNALS`` and the overview's torque panel follow from the same
-list.  The README section "Adding a term" shows a term end to end
+list.  docs/dev/terms.md shows a term end to end
 (``terms/bias_torque.py``).
 """
 

@@ -1,7 +1,7 @@
 """Encode and decode FRI messages to and from plain Python dataclasses.
 
-The wire contract is KUKA's FRI protocol as its client SDK speaks it (the
-README's "FRI" sections list the fields and versions).  The
+The wire contract is KUKA's FRI protocol as its client SDK speaks it (docs/user/fri_station.md
+lists the fields and versions).  The
 station and the robot-side simulator never touch protobuf objects: they work
 with :class:`MonitoringMessage` (robot -> client) and :class:`CommandMessage`
 (client -> robot), and a :class:`FriCodec` turns those into datagrams and back.
