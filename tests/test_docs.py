@@ -43,10 +43,11 @@ def test_the_readme_is_a_front_door_whose_test_command_ci_runs():
 def test_no_file_outside_the_repository_is_cited():
     # The design notes the project was written from are not part of it: cite the paper's equations or files here.
     outside = re.compile(r"controller\.md|experiments\.md|fri_protocol\.md|style\.md|layout\.md|shared/design|"
-                         r"fact sheet|/work/", re.I)
+                         r"fact sheet|/work/|iiwa7_r800_parameters", re.I)
     places = [ROOT / "README.md", ROOT / "CHANGELOG.md", *ROOT.glob("docs/**/*.md"), *ROOT.glob("docs/**/*.py"),
               *PACKAGE.rglob("*.py"), *PACKAGE.rglob("*.proto"), *ROOT.glob("diagrams/**/*.yaml"),
-              *ROOT.glob("models/*.sdf"), *ROOT.glob("examples/*")]
+              *ROOT.glob("models/*.sdf"), *ROOT.glob("examples/*"), *ROOT.glob("scripts/*.py"),
+              *(p for p in ROOT.glob("tests/*.py") if p.name != "test_docs.py")]
     found = [f"{p.relative_to(ROOT)}:{n}: {line.strip()}" for p in places if p.is_file() and "_build" not in p.parts
              for n, line in enumerate(p.read_text(errors="replace").splitlines(), 1) if outside.search(line)]
     assert found == []

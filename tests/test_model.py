@@ -1,9 +1,8 @@
 """Tests of the iiwa 7 R800 model file and drake_energy_ctrl.robot.model.
 
-Reference numbers are the ``drake_iiwa7`` reference values of the design
-parameter table (iiwa7_r800_parameters.yaml, computed with pydrake 1.51.1:
-link_0 welded at identity, gravity [0, 0, -9.81] m/s^2), copied here so the
-tests do not depend on files outside the repository.
+Reference numbers are the ``drake_iiwa7`` reference values of the iiwa 7 R800
+parameter set the model file was written from (computed with pydrake 1.51.1:
+link_0 welded at identity, gravity [0, 0, -9.81] m/s^2), written out here.
 """
 
 import logging
