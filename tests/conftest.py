@@ -37,7 +37,8 @@ MODULE_MARKS = {
     "test_passivity": ("slow",),
 }
 
-#: Marks of single tests in otherwise fast modules (module name, test function name).
+#: Marks of single tests in otherwise fast modules (module name, test function name); a module
+#: fixture that simulates is only skipped when every test that uses it is marked.
 TEST_MARKS = {
     ("test_viz", "test_fri_dry_run_draws_the_arm_from_measured_positions"): ("fri", "slow"),
     ("test_cli", "test_short_simulation_writes_logs_metrics_and_plots"): ("slow",),
@@ -45,6 +46,9 @@ TEST_MARKS = {
     ("test_field_energy", "test_logged_field_energy_is_the_sum_of_its_parts"): ("slow",),
     ("test_body_contact", "test_origins_let_the_arm_through_the_edge_and_body_contact_does_not"): ("slow",),
     ("test_command_hold", "test_the_hold_is_there_only_with_the_field"): ("slow",),
+    ("test_command_hold", "test_the_station_receives_the_last_ticks_command_for_a_whole_period"): ("slow",),
+    ("test_command_hold", "test_a_period_of_one_plant_step_is_bitwise_the_run_without_the_field"): ("slow",),
+    ("test_command_hold", "test_a_slower_controller_changes_the_run"): ("slow",),
     ("test_tool", "test_the_tool_scenario_meets_its_claims"): ("slow",),
     ("test_tool", "test_in_the_tool_scenario_the_tcp_is_the_end_effector_and_what_c1_holds"): ("slow",),
     ("test_solid_walls", "test_closed_loop_link_7_held_at_the_block_corner_and_inside_the_cell"): ("slow",),
@@ -52,6 +56,14 @@ TEST_MARKS = {
     ("test_wall_continuity", "test_edge_wrap_scenario_crosses_no_wall_and_keeps_the_energy_bound"): ("slow",),
     ("test_wall_continuity", "test_edge_wrap_scenario_has_no_torque_step"): ("slow",),
     ("test_sphere_wall", "test_a_trajectory_through_the_sphere_is_held_outside_it"): ("slow",),
+    ("test_wall_continuity", "test_sweeping_around_every_edge_and_corner_sees_no_jump"): ("slow",),
+    ("test_wall_continuity", "test_distance_history_tracks_the_side_as_the_steps_do"): ("slow",),
+    ("test_solid_walls", "test_a_capsule_round_every_edge_and_corner_of_a_solid_sees_no_jump"): ("slow",),
+    ("test_field_energy", "test_counting_the_fields_keeps_e_fields_within_e_max"): ("slow",),
+    ("test_body_distance", "test_the_cli_summary_prints_the_body_distance_next_to_the_origin_distance"): ("slow",),
+    ("test_body_distance", "test_a_logged_run_of_scenario_1_matches_a_direct_scene_graph_query"): ("slow",),
+    ("test_constraints", "test_distance_matches_brute_force_nearest_point_of_dense_samples"): ("slow",),
+    ("test_cli", "test_missing_file_and_bad_option"): ("slow",),
 }
 
 
