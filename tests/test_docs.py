@@ -51,3 +51,40 @@ def test_no_file_outside_the_repository_is_cited():
     found = [f"{p.relative_to(ROOT)}:{n}: {line.strip()}" for p in places if p.is_file() and "_build" not in p.parts
              for n, line in enumerate(p.read_text(errors="replace").splitlines(), 1) if outside.search(line)]
     assert found == []
+
+
+def _render(rst: str):
+    docutils = __import__("pytest").importorskip("docutils")  # the docs extra; CI's docs build installs it
+    import sys
+
+    from docutils.core import publish_doctree
+    from docutils.parsers.rst import directives
+
+    sys.path.insert(0, str(ROOT / "docs" / "_ext"))
+    try:
+        import pydrake_system
+    finally:
+        sys.path.pop(0)
+    directives.register_directive("pydrake_system", pydrake_system.PydrakeSystem)
+    return docutils, publish_doctree(rst, settings_overrides={"report_level": 5, "halt_level": 5})
+
+
+def test_a_pydrake_system_block_renders_as_a_port_table():
+    from drake_energy_ctrl.control.terms.energy_scaler import EnergyScaler
+
+    doc = EnergyScaler.__doc__
+    block = doc[doc.index(".. pydrake_system::"):]
+    block = block[:block.index("\n\n", block.index("output_ports"))]
+    docutils, tree = _render("\n".join(line[4:] if line.startswith("    ") else line for line in block.splitlines()))
+    tables = list(tree.findall(docutils.nodes.table))
+    assert len(tables) == 1
+    cells = [entry.astext().split("\n\n") for entry in tables[0].findall(docutils.nodes.entry)][3:]
+    assert cells == [["kinematics", "potential_energy", "E_max_scale (optional)"], ["EnergyScaler"],
+                     ["lambda", "kinetic_energy", "E_total"]]
+
+
+def test_a_malformed_pydrake_system_block_is_a_warning():
+    docutils, tree = _render(".. pydrake_system::\n\n    name: X\n    inputs: [a]\n")
+    messages = [m.astext() for m in tree.findall(docutils.nodes.system_message)]
+    assert not list(tree.findall(docutils.nodes.table))
+    assert any("pydrake_system: unknown keys ['inputs']" in m for m in messages), messages
