@@ -1,0 +1,90 @@
+"""The docs say what the repository does: the layer table, the README's commands, no files cited from outside.
+
+(The site itself is built with warnings as errors by CI:
+``sphinx-build -W --keep-going -b html docs docs/_build/html``.)
+"""
+
+import ast
+import re
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGE = ROOT / "drake_energy_ctrl"
+
+
+def _enforced_layers() -> dict[str, int]:
+    """LAYERS of tests/test_layers.py, read without importing it."""
+    tree = ast.parse((ROOT / "tests" / "test_layers.py").read_text())
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(getattr(t, "id", None) == "LAYERS" for t in node.targets):
+            return {k: v for k, v in ast.literal_eval(node.value).items() if k and not k.startswith("_")}
+    raise AssertionError("tests/test_layers.py has no LAYERS")
+
+
+def test_the_layer_table_of_the_developer_guide_is_the_one_the_import_test_enforces():
+    text = (ROOT / "docs" / "dev" / "layers.md").read_text()
+    documented = {m.group(2): int(m.group(1)) for m in re.finditer(r"^\| (\d) \| `(\w+)` \|", text, re.M)}
+    assert documented == _enforced_layers()
+    folders = {p.name for p in PACKAGE.iterdir() if (p / "__init__.py").is_file() and not p.is_symlink()}
+    folders |= {p.stem for p in PACKAGE.glob("*.py") if not p.stem.startswith("_")}
+    assert folders == set(documented)
+
+
+def test_the_readme_is_a_front_door_whose_test_command_ci_runs():
+    readme = (ROOT / "README.md").read_text()
+    assert len(readme.splitlines()) <= 300
+    commands = re.findall(r"^(python3 -m venv .+)$", readme, re.M)
+    assert len(commands) == 2, commands
+    assert "drake-energy-ctrl simulate diagrams/scenario1_multi_wall.yaml --out out/scenario1" in commands[0]
+    assert commands[1] == "python3 -m venv .venv && .venv/bin/pip install '.[test]' && .venv/bin/python -m pytest"
+    assert commands[1] in (ROOT / ".ci" / "run").read_text()
+
+
+def test_no_file_outside_the_repository_is_cited():
+    # The design notes the project was written from are not part of it: cite the paper's equations or files here.
+    outside = re.compile(r"controller\.md|experiments\.md|fri_protocol\.md|style\.md|layout\.md|shared/design|"
+                         r"fact sheet|/work/|iiwa7_r800_parameters", re.I)
+    places = [ROOT / "README.md", ROOT / "CHANGELOG.md", *ROOT.glob("docs/**/*.md"), *ROOT.glob("docs/**/*.py"),
+              *PACKAGE.rglob("*.py"), *PACKAGE.rglob("*.proto"), *ROOT.glob("diagrams/**/*.yaml"),
+              *ROOT.glob("models/*.sdf"), *ROOT.glob("examples/*"), *ROOT.glob("scripts/*.py"),
+              *(p for p in ROOT.glob("tests/*.py") if p.name != "test_docs.py")]
+    found = [f"{p.relative_to(ROOT)}:{n}: {line.strip()}" for p in places if p.is_file() and "_build" not in p.parts
+             for n, line in enumerate(p.read_text(errors="replace").splitlines(), 1) if outside.search(line)]
+    assert found == []
+
+
+def _render(rst: str):
+    docutils = __import__("pytest").importorskip("docutils")  # the docs extra; CI's docs build installs it
+    import sys
+
+    from docutils.core import publish_doctree
+    from docutils.parsers.rst import directives
+
+    sys.path.insert(0, str(ROOT / "docs" / "_ext"))
+    try:
+        import pydrake_system
+    finally:
+        sys.path.pop(0)
+    directives.register_directive("pydrake_system", pydrake_system.PydrakeSystem)
+    return docutils, publish_doctree(rst, settings_overrides={"report_level": 5, "halt_level": 5})
+
+
+def test_a_pydrake_system_block_renders_as_a_port_table():
+    from drake_energy_ctrl.control.terms.energy_scaler import EnergyScaler
+
+    doc = EnergyScaler.__doc__
+    block = doc[doc.index(".. pydrake_system::"):]
+    block = block[:block.index("\n\n", block.index("output_ports"))]
+    docutils, tree = _render("\n".join(line[4:] if line.startswith("    ") else line for line in block.splitlines()))
+    tables = list(tree.findall(docutils.nodes.table))
+    assert len(tables) == 1
+    cells = [entry.astext().split("\n\n") for entry in tables[0].findall(docutils.nodes.entry)][3:]
+    assert cells == [["kinematics", "potential_energy", "E_max_scale (optional)"], ["EnergyScaler"],
+                     ["lambda", "kinetic_energy", "E_total"]]
+
+
+def test_a_malformed_pydrake_system_block_is_a_warning():
+    docutils, tree = _render(".. pydrake_system::\n\n    name: X\n    inputs: [a]\n")
+    messages = [m.astext() for m in tree.findall(docutils.nodes.system_message)]
+    assert not list(tree.findall(docutils.nodes.table))
+    assert any("pydrake_system: unknown keys ['inputs']" in m for m in messages), messages
