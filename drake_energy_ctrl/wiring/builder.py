@@ -1,6 +1,10 @@
 """From a scenario to a wired Drake diagram: station, controller, hands, pushes, loggers.
 
-``build_diagram(scenario)`` is the one entry point::
+``add_energy_controller(builder, scenario, station=...)`` adds all of it to a
+``DiagramBuilder`` the caller owns and returns the ``EnergyControllerParts``
+(the station, the controller, its ports, the loggers, the ``RunModel``), so the
+caller can keep wiring (a ``LogVectorOutput``, a system of one's own) before
+``Build()``; ``build_diagram(scenario)`` is that plus ``Build()``::
 
     DesiredPoseSource --X_WD--> EnergyAwareController --torque_commanded--> [CommandHold] --> station
           station --position_measured, velocity_estimated--> controller
@@ -12,9 +16,11 @@ and a Drake ``VectorLogSink`` on every signal of ``logs.SIGNALS``.  The
 ``CommandHold`` (``command_hold.py``) is there only when the scenario sets
 ``robot: !Sim {controller_period}``: the controller then runs every k-th plant
 step and the station holds its command in between.  The station
-is chosen by ``scenario.robot`` (``!Sim``, ``!Fri``, ``!Lcm``); all export the same ports
-(``stations.interface``), so nothing else changes between simulation and the
-real robot.
+is chosen by ``scenario.robot`` (``!Sim``, ``!Fri``, ``!Lcm``), or is the
+caller's own (``station=``); all meet the station contract of
+``stations.interface`` (the five ports and a declared ``compensates_gravity``;
+a station that does not declare it is refused), so nothing else changes
+between simulation and the real robot.
 """
 
 from __future__ import annotations
@@ -39,27 +45,59 @@ from drake_energy_ctrl.stations.interface import (
     POSITION_MEASURED,
     TORQUE_COMMANDED,
     VELOCITY_ESTIMATED,
-    check_station_ports,
+    check_station,
 )
 from drake_energy_ctrl.common.validation import within
 
 
 @dataclass
-class BuiltDiagram:
-    """A built run: the diagram, its parts, and what the logs need."""
+class EnergyControllerParts:
+    """What ``add_energy_controller`` added to the caller's builder: typed handles to wire and analyse a run.
 
-    diagram: object
+    The systems are those of the builder (connect to their ports before
+    ``Build()``); ``loggers`` maps each signal of ``logs.SIGNALS`` to its
+    ``SignalLog``, read after a run by ``logs.collect_log(parts, root_context)``;
+    ``model`` is the run's ``RunModel``, which metrics and plots read.
+    """
+
     scenario: Scenario
-    station: object
+    station: object  # a system meeting stations.interface's contract
     controller: EnergyAwareController
     desired: DesiredPoseSource | None
     pushes: ExternalPushes | None
     hands: HumanHands | None = None
     hold: CommandHold | None = None  # robot: !Sim {controller_period}: the zero-order hold before the station
     model: RunModel | None = None  # the typed run model metrics and plots read
-    loggers: dict = field(default_factory=dict)  # signal name -> VectorLogSink
+    loggers: dict = field(default_factory=dict)  # signal name -> SignalLog
     view: object = None  # viz.scene.CellViewParts when drawn in Meshcat
     interactive: object = None  # viz.interactive.InteractiveSetpoints under --interactive
+
+    @property
+    def torque_commanded(self):
+        """The controller's ``torque_commanded`` output port (eq. 2; what the station receives, held or not)."""
+        return self.controller.GetOutputPort("torque_commanded")
+
+    @property
+    def position_measured(self):
+        """The station's ``position_measured`` output port (7, rad)."""
+        return self.station.GetOutputPort(POSITION_MEASURED)
+
+    @property
+    def velocity_estimated(self):
+        """The station's ``velocity_estimated`` output port (7, rad/s)."""
+        return self.station.GetOutputPort(VELOCITY_ESTIMATED)
+
+    @property
+    def X_WD(self):
+        """The desired pose's ``X_WD`` output port, or None (manual guidance: no desired pose)."""
+        return None if self.desired is None else self.desired.GetOutputPort("X_WD")
+
+
+@dataclass
+class BuiltDiagram(EnergyControllerParts):
+    """A built run: the parts of ``add_energy_controller`` and the ``diagram`` they were built into."""
+
+    diagram: object = None
 
 
 def start_pose(scenario: Scenario, plant) -> RigidTransform:
@@ -108,7 +146,6 @@ def add_station(builder: DiagramBuilder, scenario: Scenario):
         station = add_lcm_station(builder, robot)
     else:
         raise TypeError(f"robot: must be Sim, Fri or Lcm, got {robot!r}")
-    check_station_ports(station)
     return station
 
 
@@ -126,27 +163,36 @@ def add_command_hold(builder: DiagramBuilder, scenario: Scenario, controller, st
     return hold
 
 
-def build_diagram(scenario: Scenario, *, meshcat=None, log: bool = True, interactive: bool = False) -> BuiltDiagram:
-    """Wire the scenario's station, controller, desired pose, pushes, hands and loggers.
+def add_energy_controller(builder: DiagramBuilder, scenario: Scenario, *, station=None, meshcat=None,
+                          log: bool = True, interactive: bool = False) -> EnergyControllerParts:
+    """Add the scenario's controller, desired pose, pushes, hands and loggers to ``builder``; return the parts.
 
     Args:
+        builder: a ``DiagramBuilder`` the caller owns (and later builds).
         scenario: a validated ``Scenario``.
+        station: a system already in ``builder`` that meets the station contract
+            (``stations.interface``: the five ports and a declared
+            ``compensates_gravity``); None: add the station ``scenario.robot``
+            configures.  Pushes and hands need ``station.plant`` and its
+            ``body_poses``, ``body_spatial_velocities``, ``state``,
+            ``applied_spatial_force`` and ``applied_generalized_force`` ports.
         meshcat: an optional ``Meshcat`` to draw the cell in (``viz``): walls, bands,
             the arm (simulated or measured), points, target and live values.
         log: add the Drake loggers of ``logs.SIGNALS``.
         interactive: add Meshcat sliders for the gains, bounds and target
             (``viz.interactive``; needs ``meshcat``).
+
+    Raises ``StationContractError`` (one line) for a station that does not meet the contract.
     """
     from drake_energy_ctrl.wiring.logs import add_loggers
 
-    builder = DiagramBuilder()
-    station = add_station(builder, scenario)
+    if station is None:
+        station = add_station(builder, scenario)
+    compensates_gravity = check_station(station)
     plant = make_controller_plant(scenario.tool)
     model = RunModel.from_scenario(scenario, plant)
     params = model.controller
-    controller = builder.AddSystem(
-        EnergyAwareController(plant, params, add_gravity=not getattr(station, "compensates_gravity", False))
-    )
+    controller = builder.AddSystem(EnergyAwareController(plant, params, add_gravity=not compensates_gravity))
     builder.Connect(station.GetOutputPort(POSITION_MEASURED), controller.GetInputPort("position"))
     builder.Connect(station.GetOutputPort(VELOCITY_ESTIMATED), controller.GetInputPort("velocity"))
     hold = add_command_hold(builder, scenario, controller, station)
@@ -164,35 +210,7 @@ def build_diagram(scenario: Scenario, *, meshcat=None, log: bool = True, interac
     if desired_port is not None:
         builder.Connect(desired_port, controller.GetInputPort("X_WD"))
 
-    pushes = hands = None
-    if (scenario.pushes or scenario.hands) and not scenario.simulated:
-        raise ValueError("pushes, hands: act on the simulated robot only (robot: !Sim)")
-    sources = []
-    if scenario.pushes:
-        pushes = builder.AddNamedSystem("pushes", ExternalPushes(station.plant, scenario.pushes))
-        sources.append(pushes)
-    if scenario.hands:
-        hands = builder.AddNamedSystem("hands", HumanHands(station.plant, scenario.hands, scenario.robot.time_step))
-        for port in ("body_poses", "body_spatial_velocities", "state"):
-            builder.Connect(station.GetOutputPort(port), hands.GetInputPort(port))
-        sources.append(hands)
-    if len(sources) == 1:
-        (source,) = sources
-    elif sources:
-        source = builder.AddNamedSystem(
-            "applied_forces",
-            AppliedForceAdder(len(sources), station.plant.num_velocities(),
-                              station.plant.get_applied_spatial_force_input_port().Allocate()),
-        )
-        for i, system in enumerate(sources):
-            builder.Connect(system.GetOutputPort("applied_spatial_force"), source.GetInputPort(f"applied_spatial_force_{i}"))
-            builder.Connect(system.GetOutputPort("applied_generalized_force"),
-                            source.GetInputPort(f"applied_generalized_force_{i}"))
-    if sources:
-        builder.Connect(source.GetOutputPort("applied_spatial_force"), station.GetInputPort("applied_spatial_force"))
-        builder.Connect(
-            source.GetOutputPort("applied_generalized_force"), station.GetInputPort("applied_generalized_force")
-        )
+    pushes, hands = add_people(builder, scenario, station)
 
     view = None
     if meshcat is not None:
@@ -200,13 +218,65 @@ def build_diagram(scenario: Scenario, *, meshcat=None, log: bool = True, interac
 
         view = add_cell_view(builder, station, controller, meshcat, model, desired_port)
 
-    built = BuiltDiagram(
-        diagram=None, scenario=scenario, station=station, controller=controller, desired=desired, pushes=pushes,
+    parts = EnergyControllerParts(
+        scenario=scenario, station=station, controller=controller, desired=desired, pushes=pushes,
         hands=hands, model=model, view=view, interactive=setpoints, hold=hold,
     )
     if log:
         period = scenario.logging.period or control_period(scenario)
-        built.loggers = add_loggers(builder, built, period)
+        parts.loggers = add_loggers(builder, parts, period)
+    return parts
+
+
+def add_people(builder: DiagramBuilder, scenario: Scenario, station):
+    """Add the scenario's scripted pushes and simulated hands, driving ``station``'s plant; return (pushes, hands)."""
+    pushes = hands = None
+    if not (scenario.pushes or scenario.hands):
+        return pushes, hands
+    if not scenario.simulated:
+        raise ValueError("pushes, hands: act on the simulated robot only (robot: !Sim)")
+    plant = getattr(station, "plant", None)
+    if plant is None:
+        raise ValueError(f"pushes, hands: need the station's MultibodyPlant as station.plant; station "
+                         f"{station.get_name()!r} has none")
+    sources = []
+    if scenario.pushes:
+        pushes = builder.AddNamedSystem("pushes", ExternalPushes(plant, scenario.pushes))
+        sources.append(pushes)
+    if scenario.hands:
+        hands = builder.AddNamedSystem("hands", HumanHands(plant, scenario.hands, scenario.robot.time_step))
+        for port in ("body_poses", "body_spatial_velocities", "state"):
+            builder.Connect(station.GetOutputPort(port), hands.GetInputPort(port))
+        sources.append(hands)
+    if len(sources) == 1:
+        (source,) = sources
+    else:
+        source = builder.AddNamedSystem(
+            "applied_forces",
+            AppliedForceAdder(len(sources), plant.num_velocities(),
+                              plant.get_applied_spatial_force_input_port().Allocate()),
+        )
+        for i, system in enumerate(sources):
+            builder.Connect(system.GetOutputPort("applied_spatial_force"), source.GetInputPort(f"applied_spatial_force_{i}"))
+            builder.Connect(system.GetOutputPort("applied_generalized_force"),
+                            source.GetInputPort(f"applied_generalized_force_{i}"))
+    builder.Connect(source.GetOutputPort("applied_spatial_force"), station.GetInputPort("applied_spatial_force"))
+    builder.Connect(source.GetOutputPort("applied_generalized_force"), station.GetInputPort("applied_generalized_force"))
+    return pushes, hands
+
+
+def build_diagram(scenario: Scenario, *, meshcat=None, log: bool = True, interactive: bool = False,
+                  station=None) -> BuiltDiagram:
+    """``add_energy_controller`` into a new ``DiagramBuilder``, built; ``station`` as there (None: the scenario's).
+
+    ``station`` here is a function ``station(builder) -> system`` that adds the
+    station to the new builder (the builder does not exist before this call).
+    """
+    builder = DiagramBuilder()
+    system = station(builder) if station is not None else None
+    parts = add_energy_controller(builder, scenario, station=system, meshcat=meshcat, log=log,
+                                  interactive=interactive)
+    built = BuiltDiagram(**{f: getattr(parts, f) for f in parts.__dataclass_fields__})
     built.diagram = builder.Build()
     built.diagram.set_name(f"scenario_{scenario.name}")
     return built
