@@ -27,8 +27,13 @@ see :mod:`drake_energy_ctrl.studies.sweep` and :mod:`drake_energy_ctrl.studies.t
 --seed S --out DIR`` runs randomized trials on it (:mod:`drake_energy_ctrl.studies.trials`) and
 exits 1 when a trial violated a claim.
 
-Exit status: 0 when the run completed (``--strict``: and every claim held), 1
-when a claim failed under ``--strict`` or the run itself failed (on FRI: the
+Each claim is passed, failed or not exercised (the run never tested it: a
+2 s run and a claim about the return after the walls); the summary says
+``4 passed, 2 not exercised``, as do ``metrics.json`` and ``report.md``.
+
+Exit status: 0 when the run completed and no claim failed (``--strict``: and
+none was left not exercised), 1 when a claim failed (``--strict``: or was not
+exercised) or the run itself failed (on FRI: the
 robot aborted, the session never reached COMMANDING_ACTIVE, too many cycles
 lost; or it was interrupted: the log of the part that ran is written), 2 for bad
 input (a wrong scenario file, a bad option), with one line on stderr and no
@@ -138,14 +143,12 @@ def _cmd_simulate(args) -> int:
     _, claims, run_info = run_scenario(scenario, out, duration=args.duration, progress=not args.quiet,
                                        plots=not args.no_plots, meshcat=meshcat, interactive=args.interactive)
     _print_summary(run_info, claims, out)
-    from drake_energy_ctrl.analysis.metrics import all_passed
+    from drake_energy_ctrl.analysis.metrics import claims_hold
 
     if run_info["status"] != "completed":
         print(f"error: the run {run_info['status']}: {run_info['failure']}", file=sys.stderr)
         return EXIT_FAILED
-    if args.strict and not all_passed(claims):
-        return EXIT_FAILED
-    return EXIT_OK
+    return EXIT_OK if claims_hold(claims, strict=args.strict) else EXIT_FAILED
 
 
 def _cmd_view(args) -> int:
@@ -194,13 +197,20 @@ def _cmd_reproduce(args) -> int:
     data = reproduce(out, scenarios=keys, duration=args.duration, edge=not args.no_edge, edge_steps=args.edge_steps,
                      jobs=args.jobs, progress=not args.quiet)
     print(f"wrote {out / 'report.md'} ({data['wall_time_s']:.0f} s)")
+    from drake_energy_ctrl.analysis.metrics import FAILED, NOT_EXERCISED, claim_verdict, claims_hold, verdict_counts
+    from drake_energy_ctrl.analysis.metrics import verdict_sentence
+
     for run in data["runs"]:
-        failed = [c["name"] for c in run["claims"] if not c["passed"]]
-        verdict = "all claims passed" if not failed else f"FAILED: {', '.join(failed)}"
-        print(f"  scenario {run['key']} ({run.get('friction', 'published')} friction, {run['controller']}): {verdict}")
+        verdicts = [claim_verdict(c) for c in run["claims"]]
+        line = verdict_sentence(verdict_counts(run["claims"]))
+        for what, label in ((FAILED, "FAILED"), (NOT_EXERCISED, "not exercised")):
+            names = [c["name"] for c, v in zip(run["claims"], verdicts) if v == what]
+            if names:
+                line += f"; {label}: {', '.join(names)}"
+        print(f"  scenario {run['key']} ({run.get('friction', 'published')} friction, {run['controller']}): {line}")
     if args.strict:
         zone = [c for run in data["runs"] if run["controller"] == "zone_damping" for c in run["claims"]]
-        if not all(c["passed"] for c in zone):
+        if not claims_hold(zone, strict=True):
             return EXIT_FAILED
     return EXIT_OK
 
@@ -322,7 +332,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="Meshcat sliders for Kt, E_max, P_max, wall stiffness and the target (implies --meshcat)")
     s.add_argument("--no-plots", action="store_true", help="skip the plots")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
-    s.add_argument("--strict", action="store_true", help="exit 1 unless every claim held")
+    s.add_argument("--strict", action="store_true",
+                   help="exit 1 unless every claim was exercised and held (a claim not exercised counts as failed)")
     w = sub.add_parser("view", help="draw the cell in Meshcat at the start posture; starts no station")
     w.add_argument("scenario")
     w.add_argument("--html", default=None, help="also save the drawing as a static page (FILE.html)")
@@ -338,7 +349,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--edge-steps", type=int, default=6, help="bisection steps per edge (default 6)")
     r.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
     r.add_argument("--quiet", action="store_true", help="no progress lines")
-    r.add_argument("--strict", action="store_true", help="exit 1 unless every claim held with zone damping")
+    r.add_argument("--strict", action="store_true",
+                   help="exit 1 unless every claim was exercised and held with zone damping")
     w = sub.add_parser("sweep", help="run a scenario over a grid of parameters; write a table and plots")
     w.add_argument("spec", help="sweep spec YAML (see diagrams/sweeps/wall_field.yaml)")
     w.add_argument("--out", required=True, help="output folder")

@@ -520,12 +520,13 @@ def test_metrics_json(tmp_path, corner):
     claims = m.evaluate_claims(log, model, SPEC_CORNER)
     path = m.write_metrics_json(claims, tmp_path / "out" / "metrics.json")
     doc = json.loads(path.read_text())
-    assert set(doc) == {"claims", "all_passed"} and doc["all_passed"] is False
+    assert set(doc) == {"claims", "verdicts", "all_passed"} and doc["all_passed"] is False
+    assert doc["verdicts"] == {"passed": len(SPEC_CORNER) - 1, "failed": 1, "not exercised": 0}
     assert len(doc["claims"]) == len(SPEC_CORNER)
     for c in doc["claims"]:
-        assert set(c) == {"name", "statement", "value", "bound", "unit", "passed", "detail"}
+        assert set(c) == {"name", "statement", "value", "bound", "unit", "passed", "verdict", "detail"}
     energy = next(c for c in doc["claims"] if c["name"] == "energy_bound")
-    assert energy["passed"] is False and energy["value"] == pytest.approx(1.5) and energy["bound"] == 1.01
+    assert energy["passed"] is False and energy["verdict"] == "failed" and energy["value"] == pytest.approx(1.5) and energy["bound"] == 1.01
 
 
 def test_summary_lines(corner):
@@ -534,7 +535,7 @@ def test_summary_lines(corner):
     lines = m.summary_lines(m.evaluate_claims(log, model, SPEC_CORNER[:3]))
     assert lines[0].startswith("PASS  min_wall_distance")
     assert lines[1].startswith("FAIL  energy_bound") and "NaN" in lines[1]
-    assert lines[-1] == "1 of 3 claims FAILED"
+    assert lines[-1] == "1 failed, 2 passed"
     assert m.summary_lines([]) == ["no claims were checked"]
     assert not m.all_passed([])
 

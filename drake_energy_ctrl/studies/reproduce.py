@@ -412,7 +412,9 @@ _NOT_EXERCISED = ("not measured", "not exercised", "never inside", "never all in
 
 
 def not_exercised(claim: dict) -> bool:
-    """Did the claim fail because the run never got to test it?"""
+    """Did the run never get to test the claim (its verdict; a record written before verdicts: its detail)?"""
+    if "verdict" in claim:
+        return claim["verdict"] == "not exercised"
     return not claim["passed"] and any(w in claim["detail"] for w in _NOT_EXERCISED)
 
 
@@ -464,6 +466,13 @@ def unexercised(data: dict) -> list[str]:
             f"`{c['name']}`: {c['detail']}" for r in data["runs"] for c in r["claims"] if not_exercised(c)]
 
 
+def _verdict_cell(claim: dict) -> str:
+    """A claim's verdict in the report's table: pass, **FAIL** or not exercised."""
+    if not_exercised(claim):
+        return "not exercised"
+    return "pass" if claim["passed"] else "**FAIL**"
+
+
 def write_report(data: dict, path) -> Path:
     """``report.md`` from the data of :func:`reproduce`."""
     path = Path(path)
@@ -477,7 +486,8 @@ def write_report(data: dict, path) -> Path:
         + "; ".join(f"**{f} friction** = {what}" for f, what in data.get("frictions", {}).items())
         + ", each with the controllers "
         + "; ".join(f"**{c.replace('_', ' ')}** = {what}" for c, what in data["controllers"].items()) + "."
-        + (f" Runs were cut at {cap:g} s: claims that need the whole run fail for that reason alone." if cap else "")
+        + (f" Runs were cut at {cap:g} s: claims that need the whole run are not exercised for that reason alone."
+           if cap else "")
     )
     lines += ["", "## Claims", "",
               "| scenario | claim | the paper's statement | bound | "
@@ -492,8 +502,7 @@ def write_report(data: dict, path) -> Path:
             statement = PAPER_STATEMENTS.get((k, name), c["statement"])
             row = [f"{k}: {s['title']}", f"`{name}`", statement, fmt_bound(c)]
             for cc in (r.get(name) for r in runs):
-                row += ["-", "-"] if cc is None else [fmt_value(cc["value"], cc["unit"]),
-                                                      "pass" if cc["passed"] else "**FAIL**"]
+                row += ["-", "-"] if cc is None else [fmt_value(cc["value"], cc["unit"]), _verdict_cell(cc)]
             lines.append("| " + " | ".join(r.replace("|", "/") for r in row) + " |")
     lines += ["", "Details of every claim (where, when, per link or joint) are in each run's `metrics.json`.", ""]
     lines += energy_table(data)
@@ -522,7 +531,8 @@ def write_report(data: dict, path) -> Path:
     missed = unexercised(data)
     if missed:
         lines += ["## Claims these runs did not exercise", "",
-                  "They fail (a claim that was not tested cannot pass), but say nothing about the paper:", ""]
+                  "Neither passed nor failed (a claim that was not tested cannot pass), they say nothing about the "
+                  "paper:", ""]
         lines += [f"- {x}" for x in missed] + [""]
 
     lines += ["## The measured edge", ""]

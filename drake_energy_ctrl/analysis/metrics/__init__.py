@@ -1,4 +1,4 @@
-"""The paper's claims as measured: pass/fail records over a run log.
+"""The paper's claims as measured: passed, failed or not exercised, over a run log.
 
 Each claim answers one question of the paper (did the links stay out of the
 walls, did E_total stay below E_max, did the robot stop oscillating...) for one
@@ -15,8 +15,12 @@ from drake_energy_ctrl.analysis.metrics.body import BodyDistance, add_body_dista
 from drake_energy_ctrl.analysis.metrics.claims import (
     CLAIM_KINDS,
     all_passed,
+    claim_verdict,
+    claims_hold,
     evaluate_claims,
     summary_lines,
+    verdict_counts,
+    verdict_sentence,
     validate_claim_specs,
     write_metrics_json,
 )
@@ -24,8 +28,12 @@ from drake_energy_ctrl.analysis.metrics.core import (
     FIRST_JOINT,
     JOINT_HYSTERESIS,
     WALL_HYSTERESIS,
+    FAILED,
+    NOT_EXERCISED,
+    PASSED,
     Claim,
     LogProblem,
+    NotExercised,
     desired_still_mask,
     reversal_indices,
     runs,
@@ -52,8 +60,14 @@ __all__ = [
     "JOINT_HYSTERESIS",
     "WALL_HYSTERESIS",
     "Claim",
+    "FAILED",
     "LogProblem",
+    "NOT_EXERCISED",
+    "NotExercised",
+    "PASSED",
     "all_passed",
+    "claim_verdict",
+    "claims_hold",
     "desired_still_mask",
     "desired_wall_state",
     "energy_bound",
@@ -76,5 +90,7 @@ __all__ = [
     "summary_lines",
     "tracking_offset",
     "validate_claim_specs",
+    "verdict_counts",
+    "verdict_sentence",
     "write_metrics_json",
 ]

@@ -32,6 +32,13 @@ parameters (every one optional; ``name`` overrides the default name shown first)
         settle=0.3 s, min_duration=1 s, spring_tol=1e-6: manual guidance, the hand
         force needed to move the robot where no constraint acts.
 
+Each claim comes out passed, failed or *not exercised* (``Claim.verdict``):
+a run that never tested a claim (a 2 s run and a 5 s return, no approach to a
+wall) neither passed nor failed it.  :func:`verdict_counts` counts them,
+:func:`summary_lines` prints ``4 passed, 2 not exercised``, and
+:func:`claims_hold` is the exit code's question (``strict``: not exercised
+counts as failure).
+
 A problem with the *specification* raises ``ValueError``; call
 :func:`validate_claim_specs` when the scenario file is loaded to find it before
 the simulation runs.
@@ -45,7 +52,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping, Sequence
 
 from drake_energy_ctrl.analysis.metrics.body import min_body_distance
-from drake_energy_ctrl.analysis.metrics.core import Claim
+from drake_energy_ctrl.analysis.metrics.core import FAILED, NOT_EXERCISED, PASSED, VERDICTS, Claim
 from drake_energy_ctrl.config.claims import claim_entries, validate_claim_specs
 from drake_energy_ctrl.analysis.metrics.robot import energy_bound, freely_movable, joint_limits, simultaneous_activity
 from drake_energy_ctrl.analysis.metrics.walls import (
@@ -97,24 +104,56 @@ def evaluate_claims(log: Mapping, model: RunModel | None, spec: Iterable[Any]) -
 
 
 def write_metrics_json(claims: Sequence[Claim], path: str | Path, *, run: Mapping | None = None) -> Path:
-    """Write ``{"run": ..., "claims": [...], "all_passed": bool}`` to ``path`` and return it.
+    """Write ``{"run": ..., "claims": [...], "verdicts": {...}, "all_passed": bool}`` to ``path`` and return it.
 
-    Each claim is ``{name, statement, value, bound, unit, passed, detail}``;
-    values that are not finite (a return that never happens) are written as null.
-    ``run`` (facts of the run: duration, real-time factor...) is written when
-    given.  ``all_passed`` is :func:`all_passed`: false when no claim was checked.
+    Each claim is ``{name, statement, value, bound, unit, passed, verdict, detail}``
+    (``verdict``: passed, failed or not exercised); values that are not finite
+    (a return that never happens) are written as null.  ``verdicts`` counts
+    each verdict; ``all_passed`` is :func:`all_passed`: false when no claim was
+    checked or one was not exercised.  ``run`` (facts of the run: duration,
+    real-time factor...) is written when given.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     doc = {"run": dict(run)} if run is not None else {}
-    doc.update({"claims": [c.to_dict() for c in claims], "all_passed": all_passed(claims)})
+    doc.update({"claims": [c.to_dict() for c in claims], "verdicts": verdict_counts(claims),
+                "all_passed": all_passed(claims)})
     path.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n")
     return path
 
 
 def all_passed(claims: Sequence[Claim]) -> bool:
-    """True when there is at least one claim and every claim passed."""
-    return bool(claims) and all(c.passed for c in claims)
+    """True when there is at least one claim and every claim passed (was exercised and held)."""
+    return bool(claims) and all(c.verdict == PASSED for c in claims)
+
+
+def verdict_counts(claims: Sequence) -> dict[str, int]:
+    """``{"passed": n, "failed": n, "not exercised": n}`` of ``Claim`` objects or their ``metrics.json`` dicts."""
+    counts = dict.fromkeys(VERDICTS, 0)
+    for c in claims:
+        counts[claim_verdict(c)] += 1
+    return counts
+
+
+def claim_verdict(claim) -> str:
+    """The verdict of a ``Claim`` or of its ``metrics.json`` dict (one written before verdicts: from ``passed``)."""
+    if isinstance(claim, Mapping):
+        return claim.get("verdict") or (PASSED if claim["passed"] else FAILED)
+    return claim.verdict
+
+
+def claims_hold(claims: Sequence, *, strict: bool = False) -> bool:
+    """No claim failed; with ``strict`` also none was left not exercised (and at least one was checked)."""
+    counts = verdict_counts(claims)
+    if strict:
+        return bool(claims) and counts[FAILED] == 0 and counts[NOT_EXERCISED] == 0
+    return counts[FAILED] == 0
+
+
+def verdict_sentence(counts: Mapping[str, int]) -> str:
+    """``"4 passed, 2 not exercised"``: the non-zero counts, failed first."""
+    parts = [f"{counts[v]} {v}" for v in (FAILED, PASSED, NOT_EXERCISED) if counts.get(v)]
+    return ", ".join(parts) if parts else "no claims were checked"
 
 
 def _fmt_value(x: float, unit: str) -> str:
@@ -127,20 +166,16 @@ def _fmt_value(x: float, unit: str) -> str:
     return f"{x:.4g} {unit}"
 
 
+#: How the console marks each verdict.
+MARKS = {PASSED: "PASS", FAILED: "FAIL", NOT_EXERCISED: "NOT EXERCISED"}
+
+
 def summary_lines(claims: Sequence[Claim]) -> list[str]:
-    """Terminal summary: one line per claim, then a verdict line."""
+    """Terminal summary: one line per claim, then the verdicts (``4 passed, 2 not exercised``)."""
     lines = []
     for c in claims:
-        mark = "PASS" if c.passed else "FAIL"
+        mark = MARKS[c.verdict]
         need = f"needs {c.relation} {_fmt_value(c.bound, c.unit)}" if math.isfinite(c.bound) else "reported, no bound"
         lines.append(f"{mark}  {c.name}: {_fmt_value(c.value, c.unit)} ({need})  {c.detail}")
-    failed = sum(not c.passed for c in claims)
-    if not claims:
-        lines.append("no claims were checked")
-    elif failed:
-        lines.append(f"{failed} of {len(claims)} claims FAILED")
-    else:
-        lines.append(f"all {len(claims)} claims passed")
+    lines.append(verdict_sentence(verdict_counts(claims)))
     return lines
-
-

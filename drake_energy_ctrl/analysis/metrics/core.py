@@ -4,7 +4,10 @@ A claim answers one question of the paper for one run and returns a
 :class:`Claim`.  A problem with the *log* (a missing key, NaN or inf in a
 signal, no samples) raises :class:`LogProblem` inside the metric, which turns
 it into a failed claim whose ``detail`` says what is wrong: a run that took
-minutes still gets its ``metrics.json``.  A problem with the *specification*
+minutes still gets its ``metrics.json``.  A run that never got to test a
+claim (no approach to a wall, cut before the release, never behind a wall)
+raises :class:`NotExercised`, or its metric returns ``exercised=False``: the
+claim is then neither passed nor failed but *not exercised* (``Claim.verdict``).  A problem with the *specification*
 (an unknown parameter, a bound out of range) raises ``ValueError`` at once.
 
 Joints are numbered 1-7 as in the paper (``joints: [2, 4, 6]``).  Lengths are
@@ -35,6 +38,18 @@ class LogProblem(Exception):
     """
 
 
+class NotExercised(LogProblem):
+    """The run never tested the claim (nothing approached, the run ended too soon).
+
+    Metric functions turn it into a :class:`Claim` that is not exercised (neither passed nor failed).
+    """
+
+
+#: The three verdicts of a claim, as ``metrics.json``, ``report.md`` and the console write them.
+PASSED, FAILED, NOT_EXERCISED = "passed", "failed", "not exercised"
+VERDICTS = (PASSED, FAILED, NOT_EXERCISED)
+
+
 @dataclasses.dataclass
 class Claim:
     """One claim of the paper, measured on one run.
@@ -45,12 +60,14 @@ class Claim:
         value: the measured number (NaN when it could not be measured).
         bound: the number ``value`` is compared with.
         unit: unit of ``value`` and ``bound`` (``"m"``, ``"J/J"``, ``"s"``...).
-        passed: whether the claim held.
+        passed: whether the claim held (False when it was not exercised).
         detail: one or two sentences: where, when, why it failed.
         relation: how ``value`` is compared with ``bound`` (``">"``, ``">="``,
             ``"<="``); for summaries, not written to ``metrics.json``.
         data: machine-readable extras (intervals, per-approach counts) for plots
             and tests; not written to ``metrics.json``.
+        exercised: whether the run tested the claim at all; False: the claim is
+            neither passed nor failed (``verdict`` "not exercised").
     """
 
     name: str
@@ -62,6 +79,14 @@ class Claim:
     detail: str
     relation: str = "<="
     data: dict = dataclasses.field(default_factory=dict, repr=False)
+    exercised: bool = True
+
+    @property
+    def verdict(self) -> str:
+        """``"passed"``, ``"failed"`` or ``"not exercised"`` (the run never tested it)."""
+        if not self.exercised:
+            return NOT_EXERCISED
+        return PASSED if self.passed else FAILED
 
     def to_dict(self) -> dict:
         """The claim as ``metrics.json`` stores it (non-finite numbers become null)."""
@@ -71,7 +96,8 @@ class Claim:
             "value": _json_number(self.value),
             "bound": _json_number(self.bound),
             "unit": self.unit,
-            "passed": bool(self.passed),
+            "passed": bool(self.passed and self.exercised),
+            "verdict": self.verdict,
             "detail": self.detail,
         }
 
@@ -206,12 +232,17 @@ def _fmt_t(t: float) -> str:
 
 
 def _guard(head: dict, body: Callable[[], dict]) -> Claim:
-    """Run a metric body; a LogProblem becomes a failed claim with its message."""
+    """Run a metric body; a LogProblem becomes a failed claim with its message, NotExercised one not exercised."""
     try:
         result = body()
+    except NotExercised as exc:
+        return Claim(**head, value=math.nan, passed=False, detail=f"not exercised: {exc}", exercised=False)
     except LogProblem as exc:
         return Claim(**head, value=math.nan, passed=False, detail=f"not measured: {exc}")
-    return Claim(**{**head, **result})
+    claim = Claim(**{**head, **result})
+    if not claim.exercised:
+        claim.passed = False
+    return claim
 
 
 

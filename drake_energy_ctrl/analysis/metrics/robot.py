@@ -189,6 +189,7 @@ def simultaneous_activity(
             return dict(
                 value=0.0,
                 passed=min_duration <= 0,
+                exercised=min_duration <= 0,
                 detail=f"{', '.join(labels)} are never all inside their zones at once",
                 data=data,
             )
@@ -299,11 +300,13 @@ def freely_movable(
             detail += f"; largest hand force there {value:.1f} N ({worst[0]} at {_fmt_t(worst[1])})"
         detail += f"; spring: max U {u_max:.3g} J, max |tau_motion| {tau_max:.3g} N m"
         passed = value <= max_force and not spring and duration >= min_duration
+        # Too little free guiding, and nothing wrong in it: the run did not test the claim.
+        exercised = duration >= min_duration or (value > max_force or spring)
         if spring:
             detail += " -- the motion spring ACTS"
         if duration < min_duration:
             detail += f" -- not exercised (needs {min_duration:g} s of free guiding)"
-        return dict(value=value if worst is not None else math.nan, passed=passed, detail=detail,
+        return dict(value=value if worst is not None else math.nan, passed=passed, exercised=exercised, detail=detail,
                     data={"duration": duration, "U_max": u_max, "tau_motion_max": tau_max})
 
     return _guard(head, body)

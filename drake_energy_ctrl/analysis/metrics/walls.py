@@ -19,6 +19,7 @@ from drake_energy_ctrl.analysis.metrics.core import (
     WALL_HYSTERESIS,
     Claim,
     LogProblem,
+    NotExercised,
     _fmt_t,
     _guard,
     _joint_indices,
@@ -177,6 +178,7 @@ def reversals(
             return dict(
                 value=0.0,
                 passed=passed,
+                exercised=not require_approach,
                 detail=f"no approach: no selected distance ever enters its activation zone ({why})",
                 data=data,
             )
@@ -236,13 +238,13 @@ def return_to_desired(
         else:
             inside = desired_wall_state(log, model, walls)["in_zone"].any(axis=1)
             if not inside.any():
-                raise LogProblem(
+                raise NotExercised(
                     "the desired point never enters an activation zone and no release_time was "
                     "given: there is nothing to return from"
                 )
             last = int(np.nonzero(inside)[0][-1])
             if last == t.size - 1:
-                raise LogProblem("the desired point is still inside an activation zone when the log ends")
+                raise NotExercised("the desired point is still inside an activation zone when the log ends")
             i_r = last + 1
             t_r = float(t[i_r])
             what = f"the desired point leaves the last activation zone at {_fmt_t(t_r)}"
@@ -263,10 +265,12 @@ def return_to_desired(
             f"on, after {value:.2f} s"
         )
         passed = value <= bound
-        if hold < min_hold:
-            passed = False
+        exercised = True
+        if hold < min_hold and passed:  # back in time, but too late in the log to see it stay: not tested
+            passed = exercised = False
             detail += f"; but the log ends {hold:.2f} s later, too soon to tell it stays (need {min_hold:g} s)"
-        return dict(value=value, passed=passed, detail=detail, data={"t_release": t_r, "t_settled": t_s})
+        return dict(value=value, passed=passed, detail=detail, data={"t_release": t_r, "t_settled": t_s},
+                    exercised=exercised)
 
     return _guard(head, body)
 
@@ -324,7 +328,7 @@ def tracking_offset(
         normals = np.stack([model.wall(n).shape.normal for n in names])
         anyb = behind.any(axis=1)
         if not anyb.any():
-            raise LogProblem("the desired point is never behind a wall: the scenario does not exercise this claim")
+            raise NotExercised("the desired point is never behind a wall: the scenario does not exercise this claim")
         # A wall also holds the end effector back while the desired point is on
         # its far side of the plane or within x of it, if the end effector is in
         # its zone: the corner of C1 and C2, and the way out of a zone.
@@ -403,7 +407,7 @@ def sigma_rises(
         d = _pair_signal(log, model, "wall_distance", pairs)
         sig = _pair_signal(log, model, "sigma", pairs)
         x = model.activation_distances()
-        violations, notes, data, entered = 0, [], {}, 0
+        violations, notes, data, entered, missed = 0, [], {}, 0, 0
         explicit = links is not None or walls is not None
         for l, w in pairs:
             label = _pair_label(model, (l, w))
@@ -414,6 +418,7 @@ def sigma_rises(
                 if explicit:
                     notes.append(f"{label}: never inside its zone")
                     violations += int(require_entry)
+                    missed += int(require_entry)
                 continue
             entered += 1
             peak = float(sl[inside].max())
@@ -434,7 +439,11 @@ def sigma_rises(
         if not entered:
             notes.append("no selected link ever enters an activation zone: the claim was not exercised")
             violations += int(require_entry and not explicit)
-        return dict(value=float(violations), passed=violations == 0, detail="; ".join(notes), data=data)
+            missed += int(require_entry and not explicit)
+        # Only pairs that never entered count against it: the run did not test the claim (on them).
+        exercised = not (missed and violations == missed)
+        return dict(value=float(violations), passed=violations == 0, detail="; ".join(notes), data=data,
+                    exercised=exercised)
 
     return _guard(head, body)
 
