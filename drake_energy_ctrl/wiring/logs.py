@@ -83,7 +83,7 @@ from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
 from drake_energy_ctrl.control.controller import LOGGED_OUTPUTS
 
-#: signal name -> (part of BuiltDiagram, output port name)
+#: signal name -> (part of builder.EnergyControllerParts, output port name)
 SIGNALS = {
     "q": ("station", "position_measured"),
     "v": ("station", "velocity_estimated"),
@@ -201,8 +201,15 @@ class RunLog(dict):
         self.model = model
 
 
-def collect_log(built, root_context) -> RunLog:
-    """Read every logger of a finished (or stopped) run into a ``RunLog``."""
+def collect_log(parts, root_context) -> RunLog:
+    """Read every logger of a finished (or stopped) run into a ``RunLog``.
+
+    ``parts``: what ``builder.add_energy_controller`` returned (or a
+    ``BuiltDiagram``); ``root_context``: the context of the root diagram the
+    parts were built into (a user's own diagram too), e.g. ``simulator.get_context()``.
+    The log's ``model`` is the parts' ``RunModel``, which metrics and plots read.
+    """
+    built = parts
     raw, times = _read_loggers(built.loggers, root_context)  # (N, size) each
     time = next(iter(times.values())) if times else None
     return shape_log(built.model, raw, time, present=_present(built))
