@@ -1,95 +1,21 @@
-# Scenario 1 of the paper: multi Cartesian constraints (Figs. 2-4).
+# Scenario 1 of the paper (Figs. 2-4) on a robot over FRI: the run of
+# scenario1_multi_wall.yaml, with the station changed and nothing else.
 #
-# Every field not written here keeps its default (Table I of the paper); see
-# drake_energy_ctrl/config/scenario.py for all fields with their units.
+# An overlay: every field not written here is the base file's (and there,
+# every field not written keeps its default; see
+# drake_energy_ctrl/config/scenario.py for all fields with their units).
+# One field of it on the command line: --set robot.port=30251.
+base: scenario1_multi_wall.yaml
 name: scenario1_multi_wall_fri
 description: >
-  Scenario 1 over FRI.
-  The end effector (the iiwa_link_7 origin) tracks a 20 s pose trajectory that
-  rises behind the horizontal wall C2 (z = 0.96 m), runs along it into the
-  corner it forms with the vertical wall C1 (x = 0.58 m), where both walls act
-  at once, goes down out of C2 while still behind C1, and returns to the start,
-  pausing against each wall. Peak speed 0.13 m/s. Both walls act on all seven links. The claims:
-  no constrained point crosses a wall, E_total stays below E_max, the end
-  effector returns to the trajectory within 5 mm once it has left the walls,
-  and the oscillation count (reported; the paper's controller rings at the
-  walls in this model, see controller.md 5b).
-duration: 20.0
-# The same run as scenario1_multi_wall.yaml, on a robot over FRI: a real iiwa
-# (set robot.host to the robot controller's address, KONI: 192.170.10.2) or the
-# robot-side simulator: `drake-energy-ctrl fri-sim --scenario THIS_FILE`.
+  Scenario 1 over FRI: the walls, trajectory, gains and claims of
+  scenario1_multi_wall.yaml, on a real iiwa or on the robot-side simulator.
+# A real iiwa (set robot.host to the robot controller's address, KONI:
+# 192.170.10.2) or the robot-side simulator:
+# `drake-energy-ctrl fri-sim --scenario THIS_FILE`.
 # A real robot starts where it stands: move it to q0 first (the trajectory
 # is in world coordinates and starts at the q0 pose).
 robot: !Fri
   host: 127.0.0.1     # the robot controller's IP address (fri-sim: loopback)
   port: 30200         # UDP port of the Sunrise app's FRIConfiguration
   send_period: 0.001  # s: the app's setSendPeriod(1), receive multiplier 1; fri-sim's plant step
-# Start posture: forearm level, tool pointing forward; every link is outside
-# the activation zones and every joint outside its limit zone.
-q0: [0.0, -0.15, 0.0, -1.7, 0.0, 0.35, 0.0]
-
-controller:           # Table I
-  Kt: [[2000, 0, 0], [0, 2000, 0], [0, 0, 2000]]     # N/m
-  Kr: [[100, 0, 0], [0, 100, 0], [0, 0, 100]]        # N m/rad
-  E_max: 2.0          # J
-  P_max: 0.5          # W
-
-wall_field:
-  stiffness: 10.0             # L = 10 I3
-  activation_distance: 0.05   # m
-  gamma: 2.0
-  zone_damping: 0.0           # N s/m; 0 = the paper's controller
-  contact: body               # the links' bodies (capsules); origins = the paper's link origins
-
-# Body contact: the walls keep each link's collision geometry (as capsules) out,
-# not only its frame origin.  The paper's walls (C1 at x = 0.5 m, C2 at z = 0.9 m)
-# cut through the arm's own body at the start pose (link 7's 11 mm into C1, the
-# elbow housing of link 3 5 mm under C2): here they stand 80 mm and 60 mm further
-# out, so that every link's body starts more than the activation distance away,
-# and the trajectory goes 6 cm behind C2 and 8 cm behind C1 (the paper's 8 and 10 cm rang
-# at C2 with the origins on these walls, 3 reversals: the arm is more stretched).
-walls:
-  # A rectangle's corners counter-clockwise seen from the allowed side (normal points
-  # into it); allowed_point double-checks the side.
-  - name: C1          # vertical wall at x = 0.58 m: restricts x
-    shape: !Rectangle
-      corners: [[0.58, -1.0, 0.0], [0.58, -1.0, 0.96], [0.58, 1.0, 0.96], [0.58, 1.0, 0.0]]
-      allowed_point: [0.0, 0.0, 0.5]
-  - name: C2          # horizontal wall at z = 0.96 m: restricts z
-    shape: !Rectangle
-      corners: [[0.58, -1.0, 0.96], [-1.0, -1.0, 0.96], [-1.0, 1.0, 0.96], [0.58, 1.0, 0.96]]
-      allowed_point: [0.0, 0.0, 0.5]
-
-joint_limits:
-  margin: 0.05              # controller limits = model limits - 0.05 rad
-  activation_lower: 0.2     # rad
-  activation_upper: 0.2
-  omega: 0.025
-
-trajectory:           # positions of the iiwa_link_7 origin in W, m; orientation: the start one
-  # Rest to rest between waypoints (peak speed 1.5 x the mean, at most 0.13 m/s);
-  # the pauses let the oscillation count see the robot at rest against the walls.
-  waypoints:
-    - {time: 0.0, position: [0.416, 0.0, 0.718]}
-    - {time: 1.0, position: [0.416, 0.0, 0.718]}
-    - {time: 4.0, position: [0.416, 0.0, 1.02]}    # up, 6 cm behind C2
-    - {time: 5.5, position: [0.416, 0.0, 1.02]}    # pause against C2
-    - {time: 8.5, position: [0.66, 0.0, 1.02]}     # along C2 into the corner, 8 cm behind C1
-    - {time: 10.5, position: [0.66, 0.0, 1.02]}    # pause in the corner: both walls act
-    - {time: 13.5, position: [0.66, 0.0, 0.718]}   # down, out of C2, still behind C1
-    - {time: 14.5, position: [0.66, 0.0, 0.718]}   # pause against C1
-    - {time: 17.0, position: [0.416, 0.0, 0.718]}  # back out of C1; then hold until 20 s
-
-figures: [fig3, fig4, overview]
-
-logging:
-  period: 0.0         # s; 0 = every control step
-
-claims:
-  - !MinWallDistance {}
-  - !EnergyBound {slack: 0.01}
-  - !TrackingOffset {walls: [C1, C2]}
-  - !ReturnToDesired {walls: [C1, C2], tol: 0.005, bound: 5.0}
-  - !Reversals {walls: [C1, C2], max_per_approach: 2}
-  # Every link's collision geometry clear of every wall it is subject to (judged from q).
-  - !MinBodyDistance {}

@@ -16,6 +16,11 @@ without starting any station (``viz.view``).
 
 ``diagram SCENARIO --out FILE`` writes the wired diagram as Graphviz.
 
+Every command that takes a scenario takes ``--set PATH=VALUE`` (repeatable):
+one field by the field paths of the sweeps, e.g. ``simulate
+diagrams/scenario1_multi_wall_fri.yaml --set robot.port=30251``.  A scenario
+file may be an overlay on another (``base: other.yaml``, see ``config.scenario``).
+
 ``reproduce --out DIR`` runs the paper's four scenarios with the paper's
 controller and with zone damping, measures the edge of their constraints and
 writes ``DIR/report.md`` (see :mod:`drake_energy_ctrl.studies.reproduce`).
@@ -80,10 +85,17 @@ def _print_summary(run_info: dict, claims, out_dir: Path | None) -> None:
         print(f"  outputs in {out_dir}/")
 
 
-def _load(path: str):
+def _load(path: str, settings=()):
+    """The scenario file (an overlay on its ``base:``) with the ``--set PATH=VALUE`` settings applied."""
     from drake_energy_ctrl.config import load_scenario
 
-    return load_scenario(path)
+    return load_scenario(path, settings=settings or ())
+
+
+def _add_set_arg(p) -> None:
+    p.add_argument("--set", dest="settings", action="append", default=[], metavar="PATH=VALUE",
+                   help="set one scenario field, by the field paths of the sweeps (e.g. --set robot.port=30251, "
+                        "--set walls[0].stiffness=20); repeatable")
 
 
 def _check_duration(duration, scenario_duration=None) -> None:
@@ -130,7 +142,7 @@ def _with_controller_period(scenario, period):
 
 
 def _cmd_simulate(args) -> int:
-    scenario = _load(args.scenario)
+    scenario = _load(args.scenario, args.settings)
     _check_duration(args.duration)
     scenario = _with_controller_period(scenario, args.controller_period)
     out = _check_out_dir(Path(args.out))
@@ -155,7 +167,7 @@ def _cmd_view(args) -> int:
     from drake_energy_ctrl.viz import make_meshcat
     from drake_energy_ctrl.wiring.view import show
 
-    scenario = _load(args.scenario)
+    scenario = _load(args.scenario, args.settings)
     if args.wait is not None and not args.wait >= 0:
         raise _BadInput(f"--wait: must be >= 0 s, got {args.wait}")
     if args.html is not None and Path(args.html).suffix != ".html":
@@ -171,7 +183,7 @@ def _cmd_view(args) -> int:
 def _cmd_diagram(args) -> int:
     from drake_energy_ctrl.wiring.builder import build_diagram
 
-    scenario = _load(args.scenario)
+    scenario = _load(args.scenario, args.settings)
     out = Path(args.out)
     if out.suffix not in (".dot", ".svg", ".png"):
         raise _BadInput(f"--out: must end in .dot, .svg or .png, got {out.name!r}")
@@ -332,15 +344,18 @@ def _parser() -> argparse.ArgumentParser:
                    help="Meshcat sliders for Kt, E_max, P_max, wall stiffness and the target (implies --meshcat)")
     s.add_argument("--no-plots", action="store_true", help="skip the plots")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_set_arg(s)
     s.add_argument("--strict", action="store_true",
                    help="exit 1 unless every claim was exercised and held (a claim not exercised counts as failed)")
     w = sub.add_parser("view", help="draw the cell in Meshcat at the start posture; starts no station")
     w.add_argument("scenario")
     w.add_argument("--html", default=None, help="also save the drawing as a static page (FILE.html)")
     w.add_argument("--wait", type=float, default=None, help="keep Meshcat open this long (s; default: until Ctrl-C)")
+    _add_set_arg(w)
     d = sub.add_parser("diagram", help="write the wired diagram as Graphviz (.dot, .svg, .png)")
     d.add_argument("scenario")
     d.add_argument("--out", required=True, help="output file: .dot, .svg or .png")
+    _add_set_arg(d)
     r = sub.add_parser("reproduce", help="run the paper's four scenarios with both controllers; write report.md")
     r.add_argument("--out", required=True, help="output folder (one subfolder per scenario and controller)")
     r.add_argument("--scenarios", default=None, help="comma-separated keys, e.g. 1,3 (default: 1,2,3,4)")

@@ -33,14 +33,11 @@ def free_port() -> int:
 
 
 def fri_scenario(tmp_path, port, startup_timeout=30.0) -> Path:
-    """The shipped FRI scenario, 1 s long, on ``port``, with lockstep-friendly client timeouts."""
-    text = FRI_SCENARIO.read_text()
-    assert "  port: 30200" in text and "duration: 20.0" in text
-    text = text.replace("duration: 20.0", f"duration: {DURATION}")
-    text = text.replace("  port: 30200", f"  port: {port}\n  startup_timeout: {startup_timeout}\n"
-                        "  receive_timeout: 5.0\n  late_factor: 10.0", 1)
+    """The shipped FRI scenario, 1 s long, on ``port``, with lockstep-friendly client timeouts (an overlay on it)."""
     path = tmp_path / "fri.yaml"
-    path.write_text(text)
+    path.write_text(f"base: {FRI_SCENARIO}\nduration: {DURATION}\n"
+                    f"robot: !Fri {{port: {port}, startup_timeout: {startup_timeout}, receive_timeout: 5.0, "
+                    "late_factor: 10.0}\n")
     return path
 
 

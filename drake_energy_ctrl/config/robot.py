@@ -18,6 +18,8 @@ The simulated robot's joint friction is a tagged entry too:
 import dataclasses
 import typing
 
+from pydrake.multibody.plant import ApplyMultibodyPlantConfig, MultibodyPlant, MultibodyPlantConfig
+
 from drake_energy_ctrl.stations.fri.config import FriConfig
 from drake_energy_ctrl.stations.friction import (
     PUBLISHED_COULOMB,
@@ -54,6 +56,24 @@ def hold_steps(controller_period: float | None, time_step: float) -> int:
         raise ConfigError(f"controller_period: must be a whole number of plant steps (time_step {time_step:g} s: "
                           f"{time_step:g}, {2 * time_step:g}, ... s), got {period!r}")
     return steps
+
+
+def _check_plant_config(config: MultibodyPlantConfig, time_step: float) -> None:
+    """A plant config the station can apply: its time step the robot's, Drake's own checks passed."""
+    default = MultibodyPlantConfig().time_step
+    if config.time_step not in (default, time_step):
+        raise ConfigError(f"time_step: the plant steps at robot.time_step ({time_step:g} s); set that instead, "
+                          f"got {config.time_step!r}")
+    for field in MultibodyPlantConfig.__fields__:  # one field at a time, so the message names it
+        probe = MultibodyPlantConfig(time_step=time_step)
+        setattr(probe, field.name, getattr(config, field.name))
+        probe.time_step = time_step
+        try:
+            ApplyMultibodyPlantConfig(probe, MultibodyPlant(time_step))
+        except Exception as e:  # Drake's message names the bad value
+            text = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+            value = getattr(config, field.name)
+            raise ConfigError(f"{field.name}: {text}" + ("" if repr(value) in text else f", got {value!r}")) from None
 
 
 @dataclasses.dataclass
@@ -143,10 +163,18 @@ class Sim:
     # The controller's period, s: a whole number of plant steps; the station holds each command
     # (a zero-order hold) until the next controller tick.  None: the controller runs every plant step.
     controller_period: typing.Optional[float] = None
+    # Drake's MultibodyPlantConfig for the simulated plant (contact_model,
+    # discrete_contact_approximation, penetration_allowance, ...), applied with
+    # ApplyMultibodyPlantConfig; its time_step is this section's time_step (leave it out).
+    # None: Drake's defaults.
+    plant_config: typing.Optional[MultibodyPlantConfig] = None
 
     def validate(self) -> None:
         """Raise ``ConfigError`` naming the field."""
         check_positive("time_step", self.time_step)
+        if self.plant_config is not None:
+            with within("plant_config"):
+                _check_plant_config(self.plant_config, self.time_step)
         if self.time_step > MAX_TIME_STEP:
             raise ConfigError(
                 f"time_step: must be <= {MAX_TIME_STEP} s for a stable 1 kHz-class controller, got {self.time_step!r}")

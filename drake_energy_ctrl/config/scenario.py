@@ -17,6 +17,14 @@ beyond the model's, a start pose with a constrained point behind a wall
 Each raises ``ScenarioError`` with one line naming the file, the field and the
 value, e.g. ``scenario.yaml: walls[1].shape.corners: wall 'C2': corners are
 not a planar rectangle: ...``.
+
+Overlays: a file that starts with ``base: other.yaml`` (a path relative to the
+file) is read over that base (``config.loading.load_typed(..., defaults=)``):
+it writes only what differs, e.g. ``scenario1_multi_wall_fri.yaml`` is
+scenario 1 with ``robot: !Fri {...}``.  Settings (``--set PATH=VALUE`` on the
+command line, ``settings=`` here) then set single fields by the same field
+paths as the sweeps (``robot.port=30251``, ``walls[0].stiffness=20``); a path
+that names no field is refused with one line and a "did you mean".
 """
 
 import typing
@@ -27,7 +35,7 @@ import numpy as np
 
 from pydrake.common.yaml import yaml_load
 
-from drake_energy_ctrl.config.loading import load_typed
+from drake_energy_ctrl.config.loading import load_typed, set_path, _problem
 from drake_energy_ctrl.config.model_checks import check_with_model
 from drake_energy_ctrl.config.people import Hand, Push
 from drake_energy_ctrl.config.robot import Robot, Sim
@@ -401,9 +409,17 @@ class Scenario:
 # ----------------------------------------------------------------------------
 # Loading
 
+#: The key of an overlay file naming the file it overlays.
+BASE_KEY = "base"
+#: Deepest chain of bases (a base of a base of ...): deeper is almost surely a mistake.
+MAX_BASE_DEPTH = 8
 
-def load_scenario(path, *, validate: bool = True) -> Scenario:
-    """Load and validate a scenario file; raise ``ScenarioError`` naming the field."""
+
+def load_scenario(path, *, validate: bool = True, settings=(), _chain: tuple = ()) -> Scenario:
+    """Load and validate a scenario file (an overlay on its ``base:``), then ``settings``; ``ScenarioError`` naming the field.
+
+    ``settings``: ``"PATH=VALUE"`` strings (``--set``), applied in order.
+    """
     path = Path(path)
     if not path.is_file():
         raise ScenarioError(f"{path}: no such scenario file")
@@ -415,11 +431,73 @@ def load_scenario(path, *, validate: bool = True) -> Scenario:
         text = data.decode("utf-8")
     except UnicodeDecodeError as e:
         raise ScenarioError(f"{path}: not UTF-8 text: byte 0x{data[e.start]:02x} at offset {e.start}") from None
-    return loads_scenario(text, source=str(path), validate=validate)
+    return loads_scenario(text, source=str(path), validate=validate, base_dir=path.parent, settings=settings,
+                          _chain=_chain + (path.resolve(),))
 
 
-def loads_scenario(text: str, *, source: str = "<scenario>", validate: bool = True) -> Scenario:
-    """Load and validate a scenario from YAML text."""
+def _load_base(name, source: str, base_dir, chain: tuple) -> "Scenario":
+    """The scenario an overlay's ``base:`` names, unvalidated (the overlay is validated as a whole)."""
+    if not isinstance(name, str) or not name.strip():
+        raise ConfigError(f"{BASE_KEY}: must be a scenario file name, e.g. base: scenario1_multi_wall.yaml, got {name!r}")
+    path = Path(name)
+    if not path.is_absolute():
+        if base_dir is None:
+            raise ConfigError(f"{BASE_KEY}: {name!r} is relative, and a scenario given as text has no folder to "
+                              "resolve it in (load it from a file, or give an absolute path)")
+        path = Path(base_dir) / path
+    if not path.is_file():
+        raise ConfigError(f"{BASE_KEY}: no scenario file {name!r} beside {source}")
+    if path.resolve() in chain:
+        raise ConfigError(f"{BASE_KEY}: {name!r} is a base of itself ({' -> '.join(p.name for p in chain)} -> "
+                          f"{path.name})")
+    if len(chain) >= MAX_BASE_DEPTH:
+        raise ConfigError(f"{BASE_KEY}: more than {MAX_BASE_DEPTH} bases deep at {name!r}")
+    try:
+        return load_scenario(path, validate=False, _chain=chain)
+    except ScenarioError as e:
+        raise ConfigError(f"{BASE_KEY}: {e}") from None
+
+
+def apply_settings(scenario: "Scenario", settings) -> "Scenario":
+    """``scenario`` with each ``"PATH=VALUE"`` setting applied (unvalidated); ``ConfigError`` naming the setting.
+
+    A path is a field path as the sweeps use (``controller.E_max``,
+    ``walls[0].stiffness``, ``robot.port``); the value is YAML
+    (``0.5``, ``[0, 0, 1]``, ``!NoFriction {}``).
+    """
+    from pydrake.common.yaml import yaml_dump_typed
+
+    settings = list(settings or ())
+    if not settings:
+        return scenario
+    raw = yaml_load(data=yaml_dump_typed(scenario))
+    for item in settings:
+        where = f"--set {item}"
+        path, sep, text = str(item).partition("=")
+        path = path.strip()
+        if not sep or not path:
+            raise ConfigError(f"{where}: must be PATH=VALUE, e.g. --set robot.port=30251")
+        try:
+            value = yaml_load(data=f"value: {text}")["value"] if text.strip() else None
+        except Exception as e:  # the YAML parser's own messages are long
+            first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+            raise ConfigError(f"{where}: the value is not YAML: {first}") from None
+        try:
+            set_path(raw, path, value)
+        except ConfigError as e:
+            raise ConfigError(f"{where}: {e}") from None
+        problem = _problem(raw, Scenario, "", scalars=False)
+        if problem is not None:
+            raise ConfigError(f"{where}: {problem}")
+    try:
+        return load_typed(Scenario, raw)
+    except ConfigError as e:
+        raise ConfigError(f"--set: {e}") from None
+
+
+def loads_scenario(text: str, *, source: str = "<scenario>", validate: bool = True, base_dir=None,
+                   settings=(), _chain: tuple = ()) -> Scenario:
+    """Load and validate a scenario from YAML text (an overlay on its ``base:``, resolved in ``base_dir``)."""
     try:
         raw = yaml_load(data=text) if text.strip() else {}
     except Exception as e:  # the YAML parser's own messages are precise but long
@@ -439,11 +517,23 @@ def loads_scenario(text: str, *, source: str = "<scenario>", validate: bool = Tr
                 raise ScenarioError(
                     f"claims[{i}]: write the claim kind as a tag, e.g. {example} {{...}}, not kind: {entry['kind']}"
                 )
-        scenario = load_typed(Scenario, raw)
+        base = None
+        if BASE_KEY in raw:
+            if base_dir is None and source and Path(source).is_file():  # text read from a file: beside it
+                base_dir = Path(source).parent
+            base = _load_base(raw.pop(BASE_KEY), source, base_dir, _chain)
+        scenario = load_typed(Scenario, raw, defaults=base)
+    except ConfigError as e:
+        raise ScenarioError(f"{source}: {e}") from None
+    try:
+        scenario = apply_settings(scenario, settings)
+    except ConfigError as e:
+        raise ScenarioError(str(e)) from None
+    try:
         if validate:
             validate_scenario(scenario)
     except ConfigError as e:
-        raise ScenarioError(f"{source}: {e}") from None
+        raise ScenarioError(f"{source}{' (with --set)' if settings else ''}: {e}") from None
     return scenario
 
 

@@ -53,6 +53,8 @@ def build_parser(prog: str = "drake-energy-ctrl fri-sim") -> argparse.ArgumentPa
     p.add_argument("--scenario", default="",
                    help="take q0 and the robot: !Fri settings (port, send period, protocol) from this "
                         "scenario file; explicit options still win")
+    p.add_argument("--set", dest="settings", action="append", default=[], metavar="PATH=VALUE",
+                   help="with --scenario: set one scenario field first (e.g. --set robot.port=30251); repeatable")
     g = p.add_argument_group("link")
     g.add_argument("--client-host", default=d.client_host, help="FRI client IP address (default %(default)s)")
     g.add_argument("--client-port", type=int, default=None,
@@ -135,7 +137,7 @@ def configs_from_args(args) -> tuple:
 
         from drake_energy_ctrl.config import Fri
 
-        scenario = load_scenario(args.scenario)
+        scenario = load_scenario(args.scenario, settings=getattr(args, "settings", ()))
         fri = scenario.robot if isinstance(scenario.robot, Fri) else Fri()  # another station: FRI's defaults
         client_port, send_period, protocol, q0 = fri.port, fri.send_period, fri.protocol, list(scenario.q0)
     sim = RobotSimConfig(

@@ -41,9 +41,16 @@ Frames: W is the world; ``iiwa_link_0`` is welded to W at identity.
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
-from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.plant import (
+    AddMultibodyPlantSceneGraph,
+    ApplyMultibodyPlantConfig,
+    MultibodyPlant,
+    MultibodyPlantConfig,
+)
 from pydrake.multibody.tree import JacobianWrtVariable, ModelInstanceIndex
 from pydrake.systems.framework import BasicVector, Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import Demultiplexer
@@ -316,14 +323,16 @@ class SimulatedIiwaStation(Diagram):
     controller must not add it. The discrete plant uses Drake's default
     MultibodyPlantConfig apart from the time step (SAP solver, lagged contact
     approximation, sampled output ports), so no output depends directly on
-    an input except through the drives and the estimator.
+    an input except through the drives and the estimator; a ``plant_config``
+    (a scenario's ``robot: !Sim {plant_config: {...}}``) is applied to it with
+    ``ApplyMultibodyPlantConfig``, at the station's own time step.
     """
 
     #: The station adds gravity compensation itself (like a KUKA in FRI torque mode).
     compensates_gravity = True
 
     def __init__(self, *, time_step: float = 1e-3, q0=None, friction: FrictionLaw | None = None, tool=None,
-                 load_data=_SAME_AS_TOOL):
+                 load_data=_SAME_AS_TOOL, plant_config: MultibodyPlantConfig | None = None):
         """Args:
             time_step: the plant's discrete time step, s (> 0).
             q0: default joint positions, rad (7 values; default zeros).
@@ -333,6 +342,9 @@ class SimulatedIiwaStation(Diagram):
             load_data: the tool the drives' gravity model knows (the load data
                 configured on a real robot): by default ``tool`` itself; None
                 compensates the bare arm only.
+            plant_config: a ``MultibodyPlantConfig`` for the plant (contact model,
+                approximation, ...); its ``time_step`` is replaced by ``time_step``.
+                None: Drake's defaults.
         """
         super().__init__()
         time_step = float(time_step)
@@ -343,7 +355,10 @@ class SimulatedIiwaStation(Diagram):
             raise ValueError(f"q0 must have {NUM_JOINTS} values, got {q0.size}")
 
         builder = DiagramBuilder()
-        plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(time_step=time_step), builder)
+        config = MultibodyPlantConfig() if plant_config is None else copy.copy(plant_config)
+        config.time_step = time_step
+        plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=time_step)
+        ApplyMultibodyPlantConfig(config, plant)
         plant.set_name("plant")
         iiwa = add_iiwa(plant, tool=tool)
         plant.Finalize()
@@ -446,7 +461,7 @@ class SimulatedIiwaStation(Diagram):
 
 def add_simulated_iiwa_station(
     builder: DiagramBuilder, *, time_step: float = 1e-3, q0=None, friction: FrictionLaw | None = None,
-    name: str = "station", tool=None,
+    name: str = "station", tool=None, plant_config: MultibodyPlantConfig | None = None,
 ) -> SimulatedIiwaStation:
     """Build a :class:`SimulatedIiwaStation`, add it to ``builder`` as ``name`` and return it.
 
@@ -457,8 +472,10 @@ def add_simulated_iiwa_station(
         friction: the joints' friction law; None: frictionless.
         name: the station's system name.
         tool: a validated ``config.tool.ToolConfig`` on the flange (in the plant and the drives' gravity model).
+        plant_config: a ``MultibodyPlantConfig`` applied to the plant (its time step replaced); None: the defaults.
     """
-    station = SimulatedIiwaStation(time_step=time_step, q0=q0, friction=friction, tool=tool)
+    station = SimulatedIiwaStation(time_step=time_step, q0=q0, friction=friction, tool=tool,
+                                   plant_config=plant_config)
     station.set_name(name)
     builder.AddSystem(station)
     return station

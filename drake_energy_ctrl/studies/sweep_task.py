@@ -22,13 +22,14 @@ limit, and no body behind a wall where that claim exists) and which failed.
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 from typing import Mapping
 
 import numpy as np
 
 from drake_energy_ctrl.common.validation import ConfigError
+# The field paths of a scenario (``walls[0].stiffness``) are the configuration's, shared with ``--set``.
+from drake_energy_ctrl.config.loading import format_path as _fmt, parse_path, set_path  # noqa: F401
 
 #: name -> (unit, what it is).  Computed by :func:`measure` with the metrics of ``drake_energy_ctrl.analysis.metrics``.
 METRICS = {
@@ -44,7 +45,6 @@ METRICS = {
     "saturation_time": ("s", "time the controller clipped its command to the effort limits"),
 }
 
-_STEP = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)")
 
 
 def body_metric_available() -> bool:
@@ -57,52 +57,6 @@ def body_metric_available() -> bool:
 def default_metrics() -> list[str]:
     """Every metric this version can measure."""
     return [m for m in METRICS if m != "min_body_distance" or body_metric_available()]
-
-
-def parse_path(path: str) -> list:
-    """``walls[0].activation_distance`` -> ``["walls", 0, "activation_distance"]``; ``ConfigError`` if malformed."""
-    steps = []
-    for part in str(path).split("."):
-        m = _STEP.fullmatch(part)
-        if not m:
-            raise ConfigError(f"path: {path!r} is not a field path like wall_field.stiffness or walls[0].stiffness")
-        steps.append(m.group(1))
-        steps.extend(int(i) for i in re.findall(r"\[(\d+)\]", m.group(2)))
-    return steps
-
-
-def set_path(raw: dict, path: str, value) -> None:
-    """Set ``path`` in the scenario file's data ``raw`` (from ``yaml_load``), making missing sections."""
-    steps = parse_path(path)
-    node = raw
-    for i, (step, nxt) in enumerate(zip(steps[:-1], steps[1:])):
-        where = _fmt(steps[: i + 1])
-        if isinstance(step, int):
-            if not isinstance(node, list) or step >= len(node):
-                raise ConfigError(f"{where}: the scenario has no entry {step} here")
-            node = node[step]
-        else:
-            if not isinstance(node, dict):
-                raise ConfigError(f"{where}: not a section of the scenario")
-            if step not in node:
-                if isinstance(nxt, int):
-                    raise ConfigError(f"{where}: the scenario file does not write this list")
-                node[step] = {}
-            node = node[step]
-    last = steps[-1]
-    if isinstance(last, int):
-        if not isinstance(node, list) or last >= len(node):
-            raise ConfigError(f"{_fmt(steps)}: the scenario has no entry {last} here")
-    elif not isinstance(node, dict):
-        raise ConfigError(f"{_fmt(steps)}: not a section of the scenario")
-    node[last] = value
-
-
-def _fmt(steps) -> str:
-    out = ""
-    for s in steps:
-        out += f"[{s}]" if isinstance(s, int) else (f".{s}" if out else s)
-    return out
 
 
 def apply_overrides(text: str, overrides: Mapping) -> str:

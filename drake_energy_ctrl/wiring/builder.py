@@ -135,7 +135,7 @@ def add_station(builder: DiagramBuilder, scenario: Scenario):
 
         q0 = np.asarray(scenario.q0, dtype=float)
         station = add_simulated_iiwa_station(builder, time_step=robot.time_step, q0=q0, friction=robot.friction.law(),
-                                             tool=scenario.tool)
+                                             tool=scenario.tool, plant_config=robot.plant_config)
     elif isinstance(robot, Fri):
         from drake_energy_ctrl.stations.fri.station import add_fri_station
 
