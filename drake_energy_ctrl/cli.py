@@ -124,6 +124,52 @@ def _check_out_dir(out: Path) -> Path:
     return out
 
 
+#: The lock file a run holds in its --out folder while it runs.
+LOCK_NAME = ".drake-energy-ctrl.lock"
+_held_locks = []  # open lock files of the command running: released when it ends
+
+
+def _release_locks() -> None:
+    import fcntl
+
+    while _held_locks:
+        fh = _held_locks.pop()
+        try:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
+        finally:
+            fh.close()
+
+
+def _lock_out_dir(out: Path) -> None:
+    """Hold ``out``'s lock until the command ends (``main``), or refuse: another run is writing there.
+
+    The lock is ``fcntl.flock`` on ``out/.drake-energy-ctrl.lock``: the system
+    releases it when the process ends, however it ends, so a killed run leaves
+    no stale lock; the file keeps the holder's pid for the message.
+    """
+    import fcntl
+
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / LOCK_NAME
+    try:
+        fh = open(path, "a+")
+    except OSError as e:
+        raise _BadInput(f"--out: cannot write in {out} ({e.strerror})") from None
+    try:
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        fh.seek(0)
+        holder = fh.read().strip() or "unknown"
+        fh.close()
+        raise _BadInput(f"--out: {out} is in use by another run (pid {holder}); wait for it to end or choose "
+                        "another --out") from None
+    fh.seek(0)
+    fh.truncate()
+    fh.write(f"{os.getpid()}\n")
+    fh.flush()
+    _held_locks.append(fh)
+
+
 def _with_controller_period(scenario, period):
     """``--controller-period``: the simulated robot's controller period (``robot: !Sim {controller_period}``)."""
     if period is None:
@@ -146,6 +192,7 @@ def _cmd_simulate(args) -> int:
     _check_duration(args.duration)
     scenario = _with_controller_period(scenario, args.controller_period)
     out = _check_out_dir(Path(args.out))
+    _lock_out_dir(out)
     meshcat = None
     if args.meshcat or args.interactive:
         from drake_energy_ctrl.viz import make_meshcat
@@ -187,8 +234,15 @@ def _cmd_diagram(args) -> int:
     out = Path(args.out)
     if out.suffix not in (".dot", ".svg", ".png"):
         raise _BadInput(f"--out: must end in .dot, .svg or .png, got {out.name!r}")
-    for path in write_diagram(build_diagram(scenario).diagram, out):
+    if out.is_dir():
+        raise _BadInput(f"--out: {out} is a folder; give a file name, e.g. {out / 'diagram.svg'}")
+    _check_out_dir(out.parent)
+    notes = []
+    written = write_diagram(build_diagram(scenario).diagram, out, quiet=True, notes=notes)
+    for path in written:
         print(f"wrote {path}")
+    if notes:  # the picture asked for was not made: a user who wanted it must know
+        raise _BadInput(f"--out: {notes[0]}")
     return EXIT_OK
 
 
@@ -206,6 +260,7 @@ def _cmd_reproduce(args) -> int:
         if k not in known:
             raise _BadInput(f"--scenarios: unknown scenario {k!r}; the paper's scenarios are {', '.join(known)}")
     out = _check_out_dir(Path(args.out))
+    _lock_out_dir(out)
     data = reproduce(out, scenarios=keys, duration=args.duration, edge=not args.no_edge, edge_steps=args.edge_steps,
                      jobs=args.jobs, progress=not args.quiet)
     print(f"wrote {out / 'report.md'} ({data['wall_time_s']:.0f} s)")
@@ -259,6 +314,7 @@ def _cmd_sweep(args) -> int:
 
     engine = _engine(args)
     out = _check_out_dir(Path(args.out))
+    _lock_out_dir(out)
     summary = run_sweep(args.spec, out, engine=engine, resume=args.resume, progress=not args.quiet)
     print(f"wrote {summary['table']} ({summary['tasks']} runs: {summary['executed']} run now, "
           f"{summary['resumed']} resumed, {summary['failed']} failed; {summary['wall_time_s']:.1f} s, "
@@ -273,6 +329,7 @@ def _cmd_tune(args) -> int:
 
     engine = _engine(args)
     out = _check_out_dir(Path(args.out))
+    _lock_out_dir(out)
     result = tune(args.spec, out, engine=engine, resume=args.resume, progress=not args.quiet)
     print(f"wrote {out / 'report.md'} ({len(result['candidates'])} candidates, {result['runs_executed']} runs, "
           f"{result['wall_time_s']:.0f} s on {result['engine']})")
@@ -295,6 +352,7 @@ def _cmd_trials(args) -> int:
     if not 0.5 <= args.max_duration <= 60:
         raise _BadInput(f"--max-duration: must be in [0.5, 60] s, got {args.max_duration}")
     out = _check_out_dir(Path(args.out))
+    _lock_out_dir(out)
     result = run_trials(args.runs, args.seed, out, engine=engine, resume=args.resume, progress=not args.quiet,
                         max_duration=args.max_duration)
     print(f"wrote {result['table']} ({result['executed']} run now; {result['wall_time_s']:.0f} s, "
@@ -318,6 +376,12 @@ class _BadInput(Exception):
     pass
 
 
+def _version() -> str:
+    import drake_energy_ctrl
+
+    return drake_energy_ctrl.__version__
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse with one-line errors: the message and where to look, not the usage block."""
 
@@ -331,6 +395,7 @@ def _parser() -> argparse.ArgumentParser:
         description="Energy-aware impedance control with virtual walls and joint-limit avoidance (KUKA LBR iiwa 7).",
     )
     p.add_argument("-v", "--verbose", action="store_true", help="log warnings and info from the systems")
+    p.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = p.add_subparsers(dest="command", required=True)
     s = sub.add_parser("simulate", help="run a scenario; write logs, metrics.json and plots")
     s.add_argument("scenario", help="scenario YAML file (see diagrams/)")
@@ -420,6 +485,8 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("interrupted (the log of the part that ran is in --out)", file=sys.stderr)
         return EXIT_FAILED
+    finally:
+        _release_locks()
     return EXIT_BAD_INPUT
 
 

@@ -499,6 +499,10 @@ def loads_scenario(text: str, *, source: str = "<scenario>", validate: bool = Tr
                    settings=(), _chain: tuple = ()) -> Scenario:
     """Load and validate a scenario from YAML text (an overlay on its ``base:``, resolved in ``base_dir``)."""
     try:
+        _refuse_alias_bombs(text)
+    except ConfigError as e:
+        raise ScenarioError(f"{source}: {e}") from None
+    try:
         raw = yaml_load(data=text) if text.strip() else {}
     except Exception as e:  # the YAML parser's own messages are precise but long
         first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
@@ -535,6 +539,62 @@ def loads_scenario(text: str, *, source: str = "<scenario>", validate: bool = Tr
     except ConfigError as e:
         raise ScenarioError(f"{source}{' (with --set)' if settings else ''}: {e}") from None
     return scenario
+
+
+#: Most values a scenario file may expand to through YAML aliases (``*name``): a scenario has a few thousand.
+MAX_YAML_VALUES = 100_000
+
+
+def _refuse_alias_bombs(text: str) -> None:
+    """Refuse a recursive alias, and aliases that expand past ``MAX_YAML_VALUES`` values (a "billion laughs").
+
+    The node graph is composed without expanding the aliases (an alias is the
+    same node again), so this takes time linear in the text, not in what the
+    aliases would expand to.
+    """
+    if "*" not in text:
+        return  # no alias: nothing to expand
+    import yaml  # PyYAML, which pydrake's YAML tools are built on
+
+    try:
+        root = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.YAMLError:
+        return  # not YAML: yaml_load says so with its own message
+    sizes, open_nodes = {}, set()
+
+    def size(node) -> int:
+        key = id(node)
+        if key in sizes:
+            return sizes[key]
+        if key in open_nodes:
+            mark = node.start_mark
+            raise ConfigError(f"a YAML alias refers to the value that contains it (line {mark.line + 1}): "
+                              "a recursive alias has no end")
+        open_nodes.add(key)
+        if isinstance(node, yaml.MappingNode):
+            n = 1 + sum(size(k) + size(v) for k, v in node.value)
+        elif isinstance(node, yaml.SequenceNode):
+            n = 1 + sum(size(v) for v in node.value)
+        else:
+            n = 1
+        open_nodes.discard(key)
+        if n > MAX_YAML_VALUES:
+            raise ConfigError(f"YAML aliases expand to more than {MAX_YAML_VALUES} values; a scenario has a few "
+                              "thousand: write the values out, or alias less")
+        sizes[key] = n
+        return n
+
+    if root is not None:
+        import sys
+
+        limit = sys.getrecursionlimit()
+        try:
+            sys.setrecursionlimit(max(limit, 10_000))
+            size(root)
+        except RecursionError:
+            raise ConfigError("the YAML nests deeper than a scenario can") from None
+        finally:
+            sys.setrecursionlimit(limit)
 
 
 def _refuse_duplicate_keys(text: str) -> None:

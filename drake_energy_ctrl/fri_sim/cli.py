@@ -44,10 +44,17 @@ def set_realtime_priority(priority: int) -> bool:
         return False
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (exit 2): the message and where to look, not the usage block."""
+
+    def error(self, message):
+        self.exit(2, f"error: {self.prog}: {message} (see {self.prog} --help)\n")
+
+
 def build_parser(prog: str = "drake-energy-ctrl fri-sim") -> argparse.ArgumentParser:
     """The ``fri-sim`` argument parser (defaults from RobotSimConfig and FaultConfig)."""
     d, f = RobotSimConfig(), FaultConfig()
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog=prog, description="Simulated KUKA Sunrise controller for an FRI 1.x client "
         "(iiwa 7 in torque or joint-position mode, real time or lockstep, on a local UDP socket).")
     p.add_argument("--scenario", default="",
@@ -172,6 +179,11 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     logging.basicConfig(level=getattr(logging, str(args.log_level).upper(), logging.INFO),
                         format="%(asctime)s %(levelname)s %(message)s")
+    for name in ("duration", "active_duration"):
+        value = getattr(args, name)
+        if not value >= 0:  # also NaN; 0 means no limit, a negative one would too, silently
+            print(f"fri-sim: --{name.replace('_', '-')}: must be >= 0 s (0: no limit), got {value}", file=sys.stderr)
+            return 2
     try:
         sim_config, fault_config = configs_from_args(args)
         fault_config.validate()

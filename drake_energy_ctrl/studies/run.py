@@ -63,8 +63,10 @@ def run_scenario(scenario, out_dir: Path | None = None, *, duration: float | Non
     from drake_energy_ctrl.wiring.builder import build_diagram
     from drake_energy_ctrl.wiring.logs import LogStream, add_received, collect_log
 
-    built = build_diagram(scenario, meshcat=meshcat, interactive=interactive)
     end = float(duration if duration is not None else scenario.duration)
+    for note in late_people(scenario, end):
+        print(f"note: {note}", file=sys.stderr)
+    built = build_diagram(scenario, meshcat=meshcat, interactive=interactive)
     simulator = Simulator(built.diagram)
     rate = scenario.robot.target_realtime_rate if scenario.simulated else 0.0
     # Sliders are for a person: an interactive simulation runs no faster than real time.
@@ -156,6 +158,21 @@ def run_scenario(scenario, out_dir: Path | None = None, *, duration: float | Non
     return log, claims, run_info
 
 
+def late_people(scenario, end: float) -> list[str]:
+    """One line for each hand or push that the run ends before (``--duration``): it would never act, silently."""
+    notes = []
+    for i, hand in enumerate(scenario.hands):
+        if hand.contact >= end:
+            notes.append(f"hands[{i}] ({hand.name}) makes contact at {float(hand.contact):g} s, not before the run "
+                         f"ends at {end:g} s: it never acts in this run")
+    for i, push in enumerate(scenario.pushes):
+        start = getattr(push, "start", None)
+        if start is not None and start >= end:
+            notes.append(f"pushes[{i}] ({push.name}) starts at {float(start):g} s, not before the run ends at "
+                         f"{end:g} s: it never acts in this run")
+    return notes
+
+
 def _warm_up(built, root_context) -> None:
     """Evaluate the controller once before the run starts.
 
@@ -210,7 +227,10 @@ def _write_outputs(built, scenario, log, claims, run_info, out_dir: Path, stream
     if stream is not None:
         stream.remove()
     write_metrics_json(claims, out_dir / "metrics.json", run=run_info)
-    write_diagram(built.diagram, out_dir / "diagram.svg", quiet=True)
+    notes = []
+    write_diagram(built.diagram, out_dir / "diagram.svg", quiet=True, notes=notes)
+    if notes and shutil.which("dot") is not None:  # installed but broken: say so (not installed: the README's note)
+        print(f"note: {notes[0]}", file=sys.stderr)
     if meshcat is not None:
         from drake_energy_ctrl.viz.replay import write_replay
 
@@ -249,11 +269,14 @@ def _min_body_distance(log) -> float | None:
     return min_body_distance(log, log.model).value
 
 
-def write_diagram(diagram, out: Path, *, quiet: bool = False) -> list[Path]:
+def write_diagram(diagram, out: Path, *, quiet: bool = False, notes: list | None = None) -> list[Path]:
     """Write the diagram's Graphviz source (``.dot``) and, with ``dot`` installed, the picture.
 
     ``out`` may end in .dot, .svg or .png; the .dot file is always written
-    beside it.
+    beside it.  The picture is optional: without Graphviz, or with one that
+    fails (no SVG support, a crash), the ``.dot`` is kept, a one-line note is
+    printed (unless ``quiet``) and appended to ``notes``, and nothing is raised.
+    Returns the files written.
     """
     out = Path(out)
     dot_path = out.with_suffix(".dot")
@@ -261,14 +284,27 @@ def write_diagram(diagram, out: Path, *, quiet: bool = False) -> list[Path]:
     dot_path.write_text(diagram.GetGraphvizString(max_depth=2))
     written = [dot_path]
     if out.suffix in (".svg", ".png"):
+        note = None
         exe = shutil.which("dot")
         if exe is None:
-            if not quiet:
-                print(f"note: Graphviz 'dot' is not installed; wrote {dot_path} only "
-                      f"(install graphviz, e.g. 'apt-get install graphviz', for {out.suffix})", file=sys.stderr)
+            note = (f"Graphviz 'dot' is not installed; wrote {dot_path} only "
+                    f"(install graphviz, e.g. 'apt-get install graphviz', for {out.suffix})")
         else:
-            subprocess.run([exe, f"-T{out.suffix[1:]}", str(dot_path), "-o", str(out)], check=True)
-            written.append(out)
+            try:
+                done = subprocess.run([exe, f"-T{out.suffix[1:]}", str(dot_path), "-o", str(out)],
+                                      capture_output=True, text=True, timeout=120)
+            except (OSError, subprocess.TimeoutExpired) as e:
+                done, why = None, str(e)
+            if done is not None and done.returncode == 0 and out.is_file():
+                written.append(out)
+            else:
+                if done is not None:
+                    lines = (done.stderr or "").strip().splitlines()
+                    why = lines[0] if lines else f"exit status {done.returncode}"
+                note = f"Graphviz could not write {out.name} ({why}); wrote {dot_path} only"
+        if note is not None:
+            if notes is not None:
+                notes.append(note)
+            if not quiet:
+                print(f"note: {note}", file=sys.stderr)
     return written
-
-

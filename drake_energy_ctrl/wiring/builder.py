@@ -47,7 +47,7 @@ from drake_energy_ctrl.stations.interface import (
     VELOCITY_ESTIMATED,
     check_station,
 )
-from drake_energy_ctrl.common.validation import within
+from drake_energy_ctrl.common.validation import ConfigError, within
 
 
 @dataclass
@@ -139,7 +139,10 @@ def add_station(builder: DiagramBuilder, scenario: Scenario):
     elif isinstance(robot, Fri):
         from drake_energy_ctrl.stations.fri.station import add_fri_station
 
-        station = add_fri_station(builder, robot)
+        try:
+            station = add_fri_station(builder, robot)
+        except OSError as e:  # the station binds its UDP port when built
+            raise ConfigError(_fri_bind_problem(e, robot)) from None
     elif isinstance(robot, Lcm):
         from drake_energy_ctrl.stations.lcm_station import add_lcm_station
 
@@ -147,6 +150,19 @@ def add_station(builder: DiagramBuilder, scenario: Scenario):
     else:
         raise TypeError(f"robot: must be Sim, Fri or Lcm, got {robot!r}")
     return station
+
+
+def _fri_bind_problem(error: OSError, robot) -> str:
+    """One line for an FRI station that cannot bind its port: the field to change and how."""
+    import errno
+
+    what = error.strerror or str(error)
+    if error.errno == errno.EADDRNOTAVAIL:
+        return f"robot.bind_host: {what} (no interface of this machine has that address; set robot.bind_host)"
+    if error.errno == errno.EADDRINUSE:
+        return (f"robot.port: {what} (another process has the port; stop it, or choose another: "
+                f"--set robot.port=N, and the same port in the robot's FRIConfiguration)")
+    return f"robot.port: {what}"
 
 
 def add_command_hold(builder: DiagramBuilder, scenario: Scenario, controller, station) -> CommandHold | None:

@@ -1,0 +1,180 @@
+"""Failures a user meets are one line, and nothing complete is lost (issue 21, item 5), through the command line.
+
+Real sockets on 127.0.0.1, a real second process holding the output folder, a real (or failing) Graphviz.
+"""
+
+import json
+import os
+import shutil
+import socket
+import stat
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+import drake_energy_ctrl
+from drake_energy_ctrl.cli import LOCK_NAME, main
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIO1 = ROOT / "diagrams" / "scenario1_multi_wall.yaml"
+FRI1 = ROOT / "diagrams" / "scenario1_multi_wall_fri.yaml"
+QUIET = ["--quiet", "--no-plots"]
+
+
+def _one_line(err: str) -> str:
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1, err
+    assert "Traceback" not in err
+    return lines[0]
+
+
+def test_version_prints_the_package_version(capsys):
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"drake-energy-ctrl {drake_energy_ctrl.__version__}"
+
+
+def test_an_fri_port_in_use_names_the_field_to_change(tmp_path, capsys):
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as taken:
+        taken.bind(("127.0.0.1", 0))
+        port = taken.getsockname()[1]
+        code = main(["simulate", str(FRI1), "--out", str(tmp_path / "o"), "--set", f"robot.port={port}", *QUIET])
+    assert code == 2
+    line = _one_line(capsys.readouterr().err)
+    assert line.startswith(f"error: robot.port: FRI station cannot listen on 127.0.0.1:{port}: ")
+    assert "--set robot.port=N" in line
+
+
+def _run(*args, env=None):
+    return subprocess.run([sys.executable, "-m", "drake_energy_ctrl.cli", *args], capture_output=True, text=True,
+                          timeout=600, env=env)
+
+
+def _path_with(folder: Path) -> dict:
+    """The environment with ``folder`` first on PATH (and no other Graphviz than what it holds)."""
+    dirs = [d for d in os.environ.get("PATH", "").split(os.pathsep) if d and not (Path(d) / "dot").exists()]
+    return {**os.environ, "PATH": os.pathsep.join([str(folder), *dirs])}
+
+
+def _broken_dot(folder: Path) -> Path:
+    """A ``dot`` that fails as a Graphviz without SVG support does."""
+    folder.mkdir()
+    dot = folder / "dot"
+    dot.write_text("#!/bin/sh\necho 'Format: \"svg\" not recognized. Use one of: dot canon' >&2\nexit 1\n")
+    dot.chmod(dot.stat().st_mode | stat.S_IXUSR)
+    return folder
+
+
+def test_a_broken_graphviz_is_a_note_and_the_run_writes_everything_else(tmp_path):
+    out = tmp_path / "out"
+    r = _run("simulate", str(SCENARIO1), "--out", str(out), "--duration", "0.2", "--quiet",
+             env=_path_with(_broken_dot(tmp_path / "bin")))
+    assert r.returncode == 0, r.stderr
+    assert "note: Graphviz could not write diagram.svg (Format: \"svg\" not recognized" in r.stderr
+    for name in ("log.npz", "log.csv", "metrics.json", "diagram.dot", "fig4_energy.png"):
+        assert (out / name).stat().st_size > 0, name
+    assert not (out / "diagram.svg").exists()
+
+
+def test_diagram_to_svg_without_a_working_graphviz_says_so_and_keeps_the_dot(tmp_path):
+    r = _run("diagram", str(SCENARIO1), "--out", str(tmp_path / "d.svg"), env=_path_with(_broken_dot(tmp_path / "bin")))
+    assert r.returncode == 2
+    assert _one_line(r.stderr).startswith("error: --out: Graphviz could not write d.svg")
+    assert (tmp_path / "d.dot").stat().st_size > 0 and not (tmp_path / "d.svg").exists()
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    r = _run("diagram", str(SCENARIO1), "--out", str(tmp_path / "e.svg"), env=_path_with(empty))
+    if shutil.which("dot", path=_path_with(empty)["PATH"]) is None:
+        assert r.returncode == 2 and "Graphviz 'dot' is not installed" in _one_line(r.stderr)
+
+
+@pytest.mark.skipif(shutil.which("dot") is None, reason="Graphviz is not installed (apt-get install graphviz)")
+def test_diagram_to_svg_with_graphviz_writes_it(tmp_path):
+    r = _run("diagram", str(SCENARIO1), "--out", str(tmp_path / "d.svg"))
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "d.svg").read_text().lstrip().startswith(("<?xml", "<svg"))
+
+
+def test_diagram_out_under_a_file_or_at_a_folder_is_one_line(tmp_path, capsys):
+    (tmp_path / "f").write_text("x")
+    assert main(["diagram", str(SCENARIO1), "--out", str(tmp_path / "f" / "d.dot")]) == 2
+    assert "is a file, not a folder" in _one_line(capsys.readouterr().err)
+    (tmp_path / "d.dot").mkdir()
+    assert main(["diagram", str(SCENARIO1), "--out", str(tmp_path / "d.dot")]) == 2
+    assert "is a folder; give a file name" in _one_line(capsys.readouterr().err)
+
+
+HOLDER = textwrap.dedent("""
+    import fcntl, os, sys
+    fh = open(sys.argv[1], "a+")
+    fcntl.flock(fh.fileno(), fcntl.LOCK_EX)
+    fh.seek(0); fh.truncate(); fh.write(f"{os.getpid()}\\n"); fh.flush()
+    print("locked", flush=True)
+    sys.stdin.read()
+""")
+
+
+def test_a_second_run_on_a_busy_out_is_refused_and_the_first_result_is_kept(tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "metrics.json").write_text('{"complete": true}\n')
+    holder = subprocess.Popen([sys.executable, "-c", HOLDER, str(out / LOCK_NAME)], stdin=subprocess.PIPE,
+                              stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "locked"  # a condition on the other process, not a delay
+        code = main(["simulate", str(SCENARIO1), "--out", str(out), "--duration", "0.2", *QUIET])
+        line = _one_line(capsys.readouterr().err)
+    finally:
+        holder.communicate("", timeout=60)
+    assert code == 2
+    assert line == f"error: --out: {out} is in use by another run (pid {holder.pid}); wait for it to end or " \
+                   "choose another --out"
+    assert json.loads((out / "metrics.json").read_text()) == {"complete": True}
+    assert sorted(p.name for p in out.iterdir()) == sorted([LOCK_NAME, "metrics.json"])
+    # The holder gone, the folder is free again (the lock is the system's: nothing stale is left).
+    assert main(["simulate", str(SCENARIO1), "--out", str(out), "--duration", "0.2", *QUIET]) == 0
+    assert "claims" in json.loads((out / "metrics.json").read_text())
+
+
+def _bomb() -> str:
+    lines = ["a0: &a0 [1, 1, 1, 1, 1, 1, 1, 1, 1]"]
+    lines += [f"a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 9) + "]" for i in range(1, 10)]
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.parametrize("text, message", [
+    (_bomb(), "YAML aliases expand to more than 100000 values"),
+    ("name: x\nq0: &q [*q]\n", "a YAML alias refers to the value that contains it (line 2)"),
+])
+def test_yaml_aliases_are_bounded_and_a_recursive_one_refused(tmp_path, capsys, text, message):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(text)
+    assert main(["simulate", str(bad), "--out", str(tmp_path / "o"), *QUIET]) == 2
+    assert _one_line(capsys.readouterr().err) == f"error: {bad}: {message}" + (
+        "; a scenario has a few thousand: write the values out, or alias less" if "expand" in message
+        else ": a recursive alias has no end")
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--duration", "-1"], "fri-sim: --duration: must be >= 0 s (0: no limit), got -1.0"),
+    (["--q0", "1,2"], "argument --q0: expected 7 comma-separated numbers, got '1,2'"),
+])
+def test_fri_sim_bad_options_are_one_line(args, message):
+    r = _run("fri-sim", *args)
+    assert r.returncode == 2
+    assert message in _one_line(r.stderr)
+
+
+def test_a_hand_that_the_run_ends_before_is_told(tmp_path):
+    scenario = tmp_path / "late.yaml"
+    scenario.write_text(SCENARIO1.read_text() + textwrap.dedent("""
+        hands:
+          - !CartesianHand {name: late, link: iiwa_link_7, contact: 1.0, path: [[0.4, 0.0, 0.6]]}
+    """))
+    r = _run("simulate", str(scenario), "--out", str(tmp_path / "o"), "--duration", "0.2", *QUIET)
+    assert r.returncode == 0, r.stderr
+    assert ("note: hands[0] (late) makes contact at 1 s, not before the run ends at 0.2 s: it never acts in this run"
+            in r.stderr)
