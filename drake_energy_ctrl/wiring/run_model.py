@@ -14,6 +14,7 @@ it, and ``logs.load_log`` re-reads the log into the same model.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -209,8 +210,27 @@ class RunModel:
 
     @classmethod
     def from_yaml(cls, text: str, plant=None) -> "RunModel":
-        """Re-read a model from the scenario YAML it was built from (``scenario_yaml``)."""
-        return cls.from_scenario(loads_scenario(text, source="<log>"), plant)
+        """Re-read a model from the scenario YAML it was built from (``scenario_yaml``).
+
+        The scenario was checked against the robot model when it ran, so only
+        its sections' own checks run again here; the model of a text read
+        before is the same (immutable) model, not rebuilt (``logs.load_log``).
+        """
+        if plant is not None:
+            return cls.from_scenario(_logged_scenario(text), plant)
+        return _model_of_text(text)
+
+
+def _logged_scenario(text: str):
+    """The scenario of a log's ``scenario_yaml``: its sections checked, not the model checks it passed when run."""
+    scenario = loads_scenario(text, source="<log>", validate=False)
+    scenario.validate()
+    return scenario
+
+
+@functools.lru_cache(maxsize=8)
+def _model_of_text(text: str) -> "RunModel":
+    return RunModel.from_scenario(_logged_scenario(text))
 
 
 def constrained_points(scenario) -> list[ConstrainedPoint]:
