@@ -140,8 +140,41 @@ EDGE_CASES = (
 
 
 def scenario_file(name: str) -> Path:
-    """A scenario file shipped with the package (the repository's ``diagrams/``)."""
-    return Path(str(resources.files("drake_energy_ctrl.scenarios") / name))
+    """A scenario file shipped with the package (the repository's ``diagrams/``).
+
+    Run from a checkout of the repository (the working folder holds its
+    ``pyproject.toml`` and ``diagrams/``) with the package installed apart from
+    it (``pip install .``), the checkout's file is the one used, so that an edit
+    of ``diagrams/*.yaml`` takes; an INFO log line (``-v``) says so, once per process.
+    """
+    shipped = Path(str(resources.files("drake_energy_ctrl.scenarios") / name))
+    checkout = _checkout_diagrams()
+    if checkout is None or not (checkout / name).is_file():
+        return shipped
+    mine = checkout / name
+    if shipped.is_file() and shipped.resolve() != mine.resolve() and checkout not in _told:
+        _told.add(checkout)
+        import logging
+
+        logging.getLogger(__name__).info(
+            "shipped scenarios are read from this checkout's %s/, not the installed copies in %s "
+            "(pip install -e . makes them one)", checkout, shipped.parent)
+    return mine
+
+
+_told: set = set()
+
+
+def _checkout_diagrams() -> Path | None:
+    """The working folder's ``diagrams/`` when the working folder is a checkout of this project, else None."""
+    here = Path.cwd()
+    project = here / "pyproject.toml"
+    try:
+        if not (here / "diagrams").is_dir() or 'name = "drake-energy-ctrl"' not in project.read_text():
+            return None
+    except OSError:
+        return None
+    return here / "diagrams"
 
 
 #: Controllers that run on the paper's geometry (``diagrams/paper/``, walls on the link origins where
