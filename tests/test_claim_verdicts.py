@@ -77,3 +77,20 @@ def test_verdicts_of_metrics_json_records_old_and_new():
     assert not_exercised(new[1]) and not not_exercised(new[0])
     assert not_exercised(old[1])  # a report of before the verdicts: told from its detail
     assert verdict_counts(old) == {"passed": 1, "failed": 1, "not exercised": 0}
+
+
+def test_metric_verdicts_on_a_synthetic_run():
+    """The same metric, exercised or not, on the synthetic corner run (``tests/synthetic.py``)."""
+    from drake_energy_ctrl.analysis import metrics as m
+
+    from synthetic import synthetic_run
+
+    log, model, _ = synthetic_run("corner")
+    end = float(log["time"][-1])
+    assert m.return_to_desired(log, model, release_time=end + 1.0).verdict == "not exercised"
+    with_release = m.return_to_desired(log, model, release_time=float(log["time"][0]) + 0.5 * end)
+    assert with_release.verdict in ("passed", "failed") and with_release.exercised
+    far = m.reversals(log, model, walls=["C1"], links=["iiwa_link_4"])
+    assert far.verdict == "not exercised" and not far.passed  # link 4 never enters C1's zone
+    assert m.reversals(log, model, walls=["C1"], links=["iiwa_link_4"],
+                       require_approach=False).verdict == "passed"

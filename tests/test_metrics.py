@@ -343,9 +343,11 @@ def test_settling_just_before_the_log_ends_is_not_enough(links):
 def test_return_needs_something_to_return_from(links):
     log, model = links
     claim = m.return_to_desired(log, model)  # the desired pose never nears a wall
-    assert not claim.passed and "no release_time" in claim.detail
-    claim = m.return_to_desired(log, model, release_time=99.0)
-    assert not claim.passed and "outside the log" in claim.detail
+    assert not claim.passed and "no release_time" in claim.detail and claim.verdict == "not exercised"
+    claim = m.return_to_desired(log, model, release_time=99.0)  # the run ended before the release
+    assert not claim.passed and "after the log's end" in claim.detail and claim.verdict == "not exercised"
+    claim = m.return_to_desired(log, model, release_time=-1.0)  # before the log: a bad specification
+    assert "outside the log" in claim.detail and claim.verdict == "failed"
 
 
 def test_tracking_with_an_offset_behind_the_walls(corner):

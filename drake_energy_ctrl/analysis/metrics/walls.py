@@ -230,7 +230,9 @@ def return_to_desired(
         t = _time(log)
         err = np.linalg.norm(_signal(log, "ee_position", 2) - _signal(log, "ee_desired_position", 2), axis=1)
         if release_time is not None:
-            if not t[0] <= release_time <= t[-1]:
+            if release_time > t[-1]:  # the run ended before the release: it never got to test the return
+                raise NotExercised(f"release_time {release_time} s is after the log's end ({t[0]:.2f}-{t[-1]:.2f} s)")
+            if not t[0] <= release_time:
                 raise LogProblem(f"release_time {release_time} s is outside the log ({t[0]:.2f}-{t[-1]:.2f} s)")
             i_r = int(np.searchsorted(t, release_time, side="left"))
             t_r = float(release_time)
