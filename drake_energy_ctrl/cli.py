@@ -82,7 +82,7 @@ def _print_summary(run_info: dict, claims, out_dir: Path | None) -> None:
     for line in summary_lines(claims):
         print(f"  {line}")
     if out_dir is not None:
-        print(f"  outputs in {out_dir}/")
+        print(f"  outputs in {run_info.get('outputs', out_dir)}/")
 
 
 def _load(path: str, settings=()):

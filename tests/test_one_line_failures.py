@@ -178,3 +178,25 @@ def test_a_hand_that_the_run_ends_before_is_told(tmp_path):
     assert r.returncode == 0, r.stderr
     assert ("note: hands[0] (late) makes contact at 1 s, not before the run ends at 0.2 s: it never acts in this run"
             in r.stderr)
+
+
+def test_a_partial_run_never_replaces_a_complete_one(tmp_path, capsys):
+    """A completed run, then a failed one (FRI, no robot: it never commands) on the same --out."""
+    out = tmp_path / "out"
+    assert main(["simulate", str(SCENARIO1), "--out", str(out), "--duration", "0.2", *QUIET]) == 0
+    complete = (out / "metrics.json").read_text()
+    log_bytes = (out / "log.npz").read_bytes()
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    capsys.readouterr()
+    code = main(["simulate", str(FRI1), "--out", str(out), "--set", f"robot.port={port}",
+                 "--set", "robot.startup_timeout=0.3", *QUIET])
+    captured = capsys.readouterr()
+    assert code == 1
+    assert f"note: {out} holds a completed run; this failed one is written to {out / 'failed'}/" in captured.err
+    assert (out / "metrics.json").read_text() == complete and (out / "log.npz").read_bytes() == log_bytes
+    failed = json.loads((out / "failed" / "metrics.json").read_text())
+    assert failed["run"]["status"] == "failed" and (out / "failed" / "log.npz").is_file()
+    assert f"outputs in {out / 'failed'}/" in captured.out
+    assert not (out / "log.parts").exists()

@@ -57,6 +57,9 @@ def run_scenario(scenario, out_dir: Path | None = None, *, duration: float | Non
     or an exception still writes ``log.npz`` and ``metrics.json`` for the
     part that ran (status ``interrupted`` / ``crashed``) before the exception
     goes on; a killed one leaves ``log.parts/``, which ``load_log`` reads.
+    A run that did not complete in an ``out_dir`` holding a completed one
+    writes into ``out_dir/<status>/`` instead (``run_info["outputs"]``), so
+    a complete result is never replaced by a partial one.
     """
     from pydrake.systems.analysis import Simulator
 
@@ -151,11 +154,29 @@ def run_scenario(scenario, out_dir: Path | None = None, *, duration: float | Non
 
         run_info["fri_status"] = {k: float(v) for k, v in zip(FRI_STATUS_FIELDS, log["fri_status"][-1])}
     if out_dir is not None:
-        _write_outputs(built, scenario, log, claims, run_info, out_dir, stream, plots and status == "completed",
+        target = out_dir
+        if status != "completed" and holds_complete_result(out_dir):
+            # A partial result never replaces a complete one: it goes beside it.
+            target = out_dir / status
+            run_info["outputs"] = str(target)
+            print(f"note: {out_dir} holds a completed run; this {status} one is written to {target}/",
+                  file=sys.stderr)
+        _write_outputs(built, scenario, log, claims, run_info, target, stream, plots and status == "completed",
                        meshcat)
     if error is not None:
         raise error
     return log, claims, run_info
+
+
+def holds_complete_result(out_dir) -> bool:
+    """Whether ``out_dir`` holds the ``metrics.json`` and ``log.npz`` of a run that completed."""
+    import json
+
+    metrics, log = Path(out_dir) / "metrics.json", Path(out_dir) / "log.npz"
+    try:
+        return log.is_file() and json.loads(metrics.read_text()).get("run", {}).get("status") == "completed"
+    except (OSError, ValueError, AttributeError):
+        return False
 
 
 def late_people(scenario, end: float) -> list[str]:
