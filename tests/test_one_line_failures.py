@@ -200,3 +200,46 @@ def test_a_partial_run_never_replaces_a_complete_one(tmp_path, capsys):
     assert failed["run"]["status"] == "failed" and (out / "failed" / "log.npz").is_file()
     assert f"outputs in {out / 'failed'}/" in captured.out
     assert not (out / "log.parts").exists()
+
+
+def test_fri_sim_names_the_peer_it_commands_and_with_client_refuses_any_other(tmp_path):
+    """fri-sim --client 127.0.0.1:P: datagrams from another port are refused (and said so); P's are its peer."""
+    import queue
+    import threading
+
+    client = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    foreign = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    client.bind(("127.0.0.1", 0))
+    foreign.bind(("127.0.0.1", 0))
+    client.settimeout(60.0)
+    port = client.getsockname()[1]
+    sim = subprocess.Popen([sys.executable, "-m", "drake_energy_ctrl.cli", "fri-sim", "--client", f"127.0.0.1:{port}",
+                            "--duration", "120"], stderr=subprocess.PIPE, text=True)
+    lines = queue.Queue()
+    threading.Thread(target=lambda: [lines.put(line) for line in sim.stderr], daemon=True).start()
+
+    def wait_for(text):
+        seen = []
+        while True:
+            line = lines.get(timeout=60)
+            seen.append(line)
+            if text in line:
+                return seen
+
+    try:
+        _, robot = client.recvfrom(4096)  # fri-sim's first monitoring message: now we know its address
+        foreign.sendto(b"not from the client", robot)
+        wait_for(f"ignoring datagrams from 127.0.0.1:{foreign.getsockname()[1]}, not the client 127.0.0.1:{port}")
+        client.sendto(b"from the client", robot)
+        wait_for(f"replies come from 127.0.0.1:{port}; that peer is the client it commands")
+    finally:
+        sim.terminate()
+        sim.wait(timeout=60)
+        client.close()
+        foreign.close()
+
+
+def test_fri_sim_client_must_be_host_and_port():
+    r = _run("fri-sim", "--client", "127.0.0.1")
+    assert r.returncode == 2
+    assert _one_line(r.stderr) == "fri-sim: --client: must be HOST:PORT, e.g. 127.0.0.1:30200, got '127.0.0.1'"

@@ -63,6 +63,9 @@ def build_parser(prog: str = "drake-energy-ctrl fri-sim") -> argparse.ArgumentPa
     p.add_argument("--set", dest="settings", action="append", default=[], metavar="PATH=VALUE",
                    help="with --scenario: set one scenario field first (e.g. --set robot.port=30251); repeatable")
     g = p.add_argument_group("link")
+    g.add_argument("--client", default=None, metavar="HOST:PORT",
+                   help="the FRI client's address; replies from any other address and port are refused "
+                        "(default: --client-host, any port of it)")
     g.add_argument("--client-host", default=d.client_host, help="FRI client IP address (default %(default)s)")
     g.add_argument("--client-port", type=int, default=None,
                    help=f"FRI client UDP port (default: the scenario's robot port, else {d.client_port})")
@@ -147,8 +150,16 @@ def configs_from_args(args) -> tuple:
         scenario = load_scenario(args.scenario, settings=getattr(args, "settings", ()))
         fri = scenario.robot if isinstance(scenario.robot, Fri) else Fri()  # another station: FRI's defaults
         client_port, send_period, protocol, q0 = fri.port, fri.send_period, fri.protocol, list(scenario.q0)
+    client_host, strict = args.client_host, False
+    if getattr(args, "client", None):
+        host, sep, port = args.client.rpartition(":")
+        if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+            raise ValueError(f"--client: must be HOST:PORT, e.g. 127.0.0.1:30200, got {args.client!r}")
+        client_host, client_port, strict = host, int(port), True
+        if args.client_port is not None and args.client_port != client_port:
+            raise ValueError(f"--client {args.client} and --client-port {args.client_port} disagree; give one")
     sim = RobotSimConfig(
-        client_host=args.client_host,
+        client_host=client_host, strict_client=strict,
         client_port=args.client_port if args.client_port is not None else client_port,
         bind_host=args.bind_host, port=args.port,
         send_period=args.send_period if args.send_period is not None else send_period,
@@ -211,8 +222,9 @@ def main(argv=None) -> int:
             previous[signum] = signal.signal(signum, on_signal)
     try:
         host, port = robot.address
-        _log.info("fri-sim: sending from %s:%d to %s:%d every %.1f ms",
-                  host, port, sim_config.client_host, sim_config.client_port, 1e3 * sim_config.send_period)
+        _log.info("fri-sim: sending from %s:%d to %s:%d every %.1f ms%s",
+                  host, port, sim_config.client_host, sim_config.client_port, 1e3 * sim_config.send_period,
+                  "; replies from any other address refused" if sim_config.strict_client else "")
         stats = robot.run()
         summary = dataclasses.asdict(stats)
         _log.info("fri-sim: sent %d, replies %d, on time %d, missed %d, aborts %d, p50 %.3f ms, p99 %.3f ms",

@@ -21,6 +21,9 @@ class RobotSimConfig:
     # Address the client listens on (the Sunrise app's FRI client IP), and its port.
     client_host: str = "127.0.0.1"
     client_port: int = 30200
+    # Accept replies only from client_host:client_port exactly (fri-sim --client HOST:PORT);
+    # false: from any port of client_host.
+    strict_client: bool = False
     # Local address and port the simulator sends from (the controller's side).
     # 0 picks a free port; the client answers to whatever port sent.
     bind_host: str = "127.0.0.1"

@@ -145,6 +145,7 @@ class FriRobotSimulator:
         self._sock.setblocking(False)
         self._reader = DatagramReader(self._sock, 4096)
         self._client = (socket.gethostbyname(c.client_host), int(c.client_port))
+        self._peer = None  # (host, port) the replies come from, once one has
 
         self._stop = threading.Event()
         self.stats = RobotSimStats()
@@ -156,6 +157,11 @@ class FriRobotSimulator:
         self._record_torque: list = []
 
     # ------------------------------------------------------------------ API
+    @property
+    def peer(self):
+        """``(host, port)`` the client's replies come from; None before the first one."""
+        return self._peer
+
     @property
     def address(self):
         """(host, port) the simulator sends from."""
@@ -246,9 +252,15 @@ class FriRobotSimulator:
                 _log.debug("fri-sim: recvfrom: %s", error)
                 continue
             data = bytes(view)  # it may wait in the link's queue (faults)
-            if addr[0] != self._client[0]:
+            if addr[0] != self._client[0] or (self.config.strict_client and addr[1] != self._client[1]):
                 self.stats.foreign_datagrams += 1
+                if self.stats.foreign_datagrams == 1:
+                    _log.warning("fri-sim: ignoring datagrams from %s:%d, not the client %s:%d",
+                                 addr[0], addr[1], *self._client)
                 continue
+            if addr[:2] != self._peer:  # say whom it commands, the first time and whenever that changes
+                self._peer = tuple(addr[:2])
+                _log.info("fri-sim: replies come from %s:%d; that peer is the client it commands", *self._peer)
             if self.config.lockstep:
                 # Lockstep: the link's delays are robot time, and the tick
                 # waits until the reply it expects has come off the socket.
