@@ -41,8 +41,13 @@ none was left not exercised), 1 when a claim failed (``--strict``: or was not
 exercised) or the run itself failed (on FRI: the
 robot aborted, the session never reached COMMANDING_ACTIVE, too many cycles
 lost; or it was interrupted: the log of the part that ran is written), 2 for bad
-input (a wrong scenario file, a bad option), with one line on stderr and no
-traceback.
+input (a wrong scenario file, a bad option, an FRI port in use, an ``--out``
+another run holds, ``diagram --out x.svg`` without a working Graphviz), with
+one line on stderr and no traceback.
+
+A run holds a lock on its ``--out`` folder (``.drake-energy-ctrl.lock``) while
+it runs; one that does not complete in a folder holding a completed run
+writes into ``--out/<status>/`` instead.  ``--version`` prints the version.
 """
 
 from __future__ import annotations
