@@ -94,3 +94,19 @@ def test_metric_verdicts_on_a_synthetic_run():
     assert far.verdict == "not exercised" and not far.passed  # link 4 never enters C1's zone
     assert m.reversals(log, model, walls=["C1"], links=["iiwa_link_4"],
                        require_approach=False).verdict == "passed"
+
+
+def test_reproduce_cut_short_says_not_exercised_and_strict_fails_it(tmp_path):
+    """``reproduce --duration`` cut before the walls: reversals_walls is not exercised, in the console and report."""
+    out = tmp_path / "r"
+    r = subprocess.run([sys.executable, "-m", "drake_energy_ctrl.cli", "reproduce", "--out", str(out), "--scenarios",
+                        "1", "--duration", "0.3", "--no-edge", "--quiet", "--strict"],
+                       capture_output=True, text=True, timeout=1200)
+    assert r.returncode == 1, r.stderr  # --strict: a claim not exercised counts as failed
+    runs = [line for line in r.stdout.splitlines() if line.startswith("  scenario 1 ")]
+    assert len(runs) >= 4, r.stdout
+    for line in runs:
+        assert "not exercised: " in line and "reversals_walls" in line.split("not exercised: ")[1], line
+        assert "FAILED" not in line, line
+    table = [row for row in (out / "report.md").read_text().splitlines() if "`reversals_walls`" in row]
+    assert table and all("**FAIL**" not in row and "not exercised" in row for row in table)
