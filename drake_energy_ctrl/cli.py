@@ -16,6 +16,11 @@ without starting any station (``viz.view``).
 
 ``diagram SCENARIO --out FILE`` writes the wired diagram as Graphviz.
 
+Every command that takes a scenario takes ``--set PATH=VALUE`` (repeatable):
+one field by the field paths of the sweeps, e.g. ``simulate
+diagrams/scenario1_multi_wall_fri.yaml --set robot.port=30251``.  A scenario
+file may be an overlay on another (``base: other.yaml``, see ``config.scenario``).
+
 ``reproduce --out DIR`` runs the paper's four scenarios with the paper's
 controller and with zone damping, measures the edge of their constraints and
 writes ``DIR/report.md`` (see :mod:`drake_energy_ctrl.studies.reproduce`).
@@ -27,12 +32,22 @@ see :mod:`drake_energy_ctrl.studies.sweep` and :mod:`drake_energy_ctrl.studies.t
 --seed S --out DIR`` runs randomized trials on it (:mod:`drake_energy_ctrl.studies.trials`) and
 exits 1 when a trial violated a claim.
 
-Exit status: 0 when the run completed (``--strict``: and every claim held), 1
-when a claim failed under ``--strict`` or the run itself failed (on FRI: the
+Each claim is passed, failed or not exercised (the run never tested it: a
+2 s run and a claim about the return after the walls); the summary says
+``4 passed, 2 not exercised``, as do ``metrics.json`` and ``report.md``.
+
+Exit status: 0 when the run completed and no claim failed (``--strict``: and
+none was left not exercised), 1 when a claim failed (``--strict``: or was not
+exercised) or the run itself failed (on FRI: the
 robot aborted, the session never reached COMMANDING_ACTIVE, too many cycles
 lost; or it was interrupted: the log of the part that ran is written), 2 for bad
-input (a wrong scenario file, a bad option), with one line on stderr and no
-traceback.
+input (a wrong scenario file, a bad option, an FRI port in use, an ``--out``
+another run holds, ``diagram --out x.svg`` without a working Graphviz), with
+one line on stderr and no traceback.
+
+A run holds a lock on its ``--out`` folder (``.drake-energy-ctrl.lock``) while
+it runs; one that does not complete in a folder holding a completed run
+writes into ``--out/<status>/`` instead.  ``--version`` prints the version.
 """
 
 from __future__ import annotations
@@ -72,13 +87,20 @@ def _print_summary(run_info: dict, claims, out_dir: Path | None) -> None:
     for line in summary_lines(claims):
         print(f"  {line}")
     if out_dir is not None:
-        print(f"  outputs in {out_dir}/")
+        print(f"  outputs in {run_info.get('outputs', out_dir)}/")
 
 
-def _load(path: str):
+def _load(path: str, settings=()):
+    """The scenario file (an overlay on its ``base:``) with the ``--set PATH=VALUE`` settings applied."""
     from drake_energy_ctrl.config import load_scenario
 
-    return load_scenario(path)
+    return load_scenario(path, settings=settings or ())
+
+
+def _add_set_arg(p) -> None:
+    p.add_argument("--set", dest="settings", action="append", default=[], metavar="PATH=VALUE",
+                   help="set one scenario field, by the field paths of the sweeps (e.g. --set robot.port=30251, "
+                        "--set walls[0].stiffness=20); repeatable")
 
 
 def _check_duration(duration, scenario_duration=None) -> None:
@@ -107,6 +129,52 @@ def _check_out_dir(out: Path) -> Path:
     return out
 
 
+#: The lock file a run holds in its --out folder while it runs.
+LOCK_NAME = ".drake-energy-ctrl.lock"
+_held_locks = []  # open lock files of the command running: released when it ends
+
+
+def _release_locks() -> None:
+    import fcntl
+
+    while _held_locks:
+        fh = _held_locks.pop()
+        try:
+            fcntl.flock(fh.fileno(), fcntl.LOCK_UN)
+        finally:
+            fh.close()
+
+
+def _lock_out_dir(out: Path) -> None:
+    """Hold ``out``'s lock until the command ends (``main``), or refuse: another run is writing there.
+
+    The lock is ``fcntl.flock`` on ``out/.drake-energy-ctrl.lock``: the system
+    releases it when the process ends, however it ends, so a killed run leaves
+    no stale lock; the file keeps the holder's pid for the message.
+    """
+    import fcntl
+
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / LOCK_NAME
+    try:
+        fh = open(path, "a+")
+    except OSError as e:
+        raise _BadInput(f"--out: cannot write in {out} ({e.strerror})") from None
+    try:
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        fh.seek(0)
+        holder = fh.read().strip() or "unknown"
+        fh.close()
+        raise _BadInput(f"--out: {out} is in use by another run (pid {holder}); wait for it to end or choose "
+                        "another --out") from None
+    fh.seek(0)
+    fh.truncate()
+    fh.write(f"{os.getpid()}\n")
+    fh.flush()
+    _held_locks.append(fh)
+
+
 def _with_controller_period(scenario, period):
     """``--controller-period``: the simulated robot's controller period (``robot: !Sim {controller_period}``)."""
     if period is None:
@@ -125,10 +193,11 @@ def _with_controller_period(scenario, period):
 
 
 def _cmd_simulate(args) -> int:
-    scenario = _load(args.scenario)
+    scenario = _load(args.scenario, args.settings)
     _check_duration(args.duration)
     scenario = _with_controller_period(scenario, args.controller_period)
     out = _check_out_dir(Path(args.out))
+    _lock_out_dir(out)
     meshcat = None
     if args.meshcat or args.interactive:
         from drake_energy_ctrl.viz import make_meshcat
@@ -138,21 +207,19 @@ def _cmd_simulate(args) -> int:
     _, claims, run_info = run_scenario(scenario, out, duration=args.duration, progress=not args.quiet,
                                        plots=not args.no_plots, meshcat=meshcat, interactive=args.interactive)
     _print_summary(run_info, claims, out)
-    from drake_energy_ctrl.analysis.metrics import all_passed
+    from drake_energy_ctrl.analysis.metrics import claims_hold
 
     if run_info["status"] != "completed":
         print(f"error: the run {run_info['status']}: {run_info['failure']}", file=sys.stderr)
         return EXIT_FAILED
-    if args.strict and not all_passed(claims):
-        return EXIT_FAILED
-    return EXIT_OK
+    return EXIT_OK if claims_hold(claims, strict=args.strict) else EXIT_FAILED
 
 
 def _cmd_view(args) -> int:
     from drake_energy_ctrl.viz import make_meshcat
     from drake_energy_ctrl.wiring.view import show
 
-    scenario = _load(args.scenario)
+    scenario = _load(args.scenario, args.settings)
     if args.wait is not None and not args.wait >= 0:
         raise _BadInput(f"--wait: must be >= 0 s, got {args.wait}")
     if args.html is not None and Path(args.html).suffix != ".html":
@@ -168,12 +235,19 @@ def _cmd_view(args) -> int:
 def _cmd_diagram(args) -> int:
     from drake_energy_ctrl.wiring.builder import build_diagram
 
-    scenario = _load(args.scenario)
+    scenario = _load(args.scenario, args.settings)
     out = Path(args.out)
     if out.suffix not in (".dot", ".svg", ".png"):
         raise _BadInput(f"--out: must end in .dot, .svg or .png, got {out.name!r}")
-    for path in write_diagram(build_diagram(scenario).diagram, out):
+    if out.is_dir():
+        raise _BadInput(f"--out: {out} is a folder; give a file name, e.g. {out / 'diagram.svg'}")
+    _check_out_dir(out.parent)
+    notes = []
+    written = write_diagram(build_diagram(scenario).diagram, out, quiet=True, notes=notes)
+    for path in written:
         print(f"wrote {path}")
+    if notes:  # the picture asked for was not made: a user who wanted it must know
+        raise _BadInput(f"--out: {notes[0]}")
     return EXIT_OK
 
 
@@ -191,16 +265,24 @@ def _cmd_reproduce(args) -> int:
         if k not in known:
             raise _BadInput(f"--scenarios: unknown scenario {k!r}; the paper's scenarios are {', '.join(known)}")
     out = _check_out_dir(Path(args.out))
+    _lock_out_dir(out)
     data = reproduce(out, scenarios=keys, duration=args.duration, edge=not args.no_edge, edge_steps=args.edge_steps,
                      jobs=args.jobs, progress=not args.quiet)
     print(f"wrote {out / 'report.md'} ({data['wall_time_s']:.0f} s)")
+    from drake_energy_ctrl.analysis.metrics import FAILED, NOT_EXERCISED, claim_verdict, claims_hold, verdict_counts
+    from drake_energy_ctrl.analysis.metrics import verdict_sentence
+
     for run in data["runs"]:
-        failed = [c["name"] for c in run["claims"] if not c["passed"]]
-        verdict = "all claims passed" if not failed else f"FAILED: {', '.join(failed)}"
-        print(f"  scenario {run['key']} ({run.get('friction', 'published')} friction, {run['controller']}): {verdict}")
+        verdicts = [claim_verdict(c) for c in run["claims"]]
+        line = verdict_sentence(verdict_counts(run["claims"]))
+        for what, label in ((FAILED, "FAILED"), (NOT_EXERCISED, "not exercised")):
+            names = [c["name"] for c, v in zip(run["claims"], verdicts) if v == what]
+            if names:
+                line += f"; {label}: {', '.join(names)}"
+        print(f"  scenario {run['key']} ({run.get('friction', 'published')} friction, {run['controller']}): {line}")
     if args.strict:
         zone = [c for run in data["runs"] if run["controller"] == "zone_damping" for c in run["claims"]]
-        if not all(c["passed"] for c in zone):
+        if not claims_hold(zone, strict=True):
             return EXIT_FAILED
     return EXIT_OK
 
@@ -237,6 +319,7 @@ def _cmd_sweep(args) -> int:
 
     engine = _engine(args)
     out = _check_out_dir(Path(args.out))
+    _lock_out_dir(out)
     summary = run_sweep(args.spec, out, engine=engine, resume=args.resume, progress=not args.quiet)
     print(f"wrote {summary['table']} ({summary['tasks']} runs: {summary['executed']} run now, "
           f"{summary['resumed']} resumed, {summary['failed']} failed; {summary['wall_time_s']:.1f} s, "
@@ -251,6 +334,7 @@ def _cmd_tune(args) -> int:
 
     engine = _engine(args)
     out = _check_out_dir(Path(args.out))
+    _lock_out_dir(out)
     result = tune(args.spec, out, engine=engine, resume=args.resume, progress=not args.quiet)
     print(f"wrote {out / 'report.md'} ({len(result['candidates'])} candidates, {result['runs_executed']} runs, "
           f"{result['wall_time_s']:.0f} s on {result['engine']})")
@@ -273,6 +357,7 @@ def _cmd_trials(args) -> int:
     if not 0.5 <= args.max_duration <= 60:
         raise _BadInput(f"--max-duration: must be in [0.5, 60] s, got {args.max_duration}")
     out = _check_out_dir(Path(args.out))
+    _lock_out_dir(out)
     result = run_trials(args.runs, args.seed, out, engine=engine, resume=args.resume, progress=not args.quiet,
                         max_duration=args.max_duration)
     print(f"wrote {result['table']} ({result['executed']} run now; {result['wall_time_s']:.0f} s, "
@@ -296,6 +381,12 @@ class _BadInput(Exception):
     pass
 
 
+def _version() -> str:
+    import drake_energy_ctrl
+
+    return drake_energy_ctrl.__version__
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse with one-line errors: the message and where to look, not the usage block."""
 
@@ -309,9 +400,7 @@ def _parser() -> argparse.ArgumentParser:
         description="Energy-aware impedance control with virtual walls and joint-limit avoidance (KUKA LBR iiwa 7).",
     )
     p.add_argument("-v", "--verbose", action="store_true", help="log warnings and info from the systems")
-    from drake_energy_ctrl import __version__
-
-    p.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    p.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = p.add_subparsers(dest="command", required=True)
     s = sub.add_parser("simulate", help="run a scenario; write logs, metrics.json and plots")
     s.add_argument("scenario", help="scenario YAML file (see diagrams/)")
@@ -325,14 +414,18 @@ def _parser() -> argparse.ArgumentParser:
                    help="Meshcat sliders for Kt, E_max, P_max, wall stiffness and the target (implies --meshcat)")
     s.add_argument("--no-plots", action="store_true", help="skip the plots")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
-    s.add_argument("--strict", action="store_true", help="exit 1 unless every claim held")
+    _add_set_arg(s)
+    s.add_argument("--strict", action="store_true",
+                   help="exit 1 unless every claim was exercised and held (a claim not exercised counts as failed)")
     w = sub.add_parser("view", help="draw the cell in Meshcat at the start posture; starts no station")
     w.add_argument("scenario")
     w.add_argument("--html", default=None, help="also save the drawing as a static page (FILE.html)")
     w.add_argument("--wait", type=float, default=None, help="keep Meshcat open this long (s; default: until Ctrl-C)")
+    _add_set_arg(w)
     d = sub.add_parser("diagram", help="write the wired diagram as Graphviz (.dot, .svg, .png)")
     d.add_argument("scenario")
     d.add_argument("--out", required=True, help="output file: .dot, .svg or .png")
+    _add_set_arg(d)
     r = sub.add_parser("reproduce", help="run the paper's four scenarios with both controllers; write report.md")
     r.add_argument("--out", required=True, help="output folder (one subfolder per scenario and controller)")
     r.add_argument("--scenarios", default=None, help="comma-separated keys, e.g. 1,3 (default: 1,2,3,4)")
@@ -341,7 +434,8 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--edge-steps", type=int, default=6, help="bisection steps per edge (default 6)")
     r.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
     r.add_argument("--quiet", action="store_true", help="no progress lines")
-    r.add_argument("--strict", action="store_true", help="exit 1 unless every claim held with zone damping")
+    r.add_argument("--strict", action="store_true",
+                   help="exit 1 unless every claim was exercised and held with zone damping")
     w = sub.add_parser("sweep", help="run a scenario over a grid of parameters; write a table and plots")
     w.add_argument("spec", help="sweep spec YAML (see diagrams/sweeps/wall_field.yaml)")
     w.add_argument("--out", required=True, help="output folder")
@@ -396,6 +490,8 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("interrupted (the log of the part that ran is in --out)", file=sys.stderr)
         return EXIT_FAILED
+    finally:
+        _release_locks()
     return EXIT_BAD_INPUT
 
 

@@ -44,16 +44,28 @@ def set_realtime_priority(priority: int) -> bool:
         return False
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (exit 2): the message and where to look, not the usage block."""
+
+    def error(self, message):
+        self.exit(2, f"error: {self.prog}: {message} (see {self.prog} --help)\n")
+
+
 def build_parser(prog: str = "drake-energy-ctrl fri-sim") -> argparse.ArgumentParser:
     """The ``fri-sim`` argument parser (defaults from RobotSimConfig and FaultConfig)."""
     d, f = RobotSimConfig(), FaultConfig()
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog=prog, description="Simulated KUKA Sunrise controller for an FRI 1.x client "
         "(iiwa 7 in torque or joint-position mode, real time or lockstep, on a local UDP socket).")
     p.add_argument("--scenario", default="",
                    help="take q0 and the robot: !Fri settings (port, send period, protocol) from this "
                         "scenario file; explicit options still win")
+    p.add_argument("--set", dest="settings", action="append", default=[], metavar="PATH=VALUE",
+                   help="with --scenario: set one scenario field first (e.g. --set robot.port=30251); repeatable")
     g = p.add_argument_group("link")
+    g.add_argument("--client", default=None, metavar="HOST:PORT",
+                   help="the FRI client's address; replies from any other address and port are refused "
+                        "(default: --client-host, any port of it)")
     g.add_argument("--client-host", default=d.client_host, help="FRI client IP address (default %(default)s)")
     g.add_argument("--client-port", type=int, default=None,
                    help=f"FRI client UDP port (default: the scenario's robot port, else {d.client_port})")
@@ -135,11 +147,19 @@ def configs_from_args(args) -> tuple:
 
         from drake_energy_ctrl.config import Fri
 
-        scenario = load_scenario(args.scenario)
+        scenario = load_scenario(args.scenario, settings=getattr(args, "settings", ()))
         fri = scenario.robot if isinstance(scenario.robot, Fri) else Fri()  # another station: FRI's defaults
         client_port, send_period, protocol, q0 = fri.port, fri.send_period, fri.protocol, list(scenario.q0)
+    client_host, strict = args.client_host, False
+    if getattr(args, "client", None):
+        host, sep, port = args.client.rpartition(":")
+        if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+            raise ValueError(f"--client: must be HOST:PORT, e.g. 127.0.0.1:30200, got {args.client!r}")
+        client_host, client_port, strict = host, int(port), True
+        if args.client_port is not None and args.client_port != client_port:
+            raise ValueError(f"--client {args.client} and --client-port {args.client_port} disagree; give one")
     sim = RobotSimConfig(
-        client_host=args.client_host,
+        client_host=client_host, strict_client=strict,
         client_port=args.client_port if args.client_port is not None else client_port,
         bind_host=args.bind_host, port=args.port,
         send_period=args.send_period if args.send_period is not None else send_period,
@@ -170,6 +190,11 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     logging.basicConfig(level=getattr(logging, str(args.log_level).upper(), logging.INFO),
                         format="%(asctime)s %(levelname)s %(message)s")
+    for name in ("duration", "active_duration"):
+        value = getattr(args, name)
+        if not value >= 0:  # also NaN; 0 means no limit, a negative one would too, silently
+            print(f"fri-sim: --{name.replace('_', '-')}: must be >= 0 s (0: no limit), got {value}", file=sys.stderr)
+            return 2
     try:
         sim_config, fault_config = configs_from_args(args)
         fault_config.validate()
@@ -197,8 +222,9 @@ def main(argv=None) -> int:
             previous[signum] = signal.signal(signum, on_signal)
     try:
         host, port = robot.address
-        _log.info("fri-sim: sending from %s:%d to %s:%d every %.1f ms",
-                  host, port, sim_config.client_host, sim_config.client_port, 1e3 * sim_config.send_period)
+        _log.info("fri-sim: sending from %s:%d to %s:%d every %.1f ms%s",
+                  host, port, sim_config.client_host, sim_config.client_port, 1e3 * sim_config.send_period,
+                  "; replies from any other address refused" if sim_config.strict_client else "")
         stats = robot.run()
         summary = dataclasses.asdict(stats)
         _log.info("fri-sim: sent %d, replies %d, on time %d, missed %d, aborts %d, p50 %.3f ms, p99 %.3f ms",

@@ -140,8 +140,41 @@ EDGE_CASES = (
 
 
 def scenario_file(name: str) -> Path:
-    """A scenario file shipped with the package (the repository's ``diagrams/``)."""
-    return Path(str(resources.files("drake_energy_ctrl.scenarios") / name))
+    """A scenario file shipped with the package (the repository's ``diagrams/``).
+
+    Run from a checkout of the repository (the working folder holds its
+    ``pyproject.toml`` and ``diagrams/``) with the package installed apart from
+    it (``pip install .``), the checkout's file is the one used, so that an edit
+    of ``diagrams/*.yaml`` takes; an INFO log line (``-v``) says so, once per process.
+    """
+    shipped = Path(str(resources.files("drake_energy_ctrl.scenarios") / name))
+    checkout = _checkout_diagrams()
+    if checkout is None or not (checkout / name).is_file():
+        return shipped
+    mine = checkout / name
+    if shipped.is_file() and shipped.resolve() != mine.resolve() and checkout not in _told:
+        _told.add(checkout)
+        import logging
+
+        logging.getLogger(__name__).info(
+            "shipped scenarios are read from this checkout's %s/, not the installed copies in %s "
+            "(pip install -e . makes them one)", checkout, shipped.parent)
+    return mine
+
+
+_told: set = set()
+
+
+def _checkout_diagrams() -> Path | None:
+    """The working folder's ``diagrams/`` when the working folder is a checkout of this project, else None."""
+    here = Path.cwd()
+    project = here / "pyproject.toml"
+    try:
+        if not (here / "diagrams").is_dir() or 'name = "drake-energy-ctrl"' not in project.read_text():
+            return None
+    except OSError:
+        return None
+    return here / "diagrams"
 
 
 #: Controllers that run on the paper's geometry (``diagrams/paper/``, walls on the link origins where
@@ -412,7 +445,9 @@ _NOT_EXERCISED = ("not measured", "not exercised", "never inside", "never all in
 
 
 def not_exercised(claim: dict) -> bool:
-    """Did the claim fail because the run never got to test it?"""
+    """Did the run never get to test the claim (its verdict; a record written before verdicts: its detail)?"""
+    if "verdict" in claim:
+        return claim["verdict"] == "not exercised"
     return not claim["passed"] and any(w in claim["detail"] for w in _NOT_EXERCISED)
 
 
@@ -464,6 +499,13 @@ def unexercised(data: dict) -> list[str]:
             f"`{c['name']}`: {c['detail']}" for r in data["runs"] for c in r["claims"] if not_exercised(c)]
 
 
+def _verdict_cell(claim: dict) -> str:
+    """A claim's verdict in the report's table: pass, **FAIL** or not exercised."""
+    if not_exercised(claim):
+        return "not exercised"
+    return "pass" if claim["passed"] else "**FAIL**"
+
+
 def write_report(data: dict, path) -> Path:
     """``report.md`` from the data of :func:`reproduce`."""
     path = Path(path)
@@ -477,7 +519,8 @@ def write_report(data: dict, path) -> Path:
         + "; ".join(f"**{f} friction** = {what}" for f, what in data.get("frictions", {}).items())
         + ", each with the controllers "
         + "; ".join(f"**{c.replace('_', ' ')}** = {what}" for c, what in data["controllers"].items()) + "."
-        + (f" Runs were cut at {cap:g} s: claims that need the whole run fail for that reason alone." if cap else "")
+        + (f" Runs were cut at {cap:g} s: claims that need the whole run are not exercised for that reason alone."
+           if cap else "")
     )
     lines += ["", "## Claims", "",
               "| scenario | claim | the paper's statement | bound | "
@@ -492,8 +535,7 @@ def write_report(data: dict, path) -> Path:
             statement = PAPER_STATEMENTS.get((k, name), c["statement"])
             row = [f"{k}: {s['title']}", f"`{name}`", statement, fmt_bound(c)]
             for cc in (r.get(name) for r in runs):
-                row += ["-", "-"] if cc is None else [fmt_value(cc["value"], cc["unit"]),
-                                                      "pass" if cc["passed"] else "**FAIL**"]
+                row += ["-", "-"] if cc is None else [fmt_value(cc["value"], cc["unit"]), _verdict_cell(cc)]
             lines.append("| " + " | ".join(r.replace("|", "/") for r in row) + " |")
     lines += ["", "Details of every claim (where, when, per link or joint) are in each run's `metrics.json`.", ""]
     lines += energy_table(data)
@@ -522,7 +564,8 @@ def write_report(data: dict, path) -> Path:
     missed = unexercised(data)
     if missed:
         lines += ["## Claims these runs did not exercise", "",
-                  "They fail (a claim that was not tested cannot pass), but say nothing about the paper:", ""]
+                  "Neither passed nor failed (a claim that was not tested cannot pass), they say nothing about the "
+                  "paper:", ""]
         lines += [f"- {x}" for x in missed] + [""]
 
     lines += ["## The measured edge", ""]
