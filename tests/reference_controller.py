@@ -135,7 +135,7 @@ class MonolithicController(LeafSystem):
         X_WD = kin.X_WE if X_WD is None else X_WD
         torques, sources = self._torques(kin, X_WD)
         lam, U = sources["energy.lambda"], sources["spring.potential_energy"]
-        (beta, P_motion), _ = self._systems["damping"].scale(kin.v, torques["tau_motion"])
+        (beta, P_motion), _ = self._systems["damping"].scale(kin.v, torques["tau_motion"], M=kin.M)
         out = dict(torques)
         out.update({
             "tau_gravity": -kin.tau_g,

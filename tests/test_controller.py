@@ -48,7 +48,8 @@ def test_gravity_is_added_only_for_a_robot_that_does_not_compensate_it(controlle
     np.testing.assert_allclose(tau_g, -kinematics.compute(Q1, np.zeros(7)).tau_g, atol=1e-9)
 
 
-#: The exported outputs before eq. (2) was built from the registry, in order (tau_bias and the field energy are new).
+#: The exported outputs before eq. (2) was built from the registry, in order (tau_bias, the bounded damping
+#: injection's beta_printed, beta_max, P_excess and the field energy are new).
 OUTPUTS_BEFORE = [
     "torque_commanded", "saturated", "fault", "tau_motion", "tau_damping", "tau_walls", "tau_jla", "tau_coriolis",
     "ee_position", "ee_desired_position", "F_E_W", "link_positions", "T", "U", "lambda", "E_total", "beta",
@@ -57,7 +58,7 @@ OUTPUTS_BEFORE = [
 
 
 def test_exported_outputs_keep_their_names_and_order(controller_plant):
-    new = ("tau_bias", "V_walls", "V_jla", "E_fields")
+    new = ("tau_bias", "beta_printed", "beta_max", "P_excess", "V_walls", "V_jla", "E_fields")
     assert [n for n in EXPORTED_OUTPUTS if n not in new] == OUTPUTS_BEFORE
     assert list(EXPORTED_OUTPUTS)[-3:] == ["V_walls", "V_jla", "E_fields"]
     controller = EnergyAwareController(controller_plant, ControllerParameters())

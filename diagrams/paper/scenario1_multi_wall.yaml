@@ -32,6 +32,7 @@ controller:           # Table I
   Kr: [[100, 0, 0], [0, 100, 0], [0, 0, 100]]        # N m/rad
   E_max: 2.0          # J
   P_max: 0.5          # W
+  damping_injection: printed   # eq. 15 as the paper prints it (the shipped controller: bounded)
 
 wall_field:
   stiffness: 10.0             # L = 10 I3

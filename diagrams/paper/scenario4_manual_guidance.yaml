@@ -38,6 +38,7 @@ controller:
   mode: manual_guidance   # the desired pose follows the robot: no spring
   E_max: 2.0              # J
   P_max: 0.5              # W
+  damping_injection: printed   # eq. 15 as the paper prints it (the shipped controller: bounded)
 
 wall_field:
   stiffness: 10.0             # L = 10 I3

@@ -44,6 +44,7 @@ from drake_energy_ctrl.constraints.shapes import SHAPES, WallShape
 from drake_energy_ctrl.config.claims import SPEC_OF_KIND, ClaimSpec, validate_claim_specs
 from drake_energy_ctrl.config.figures import FIGURES
 from drake_energy_ctrl.robot.model import LINK_NAMES
+from drake_energy_ctrl.control.terms.damping_injector import DAMPING_INJECTIONS
 from drake_energy_ctrl.common.validation import (
     ConfigError,
     check_choice,
@@ -103,6 +104,10 @@ class ControllerConfig:
     P_max: float = 0.5
     # Initial damping B (7x7, symmetric positive definite), N m s/rad.
     B: list[list[float]] = field(default_factory=lambda: _eye(7, 5.0))
+    # Damping injection (eqs. 13-15): "bounded", beta capped at 0.5 / (h lambda_max(M(q)^-1 B)) with h
+    # the controller period, so the sampled damper never alternates (the shipped controller), or
+    # "printed", eq. 15 as the paper prints it (the paper's reproductions): terms/damping_injector.py.
+    damping_injection: str = "bounded"
     # "automatic": the spring pulls towards the trajectory; "manual_guidance":
     # the spring is off (the desired pose follows the robot), walls, joint
     # limits, damping and compensation stay active.
@@ -111,6 +116,7 @@ class ControllerConfig:
     def validate(self) -> None:
         """Raise ``ConfigError`` naming the field (the frame is checked on the model)."""
         check_choice("mode", self.mode, CONTROLLER_MODES)
+        check_choice("damping_injection", self.damping_injection, DAMPING_INJECTIONS)
         Kt = check_stiffness("Kt", self.Kt)
         Kr = check_stiffness("Kr", self.Kr)
         Kc = check_stiffness("Kc", self.Kc, psd=False)

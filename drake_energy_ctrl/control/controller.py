@@ -62,6 +62,11 @@ class ControllerParameters:
     E_max: float = 2.0
     P_max: float = 0.5
     B: np.ndarray = field(default_factory=lambda: 5.0 * np.eye(7))
+    # eq. (15) as printed ("printed", the paper's) or with beta capped from M(q) and the controller period
+    # ("bounded", the shipped controller): terms/damping_injector.py.
+    damping_injection: str = "bounded"
+    # The period h of the loop that applies the command, s (the plant step, a hold's period, the FRI send period).
+    controller_period: float = 0.001
     end_effector_frame: str = LINK_NAMES[-1]
     manual_guidance: bool = False
     walls: WallSet = field(default_factory=lambda: WallSet([]))
@@ -167,6 +172,9 @@ class EnergyAwareController(Diagram):
         - E_total
         - beta
         - P_motion
+        - beta_printed
+        - beta_max
+        - P_excess
         - wall_distance
         - sigma
         - point_forces

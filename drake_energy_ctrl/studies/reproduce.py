@@ -205,6 +205,8 @@ def with_controller(scenario, controller: str):
         s.wall_field.contact = "origins"
         for wall in s.walls:
             wall.contact = None
+    if controller in PAPER_GEOMETRY:  # the paper's controllers run eq. 15 as printed (terms/damping_injector.py)
+        s.controller.damping_injection = "printed"
     if controller == "zone_damping":
         s.wall_field.zone_damping = ZONE_DAMPING["wall"]
         s.joint_limits.zone_damping = ZONE_DAMPING["joint"]

@@ -34,6 +34,8 @@ E_total                (N,)          T + lambda U, J
 V_walls, V_jla         (N,)          energy stored in the wall fields, the joint-limit field, J
 E_fields               (N,)          T + lambda U + V_walls + V_jla, J
 beta, P_motion         (N,)          damping scale, spring power net of damping (W)
+beta_printed, beta_max (N,)          eq. (15)'s beta, the bounded form's cap (terms/damping_injector.py)
+P_excess               (N,)          motion power above P_max where the cap binds, W
 wall_distance          (N, P, W)     signed distance of each row (a point, or a link's body) to each wall, m
 body_distance          (N, B, W)     signed distance of each body's collision geometry to each wall, m
                                      (``metrics.body``, from q; NaN where a wall does not act)
@@ -116,7 +118,7 @@ LINK_SIGNALS = frozenset({"session_state", "connection_quality", "torque_gate", 
 #: The signal only a run with a zero-order hold on the command has (``robot: !Sim {controller_period}``).
 HOLD_SIGNALS = frozenset({"tau_held"})
 
-_SCALARS = {"T", "U", "lambda", "E_total", "beta", "P_motion", "saturated", "fault", "torque_clipped",
+_SCALARS = {"T", "U", "lambda", "E_total", "beta", "P_motion", "beta_printed", "beta_max", "P_excess", "saturated", "fault", "torque_clipped",
             "V_walls", "V_jla", "E_fields", "session_state", "connection_quality", "torque_gate"}
 
 

@@ -275,6 +275,8 @@ def controller_parameters(scenario, plant) -> ControllerParameters:
         E_max=c.E_max,
         P_max=c.P_max,
         B=np.asarray(c.B, dtype=float),
+        damping_injection=c.damping_injection,
+        controller_period=controller_period(scenario.robot),
         end_effector_frame=c.end_effector_frame,
         manual_guidance=c.mode == "manual_guidance",
         walls=walls,
@@ -293,6 +295,13 @@ def controller_parameters(scenario, plant) -> ControllerParameters:
         count_fields=scenario.energy.count_fields,
         ticks=controller_ticks(scenario.robot),
     )
+
+
+def controller_period(robot) -> float:
+    """The period of the loop that applies the command, s: a ``!Sim``'s hold (or plant step), FRI's send period,
+    the LCM command period."""
+    ticks = controller_ticks(robot)
+    return float(ticks.period) if ticks is not None else float(robot.control_period)
 
 
 def scenario_text(scenario) -> str:
