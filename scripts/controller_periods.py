@@ -8,6 +8,7 @@ and writes it, with the rows, into ``--out``::
     .venv/bin/python scripts/controller_periods.py --out out/controller_periods            # serial
     .venv/bin/python scripts/controller_periods.py --out out/controller_periods --workers 2
     .venv/bin/python scripts/controller_periods.py --out /tmp/cp --scenarios 1 --periods 0.001,0.01 --duration 2
+    .venv/bin/python scripts/controller_periods.py --out out/cp_printed --damping-injection printed   # eq. 15 as printed
 
 Exit status 2 with one line for a bad option.
 """
@@ -35,6 +36,8 @@ def main(argv=None) -> int:
     p.add_argument("--scenarios", default=None, help="comma-separated keys of the paper's scenarios (default 1,2,3,4)")
     p.add_argument("--duration", type=float, default=None, help="cut every run at this many seconds (a quick look)")
     p.add_argument("--workers", type=int, default=0, help="0: serial in this process (default); N: a local Dask cluster")
+    p.add_argument("--damping-injection", choices=("bounded", "printed"), default=None,
+                   help="eq. 15 as printed or bounded in every run (default: as the files say, bounded)")
     p.add_argument("--keep-signals", action="store_true", help="keep each run's main log signals in OUT/signals/")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     args = p.parse_args(argv)
@@ -52,7 +55,8 @@ def main(argv=None) -> int:
             return 2
     try:
         data = run_study(args.out, periods=args.periods, scenarios=keys, duration=args.duration, workers=args.workers,
-                         progress=not args.quiet, keep_signals=args.keep_signals)
+                         progress=not args.quiet, keep_signals=args.keep_signals,
+                         damping_injection=args.damping_injection)
     except ConfigError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -187,3 +187,43 @@ def test_bad_settings_are_refused_in_one_line(args, line):
     with pytest.raises(ConfigError) as e:
         DampingInjector(B, 0.5, *args)
     assert str(e.value).startswith(line)
+
+
+def test_chatter_is_an_alternation_of_large_steps():
+    from drake_energy_ctrl.controller_periods import chatter
+
+    t = np.arange(200)[:, None] * np.ones((1, 7))
+    smooth = 0.5 * t  # 0.5 N m per tick, one sign
+    assert chatter(smooth) == (0.0, 0)
+    ripple = smooth + np.where(np.arange(200) % 2 == 0, 0.0, 4.0)[:, None] * (np.arange(7) == 5)
+    amplitude, ticks = chatter(ripple)
+    assert amplitude == pytest.approx(3.5) and ticks == 198
+
+
+def _scenario1_climb(period, mode):
+    """Scenario 1 (shipped) behind a hold of ``period``, up to 2.6 s: the climb towards C2 with E_total at E_max,
+    where eq. 15 as printed chatters."""
+    from drake_energy_ctrl.controller_periods import chatter
+    from drake_energy_ctrl.run import run_scenario
+    from drake_energy_ctrl.scenario import load_scenario
+    from drake_energy_ctrl.reproduce import scenario_file
+
+    s = load_scenario(scenario_file("scenario1_multi_wall.yaml"))
+    s.robot.controller_period = period
+    s.controller.damping_injection = mode
+    log, _, info = run_scenario(s, None, duration=2.6, progress=False, plots=False)
+    assert np.max(log["E_total"]) == pytest.approx(2.0, rel=0.01)  # the spring at E_max during the climb
+    steps = round(period / 0.001)
+    return chatter(np.asarray(log["tau_held"])[::steps]), np.asarray(log["beta"]), log
+
+
+@pytest.mark.parametrize("period", (0.005, 0.010))
+def test_no_chatter_behind_a_slow_hold_with_the_bound(period):
+    (amplitude, ticks), beta, log = _scenario1_climb(period, "bounded")
+    assert amplitude == 0.0, f"{ticks} ticks alternate, by up to {amplitude:.2f} N m"
+    assert np.all(beta <= np.maximum(1.0, np.asarray(log["beta_max"])) + 1e-9)
+
+
+def test_eq15_as_printed_chatters_behind_a_5ms_hold():
+    (amplitude, ticks), beta, _ = _scenario1_climb(0.005, "printed")
+    assert amplitude > 10.0 and ticks > 10

@@ -32,17 +32,24 @@ import numpy as np
 PERIODS = (0.001, 0.002, 0.005, 0.010)
 
 #: The log signals a run keeps with ``signals_dir`` (``logs`` module table).
-SIGNALS = ("time", "q", "v", "tau_held", "tau_commanded", "E_total", "lambda", "beta", "wall_distance", "sigma",
+SIGNALS = ("time", "q", "v", "tau_held", "tau_commanded", "E_total", "lambda", "beta", "beta_printed", "beta_max",
+           "P_excess", "wall_distance", "sigma",
            "joint_limit_distance", "torque_clipped", "body_distance", "wall_names", "link_names")
 
 #: The override that sets the period (a path of the scenario file, ``sweep_task.set_path``).
 PERIOD_FIELD = "robot.controller_period"
+#: The override that chooses eq. (15) as printed or bounded (``terms/damping_injector.py``).
+DAMPING_FIELD = "controller.damping_injection"
+#: A tick-to-tick change of the held command counts towards chatter above this size, N m.
+CHATTER_STEP = 1.0
 
 
-def tasks(periods=PERIODS, scenarios=None, duration: float | None = None, signals_dir=None) -> list[dict]:
+def tasks(periods=PERIODS, scenarios=None, duration: float | None = None, signals_dir=None,
+          damping_injection: str | None = None) -> list[dict]:
     """One runner task per (scenario key of ``reproduce.SCENARIOS``, period); plain data.
 
     ``signals_dir``: each run keeps the log signals of :data:`SIGNALS` there (``<key>.npz``).
+    ``damping_injection``: ``printed`` or ``bounded`` for every run (None: as the files say).
     """
     from drake_energy_ctrl.studies.reproduce import SCENARIOS, scenario_file
 
@@ -56,7 +63,8 @@ def tasks(periods=PERIODS, scenarios=None, duration: float | None = None, signal
                 "key": f"s{spec.key}_{1000 * period:g}ms",
                 "scenario": text,
                 "source": spec.file,
-                "overrides": {PERIOD_FIELD: float(period)},
+                "overrides": {PERIOD_FIELD: float(period),
+                              **({} if damping_injection is None else {DAMPING_FIELD: damping_injection})},
                 "duration": duration,
                 "signals_dir": None if signals_dir is None else str(signals_dir),
                 "columns": {"scenario_key": spec.key, "scenario_title": spec.title, "period_s": float(period)},
@@ -88,22 +96,48 @@ def run_period(task: dict) -> dict:
 
 def loop_figures(log, steps: int) -> dict:
     """How the sampled loop behaves: the held command's peak and its largest step from one tick to the next (N m),
+    its chatter (:func:`chatter`), the largest beta, the energy the bounded damping injection let above P_max (J),
     the time the drives clipped and the controller saturated (s)."""
+    from drake_energy_ctrl.terms.damping_injector import power_excess_energy
+
     t = np.asarray(log["time"], dtype=float)
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
     held = np.asarray(log["tau_held"] if "tau_held" in log else log["tau_commanded"], dtype=float)
     at_ticks = held[::steps]
     step = np.abs(np.diff(at_ticks, axis=0)).max() if len(at_ticks) > 1 else 0.0
+    amplitude, ticks = chatter(at_ticks)
     return {
         "peak_torque_Nm": float(np.abs(held).max()) if held.size else math.nan,
         "max_tick_step_Nm": float(step),
+        "chatter_Nm": amplitude,
+        "chatter_ticks": ticks,
+        "max_beta": float(np.max(log["beta"])) if "beta" in log and len(log["beta"]) else math.nan,
+        "power_excess_J": power_excess_energy(t, log["P_excess"]) if "P_excess" in log else 0.0,
         "drive_clipped_s": float(np.sum(np.asarray(log["torque_clipped"]) > 0.5) * dt),
         "saturated_s": float(np.sum(np.asarray(log["saturated"]) > 0.5) * dt),
     }
 
 
+def chatter(at_ticks, threshold: float = CHATTER_STEP) -> tuple[float, int]:
+    """The held command's chatter: (largest alternating step, N m; ticks in alternation).
+
+    On each joint, two successive tick-to-tick changes of opposite sign, both above ``threshold``,
+    are one alternation; its size is the smaller of the two.  A smooth motion (its changes keep
+    their sign from tick to tick) has none.
+    """
+    d = np.diff(np.asarray(at_ticks, dtype=float), axis=0)
+    if len(d) < 2:
+        return 0.0, 0
+    a, b = d[:-1], d[1:]
+    alternating = (a * b < 0) & (np.abs(a) > threshold) & (np.abs(b) > threshold)
+    if not alternating.any():
+        return 0.0, 0
+    size = np.minimum(np.abs(a), np.abs(b))[alternating]
+    return float(size.max()), int(np.any(alternating, axis=1).sum())
+
+
 def run_study(out_dir, *, periods=PERIODS, scenarios=None, duration: float | None = None, workers: int = 0,
-              progress: bool = True, keep_signals: bool = False) -> dict:
+              progress: bool = True, keep_signals: bool = False, damping_injection: str | None = None) -> dict:
     """Run every task on the runner (``workers`` 0: serial); write ``report.md`` and ``report.json`` into ``out_dir``
     (``keep_signals``: and each run's main signals into ``out_dir/signals/``)."""
     from drake_energy_ctrl.studies.runner import Engine, run_tasks
@@ -111,12 +145,13 @@ def run_study(out_dir, *, periods=PERIODS, scenarios=None, duration: float | Non
     out = Path(out_dir)
     start = time.perf_counter()
     signals = out / "signals" if keep_signals else None
-    summary = run_tasks(f"{__name__}:run_period", tasks(periods, scenarios, duration, signals), out,
+    summary = run_tasks(f"{__name__}:run_period", tasks(periods, scenarios, duration, signals, damping_injection), out,
                         engine=Engine(workers=workers), progress=progress, label="runs")
     failed = [r for r in summary.rows if r["error"] is not None]
     if failed:
         raise RuntimeError(f"run {failed[0]['key']}: {failed[0]['error']} ({len(failed)} of {len(summary.rows)} failed)")
     data = {"periods_s": list(periods), "rows": summary.rows, "engine": summary.engine,
+            "damping_injection": damping_injection or "as the files say",
             "wall_time_s": time.perf_counter() - start}
     (out / "report.json").write_text(json.dumps(data, indent=1, default=_plain) + "\n", encoding="utf-8")
     (out / "report.md").write_text("\n".join(claim_table(data)) + "\n", encoding="utf-8")
@@ -180,8 +215,12 @@ def claim_table(data: dict) -> list[str]:
             lines.append(f"| {key} | {name} | {bound} | " + " | ".join(cells) + " |")
         for label, fig, unit in (("peak held torque", "peak_torque_Nm", "N m"),
                                  ("largest step between ticks", "max_tick_step_Nm", "N m"),
+                                 ("chatter (largest alternating step)", "chatter_Nm", "N m"),
+                                 ("largest beta", "max_beta", ""),
+                                 ("energy above P_max", "power_excess_J", "J"),
                                  ("drives clipped", "drive_clipped_s", "s")):
-            cells = [f"{by_period[p]['loop'][fig]:.3g} {unit}" if p in by_period else "-" for p in periods]
+            cells = [f"{by_period[p]['loop'].get(fig, math.nan):.3g} {unit}".rstrip() if p in by_period else "-"
+                     for p in periods]
             lines.append(f"| {key} | *{label}* | - | " + " | ".join(cells) + " |")
     lines.append("")
     for key in keys:

@@ -145,6 +145,8 @@ def run_scenario(scenario, out_dir: Path | None = None, *, duration: float | Non
         "min_body_distance_m": _finite_or_none(_min_body_distance(log)),
         "max_E_total_J": _finite_or_none(float(np.max(log["E_total"])) if len(log["E_total"]) else None),
         "E_max_J": scenario.controller.E_max,
+        # The bounded damping injection (terms/damping_injector.py): the energy above P_max it let through.
+        "power_excess_energy_J": _power_excess(log),
         "controller_saturated_samples": int(np.sum(log.get("saturated", np.zeros(0)) > 0.5)),
         "drive_clipped_samples": int(np.sum(log.get("torque_clipped", np.zeros(0)) > 0.5)),
         "fault_samples": int(np.sum(log.get("fault", np.zeros(0)) > 0.5)),
@@ -266,6 +268,12 @@ def _write_outputs(built, scenario, log, claims, run_info, out_dir: Path, stream
         from drake_energy_ctrl.analysis.plots import make_plots
 
         make_plots(log, log.model, out_dir, figures=scenario.figures)
+
+
+def _power_excess(log) -> float | None:
+    from drake_energy_ctrl.terms.damping_injector import power_excess_energy
+
+    return _finite_or_none(power_excess_energy(log["time"], log["P_excess"])) if "P_excess" in log else None
 
 
 def _finite_or_none(x):

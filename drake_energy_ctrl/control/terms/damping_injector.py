@@ -194,6 +194,16 @@ class DampingInjector(LeafSystem):
         output.SetFromVector(scalars[0] * Bv)
 
 
+def power_excess_energy(time, P_excess) -> float:
+    """The energy the motion power put above P_max where the bound held beta under eq. (15): the integral of
+    ``P_excess`` over the run (samples held over their interval, as the controller holds its command), J."""
+    t = np.asarray(time, dtype=float).ravel()
+    p = np.asarray(P_excess, dtype=float).ravel()
+    if len(t) < 2:
+        return 0.0
+    return float(np.sum(p[:-1] * np.diff(t)))
+
+
 def damping_torque(damping: DampingInjector, kin, inputs) -> np.ndarray:
     """tau_damping = beta B v (eq. 14) without ports: ``inputs`` holds ``tau_motion``."""
     (beta, _), Bv = damping.scale(kin.v, inputs["tau_motion"], M=kin.M)
