@@ -190,7 +190,7 @@ def test_bad_settings_are_refused_in_one_line(args, line):
 
 
 def test_chatter_is_an_alternation_of_large_steps():
-    from drake_energy_ctrl.controller_periods import chatter
+    from drake_energy_ctrl.studies.controller_periods import chatter
 
     t = np.arange(200)[:, None] * np.ones((1, 7))
     smooth = 0.5 * t  # 0.5 N m per tick, one sign
@@ -203,10 +203,10 @@ def test_chatter_is_an_alternation_of_large_steps():
 def _scenario1_climb(period, mode):
     """Scenario 1 (shipped) behind a hold of ``period``, up to 2.6 s: the climb towards C2 with E_total at E_max,
     where eq. 15 as printed chatters."""
-    from drake_energy_ctrl.controller_periods import chatter
-    from drake_energy_ctrl.run import run_scenario
-    from drake_energy_ctrl.scenario import load_scenario
-    from drake_energy_ctrl.reproduce import scenario_file
+    from drake_energy_ctrl.studies.controller_periods import chatter
+    from drake_energy_ctrl.studies.run import run_scenario
+    from drake_energy_ctrl.config import load_scenario
+    from drake_energy_ctrl.studies.reproduce import scenario_file
 
     s = load_scenario(scenario_file("scenario1_multi_wall.yaml"))
     s.robot.controller_period = period

@@ -58,6 +58,7 @@ joint_limits:
   activation_lower: 0.2     # rad
   activation_upper: 0.2
   omega: 0.025
+  braking: 0.0              # the speed-aware brake off: the paper's field (eqs. 23-24) alone
 
 trajectory:           # positions of the iiwa_link_7 origin in W, m; orientation: the start one
   # Rest to rest between waypoints (peak speed 1.5 x the mean, at most 0.13 m/s);

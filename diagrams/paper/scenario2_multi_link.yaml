@@ -53,6 +53,9 @@ wall_field:
   zone_damping: 0.0           # N s/m; 0 = the paper's controller
   contact: origins            # the paper: the walls act on the link-frame origins
 
+joint_limits:
+  braking: 0.0              # the speed-aware brake off: the paper's field (eqs. 23-24) alone
+
 walls:
   - name: C3          # horizontal wall at z = 0.2 m: restricts z of links 4, 6, 7
     shape: !Rectangle

@@ -59,6 +59,7 @@ walls:
 
 joint_limits:
   zone_damping: 0.0       # N m s/rad; 0 = the paper's controller
+  braking: 0.0              # the speed-aware brake off: the paper's field (eqs. 23-24) alone
 
 hands:
   - !CartesianHand {name: hand_ee, link: iiwa_link_7, path: [[0.0, 0.2, 0.0], [0.15, 0.2, 0.0]],

@@ -242,9 +242,15 @@ class JointLimitConfig:
     dq_min: float = 0.001
     # Zone damping c_joint, N m s/rad (0 = off).
     zone_damping: float = 0.0
+    # Speed-aware brake (terms/joint_limit_field.py): the share of each joint's effort limit it may use to
+    # stop a joint that approaches a limit too fast for the field, in (0, 1); 0 = off (the paper's field).
+    braking: float = 0.5
 
     def validate(self) -> None:
         """Raise ``ConfigError`` naming the field (the model's range is checked on the model)."""
+        check_positive("braking", self.braking, strict=False)
+        if self.braking >= 1.0:
+            raise ConfigError(f"braking: a share of the effort limits below 1, got {self.braking!r}")
         check_positive("margin", self.margin, strict=False)
         for key in ("lower", "upper"):
             value = getattr(self, key)

@@ -85,6 +85,8 @@ class ControllerParameters:
     # Controller joint limits and field; omega = 0 switches the field off.  None: the model's, less 0.05 rad.
     joint_limits: JointLimitParameters | None = None
     joint_zone_damping: float = 0.0
+    # The speed-aware joint-limit brake's share of the effort limits (terms/joint_limit_field.py); 0: off.
+    joint_braking: float = 0.5
     effort_limits: np.ndarray | None = None  # None: the model's actuator effort limits
     bias_torque: np.ndarray | None = None  # tau_bias, N m per joint; None: off
     # The energy scaler bounds E_fields = T + lambda U + V_walls + V_jla instead of E_total (terms/energy_scaler.py).

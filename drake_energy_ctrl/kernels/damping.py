@@ -171,3 +171,21 @@ def bounded_scale(tau_motion, v, B, M, P_max, period, kappa):
     if beta == beta_printed or excess < 0.0:
         excess = 0.0
     return beta, P_motion, beta_printed, beta_max, excess, Bv
+
+
+@njit
+def inverse_diagonal(M):
+    """diag(M^-1) (n,) from the Cholesky factor: (M^-1)_ii = sum_k (L^-1)_ki^2; NaN where M is not usable."""
+    n = M.shape[0]
+    L = _cholesky(M)
+    out = np.empty(n)
+    if L[0, 0] != L[0, 0]:
+        out[:] = np.nan
+        return out
+    Linv = _forward(L, np.eye(n))
+    for i in range(n):
+        s = 0.0
+        for k in range(n):
+            s += Linv[k, i] * Linv[k, i]
+        out[i] = s
+    return out

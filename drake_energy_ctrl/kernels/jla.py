@@ -88,3 +88,51 @@ def potential(q, q_lower, q_upper, inv_qa_lower, inv_qa_upper, omega, dq_min):
         total += (_limit_potential(q[i] - q_lower[i], inv_qa_lower[i], omega, dq_min, tau_lower)
                   + _limit_potential(q_upper[i] - q[i], inv_qa_upper[i], omega, dq_min, tau_upper))
     return total
+
+
+@njit
+def _smoothstep(x):
+    x = _held(x, 0.0, 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
+@njit
+def _brake(T, s, budget, onset):
+    """The braking torque's size at kinetic energy T (J) with s (rad) left to go and a torque budget (N m)."""
+    if not T > 0.0:
+        return 0.0
+    if not s > 0.0:
+        return np.inf  # at or past dq_min moving towards the limit: the whole effort (the caller clips)
+    r = T / (budget * s)
+    return budget * r * _smoothstep((r - onset) / (1.0 - onset))
+
+
+@njit
+def braking(q, v, inv_m, q_lower, q_upper, dq_min, effort, share, onset):
+    """The speed-aware joint-limit brake (n,), N m (``terms/joint_limit_field.py`` says why and how).
+
+    For joint i moving towards a limit with s = distance - dq_min left to go and the joint's
+    kinetic energy T_i = qdot_i^2 / (2 (M^-1)_ii): r = T_i / (share effort_i s), the fraction of
+    what a torque ``share effort_i`` can absorb over s; the brake is ``share effort_i r w(r)`` against
+    the motion (w rises smoothly from 0 at r = onset to 1 at r = 1), at most ``effort_i``.  At
+    r = 1 it decelerates the joint by exactly what stops it at dq_min, so r cannot pass 1.
+    """
+    n = q.shape[0]
+    out = np.zeros(n)
+    for i in range(n):
+        vi = v[i]
+        if vi == 0.0:
+            continue
+        T = 0.5 * vi * vi / inv_m[i]
+        budget = share * effort[i]
+        if vi < 0.0:
+            s = q[i] - q_lower[i] - dq_min
+            tau = _brake(T, s, budget, onset)
+            out[i] = tau if tau < effort[i] else effort[i]
+        else:
+            s = q_upper[i] - q[i] - dq_min
+            tau = _brake(T, s, budget, onset)
+            out[i] = -(tau if tau < effort[i] else effort[i])
+        if vi != vi or inv_m[i] != inv_m[i]:
+            out[i] = np.nan
+    return out

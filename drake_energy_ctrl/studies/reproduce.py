@@ -205,8 +205,9 @@ def with_controller(scenario, controller: str):
         s.wall_field.contact = "origins"
         for wall in s.walls:
             wall.contact = None
-    if controller in PAPER_GEOMETRY:  # the paper's controllers run eq. 15 as printed (terms/damping_injector.py)
+    if controller in PAPER_GEOMETRY:  # the paper's controllers: eq. 15 as printed, eqs. 23-24 without the brake
         s.controller.damping_injection = "printed"
+        s.joint_limits.braking = 0.0
     if controller == "zone_damping":
         s.wall_field.zone_damping = ZONE_DAMPING["wall"]
         s.joint_limits.zone_damping = ZONE_DAMPING["joint"]

@@ -291,6 +291,7 @@ def controller_parameters(scenario, plant) -> ControllerParameters:
         wall_zone_damping=f.zone_damping,
         joint_limits=limits,
         joint_zone_damping=jl.zone_damping if jl.enabled else 0.0,
+        joint_braking=jl.braking if jl.enabled else 0.0,
         effort_limits=model.effort,
         count_fields=scenario.energy.count_fields,
         ticks=controller_ticks(scenario.robot),
