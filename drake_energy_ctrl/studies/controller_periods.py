@@ -98,7 +98,7 @@ def loop_figures(log, steps: int) -> dict:
     """How the sampled loop behaves: the held command's peak and its largest step from one tick to the next (N m),
     its chatter (:func:`chatter`), the largest beta, the energy the bounded damping injection let above P_max (J),
     the time the drives clipped and the controller saturated (s)."""
-    from drake_energy_ctrl.terms.damping_injector import power_excess_energy
+    from drake_energy_ctrl.control.terms.damping_injector import power_excess_energy
 
     t = np.asarray(log["time"], dtype=float)
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0

@@ -271,7 +271,7 @@ def _write_outputs(built, scenario, log, claims, run_info, out_dir: Path, stream
 
 
 def _power_excess(log) -> float | None:
-    from drake_energy_ctrl.terms.damping_injector import power_excess_energy
+    from drake_energy_ctrl.control.terms.damping_injector import power_excess_energy
 
     return _finite_or_none(power_excess_energy(log["time"], log["P_excess"])) if "P_excess" in log else None
 
