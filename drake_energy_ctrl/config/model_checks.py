@@ -6,11 +6,18 @@ frame named exists, the joint limits lie within the model's, the start pose
 ``q0`` lies within the joint range (and, simulated, within the controller's
 limits), and no constrained point of the start pose is behind a wall.
 Each failure raises ``ConfigError`` naming the field.
+
+Then the settings that cannot hold even at rest (``control/envelope.py``): an
+E_max above what a wall's or joint limit's field stops before the limit, a wall
+stiffness whose force reaches the drives' limit in the outer half of its
+activation zone, a waypoint beyond the arm's reach (by more than
+``REACH_TOLERANCE``), a hand that pulls harder
+than a scripted push may.  ``scenario_envelope`` gives the envelope itself.
 """
 
 import numpy as np
 
-from drake_energy_ctrl.config.people import CartesianHand, CartesianPush
+from drake_energy_ctrl.config.people import MAX_PUSH_FORCE, MAX_PUSH_TORQUE, CartesianHand, CartesianPush
 from drake_energy_ctrl.robot.model import JOINT_NAMES, LINK_NAMES, joint_limits, make_controller_plant
 from drake_energy_ctrl.common.validation import ConfigError, check_choice, within
 
@@ -72,12 +79,21 @@ def check_with_model(s, plant=None) -> None:
             else:
                 check_choice(f"{key}[{i}].joint", entry.joint, JOINT_NAMES, "joint")
 
+    for i, hand in enumerate(s.hands):  # a hand pulls no harder than a scripted push may push
+        cap, unit = (MAX_PUSH_FORCE, "N") if isinstance(hand, CartesianHand) else (MAX_PUSH_TORQUE, "N m")
+        if hand.max_force > cap:
+            raise ConfigError(f"hands[{i}].max_force: {float(hand.max_force):.6g} {unit} is more than a push may "
+                              f"apply ({cap:g} {unit})")
+
+    from drake_energy_ctrl.robot.kinematics import RobotKinematics
+
+    kin = RobotKinematics(plant, LINK_NAMES, frame).compute(q0, np.zeros(7))
+    _check_reach(s, kin)
+    _check_envelope(s, plant, kin)
+
     # A start pose with a constrained point behind a wall would be pushed
     # through the robot's own links: refuse it.
     if s.simulated and s.walls:
-        from drake_energy_ctrl.robot.kinematics import RobotKinematics
-
-        kin = RobotKinematics(plant, LINK_NAMES, frame).compute(q0, np.zeros(7))
         shapes = wall_shapes(s)
         for wall, links in shapes:
             idx = np.array([LINK_NAMES.index(name) for name in links])
@@ -184,3 +200,74 @@ def wall_shapes(s) -> list:
             w.shape.validate(w.name)
         out.append((w.shape.build(w.name), list(w.links)))
     return out
+
+
+#: How far beyond the arm's stretched length a waypoint may lie, m: a desired pose just out of reach is a
+#: spring pulling a stretched arm (shipped scenario 1 goes 67 mm beyond, behind its walls); farther is a typo.
+REACH_TOLERANCE = 0.1
+
+
+def _check_reach(s, kin) -> None:
+    """Refuse a waypoint farther from the shoulder than the arm's stretched length (the sum of its link
+    lengths from link 2's origin to E: an upper bound of the reach) plus :data:`REACH_TOLERANCE`."""
+    p = kin.p_WL
+    shoulder = p[1]  # link 2's origin lies on joint 1's axis: it does not move
+    reach = float(sum(np.linalg.norm(p[k + 1] - p[k]) for k in range(1, len(p) - 1)))
+    reach += float(np.linalg.norm(kin.X_WE.translation() - p[-1]))
+    for i, wp in enumerate(s.trajectory.waypoints):
+        far = float(np.linalg.norm(np.asarray(wp.position, dtype=float) - shoulder))
+        if far > reach + REACH_TOLERANCE:
+            raise ConfigError(f"trajectory.waypoints[{i}].position: {far:.3f} m from the shoulder (link 2's origin), "
+                              f"beyond the arm's reach of {reach:.3f} m (by more than {REACH_TOLERANCE:g} m)")
+
+
+def scenario_envelope(s, plant=None, kin=None):
+    """The envelope (``control.envelope.Envelope``) of scenario ``s`` at its start pose."""
+    from drake_energy_ctrl.constraints import JointLimitParameters
+    from drake_energy_ctrl.control.envelope import Envelope, joint_envelope, wall_envelope
+
+    plant = plant if plant is not None else make_controller_plant(s.tool)
+    if kin is None:
+        from drake_energy_ctrl.robot.kinematics import RobotKinematics
+
+        kin = RobotKinematics(plant, LINK_NAMES, s.controller.end_effector_frame).compute(
+            np.asarray(s.q0, dtype=float), np.zeros(7))
+    model = joint_limits(plant)
+    jl, f = s.joint_limits, s.wall_field
+    braking = jl.braking if jl.enabled else 0.0
+    env = Envelope(E_max_J=float(s.controller.E_max), braking=float(braking))
+    for (shape, links), wall in zip(wall_shapes(s), s.walls):
+        x = wall.activation_distance if wall.activation_distance is not None else f.activation_distance
+        l = wall.stiffness if wall.stiffness is not None else f.stiffness
+        if l == 0.0:
+            continue
+        env.walls.append(wall_envelope(shape, [LINK_NAMES.index(n) for n in links], kin, model.effort, float(x),
+                                       float(l), float(f.gamma), float(f.d_min), LINK_NAMES))
+    if jl.enabled and jl.omega > 0.0:
+        lower, upper = jl.bounds(model.lower, model.upper)
+        limits = JointLimitParameters(lower, upper, jl.activation_lower, jl.activation_upper, jl.omega, jl.dq_min)
+        env.joints = joint_envelope(limits, model.effort, kin.M, braking)
+    return env
+
+
+def _check_envelope(s, plant, kin) -> None:
+    """Refuse the settings no field can hold even at rest (module docstring)."""
+    env = scenario_envelope(s, plant, kin)
+    for i, (wall, w) in enumerate(zip([w for w in s.walls], env.walls)):
+        field = "stiffness" if wall.stiffness is not None else None
+        where = f"walls[{i}].stiffness" if field else "wall_field.stiffness"
+        if w.d_sat_m > 0.5 * w.activation_m:
+            raise ConfigError(
+                f"{where}: wall {w.name!r}'s force reaches the drives' {w.F_drive_N:.0f} N at {w.link} already "
+                f"{1e3 * w.d_sat_m:.1f} mm from it, in the outer half of its {1e3 * w.activation_m:.0f} mm zone; "
+                f"lower the stiffness")
+        if s.controller.E_max > w.E_stop_J:
+            raise ConfigError(
+                f"controller.E_max: {s.controller.E_max:g} J is more than wall {w.name!r} can stop "
+                f"({w.E_stop_J:.3g} J at {w.link}, the drives saturating at {1e3 * w.d_sat_m:.1f} mm); lower E_max "
+                f"or widen the wall's activation distance")
+    for j in env.joints:
+        if s.controller.E_max > j.E_stop_J:
+            raise ConfigError(
+                f"controller.E_max: {s.controller.E_max:g} J is more than the limits of joint {j.joint} can stop "
+                f"({j.E_stop_J:.3g} J); lower E_max or raise joint_limits.braking")
