@@ -76,7 +76,10 @@ def _print_summary(run_info: dict, claims, out_dir: Path | None) -> None:
         print(f"  min wall distance  {1000 * dmin:8.2f} mm")
     dbody = run_info.get("min_body_distance_m")
     if dbody is not None:
-        print(f"  min body distance  {1000 * dbody:8.2f} mm (link collision geometry)")
+        print(f"  min body distance  {1000 * dbody:8.2f} mm (link collision geometry; the body judge)")
+    excess = run_info.get("power_excess_energy_J")
+    if excess:
+        print(f"  energy above P_max {excess:8.3f} J (the bounded damping injection's cap bound)")
     if run_info["max_E_total_J"] is not None:
         print(f"  max E_total        {run_info['max_E_total_J']:8.3f} J (E_max {run_info['E_max_J']:.3f} J)")
     print(f"  joint friction     {run_info['friction']}")
@@ -192,12 +195,26 @@ def _with_controller_period(scenario, period):
     return dataclasses.replace(scenario, robot=dataclasses.replace(scenario.robot, controller_period=period))
 
 
+def _print_envelope(scenario) -> None:
+    """The envelope the loader computed (control/envelope.py) and, for walls on the link origins, the warning
+    that the links' bodies are not held (the run's summary gives the body judge's figure)."""
+    from drake_energy_ctrl.config.model_checks import scenario_envelope
+
+    for line in scenario_envelope(scenario).summary():
+        print(line)
+    origins = [w.name for w in scenario.walls if w.contact_mode(scenario.wall_field) == "origins"]
+    if origins:
+        print(f"warning: walls {', '.join(origins)} act on the link origins (contact: origins): the links' bodies "
+              f"are not kept out of them; see the min body distance below", file=sys.stderr)
+
+
 def _cmd_simulate(args) -> int:
     scenario = _load(args.scenario, args.settings)
     _check_duration(args.duration)
     scenario = _with_controller_period(scenario, args.controller_period)
     out = _check_out_dir(Path(args.out))
     _lock_out_dir(out)
+    _print_envelope(scenario)
     meshcat = None
     if args.meshcat or args.interactive:
         from drake_energy_ctrl.viz import make_meshcat

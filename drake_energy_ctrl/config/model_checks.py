@@ -261,6 +261,7 @@ def _check_envelope(s, plant, kin) -> None:
                 f"{where}: wall {w.name!r}'s force reaches the drives' {w.F_drive_N:.0f} N at {w.link} already "
                 f"{1e3 * w.d_sat_m:.1f} mm from it, in the outer half of its {1e3 * w.activation_m:.0f} mm zone; "
                 f"lower the stiffness")
+    for w in sorted(env.walls, key=lambda w: w.E_stop_J):  # the weakest wall named first
         if s.controller.E_max > w.E_stop_J:
             raise ConfigError(
                 f"controller.E_max: {s.controller.E_max:g} J is more than wall {w.name!r} can stop "

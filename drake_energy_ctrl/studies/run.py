@@ -147,6 +147,8 @@ def run_scenario(scenario, out_dir: Path | None = None, *, duration: float | Non
         "E_max_J": scenario.controller.E_max,
         # The bounded damping injection (terms/damping_injector.py): the energy above P_max it let through.
         "power_excess_energy_J": _power_excess(log),
+        # What the walls' and joint limits' fields stop at the start pose (control/envelope.py).
+        "envelope": _envelope(scenario, built),
         "controller_saturated_samples": int(np.sum(log.get("saturated", np.zeros(0)) > 0.5)),
         "drive_clipped_samples": int(np.sum(log.get("torque_clipped", np.zeros(0)) > 0.5)),
         "fault_samples": int(np.sum(log.get("fault", np.zeros(0)) > 0.5)),
@@ -268,6 +270,15 @@ def _write_outputs(built, scenario, log, claims, run_info, out_dir: Path, stream
         from drake_energy_ctrl.analysis.plots import make_plots
 
         make_plots(log, log.model, out_dir, figures=scenario.figures)
+
+
+def _envelope(scenario, built) -> dict | None:
+    from drake_energy_ctrl.config.model_checks import scenario_envelope
+
+    try:
+        return scenario_envelope(scenario, built.controller.plant).to_dict()
+    except Exception as e:  # a figure for the record: never the reason a finished run fails
+        return {"error": f"{type(e).__name__}: {e}"}
 
 
 def _power_excess(log) -> float | None:
