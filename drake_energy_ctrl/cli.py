@@ -376,7 +376,7 @@ def _cmd_trials(args) -> int:
     out = _check_out_dir(Path(args.out))
     _lock_out_dir(out)
     result = run_trials(args.runs, args.seed, out, engine=engine, resume=args.resume, progress=not args.quiet,
-                        max_duration=args.max_duration)
+                        max_duration=args.max_duration, beyond=args.beyond)
     print(f"wrote {result['table']} ({result['executed']} run now; {result['wall_time_s']:.0f} s, "
           f"{result['rate_runs_per_s']:.3f} runs/s on {result['engine']}; contact modes: "
           f"{', '.join(result['contact_modes'])})")
@@ -384,6 +384,15 @@ def _cmd_trials(args) -> int:
         print(f"  {kind}: {n}")
     if result["violations"]:
         print(f"  failing trials as scenario files in {out / 'failures'}/")
+    if result.get("min_envelope_margin_J") is not None:
+        print(f"  smallest envelope margin (W_people - W_in): {result['min_envelope_margin_J']:.3g} J")
+    if result["beyond"]:  # every degradation with how far outside the envelope its trial was
+        print("  | trial | W_in / W_people | degraded | crossing (mm) | largest step (N m) | joint margin (rad) |")
+        print("  |---|---|---|---|---|---|")
+        for d in result["degradation"]:
+            ratio = "-" if d["outside_ratio"] is None else f"{d['outside_ratio']:.2f}"
+            print(f"  | {d['key']} | {ratio} | {d['degraded']} | {1e3 * (d['max_crossing_m'] or 0.0):.1f} | "
+                  f"{d['max_torque_step']:.2f} | {d['min_joint_margin']:.4f} |")
     print(f"runs={result['runs']} violations={result['violations']}")
     return EXIT_FAILED if result["violations"] else EXIT_OK
 
@@ -463,6 +472,8 @@ def _parser() -> argparse.ArgumentParser:
     _add_engine_args(t)
     tr = sub.add_parser("trials", help="randomized closed-loop trials judged from their logs")
     tr.add_argument("--runs", type=int, required=True, help="number of trials")
+    tr.add_argument("--beyond", action="store_true",
+                    help="draw the people outside the safety envelope and report how the controller degrades")
     tr.add_argument("--seed", type=int, default=0, help="seed of the campaign (trial i draws from [seed, i])")
     tr.add_argument("--out", required=True, help="output folder")
     tr.add_argument("--max-duration", type=float, default=8.0, help="longest trial, s (default 8)")

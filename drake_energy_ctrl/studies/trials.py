@@ -10,9 +10,14 @@ Trial ``i`` of seed ``S`` is a scenario drawn from ``numpy.random.SeedSequence([
   outside every activation zone;
 - a trajectory that drives the end effector through the walls' planes, then
   sideways across a rectangle's edge or corner, and back (at most 0.2 m/s);
-- random hands and pushes within the edge docs/results/paper.md states for the paper's
-  scenarios (Cartesian hands at most 60 N and 0.25 m/s, joint hands at most
-  20 N m and 0.25 rad/s, pushes at most 50 N or 15 N m, ramped over >= 0.2 s);
+- random hands and pushes within the edge docs/results/paper.md states (Cartesian hands at most 60 N and 0.25 m/s, joint
+  hands at most 20 N m and 0.25 rad/s, pushes at most 50 N or 15 N m, ramped
+  over >= 0.2 s), then fitted *inside the safety envelope* (``control/envelope.py``):
+  when the people's work estimate (:func:`people_work_estimate`) exceeds
+  :data:`INSIDE_SHARE` of the work the envelope allows (``W_people``, what the
+  fields stop beyond E_max), every force is scaled down to fit.  With
+  ``beyond=True`` (``trials --beyond``) the forces are instead scaled up, 1-4x,
+  until the estimate exceeds ``W_people``: the trials outside the envelope;
 - joint friction on (published values) or off;
 - ``wall_field.contact: body | origins`` when this version's scenarios have
   that field (:func:`contact_modes`), one per trial; otherwise origins only (the row
@@ -34,8 +39,14 @@ pushes, contact: the simulated station's exact external torque),
 construction, computed all the same), and ``E_total <= 1.01 E_max`` while
 nothing external has acted.  The Coriolis compensation's own work
 ``int max(0, v . tau_coriolis) dt`` is reported per run (``W_coriolis``), not
-credited to the bound.  Failing trials are written as scenario files in
-``DIR/failures/``; the last line printed is ``runs=N violations=K``.
+credited to the bound.  Each row records the envelope (``W_people_J``), the
+people's work estimate and the margin ``W_people - W_in`` (``envelope_margin_J``;
+``outside_ratio = W_in / W_people``).  Inside the envelope every failed check is a
+violation.  Beyond it (``beyond``) only a non-finite value or a torque above the
+effort limits is; crossings, joints past their limits, torque steps and energy
+breaches are recorded as degradations (``degraded``) beside how far outside the
+trial was.  Failing trials are written as scenario files in ``DIR/failures/``;
+the last line printed is ``runs=N violations=K``.
 """
 
 from __future__ import annotations
@@ -195,11 +206,72 @@ def _start_pose(rng, model: _Model, margin: float) -> np.ndarray:
 
 #: Extra distance of a drawn wall from its subject link's origin in body contact, m.
 BODY_CLEARANCE = 0.1
+#: Inside the envelope the people's work estimate is kept under this share of ``W_people``.
+INSIDE_SHARE = 0.8
+#: The failed checks that count as violations beyond the envelope as well.
+HARD_VIOLATIONS = ("non_finite", "torque_limit")
 
 
-def make_trial(seed: int, index: int, *, max_duration: float = 8.0, attempts: int = 60) -> dict:
-    """The scenario of trial ``index`` of ``seed`` (a mapping for ``yaml_dump``), checked by the scenario loader."""
+def people_work_estimate(scenario, model: "_Model") -> float:
+    """An estimate of the work the scenario's hands and pushes can do on the arm, J.
+
+    A Cartesian hand: its force cap times its path's length (plus 5 cm of stretch); a joint hand:
+    its torque cap times its path (plus 0.05 rad).  A push: the kinetic energy its impulse
+    ``F (ramp/2 + hold + release/2)`` gives the link's effective mass along it at the start pose,
+    ``J^2 / (2 m)``, as if nothing resisted.
+    """
+    from drake_energy_ctrl.config.people import CartesianHand, CartesianPush, JointHand
+
+    q0 = np.asarray(scenario.q0, dtype=float)
+    kin = model.kin.compute(q0, np.zeros(7))
+    Minv = np.linalg.inv(kin.M)
+    total = 0.0
+    for hand in scenario.hands:
+        if isinstance(hand, CartesianHand):
+            pts = [np.zeros(3)] + [np.asarray(p, dtype=float) for p in hand.path]
+            length = sum(float(np.linalg.norm(b - a)) for a, b in zip(pts[:-1], pts[1:])) if hand.relative else 0.25
+            total += float(hand.max_force) * (length + 0.05)
+        elif isinstance(hand, JointHand):
+            q = q0[JOINTS.index(hand.joint)]
+            pts = [0.0 if hand.relative else q] + [float(x) for x in hand.path]
+            total += float(hand.max_force) * (sum(abs(b - a) for a, b in zip(pts[:-1], pts[1:])) + 0.05)
+    for push in scenario.pushes:
+        t = 0.5 * push.ramp + push.hold + 0.5 * push.release
+        if isinstance(push, CartesianPush):
+            F = np.asarray(push.force, dtype=float)
+            if not np.any(F):
+                continue
+            i = LINKS.index(push.link)
+            Jv = kin.translational_jacobians(np.array([i]), kin.p_WL[i][None, :])[0]
+            f = F / np.linalg.norm(F)
+            inv_m = float(f @ Jv @ Minv @ Jv.T @ f)
+            total += 0.5 * (np.linalg.norm(F) * t) ** 2 * inv_m
+        else:
+            i = JOINTS.index(push.joint)
+            total += 0.5 * (abs(push.torque) * t) ** 2 * float(Minv[i, i])
+    return float(total)
+
+
+def _scale_people(raw: dict, k: float) -> None:
+    """Scale every hand's force cap and every push's force or torque of a trial mapping by ``k`` (in place)."""
+    for hand in raw["hands"]:
+        hand["max_force"] = float(hand["max_force"]) * k
+    for push in raw["pushes"]:
+        if "force" in push:
+            push["force"] = [float(c) * k for c in push["force"]]
+        else:
+            push["torque"] = float(push["torque"]) * k
+
+
+def make_trial(seed: int, index: int, *, max_duration: float = 8.0, attempts: int = 60, beyond: bool = False) -> dict:
+    """The scenario of trial ``index`` of ``seed`` (a mapping for ``yaml_dump``), checked by the scenario loader.
+
+    Its people inside the envelope (``beyond`` False) or outside it (the module docstring).  The same
+    draws from the same stream either way: a trial and its ``beyond`` twin share walls, pose and path.
+    """
     from pydrake.common.yaml import yaml_dump
+
+    from drake_energy_ctrl.config.model_checks import scenario_envelope
 
     from drake_energy_ctrl.config import loads_scenario
     from drake_energy_ctrl.common.validation import ConfigError
@@ -253,6 +325,23 @@ def make_trial(seed: int, index: int, *, max_duration: float = 8.0, attempts: in
         if _starts_in_a_zone(scenario, p, x, model.capsules(q0)):
             last = "a constrained point or body starts inside an activation zone"
             continue
+        allowed = scenario_envelope(scenario).W_people_J
+        work = people_work_estimate(scenario, model)
+        if not beyond:
+            if work > INSIDE_SHARE * allowed:  # W_people - work <= 0 included: the people made to fit
+                k = max(0.0, INSIDE_SHARE * allowed) / work
+                _scale_people(raw, k)
+        else:
+            if not raw["hands"] and not raw["pushes"]:
+                last = "no people drawn to put outside the envelope"
+                continue
+            k = float(rng.uniform(1.0, 4.0)) * max(1.0, 1.05 * allowed / max(work, 1e-9))
+            _scale_people(raw, k)
+        try:
+            loads_scenario(yaml_dump(raw), source=raw["name"])
+        except ConfigError as e:  # e.g. a force scaled beyond what a push may apply
+            last = e
+            continue
         return raw
     raise RuntimeError(f"trial {index} of seed {seed}: no valid scenario in {attempts} draws (last: {last})")
 
@@ -287,11 +376,15 @@ def run_trial(task: Mapping) -> dict:
     from drake_energy_ctrl.studies.run import run_scenario
     from drake_energy_ctrl.config import loads_scenario
 
-    raw = make_trial(task["seed"], task["index"], max_duration=float(task.get("max_duration") or 8.0))
+    from drake_energy_ctrl.config.model_checks import scenario_envelope
+
+    beyond = bool(task.get("beyond", False))
+    raw = make_trial(task["seed"], task["index"], max_duration=float(task.get("max_duration") or 8.0), beyond=beyond)
     text = yaml_dump(raw)
     scenario = loads_scenario(text, source=raw["name"])
     log, _, info = run_scenario(scenario, None, progress=False, plots=False)
-    row = judge(log, log.model, scenario)
+    row = judge(log, log.model, scenario, envelope=scenario_envelope(scenario), beyond=beyond)
+    row["people_estimate_J"] = people_work_estimate(scenario, _Model.get())
     row.update({
         "walls": len(scenario.walls),
         "shapes": ",".join(type(w.shape).__name__ for w in scenario.walls),
@@ -318,8 +411,18 @@ def _field_potential_at_start(log, model, scenario) -> float:
     return float(total)
 
 
-def judge(log, model, scenario) -> dict:
-    """The trial's verdicts from its log (see the module docstring); ``violations`` names those that failed."""
+def _crossing(point_distance, body_distance) -> float | None:
+    """How far the deepest point or body went behind a wall, m (0: none crossed; None: not measured)."""
+    values = [float(v) for v in (point_distance, body_distance) if v is not None and np.isfinite(v)]
+    return max([0.0] + [-v for v in values]) if values else None
+
+
+def judge(log, model, scenario, envelope=None, beyond: bool = False) -> dict:
+    """The trial's verdicts from its log (see the module docstring); ``violations`` names those that failed.
+
+    ``envelope``: the scenario's ``control.envelope.Envelope`` (the margin columns; None: not recorded).
+    ``beyond``: only :data:`HARD_VIOLATIONS` make the trial violated; the rest are ``degraded``.
+    """
     from drake_energy_ctrl.analysis import metrics
 
     t = np.asarray(log["time"], dtype=float)
@@ -367,9 +470,18 @@ def judge(log, model, scenario) -> dict:
     quiet = ~acted
     if np.any(e[quiet] > (1 + ENERGY_SLACK) * model.E_max):
         bad.append("energy_untouched")
+    hard = [b for b in bad if b in HARD_VIOLATIONS] if beyond else bad
+    w_total = float(w_in[-1]) if len(w_in) else 0.0
+    allowed = envelope.W_people_J if envelope is not None else None
     return {
-        "violations": ",".join(bad),
-        "violated": bool(bad),
+        "violations": ",".join(hard),
+        "violated": bool(hard),
+        "degraded": ",".join(b for b in bad if b not in hard),
+        "beyond": bool(beyond),
+        "W_people_J": allowed,
+        "envelope_margin_J": None if allowed is None else float(allowed - w_total),
+        "outside_ratio": None if not allowed or allowed <= 0 else float(w_total / allowed),
+        "max_crossing_m": _crossing(d.value, body_value),
         "min_wall_distance": float(d.value),
         "min_body_distance": body_value,
         "min_joint_margin": float(jl.value),
@@ -386,13 +498,17 @@ def judge(log, model, scenario) -> dict:
 
 
 def run_trials(runs: int, seed: int, out_dir, *, engine=None, resume: bool = False, progress: bool = True,
-               max_duration: float = 8.0) -> dict:
-    """Run ``runs`` trials of ``seed`` into ``out_dir``; failing ones as scenario files in ``failures/``."""
+               max_duration: float = 8.0, beyond: bool = False) -> dict:
+    """Run ``runs`` trials of ``seed`` into ``out_dir``; failing ones as scenario files in ``failures/``.
+
+    ``beyond``: the people drawn outside the envelope (module docstring); the result's ``degradation``
+    lists each degraded trial with how far outside it was.
+    """
     from drake_energy_ctrl.studies.runner import Engine, run_tasks
 
     out = Path(out_dir)
     tasks = [{"key": f"{seed}-{i:05d}", "seed": int(seed), "index": i, "max_duration": float(max_duration),
-              "columns": {"trial_seed": int(seed), "index": i}} for i in range(int(runs))]
+              "beyond": bool(beyond), "columns": {"trial_seed": int(seed), "index": i}} for i in range(int(runs))]
     result = run_tasks(TASK, tasks, out, engine=engine or Engine(), resume=resume, progress=progress,
                        label="trials")
     failures = out / "failures"
@@ -408,7 +524,14 @@ def run_trials(runs: int, seed: int, out_dir, *, engine=None, resume: bool = Fal
     for r in violated:
         for name in (r.get("violations") or "error").split(","):
             counts[name] = counts.get(name, 0) + 1
-    return {"runs": len(result.rows), "violations": len(violated), "by_kind": counts,
+    degradation = sorted(
+        ({"key": r["key"], "degraded": r.get("degraded") or "", "outside_ratio": r.get("outside_ratio"),
+          "W_in": r.get("W_in"), "max_crossing_m": r.get("max_crossing_m"), "max_torque_step": r.get("max_torque_step"),
+          "min_joint_margin": r.get("min_joint_margin")}
+         for r in result.rows if r.get("degraded")), key=lambda x: -(x["outside_ratio"] or 0.0))
+    margins = [r["envelope_margin_J"] for r in result.rows if r.get("envelope_margin_J") is not None]
+    return {"runs": len(result.rows), "violations": len(violated), "by_kind": counts, "beyond": bool(beyond),
+            "degradation": degradation, "min_envelope_margin_J": min(margins) if margins else None,
             "executed": result.executed, "wall_time_s": result.wall_time_s, "rate_runs_per_s": result.rate,
             "engine": result.engine, "table": str(result.table), "contact_modes": contact_modes(),
             "rows": result.rows}
