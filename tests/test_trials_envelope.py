@@ -67,3 +67,14 @@ def test_beyond_the_envelope_only_hard_failures_are_violations(short_log):
     assert inside["envelope_margin_J"] == pytest.approx(env.W_people_J - inside["W_in"])
     g["tau_commanded"][20, 5] = log.model.effort_limits[5] + 0.1  # above the effort limit: a violation in both
     assert "torque_limit" in judge(g, g.model, scenario, envelope=env, beyond=True)["violations"]
+
+
+def test_a_25_J_push_is_outside_the_envelope_by_the_loaders_figure():
+    """The issue's push of 43 N on link 7 for 0.74 s (25 J of work measured): far beyond W_people."""
+    raw = make_trial(1, 0)
+    raw["hands"] = []
+    raw["pushes"] = [{"_tag": "!CartesianPush", "name": "push_c", "link": "iiwa_link_7", "force": [0.0, -43.0, 0.0],
+                      "start": 0.5, "ramp": 0.2, "hold": 0.74, "release": 0.2}]
+    s = loads_scenario(yaml_dump(raw))
+    allowed = scenario_envelope(s).W_people_J
+    assert 0 < allowed < 25.0 < people_work_estimate(s, _Model.get())
