@@ -227,3 +227,12 @@ def test_no_chatter_behind_a_slow_hold_with_the_bound(period):
 def test_eq15_as_printed_chatters_behind_a_5ms_hold():
     (amplitude, ticks), beta, _ = _scenario1_climb(0.005, "printed")
     assert amplitude > 10.0 and ticks > 10
+
+
+def test_the_excess_energy_is_the_excess_power_held_over_each_sample():
+    from drake_energy_ctrl.control.terms.damping_injector import power_excess_energy
+
+    t = np.arange(0.0, 1.0005, 0.001)
+    p = np.where((t >= 0.2) & (t < 0.5), 2.0, 0.0)  # 2 W for 0.3 s
+    assert power_excess_energy(t, p) == pytest.approx(0.6)
+    assert power_excess_energy(t[:1], p[:1]) == 0.0
