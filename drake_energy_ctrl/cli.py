@@ -29,8 +29,10 @@ writes ``DIR/report.md`` (see :mod:`drake_energy_ctrl.studies.reproduce`).
 the runner (:mod:`drake_energy_ctrl.studies.runner`: a local Dask cluster by default,
 ``--workers 0`` serial, ``--scheduler tcp://HOST:8786`` an existing cluster);
 see :mod:`drake_energy_ctrl.studies.sweep` and :mod:`drake_energy_ctrl.studies.tune`.  ``trials --runs N
---seed S --out DIR`` runs randomized trials on it (:mod:`drake_energy_ctrl.studies.trials`) and
-exits 1 when a trial violated a claim.
+--seed S --out DIR`` runs randomized trials on it (:mod:`drake_energy_ctrl.studies.trials`), its
+people drawn inside the safety envelope (``--beyond``: outside it, with the table of how each
+trial degraded), and exits 1 when a trial violated a claim.  ``simulate`` prints the envelope
+(:mod:`drake_energy_ctrl.control.envelope`) before it runs.
 
 Each claim is passed, failed or not exercised (the run never tested it: a
 2 s run and a claim about the return after the walls); the summary says
