@@ -29,8 +29,10 @@ writes ``DIR/report.md`` (see :mod:`drake_energy_ctrl.studies.reproduce`).
 the runner (:mod:`drake_energy_ctrl.studies.runner`: a local Dask cluster by default,
 ``--workers 0`` serial, ``--scheduler tcp://HOST:8786`` an existing cluster);
 see :mod:`drake_energy_ctrl.studies.sweep` and :mod:`drake_energy_ctrl.studies.tune`.  ``trials --runs N
---seed S --out DIR`` runs randomized trials on it (:mod:`drake_energy_ctrl.studies.trials`) and
-exits 1 when a trial violated a claim.
+--seed S --out DIR`` runs randomized trials on it (:mod:`drake_energy_ctrl.studies.trials`), its
+people drawn inside the safety envelope (``--beyond``: outside it, with the table of how each
+trial degraded), and exits 1 when a trial violated a claim.  ``simulate`` prints the envelope
+(:mod:`drake_energy_ctrl.control.envelope`) before it runs.
 
 Each claim is passed, failed or not exercised (the run never tested it: a
 2 s run and a claim about the return after the walls); the summary says
@@ -76,7 +78,10 @@ def _print_summary(run_info: dict, claims, out_dir: Path | None) -> None:
         print(f"  min wall distance  {1000 * dmin:8.2f} mm")
     dbody = run_info.get("min_body_distance_m")
     if dbody is not None:
-        print(f"  min body distance  {1000 * dbody:8.2f} mm (link collision geometry)")
+        print(f"  min body distance  {1000 * dbody:8.2f} mm (link collision geometry; the body judge)")
+    excess = run_info.get("power_excess_energy_J")
+    if excess:
+        print(f"  energy above P_max {excess:8.3f} J (the bounded damping injection's cap bound)")
     if run_info["max_E_total_J"] is not None:
         print(f"  max E_total        {run_info['max_E_total_J']:8.3f} J (E_max {run_info['E_max_J']:.3f} J)")
     print(f"  joint friction     {run_info['friction']}")
@@ -192,12 +197,26 @@ def _with_controller_period(scenario, period):
     return dataclasses.replace(scenario, robot=dataclasses.replace(scenario.robot, controller_period=period))
 
 
+def _print_envelope(scenario) -> None:
+    """The envelope the loader computed (control/envelope.py) and, for walls on the link origins, the warning
+    that the links' bodies are not held (the run's summary gives the body judge's figure)."""
+    from drake_energy_ctrl.config.model_checks import scenario_envelope
+
+    for line in scenario_envelope(scenario).summary():
+        print(line)
+    origins = [w.name for w in scenario.walls if w.contact_mode(scenario.wall_field) == "origins"]
+    if origins:
+        print(f"warning: walls {', '.join(origins)} act on the link origins (contact: origins): the links' bodies "
+              f"are not kept out of them; see the min body distance below", file=sys.stderr)
+
+
 def _cmd_simulate(args) -> int:
     scenario = _load(args.scenario, args.settings)
     _check_duration(args.duration)
     scenario = _with_controller_period(scenario, args.controller_period)
     out = _check_out_dir(Path(args.out))
     _lock_out_dir(out)
+    _print_envelope(scenario)
     meshcat = None
     if args.meshcat or args.interactive:
         from drake_energy_ctrl.viz import make_meshcat
@@ -359,7 +378,7 @@ def _cmd_trials(args) -> int:
     out = _check_out_dir(Path(args.out))
     _lock_out_dir(out)
     result = run_trials(args.runs, args.seed, out, engine=engine, resume=args.resume, progress=not args.quiet,
-                        max_duration=args.max_duration)
+                        max_duration=args.max_duration, beyond=args.beyond)
     print(f"wrote {result['table']} ({result['executed']} run now; {result['wall_time_s']:.0f} s, "
           f"{result['rate_runs_per_s']:.3f} runs/s on {result['engine']}; contact modes: "
           f"{', '.join(result['contact_modes'])})")
@@ -367,6 +386,15 @@ def _cmd_trials(args) -> int:
         print(f"  {kind}: {n}")
     if result["violations"]:
         print(f"  failing trials as scenario files in {out / 'failures'}/")
+    if result.get("min_envelope_margin_J") is not None:
+        print(f"  smallest envelope margin (W_people - W_in): {result['min_envelope_margin_J']:.3g} J")
+    if result["beyond"]:  # every degradation with how far outside the envelope its trial was
+        print("  | trial | W_in / W_people | degraded | crossing (mm) | largest step (N m) | joint margin (rad) |")
+        print("  |---|---|---|---|---|---|")
+        for d in result["degradation"]:
+            ratio = "-" if d["outside_ratio"] is None else f"{d['outside_ratio']:.2f}"
+            print(f"  | {d['key']} | {ratio} | {d['degraded']} | {1e3 * (d['max_crossing_m'] or 0.0):.1f} | "
+                  f"{d['max_torque_step']:.2f} | {d['min_joint_margin']:.4f} |")
     print(f"runs={result['runs']} violations={result['violations']}")
     return EXIT_FAILED if result["violations"] else EXIT_OK
 
@@ -446,6 +474,8 @@ def _parser() -> argparse.ArgumentParser:
     _add_engine_args(t)
     tr = sub.add_parser("trials", help="randomized closed-loop trials judged from their logs")
     tr.add_argument("--runs", type=int, required=True, help="number of trials")
+    tr.add_argument("--beyond", action="store_true",
+                    help="draw the people outside the safety envelope and report how the controller degrades")
     tr.add_argument("--seed", type=int, default=0, help="seed of the campaign (trial i draws from [seed, i])")
     tr.add_argument("--out", required=True, help="output folder")
     tr.add_argument("--max-duration", type=float, default=8.0, help="longest trial, s (default 8)")

@@ -32,6 +32,7 @@ controller:           # Table I
   Kr: [[100, 0, 0], [0, 100, 0], [0, 0, 100]]        # N m/rad
   E_max: 2.0          # J
   P_max: 0.5          # W
+  damping_injection: printed   # eq. 15 as the paper prints it (the shipped controller: bounded)
 
 wall_field:
   stiffness: 10.0             # L = 10 I3
@@ -57,6 +58,7 @@ joint_limits:
   activation_lower: 0.2     # rad
   activation_upper: 0.2
   omega: 0.025
+  braking: 0.0              # the speed-aware brake off: the paper's field (eqs. 23-24) alone
 
 trajectory:           # positions of the iiwa_link_7 origin in W, m; orientation: the start one
   # Rest to rest between waypoints (peak speed 1.5 x the mean, at most 0.13 m/s);

@@ -44,6 +44,7 @@ controller:           # Table I
   Kr: [[100, 0, 0], [0, 100, 0], [0, 0, 100]]        # N m/rad
   E_max: 2.0          # J
   P_max: 0.5          # W
+  damping_injection: printed   # eq. 15 as the paper prints it (the shipped controller: bounded)
 
 wall_field:
   stiffness: 10.0             # L = 10 I3
@@ -51,6 +52,9 @@ wall_field:
   gamma: 2.0
   zone_damping: 0.0           # N s/m; 0 = the paper's controller
   contact: origins            # the paper: the walls act on the link-frame origins
+
+joint_limits:
+  braking: 0.0              # the speed-aware brake off: the paper's field (eqs. 23-24) alone
 
 walls:
   - name: C3          # horizontal wall at z = 0.2 m: restricts z of links 4, 6, 7

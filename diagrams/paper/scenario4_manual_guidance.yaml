@@ -38,6 +38,7 @@ controller:
   mode: manual_guidance   # the desired pose follows the robot: no spring
   E_max: 2.0              # J
   P_max: 0.5              # W
+  damping_injection: printed   # eq. 15 as the paper prints it (the shipped controller: bounded)
 
 wall_field:
   stiffness: 10.0             # L = 10 I3
@@ -58,6 +59,7 @@ walls:
 
 joint_limits:
   zone_damping: 0.0       # N m s/rad; 0 = the paper's controller
+  braking: 0.0              # the speed-aware brake off: the paper's field (eqs. 23-24) alone
 
 hands:
   - !CartesianHand {name: hand_ee, link: iiwa_link_7, path: [[0.0, 0.2, 0.0], [0.15, 0.2, 0.0]],

@@ -62,6 +62,11 @@ class ControllerParameters:
     E_max: float = 2.0
     P_max: float = 0.5
     B: np.ndarray = field(default_factory=lambda: 5.0 * np.eye(7))
+    # eq. (15) as printed ("printed", the paper's) or with beta capped from M(q) and the controller period
+    # ("bounded", the shipped controller): terms/damping_injector.py.
+    damping_injection: str = "bounded"
+    # The period h of the loop that applies the command, s (the plant step, a hold's period, the FRI send period).
+    controller_period: float = 0.001
     end_effector_frame: str = LINK_NAMES[-1]
     manual_guidance: bool = False
     walls: WallSet = field(default_factory=lambda: WallSet([]))
@@ -80,6 +85,8 @@ class ControllerParameters:
     # Controller joint limits and field; omega = 0 switches the field off.  None: the model's, less 0.05 rad.
     joint_limits: JointLimitParameters | None = None
     joint_zone_damping: float = 0.0
+    # The speed-aware joint-limit brake's share of the effort limits (terms/joint_limit_field.py); 0: off.
+    joint_braking: float = 0.5
     effort_limits: np.ndarray | None = None  # None: the model's actuator effort limits
     bias_torque: np.ndarray | None = None  # tau_bias, N m per joint; None: off
     # The energy scaler bounds E_fields = T + lambda U + V_walls + V_jla instead of E_total (terms/energy_scaler.py).
@@ -167,6 +174,9 @@ class EnergyAwareController(Diagram):
         - E_total
         - beta
         - P_motion
+        - beta_printed
+        - beta_max
+        - P_excess
         - wall_distance
         - sigma
         - point_forces
