@@ -154,6 +154,35 @@ class FriConfig:
     # stretches the run (a disconnect that never ends would last for ever).
     max_silence: float = 0.5
 
+    # Staleness watchdog of the compiled core (stations/fri/core.py): a torque command
+    # older than this, in robot time (the age of the measurement it was
+    # computed from), fades to zero over fade_time and is counted
+    # (stale_cycles, stale_events).  Default 10 ms: every claim holds with the
+    # command held that long.
+    max_command_age: float = 0.01
+
+    # Time the watchdog takes to fade a stale command from full to zero, s.
+    # 0: cut at once (the rate limit still bounds the step).
+    fade_time: float = 0.05
+
+    # After implausible messages, this many consecutive messages that are
+    # plausible with respect to each other (but not to the last used one)
+    # re-anchor the check on them (counted as reanchors), so one corrupted
+    # sample or a real jump does not drop everything after it.
+    reanchor_cycles: int = 3
+
+    # SCHED_FIFO priority of the core's thread (1-99; needs root or
+    # CAP_SYS_NICE, else the station fails to start with one line); 0: normal
+    # scheduling.
+    realtime_priority: int = 0
+
+    # CPUs the core's thread is pinned to; empty: not pinned.
+    cpus: list[int] = dataclasses.field(default_factory=list)
+
+    # Records of the core's ring (one per received datagram) between two
+    # drains; a full ring drops records and counts them (ring_overflow).
+    ring_capacity: int = 65536
+
     def __post_init__(self):
         self.validate()
 
@@ -202,6 +231,21 @@ class FriConfig:
             raise ConfigError(f"max_lost_share: must be a share 0 to 1, got {self.max_lost_share}")
         if not (self.max_silence > 0.0 and math.isfinite(self.max_silence)):
             raise ConfigError(f"max_silence: must be > 0 s and finite, got {self.max_silence}")
+        if not (0.0 < self.max_command_age < math.inf):
+            raise ConfigError(f"max_command_age: must be > 0 s and finite, got {self.max_command_age}")
+        if not (0.0 <= self.fade_time < math.inf):
+            raise ConfigError(f"fade_time: must be >= 0 s and finite, got {self.fade_time}")
+        if isinstance(self.reanchor_cycles, bool) or not (isinstance(self.reanchor_cycles, int)
+                                                          and 1 <= self.reanchor_cycles <= 1000):
+            raise ConfigError(f"reanchor_cycles: must be a whole number 1 to 1000, got {self.reanchor_cycles}")
+        if isinstance(self.realtime_priority, bool) or not (isinstance(self.realtime_priority, int)
+                                                            and 0 <= self.realtime_priority <= 99):
+            raise ConfigError(f"realtime_priority: must be 0 (off) or 1 to 99, got {self.realtime_priority}")
+        if not all(isinstance(cpu, int) and cpu >= 0 for cpu in self.cpus):
+            raise ConfigError(f"cpus: must be CPU numbers >= 0, got {self.cpus}")
+        if isinstance(self.ring_capacity, bool) or not (isinstance(self.ring_capacity, int)
+                                                        and 16 <= self.ring_capacity <= 10_000_000):
+            raise ConfigError(f"ring_capacity: must be a whole number 16 to 10000000, got {self.ring_capacity}")
         for name in ("host", "bind_host"):
             value = getattr(self, name)
             if value:

@@ -1,0 +1,79 @@
+// The FRI core: owns the UDP socket and a thread that answers every robot
+// message in the same cycle (Session does the checks and the reply), with
+// the newest command the diagram published; Python reads the newest
+// measurement (a seqlock snapshot) and drains a preallocated ring that holds
+// every cycle.  The thread never takes the GIL, a lock or the heap.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "session.hpp"
+
+namespace fri_core {
+
+struct SocketConfig {
+  std::string host;       // the robot's IPv4 address; empty: any sender
+  std::string bind_host;  // local address
+  int port = 0;           // 0: a free port
+  int realtime_priority = 0;  // SCHED_FIFO priority of the thread; 0: normal scheduling
+  std::vector<int> cpus;  // pin the thread to these CPUs; empty: no pinning
+  size_t ring_capacity = 1 << 16;
+};
+
+class Core {
+ public:
+  Core(const Config& config, const SocketConfig& socket);  // binds; throws std::runtime_error
+  ~Core();
+  int local_port() const { return port_; }
+  // Start the thread; returns "" or a one-line error (SCHED_FIFO or pinning refused).
+  std::string start();
+  // Ask for the end-of-run fade-out, wait (up to timeout s) for it, stop the thread.
+  bool stop(double timeout);
+  void close();
+
+  // Diagram side (one writer).
+  void publish_command(const double* torque, double stamp);
+  // Newest snapshot; returns its count (0: none yet).
+  uint32_t snapshot(Snapshot* out) const;
+  // Wait until the snapshot count differs from `seen` (or timeout s); returns the count.
+  uint32_t wait_snapshot(uint32_t seen, double timeout) const;
+  // Copy up to max_records ring records into out; returns how many.
+  size_t drain(Record* out, size_t max_records);
+  uint64_t counter(int i) const { return counters_[i].load(std::memory_order_relaxed); }
+  bool running() const { return running_.load(); }
+
+ private:
+  void loop();
+  bool read_command(CommandSlot* slot) const;
+
+  Config config_;
+  SocketConfig socket_;
+  int fd_ = -1;
+  int port_ = 0;
+  uint32_t host_addr_ = 0;  // network order; 0 = any
+  Session session_;
+  std::thread thread_;
+  std::atomic<bool> running_{false}, stop_{false}, fade_{false}, fade_done_flag_{false};
+  std::atomic<int> start_state_{0};  // 0 pending, 1 ok, 2 failed
+  std::string start_error_;
+
+  // command seqlock (writer: Python, reader: the thread)
+  std::atomic<uint64_t> cmd_seq_{0};
+  std::atomic<double> cmd_torque_[kJoints];
+  std::atomic<double> cmd_stamp_{0.0};
+  // snapshot seqlock (writer: the thread, reader: Python)
+  std::atomic<uint64_t> snap_seq_{0};
+  std::atomic<double> snap_[kSnapshotFields];
+  mutable std::atomic<uint32_t> snap_count_{0};
+  mutable std::atomic<uint32_t> snap_waiters_{0};
+  // ring (SPSC)
+  std::vector<Record> ring_;
+  std::atomic<uint64_t> ring_head_{0}, ring_tail_{0};
+  std::atomic<uint64_t> counters_[cCount];
+};
+
+}  // namespace fri_core
