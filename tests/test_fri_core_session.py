@@ -167,3 +167,12 @@ def test_non_finite_command_closes_the_gate():
     assert s.counters()["bad_command"] == 12
     np.testing.assert_allclose(sent[:10, 1], 1.0 - np.arange(1, 11) / 10.0, atol=1e-12)
     assert np.all(np.isfinite(sent))
+
+
+def test_wait_after_active_steps_down_within_the_rate_limit():
+    """A COMMANDING_WAIT message right after ACTIVE (found by the fuzz driver): zero torque, rate-limited."""
+    s, config = session(torque_ramp_time=0.0, max_torque_step=2.0)
+    robot = Robot()
+    run_active(s, robot, 10, torque=[10.0] * 7)
+    wait = [robot.reply(s.handle(robot.message(state=3), torque=[10.0] * 7)[0]).joint_torque[0] for _ in range(6)]
+    assert wait == [8.0, 6.0, 4.0, 2.0, 0.0, 0.0]

@@ -281,7 +281,12 @@ void Session::reply(const Monitoring& m, const CommandSlot& command, bool fault,
     std::memcpy(command_out.position, p, sizeof command_out.position);
   }
   double torque[kJoints] = {};
-  if (state == 4) {
+  if (state == 3) {
+    // COMMANDING_WAIT: zero torque, reached within the rate limit too (a
+    // message that says WAIT right after ACTIVE must not cut the torque).
+    double s = c_.max_torque_step;
+    for (int i = 0; i < kJoints; ++i) torque[i] = std::clamp(0.0, sent_[i] - s, sent_[i] + s);
+  } else if (state == 4) {
     if (ending_) {
       if (!fade_started_) {
         fade_started_ = true;
@@ -293,7 +298,9 @@ void Session::reply(const Monitoring& m, const CommandSlot& command, bool fault,
       }
       ++fade_i_;
       double f = fade_i_ >= fade_cycles_ ? 0.0 : 1.0 - double(fade_i_) / fade_cycles_;
-      for (int i = 0; i < kJoints; ++i) torque[i] = fade_tau0_[i] * f;
+      // Rate-limited as well: after a reply without torque the fade goes on from zero.
+      double s = c_.max_torque_step;
+      for (int i = 0; i < kJoints; ++i) torque[i] = std::clamp(fade_tau0_[i] * f, sent_[i] - s, sent_[i] + s);
       ++counters[cFadeOut];
       if (fade_i_ >= fade_cycles_) fade_done_ = true;
     } else {
