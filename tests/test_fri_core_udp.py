@@ -133,7 +133,10 @@ def test_stop_fades_the_torque_out():
                 break
         stopper.join()
         assert done == [True]
-        assert torques[-1] == 0.0 and torques[:5] == pytest.approx([1.6, 1.2, 0.8, 0.4, 0.0])
+        # replies before the thread saw the stop request still carry the full 2 N m
+        fade = [t for t in torques if t < 2.0]
+        assert torques[:len(torques) - len(fade)] == [2.0] * (len(torques) - len(fade))
+        assert fade[:5] == pytest.approx([1.6, 1.2, 0.8, 0.4, 0.0]) and fade[-1] == 0.0
     finally:
         robot.close()
         core.close()

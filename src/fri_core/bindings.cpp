@@ -43,8 +43,10 @@ Config make_config(int protocol, double send_period, const std::vector<double>& 
                    double torque_ramp_time, int min_quality, double max_command_age, double fade_time,
                    int fade_out_cycles, bool position_from_measured, double position_filter_cutoff,
                    double velocity_filter_cutoff, const std::vector<double>& lower, const std::vector<double>& upper,
-                   const std::vector<double>& speed, int reanchor_cycles, double late_factor) {
+                   const std::vector<double>& speed, int reanchor_cycles, double late_factor,
+                   double await_command = 0.0) {
   Config c;
+  c.await_command = await_command;
   c.protocol = protocol_of(protocol);
   if (!(send_period > 0)) throw std::invalid_argument("send_period must be > 0 s");
   if (!(max_torque_step > 0)) throw std::invalid_argument("max_torque_step must be > 0 N m");
@@ -186,18 +188,21 @@ NB_MODULE(_core, m) {
       .def("handle",
            [](Session& s, nb::bytes data, bool from_robot, double arrival_time, bool may_reply,
               std::optional<std::vector<double>> torque, double stamp) {
-             CommandSlot c;
-             if (torque) { c.valid = true; copy7(*torque, c.torque, "torque"); c.stamp = stamp; }
+             FixedSource source;
+             if (torque) {
+               source.slot.valid = true;
+               copy7(*torque, source.slot.torque, "torque");
+               source.slot.stamp = stamp;
+             }
              uint8_t reply[kMaxDatagram + 16];
              size_t n = 0;
              Record r;
-             Snapshot snap;
-             bool publish = false;
              s.handle(reinterpret_cast<const uint8_t*>(data.c_str()), data.size(), from_robot, arrival_time,
-                      may_reply, c, reply, &n, &r, &snap, &publish);
+                      may_reply, &source, reply, &n, &r);
              if (n) s.sent(true, 0.0);
              return nb::make_tuple(as_bytes(reply, n), as_bytes(&r, sizeof r),
-                                   publish ? nb::object(as_bytes(&snap, sizeof snap)) : nb::none());
+                                   source.published ? nb::object(as_bytes(&source.last, sizeof source.last))
+                                                    : nb::none());
            },
            nb::arg("datagram"), nb::arg("from_robot") = true, nb::arg("arrival_time") = 0.0,
            nb::arg("may_reply") = true, nb::arg("torque") = nb::none(), nb::arg("stamp") = 0.0)
@@ -213,7 +218,7 @@ NB_MODULE(_core, m) {
               double velocity_filter_cutoff, std::vector<double> lower, std::vector<double> upper,
               std::vector<double> speed, int reanchor_cycles, double late_factor, std::string host,
               std::string bind_host, int port, int realtime_priority, std::vector<int> cpus,
-              size_t ring_capacity) {
+              size_t ring_capacity, double await_command) {
              SocketConfig sc;
              sc.host = host;
              sc.bind_host = bind_host;
@@ -224,7 +229,7 @@ NB_MODULE(_core, m) {
              new (self) Core(make_config(protocol, send_period, max_torque, max_torque_step, torque_ramp_time,
                                          min_quality, max_command_age, fade_time, fade_out_cycles,
                                          position_from_measured, position_filter_cutoff, velocity_filter_cutoff,
-                                         lower, upper, speed, reanchor_cycles, late_factor),
+                                         lower, upper, speed, reanchor_cycles, late_factor, await_command),
                              sc);
            },
            nb::kw_only(), nb::arg("protocol"), nb::arg("send_period"), nb::arg("max_torque"),
@@ -234,7 +239,7 @@ NB_MODULE(_core, m) {
            nb::arg("velocity_filter_cutoff"), nb::arg("lower"), nb::arg("upper"), nb::arg("speed"),
            nb::arg("reanchor_cycles"), nb::arg("late_factor"), nb::arg("host"), nb::arg("bind_host"),
            nb::arg("port"), nb::arg("realtime_priority") = 0, nb::arg("cpus") = std::vector<int>(),
-           nb::arg("ring_capacity") = size_t(1) << 16)
+           nb::arg("ring_capacity") = size_t(1) << 16, nb::arg("await_command") = 0.0)
       .def_prop_ro("local_port", &Core::local_port)
       .def_prop_ro("running", &Core::running)
       .def("start",

@@ -118,6 +118,41 @@ void Core::publish_command(const double* torque, double stamp) {
   for (int i = 0; i < kJoints; ++i) cmd_torque_[i].store(torque[i], std::memory_order_relaxed);
   cmd_stamp_.store(stamp, std::memory_order_relaxed);
   cmd_seq_.store(s + 2, std::memory_order_release);
+  cmd_count_.fetch_add(1, std::memory_order_release);
+  if (cmd_waiters_.load()) futex(&cmd_count_, FUTEX_WAKE_PRIVATE, INT32_MAX, nullptr);
+}
+
+void Core::publish(const Snapshot& snap) {
+  uint64_t q = snap_seq_.load(std::memory_order_relaxed);
+  snap_seq_.store(q + 1, std::memory_order_relaxed);
+  std::atomic_thread_fence(std::memory_order_release);
+  const double* d = reinterpret_cast<const double*>(&snap);
+  for (int i = 0; i < kSnapshotFields; ++i) snap_[i].store(d[i], std::memory_order_relaxed);
+  snap_count_.fetch_add(1, std::memory_order_relaxed);
+  snap_seq_.store(q + 2, std::memory_order_release);
+  if (snap_waiters_.load()) futex(&snap_count_, FUTEX_WAKE_PRIVATE, INT32_MAX, nullptr);
+}
+
+void Core::command(double robot_time, int state, CommandSlot* out) {
+  read_command(&held_);
+  if (config_.await_command > 0 && state == 4 && !(held_.valid && held_.stamp >= robot_time - 1e-9)) {
+    // Lockstep: wait (bounded) for the command computed from this very message.
+    auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(config_.await_command);
+    cmd_waiters_.fetch_add(1);
+    while (!stop_.load(std::memory_order_relaxed)) {
+      uint32_t seen = cmd_count_.load(std::memory_order_acquire);
+      read_command(&held_);
+      if (held_.valid && held_.stamp >= robot_time - 1e-9) break;
+      auto left = until - std::chrono::steady_clock::now();
+      if (left <= std::chrono::nanoseconds(0)) break;
+      auto ns = std::min<long long>(std::chrono::duration_cast<std::chrono::nanoseconds>(left).count(),
+                                    10000000);
+      timespec ts{time_t(ns / 1000000000), long(ns % 1000000000)};
+      futex(&cmd_count_, FUTEX_WAIT_PRIVATE, seen, &ts);
+    }
+    cmd_waiters_.fetch_sub(1);
+  }
+  *out = held_;
 }
 
 bool Core::read_command(CommandSlot* slot) const {
@@ -210,8 +245,6 @@ void Core::loop() {
   int cur = 0;
   uint8_t reply[kMaxDatagram + 16];
   Record record;
-  Snapshot snap;
-  CommandSlot command;
   char control[256];
 
   auto receive = [&](Slot* s, int flags) -> bool {
@@ -241,12 +274,9 @@ void Core::loop() {
   auto process = [&](Slot* s, bool may_reply) {
     bool from_robot = host_addr_ == 0 || s->from.sin_addr.s_addr == host_addr_;
     if (fade_.load(std::memory_order_relaxed)) session_.request_fade_out();
-    if (!read_command(&command)) { /* keep the previous */ }
     size_t reply_size = 0;
-    bool publish = false;
     size_t size = s->size > sizeof s->data ? kMaxDatagram + 1 : s->size;
-    session_.handle(s->data, size, from_robot, s->arrival, may_reply, command, reply, &reply_size, &record,
-                    &snap, &publish);
+    session_.handle(s->data, size, from_robot, s->arrival, may_reply, this, reply, &reply_size, &record);
     if (reply_size > 0) {
       ssize_t sent = sendto(fd_, reply, reply_size, 0, reinterpret_cast<sockaddr*>(&s->from), sizeof s->from);
       double now = realtime_now();
@@ -254,16 +284,6 @@ void Core::loop() {
       session_.sent(sent == ssize_t(reply_size), now - s->arrival);
     }
     if (session_.fade_out_done() && fade_.load(std::memory_order_relaxed)) fade_done_flag_.store(true);
-    if (publish) {
-      uint64_t q = snap_seq_.load(std::memory_order_relaxed);
-      snap_seq_.store(q + 1, std::memory_order_relaxed);
-      std::atomic_thread_fence(std::memory_order_release);
-      const double* d = reinterpret_cast<const double*>(&snap);
-      for (int i = 0; i < kSnapshotFields; ++i) snap_[i].store(d[i], std::memory_order_relaxed);
-      snap_count_.fetch_add(1, std::memory_order_relaxed);
-      snap_seq_.store(q + 2, std::memory_order_release);
-      if (snap_waiters_.load()) futex(&snap_count_, FUTEX_WAKE_PRIVATE, INT32_MAX, nullptr);
-    }
     uint64_t head = ring_head_.load(std::memory_order_relaxed);
     if (head - ring_tail_.load(std::memory_order_acquire) < ring_.size()) {
       ring_[head % ring_.size()] = record;

@@ -24,7 +24,7 @@ struct SocketConfig {
   size_t ring_capacity = 1 << 16;
 };
 
-class Core {
+class Core : private CommandSource {
  public:
   Core(const Config& config, const SocketConfig& socket);  // binds; throws std::runtime_error
   ~Core();
@@ -49,6 +49,9 @@ class Core {
  private:
   void loop();
   bool read_command(CommandSlot* slot) const;
+  void publish(const Snapshot& snapshot) override;
+  void command(double robot_time, int state, CommandSlot* out) override;
+  CommandSlot held_;
 
   Config config_;
   SocketConfig socket_;
@@ -65,6 +68,7 @@ class Core {
   std::atomic<uint64_t> cmd_seq_{0};
   std::atomic<double> cmd_torque_[kJoints];
   std::atomic<double> cmd_stamp_{0.0};
+  std::atomic<uint32_t> cmd_count_{0}, cmd_waiters_{0};
   // snapshot seqlock (writer: the thread, reader: Python)
   std::atomic<uint64_t> snap_seq_{0};
   std::atomic<double> snap_[kSnapshotFields];

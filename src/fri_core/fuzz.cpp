@@ -198,7 +198,8 @@ int main(int argc, char** argv) {
       std::vector<Bytes> pool = v.seeds;
       if (v.p == Protocol::kFri27) for (auto& b : pool) b = unframe(b);
       double applied[kJoints] = {};
-      CommandSlot command;
+      FixedSource source;
+      CommandSlot& command = source.slot;
       double robot_time = 0.0;
       for (size_t k = 0; k < v.seeds.size() && done < iterations; ++k, ++done) {
         // now and then a datagram again (duplicated, reordered) or oversized
@@ -232,12 +233,10 @@ int main(int argc, char** argv) {
         std::memcpy(before, s.counters, sizeof before);
         size_t n = 0;
         Record rec;
-        Snapshot snap;
-        bool publish = false;
-        s.handle(d.data(), d.size(), from_robot, 1e-3 * double(k), may_reply, command, reply, &n, &rec, &snap,
-                 &publish);
+        source.published = false;
+        s.handle(d.data(), d.size(), from_robot, 1e-3 * double(k), may_reply, &source, reply, &n, &rec);
         if (n) s.sent(true, 0.0);
-        if (publish) robot_time = snap.robot_time;
+        if (source.published) robot_time = source.last.robot_time;
         // every datagram counted once, under the right heading
         const uint64_t* c = s.counters;
         if (c[cReceived] != before[cReceived] + 1) fail("received not counted", done);

@@ -57,10 +57,8 @@ bool Session::plausible_step(const Monitoring& m, const double* q_ref, uint32_t,
 }
 
 void Session::handle(const uint8_t* data, size_t size, bool from_robot, double arrival_time, bool may_reply,
-                     const CommandSlot& command, uint8_t* reply_buf, size_t* reply_size, Record* rec,
-                     Snapshot* snap, bool* publish) {
+                     CommandSource* source, uint8_t* reply_buf, size_t* reply_size, Record* rec) {
   *reply_size = 0;
-  *publish = false;
   {
     double* r = reinterpret_cast<double*>(rec);
     for (int i = 0; i < kRecordFields; ++i) r[i] = kNaN;
@@ -146,7 +144,7 @@ void Session::handle(const uint8_t* data, size_t size, bool from_robot, double a
       rec->disposition = kImplausible;
       // The robot still gets its reply (a missing one aborts the session), with
       // the gate closing: no torque is computed from a measurement not trusted.
-      if (may_reply) reply(m, command, true, reply_buf, reply_size, rec);
+      if (may_reply) reply(m, source, true, reply_buf, reply_size, rec);
       return;
     }
     ++counters[cReanchors];
@@ -187,13 +185,8 @@ void Session::handle(const uint8_t* data, size_t size, bool from_robot, double a
   rec->disposition = disposition;
   rec->robot_time = double(cycles_) * c_.send_period;
 
-  if (may_reply) {
-    reply(m, command, false, reply_buf, reply_size, rec);
-  } else {
-    ++counters[cSkipped];
-    rec->disposition = kSkipped;
-  }
-
+  Snapshot snapshot;
+  Snapshot* snap = &snapshot;
   snap->robot_time = double(cycles_) * c_.send_period;
   snap->sequence_counter = m.sequence_counter;
   snap->session_state = m.session_state;
@@ -209,15 +202,24 @@ void Session::handle(const uint8_t* data, size_t size, bool from_robot, double a
   copy_joints(snap->tau_ext, m.external_tau);
   copy_joints(snap->ipo, m.ipo_q);
   std::memcpy(snap->sent, sent_, sizeof snap->sent);
-  *publish = true;
+  source->publish(snapshot);
+
+  if (may_reply) {
+    reply(m, source, false, reply_buf, reply_size, rec);
+  } else {
+    ++counters[cSkipped];
+    rec->disposition = kSkipped;
+  }
 }
 
-void Session::reply(const Monitoring& m, const CommandSlot& command, bool fault, uint8_t* out, size_t* size,
+void Session::reply(const Monitoring& m, CommandSource* source, bool fault, uint8_t* out, size_t* size,
                     Record* rec) {
   int state = m.session_state;
   last_state_ = state;
   double h = c_.send_period;
   double robot_time = double(cycles_) * c_.send_period;
+  CommandSlot command;
+  source->command(robot_time, ending_ ? -1 : state, &command);
 
   double cmd[kJoints] = {};
   if (command.valid) {

@@ -29,6 +29,7 @@ struct Config {
   double speed[kJoints] = {};         // plausible joint speed, rad/s (factor included)
   int reanchor_cycles = 3;            // consecutive mutually plausible messages that re-anchor
   double late_factor = 2.5;           // arrival gap that counts a message late, in periods
+  double await_command = 0.0;         // s the core waits for the command of an ACTIVE message (0: never)
 };
 
 // What happened to one received datagram (the ring's "disposition").
@@ -82,21 +83,40 @@ struct CommandSlot {
   double stamp = 0.0;  // robot time of the measurement it was computed from, s
 };
 
+// Where the session publishes a used measurement (before its reply is built)
+// and gets the command for the reply.
+struct CommandSource {
+  virtual ~CommandSource() = default;
+  virtual void publish(const Snapshot& snapshot) = 0;
+  // The command for a reply to a message of `state` at `robot_time` (s).
+  virtual void command(double robot_time, int state, CommandSlot* out) = 0;
+};
+
+// A fixed command (tests, the fuzz driver): publish keeps the last snapshot.
+struct FixedSource : CommandSource {
+  CommandSlot slot;
+  Snapshot last;
+  bool published = false;
+  void publish(const Snapshot& s) override { last = s; published = true; }
+  void command(double, int, CommandSlot* out) override { *out = slot; }
+};
+
 class Session {
  public:
   explicit Session(const Config& config);
 
   // Handle one datagram.  reply/reply_size: the datagram to send (size 0:
-  // none).  publish: the snapshot was updated.  may_reply false: the message
-  // is superseded by a newer one already queued (checked, not answered).
+  // none).  A used measurement goes to source->publish before the reply is
+  // built with source->command.  may_reply false: the message is superseded
+  // by a newer one already queued (checked, not answered).
   void handle(const uint8_t* data, size_t size, bool from_robot, double arrival_time, bool may_reply,
-              const CommandSlot& command, uint8_t* reply, size_t* reply_size, Record* record,
-              Snapshot* snapshot, bool* publish);
+              CommandSource* source, uint8_t* reply, size_t* reply_size, Record* record);
   // Count a reply as sent (or not) once the socket has spoken.
   void sent(bool ok, double took);
 
   void request_fade_out() { ending_ = true; }
   bool fade_out_done() const { return fade_done_ || !was_active_; }
+  bool fading() const { return ending_; }
   bool active() const { return last_state_ == 4; }
 
   uint64_t counters[cCount] = {};
@@ -104,7 +124,7 @@ class Session {
  private:
   bool plausible_step(const Monitoring& m, const double* q_ref, uint32_t seq_ref, bool ts_ref,
                       uint32_t sec_ref, uint32_t nsec_ref, int64_t d) const;
-  void reply(const Monitoring& m, const CommandSlot& command, bool fault, uint8_t* out, size_t* size,
+  void reply(const Monitoring& m, CommandSource* source, bool fault, uint8_t* out, size_t* size,
              Record* record);
 
   Config c_;

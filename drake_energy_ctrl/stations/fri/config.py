@@ -179,6 +179,14 @@ class FriConfig:
     # CPUs the core's thread is pinned to; empty: not pinned.
     cpus: list[int] = dataclasses.field(default_factory=list)
 
+    # How long the core waits, for a COMMANDING_ACTIVE message, for the
+    # command the diagram computes from that very message before it answers
+    # with the held one, s.  0 (real time): never; the core answers at once
+    # with the newest command and the diagram runs at its own pace.  Lockstep
+    # runs (fri-sim --lockstep, the deterministic tests) set it, e.g. 1 s, so
+    # each reply carries the command computed from the message it answers.
+    await_command: float = 0.0
+
     # Records of the core's ring (one per received datagram) between two
     # drains; a full ring drops records and counts them (ring_overflow).
     ring_capacity: int = 65536
@@ -243,6 +251,8 @@ class FriConfig:
             raise ConfigError(f"realtime_priority: must be 0 (off) or 1 to 99, got {self.realtime_priority}")
         if not all(isinstance(cpu, int) and cpu >= 0 for cpu in self.cpus):
             raise ConfigError(f"cpus: must be CPU numbers >= 0, got {self.cpus}")
+        if not (0.0 <= self.await_command <= 60.0):
+            raise ConfigError(f"await_command: must be 0 to 60 s, got {self.await_command}")
         if isinstance(self.ring_capacity, bool) or not (isinstance(self.ring_capacity, int)
                                                         and 16 <= self.ring_capacity <= 10_000_000):
             raise ConfigError(f"ring_capacity: must be a whole number 16 to 10000000, got {self.ring_capacity}")

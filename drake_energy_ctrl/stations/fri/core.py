@@ -110,7 +110,8 @@ class FriCore:
             self._core = _core.Core(**session_kwargs(config, limits), host=config.host,
                                     bind_host=config.resolved_bind_host(), port=int(config.port),
                                     realtime_priority=int(config.realtime_priority), cpus=list(config.cpus),
-                                    ring_capacity=int(config.ring_capacity))
+                                    ring_capacity=int(config.ring_capacity),
+                                    await_command=float(config.await_command))
         except RuntimeError as error:
             raise OSError(str(error)) from None
 
