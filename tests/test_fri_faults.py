@@ -34,6 +34,10 @@ from drake_energy_ctrl.stations.fri.config import FriConfig
 from drake_energy_ctrl.fri_sim.faults import MALFORMED_KINDS, FaultConfig, FaultInjector
 from drake_energy_ctrl.stations.fri.station import add_fri_station
 from test_fri_station import (  # noqa: E402  (tests/ is on sys.path under pytest)
+
+# The robot peers here wait for each reply (lockstep): the core holds each COMMANDING_ACTIVE
+# reply until the diagram's command for that message came, so the replies are deterministic.
+LOCKSTEP = 1.0
     CODEC,
     H,
     Q0,
@@ -150,7 +154,7 @@ def run_lockstep(script, config=None, torque=TAU, wall_limit=60.0):
     one as soon as it has the reply, so only a stall that long could make a
     cycle "missed" that the script did not mean to miss.
     """
-    config = config or FriConfig(port=0, receive_timeout=0.5, startup_timeout=3.0,
+    config = config or FriConfig(port=0, await_command=LOCKSTEP, receive_timeout=0.5, startup_timeout=3.0,
                                  torque_ramp_time=0.004)
     diagram, station, source = build(config, torque=torque)
     robot = LockStepRobot(station.local_port(), script).start()
@@ -216,7 +220,7 @@ def test_missing_messages_hold_the_measurement_and_fade_the_torque():
     # 100 ms (fewer only if the machine stalls the client for long).
     script += [(1.0, False)]
     script += [(mon(k, S.COMMANDING_ACTIVE, q=q_moved * k), True) for k in range(8, 16)]
-    config = FriConfig(port=0, receive_timeout=0.1, startup_timeout=3.0, torque_ramp_time=0.004)
+    config = FriConfig(port=0, await_command=LOCKSTEP, receive_timeout=0.1, startup_timeout=3.0, torque_ramp_time=0.004)
     replies, trace, final, log, station = run_lockstep(script, config=config)
     missed = [i for i, out in enumerate(trace) if i > 0 and
               out["status"]["missed"] > trace[i - 1]["status"]["missed"]]
@@ -280,7 +284,7 @@ def test_quality_poor_fades_torque_but_keeps_answering():
 
 def test_duplicates_reordering_bursts_and_foreign_senders():
     """Single-threaded: datagrams are queued before each update, so the order is exact."""
-    config = FriConfig(port=0, receive_timeout=0.5, startup_timeout=3.0, torque_ramp_time=0.004)
+    config = FriConfig(port=0, await_command=LOCKSTEP, receive_timeout=0.5, startup_timeout=3.0, torque_ramp_time=0.004)
     diagram, station, _ = build(config, torque=TAU)
     robot = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     robot.bind(("127.0.0.1", 0))
@@ -333,7 +337,7 @@ def test_duplicates_reordering_bursts_and_foreign_senders():
 def test_non_finite_controller_output_holds_and_fades():
     script = [(mon(k, S.COMMANDING_ACTIVE), True) for k in range(11)]
     script += [(mon(11, S.COMMANDING_ACTIVE), False)]  # its reply comes after the run
-    config = FriConfig(port=0, receive_timeout=0.5, startup_timeout=3.0, torque_ramp_time=0.004)
+    config = FriConfig(port=0, await_command=LOCKSTEP, receive_timeout=0.5, startup_timeout=3.0, torque_ramp_time=0.004)
     diagram, station, source = build(config, torque=TAU)
     robot = LockStepRobot(station.local_port(), script).start()
     simulator = Simulator(diagram)
@@ -371,7 +375,7 @@ def run_against_fri_sim(fri_sim, tmp_path, fri_sim_args, ticks, until=None, conf
     The client waits up to 5 s for a message: in lockstep a loaded machine
     delays messages, and only the faults lose them.
     """
-    config = config or FriConfig(port=0, send_period=PERIOD, startup_timeout=20.0, receive_timeout=5.0,
+    config = config or FriConfig(port=0, await_command=LOCKSTEP, send_period=PERIOD, startup_timeout=20.0, receive_timeout=5.0,
                                  late_factor=10.0, torque_ramp_time=0.05)
     diagram, station, _ = build(config, torque=torque)
     stats_path = tmp_path / "stats.json"
@@ -437,7 +441,7 @@ def test_disconnect_aborts_the_robot_and_the_station_recovers(fri_sim, tmp_path)
 
     # The client gives up on a message after 50 ms, so the 0.3 s cut (at least
     # 0.3 s of wall time: the robot's ticks never run faster) shows as missed updates.
-    config = FriConfig(port=0, send_period=PERIOD, startup_timeout=20.0, receive_timeout=0.05, late_factor=10.0,
+    config = FriConfig(port=0, await_command=LOCKSTEP, send_period=PERIOD, startup_timeout=20.0, receive_timeout=0.05, late_factor=10.0,
                        torque_ramp_time=0.05)
     trace, stats, log = run_against_fri_sim(
         fri_sim, tmp_path, ["--disconnect-at", "0.8", "--reconnect-at", "1.1", "--restart-after", "0.05"],
@@ -641,7 +645,7 @@ def test_bit_flips_from_fri_sim_are_dropped_and_the_torque_never_steps(fri_sim, 
     from drake_energy_ctrl.stations.fri.checks import iiwa_limits
 
     h, cycles, q0 = 0.001, 600, np.array([0.0, 0.5, 0.0, -1.0, 0.0, 1.0, 0.0])
-    config = FriConfig(port=0, send_period=h, startup_timeout=30.0, receive_timeout=5.0, late_factor=10.0,
+    config = FriConfig(port=0, await_command=LOCKSTEP, send_period=h, startup_timeout=30.0, receive_timeout=5.0, late_factor=10.0,
                        torque_ramp_time=0.02, max_torque_step=1.0, fade_out_cycles=20)
     builder = DiagramBuilder()
     station = add_fri_station(builder, config)
@@ -701,7 +705,7 @@ def test_bit_flips_from_fri_sim_are_dropped_and_the_torque_never_steps(fri_sim, 
 def test_fri_sim_restart_is_a_new_session_at_once(fri_sim, tmp_path):
     """fri-sim ends its session and a new fri-sim starts on the same client port (counter from 0)."""
     h, q0 = 0.001, "0,0.5,0,-1,0,1,0"
-    config = FriConfig(port=0, send_period=h, startup_timeout=30.0, receive_timeout=1.0, late_factor=10.0,
+    config = FriConfig(port=0, await_command=LOCKSTEP, send_period=h, startup_timeout=30.0, receive_timeout=1.0, late_factor=10.0,
                        torque_ramp_time=0.02)
     diagram, station, _ = build(config, torque=TAU)
     lockstep = ["--send-period", str(h), "--q0", q0, "--lockstep", "--time-scale", "2",
@@ -810,7 +814,7 @@ def test_fri_sim_commands_only_after_valid_replies_in_commanding_wait(valid_wait
 def test_receive_multiplier_two_against_fri_sim(fri_sim, tmp_path):
     """The station answers every 2nd message (as the SDK); fri-sim counts none of the others as missed."""
     h = 0.001
-    config = FriConfig(port=0, send_period=h, startup_timeout=30.0, receive_timeout=5.0, late_factor=10.0)
+    config = FriConfig(port=0, await_command=LOCKSTEP, send_period=h, startup_timeout=30.0, receive_timeout=5.0, late_factor=10.0)
     diagram, station, _ = build(config, torque=TAU * 0.1)
     stats_path = tmp_path / "stats.json"
     fri_sim(

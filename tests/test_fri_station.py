@@ -38,6 +38,10 @@ from drake_energy_ctrl.stations.fri.station import (
 )
 from drake_energy_ctrl.stations.interface import check_station_ports
 
+# The robot peers here wait for each reply (lockstep): the core holds each COMMANDING_ACTIVE
+# reply until the diagram's command for that message came, so the replies are deterministic.
+LOCKSTEP = 1.0
+
 CODEC = FriV1Codec()
 Q0 = np.array([0.0, 0.5, 0.0, -1.0, 0.0, 1.0, 0.0])
 IPO = Q0 + 0.01
@@ -110,7 +114,7 @@ class LockStepRobot:
 
 
 def build(config=None, torque=None):
-    config = config or FriConfig(port=0, receive_timeout=0.5, startup_timeout=3.0)
+    config = config or FriConfig(port=0, await_command=LOCKSTEP, receive_timeout=0.5, startup_timeout=3.0)
     builder = DiagramBuilder()
     station = add_fri_station(builder, config)
     source = builder.AddSystem(ConstantVectorSource(np.zeros(7) if torque is None else np.asarray(torque)))
@@ -184,7 +188,7 @@ def test_config_loads_from_yaml():
 
 def test_replies_follow_the_state_table(closing):
     tau = np.array([1.0, -2.0, 3.0, -4.0, 5.0, -6.0, 7.0])
-    config = FriConfig(port=0, receive_timeout=0.5, startup_timeout=3.0, torque_ramp_time=0.004)
+    config = FriConfig(port=0, await_command=LOCKSTEP, receive_timeout=0.5, startup_timeout=3.0, torque_ramp_time=0.004)
     diagram, station, _ = build(config, torque=tau)
     closing.append(station)
     S = SessionState
@@ -250,7 +254,7 @@ def test_fri2_replies_header_only_while_monitoring(closing, protocol):
     from drake_energy_ctrl.stations.fri.codec import make_codec
 
     codec = make_codec(protocol)
-    config = FriConfig(port=0, receive_timeout=0.5, startup_timeout=3.0, torque_ramp_time=0.0,
+    config = FriConfig(port=0, await_command=LOCKSTEP, receive_timeout=0.5, startup_timeout=3.0, torque_ramp_time=0.0,
                        protocol=protocol)
     tau = np.full(7, 0.5)
     diagram, station, _ = build(config, torque=tau)
@@ -274,7 +278,7 @@ def test_fri2_replies_header_only_while_monitoring(closing, protocol):
 
 
 def test_receive_multiplier_and_measured_position_option(closing):
-    config = FriConfig(port=0, receive_timeout=0.5, startup_timeout=3.0,
+    config = FriConfig(port=0, await_command=LOCKSTEP, receive_timeout=0.5, startup_timeout=3.0,
                        joint_position_command="measured", position_filter_cutoff=1e6)
     diagram, station, _ = build(config)
     closing.append(station)
@@ -300,7 +304,7 @@ def test_receive_multiplier_and_measured_position_option(closing):
 
 def test_velocity_filter_matches_its_formula(closing):
     fc = 40.0
-    config = FriConfig(port=0, receive_timeout=0.5, startup_timeout=3.0, velocity_filter_cutoff=fc)
+    config = FriConfig(port=0, await_command=LOCKSTEP, receive_timeout=0.5, startup_timeout=3.0, velocity_filter_cutoff=fc)
     diagram, station, _ = build(config)
     closing.append(station)
     rate = np.array([0.1, -0.2, 0.3, 0.0, 0.5, 1.0, -1.0])  # rad/s
@@ -331,7 +335,7 @@ def test_velocity_filter_matches_its_formula(closing):
 
 
 def test_startup_timeout_without_robot_does_not_raise(closing, caplog):
-    config = FriConfig(port=0, receive_timeout=0.02, startup_timeout=0.1)
+    config = FriConfig(port=0, await_command=LOCKSTEP, receive_timeout=0.02, startup_timeout=0.1)
     diagram, station, _ = build(config)
     closing.append(station)
     simulator = Simulator(diagram)
@@ -358,7 +362,7 @@ def test_open_loop_torque_matches_the_simulated_station(closing, fri_sim, tmp_pa
     # for the reply, so a loaded machine slows the run down instead of losing
     # cycles (long receive timeout for the same reason).
     h = 0.005
-    config = FriConfig(port=0, startup_timeout=20.0, torque_ramp_time=0.0, send_period=h,
+    config = FriConfig(port=0, await_command=LOCKSTEP, startup_timeout=20.0, torque_ramp_time=0.0, send_period=h,
                        receive_timeout=5.0, late_factor=10.0)
     diagram, station, _ = build(config, torque=tau)
     closing.append(station)
@@ -410,7 +414,7 @@ def test_open_loop_torque_matches_the_simulated_station(closing, fri_sim, tmp_pa
 def test_fri27_session_against_fri_sim(closing, fri_sim, tmp_path):
     """The framed 2.7 generation end to end: handshake, commanding, no rejects."""
     h = 0.005
-    config = FriConfig(port=0, startup_timeout=20.0, send_period=h, protocol="fri2.7")
+    config = FriConfig(port=0, startup_timeout=20.0, send_period=h, protocol="fri2.7")  # real time
     diagram, station, _ = build(config, torque=np.zeros(7))
     closing.append(station)
     stats = tmp_path / "stats.json"

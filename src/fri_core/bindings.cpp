@@ -152,6 +152,7 @@ nb::dict counters_of(const uint64_t* c) {
 }  // namespace
 
 NB_MODULE(_core, m) {
+  nb::set_leak_warnings(false);  // cores kept alive by Drake systems at exit are not leaks
   m.doc() = "The compiled FRI core: wire codec, checks, reply-side safety, the UDP thread.";
   m.attr("RECORD_FIELDS") = record_names();
   m.attr("SNAPSHOT_FIELDS") = snapshot_names();

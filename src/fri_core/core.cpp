@@ -123,6 +123,8 @@ void Core::publish_command(const double* torque, double stamp) {
 }
 
 void Core::publish(const Snapshot& snap) {
+  // the counters first, so that a reader of this snapshot sees what it brought (gaps, ...)
+  for (int i = 0; i < cCount; ++i) counters_[i].store(session_.counters[i], std::memory_order_relaxed);
   uint64_t q = snap_seq_.load(std::memory_order_relaxed);
   snap_seq_.store(q + 1, std::memory_order_relaxed);
   std::atomic_thread_fence(std::memory_order_release);

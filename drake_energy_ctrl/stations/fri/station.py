@@ -173,6 +173,7 @@ from drake_energy_ctrl.stations.fri.client import (
     FriClient,
     ReceivedLog,
 )
+from drake_energy_ctrl.stations.fri.core_client import FriCoreClient
 from drake_energy_ctrl.stations.interface import TORQUE_COMMANDED
 
 
@@ -217,7 +218,7 @@ class FriStation(Diagram):
     def __init__(self, config: FriConfig):
         super().__init__()
         builder = DiagramBuilder()
-        client = builder.AddNamedSystem("fri_client", FriClient(config))
+        client = builder.AddNamedSystem("fri_client", FriCoreClient(config))
         builder.ExportInput(client.GetInputPort(TORQUE_COMMANDED), TORQUE_COMMANDED)
         for i in range(client.num_output_ports()):
             port = client.get_output_port(i)
@@ -226,7 +227,7 @@ class FriStation(Diagram):
         self._client = client
 
     @property
-    def client(self) -> FriClient:
+    def client(self) -> FriCoreClient:
         return self._client
 
     @property
@@ -260,6 +261,8 @@ class FriStation(Diagram):
         """
         context = self.GetMyContextFromRoot(root_context)
         state = SessionState(int(self.GetOutputPort(SESSION_STATE).Eval(context)[0]))
+        if self._client.refused:
+            return self._client.refused
         if not self._client.was_active and state != SessionState.COMMANDING_ACTIVE:
             return (f"the FRI session never reached COMMANDING_ACTIVE within startup_timeout "
                     f"({self.config.startup_timeout:g} s; last state {state.name})")
