@@ -80,6 +80,7 @@ def test_scenario1_over_fri_matches_the_simulation(fri_sim, tmp_path):
         startup_timeout=30.0,  # fri-sim imports Drake first
         late_factor=10.0,      # lockstep: the robot waits for the client, so messages come late
         receive_timeout=5.0,   # lockstep: a loaded machine delays a message, it never loses one
+        await_command=10.0,     # lockstep: each reply carries the command computed from its message
     )
     built = build_diagram(scenario)
     station = built.station

@@ -50,8 +50,8 @@ def run_active(s, robot, n, torque, stamp_of=lambda k: None):
         stamp = stamp_of(k)
         reply, record, snap = s.handle(robot.message(), torque=torque,
                                        stamp=(robot.seq - 1) * 1e-3 if stamp is None else stamp)
-        sent.append(robot.reply(reply).joint_torque)
-    return np.array(sent)
+        sent.append(robot.reply(reply).joint_torque if reply else None)
+    return sent if any(t is None for t in sent) else np.array(sent)
 
 
 def test_clamp_rate_limit_and_gate():
@@ -93,8 +93,8 @@ def test_fade_out_at_the_end():
     s.request_fade_out()
     assert not s.fade_out_done
     fade = run_active(s, robot, 12, torque=[3.0] * 7)
-    np.testing.assert_allclose(fade[:10, 0], 3.0 * (1.0 - np.arange(1, 11) / 10.0), atol=1e-12)
-    assert np.all(fade[10:] == 0.0)
+    np.testing.assert_allclose([t[0] for t in fade[:10]], 3.0 * (1.0 - np.arange(1, 11) / 10.0), atol=1e-12)
+    assert fade[10:] == [None, None]  # faded out: the client is gone, nothing more is sent
     assert s.fade_out_done
 
 
@@ -105,12 +105,16 @@ def test_sequence_duplicates_reordered_and_gaps():
         s.handle(robot.message())
     reply, record, _ = s.handle(robot.message(seq=2))          # the last one again
     assert reply == b"" and s.counters()["stale"] == 1
-    reply, record, _ = s.handle(robot.message(seq=1))          # an older one
-    assert reply == b"" and s.counters()["reordered"] == 1
+    reply, record, _ = s.handle(robot.message(seq=1))          # an older one, time stamp too
+    assert reply == b"" and s.counters()["stale"] == 2
     robot.seq = 10                                              # messages 3..9 lost
     reply, record, _ = s.handle(robot.message())
     assert reply and record["disposition"] == USED
     assert s.counters()["lost"] == 7
+    reply, record, _ = s.handle(robot.message(seq=5))          # one of them after all: reordered
+    assert reply == b"" and s.counters()["reordered"] == 1 and s.counters()["lost"] == 6
+    reply, record, _ = s.handle(robot.message(seq=1, t=11))    # older counter, later time stamp
+    assert reply == b"" and record["disposition"] == IMPLAUSIBLE
 
 
 def test_implausible_jump_reanchors():
@@ -118,14 +122,15 @@ def test_implausible_jump_reanchors():
     robot = Robot()
     run_active(s, robot, 5, torque=[1.0] * 7)
     robot.q = Q0 + np.array([0.0, 0.0, 0.0, 0.3, 0.0, 0.0, 0.0])  # a jump no joint can make in 1 ms
-    dispositions, torques = [], []
+    dispositions, replies = [], []
     for _ in range(5):
         reply, record, snap = s.handle(robot.message(), torque=[1.0] * 7, stamp=(robot.seq - 1) * 1e-3)
         dispositions.append(record["disposition"])
-        torques.append(robot.reply(reply).joint_torque[0])        # answered all the same
+        replies.append(reply)
     assert dispositions == [IMPLAUSIBLE, IMPLAUSIBLE, REANCHORED, USED, USED]
     assert s.counters()["implausible"] == 2 and s.counters()["reanchors"] == 1
-    assert torques[0] == 0.0 and torques[1] == 0.0                 # the gate closed (ramp 0: at once)
+    assert replies[0] == b"" and replies[1] == b""                 # not answered
+    assert robot.reply(replies[2]).reflected_sequence_counter == 7  # answered again once re-anchored
 
 
 def test_foreign_sender_dropped_and_counted():

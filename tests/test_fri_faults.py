@@ -35,9 +35,6 @@ from drake_energy_ctrl.fri_sim.faults import MALFORMED_KINDS, FaultConfig, Fault
 from drake_energy_ctrl.stations.fri.station import add_fri_station
 from test_fri_station import (  # noqa: E402  (tests/ is on sys.path under pytest)
 
-# The robot peers here wait for each reply (lockstep): the core holds each COMMANDING_ACTIVE
-# reply until the diagram's command for that message came, so the replies are deterministic.
-LOCKSTEP = 1.0
     CODEC,
     H,
     Q0,
@@ -46,6 +43,10 @@ LOCKSTEP = 1.0
     mon,
     outputs,
 )
+
+# The robot peers here wait for each reply (lockstep): the core holds each COMMANDING_ACTIVE
+# reply until the diagram's command for that message came, so the replies are deterministic.
+LOCKSTEP = 10.0  # s; generous, so a loaded machine only slows a test down
 
 S = SessionState
 TAU = np.array([2.0, -2.0, 1.0, -1.0, 0.5, -0.5, 0.2])
@@ -189,6 +190,8 @@ def assert_no_torque_jump(replies, ramp_step, scale=TAU):
 
 
 def test_malformed_datagrams_are_counted_and_skipped():
+    # The Python client's one-exchange-per-tick semantics (queue drained per update, outage
+    # fade); the core's versions of these faults are in test_fri_core_session.py.
     bad = [
         CODEC.encode_monitoring(mon(3, S.COMMANDING_ACTIVE))[:-7],                 # truncated
         bytes(range(7, 90)),                                                       # random bytes
@@ -201,7 +204,8 @@ def test_malformed_datagrams_are_counted_and_skipped():
     script = [(mon(0, S.COMMANDING_ACTIVE), True), (mon(1, S.COMMANDING_ACTIVE), True)]
     script += [(data, False) for data in bad]
     script += [(mon(2, S.COMMANDING_ACTIVE), True), (mon(3, S.COMMANDING_ACTIVE), True)]
-    replies, trace, final, log, station = run_lockstep(script)
+    replies, trace, final, log, station = run_lockstep(script, config=FriConfig(port=0, engine="python", receive_timeout=0.5, startup_timeout=3.0,
+                                                                   torque_ramp_time=0.004))
     assert final["status"]["malformed"] == len(bad)
     assert all(r is None for r in replies[2:2 + len(bad)])  # never answered
     assert [r.reflected_sequence_counter for r in replies if r is not None] == [0, 1, 2, 3]
@@ -214,13 +218,15 @@ def test_malformed_datagrams_are_counted_and_skipped():
 
 
 def test_missing_messages_hold_the_measurement_and_fade_the_torque():
+    # The Python client's one-exchange-per-tick semantics (queue drained per update, outage
+    # fade); the core's versions of these faults are in test_fri_core_session.py.
     q_moved = np.full(7, 0.001)  # 1 rad/s: within every joint's speed limit
     script = [(mon(k, S.COMMANDING_ACTIVE, q=q_moved * k), True) for k in range(8)]
     # Silence: 1 s of wall time without a message, at most 10 updates of
     # 100 ms (fewer only if the machine stalls the client for long).
     script += [(1.0, False)]
     script += [(mon(k, S.COMMANDING_ACTIVE, q=q_moved * k), True) for k in range(8, 16)]
-    config = FriConfig(port=0, await_command=LOCKSTEP, receive_timeout=0.1, startup_timeout=3.0, torque_ramp_time=0.004)
+    config = FriConfig(port=0, engine="python", await_command=LOCKSTEP, receive_timeout=0.1, startup_timeout=3.0, torque_ramp_time=0.004)
     replies, trace, final, log, station = run_lockstep(script, config=config)
     missed = [i for i, out in enumerate(trace) if i > 0 and
               out["status"]["missed"] > trace[i - 1]["status"]["missed"]]
@@ -284,7 +290,7 @@ def test_quality_poor_fades_torque_but_keeps_answering():
 
 def test_duplicates_reordering_bursts_and_foreign_senders():
     """Single-threaded: datagrams are queued before each update, so the order is exact."""
-    config = FriConfig(port=0, await_command=LOCKSTEP, receive_timeout=0.5, startup_timeout=3.0, torque_ramp_time=0.004)
+    config = FriConfig(port=0, engine="python", await_command=LOCKSTEP, receive_timeout=0.5, startup_timeout=3.0, torque_ramp_time=0.004)
     diagram, station, _ = build(config, torque=TAU)
     robot = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     robot.bind(("127.0.0.1", 0))
@@ -491,7 +497,7 @@ def test_jitter_reorders_and_delays_without_harm(fri_sim, tmp_path):
 
 def lockstep_config(**kw):
     """Scripted robot: a long receive timeout, so a dropped message never turns into a missed cycle."""
-    fields = dict(port=0, receive_timeout=0.5, startup_timeout=3.0, torque_ramp_time=0.004)
+    fields = dict(port=0, await_command=LOCKSTEP, receive_timeout=0.5, startup_timeout=3.0, torque_ramp_time=0.004)
     fields.update(kw)
     return FriConfig(**fields)
 
@@ -564,7 +570,7 @@ def test_close_fades_the_torque_out(tau, cycles):
         closed_in = time.perf_counter() - t0
     robot.join()
     torques = [r.joint_torque for r in robot.replies if r is not None]
-    assert len(torques) == n + cycles and robot.replies[-1] is None
+    assert len(torques) == n + cycles and robot.replies[-1] is None, ([t[0] for t in torques], [r is None for r in robot.replies])
     np.testing.assert_allclose(torques[n - 1], tau)
     for i in range(1, cycles + 1):
         np.testing.assert_allclose(torques[n - 1 + i], tau * (1.0 - i / cycles), rtol=1e-12, atol=1e-12)
@@ -597,7 +603,10 @@ def test_new_session_after_a_restart_is_recognised_at_once():
     answered = [r.reflected_sequence_counter for r in replies if r is not None]
     assert answered == list(range(500, 510)) + list(range(10)), answered
     states = [int(out["session_state"][0]) for out in trace]
-    assert S.MONITORING_WAIT in states and states[-1] == S.COMMANDING_ACTIVE
+    # (the core answers the new session's monitoring messages by itself; the
+    # diagram samples the robot's clock at its own ticks and may not see them)
+    assert states[-1] == S.COMMANDING_ACTIVE
+    assert S.MONITORING_WAIT in log["session_state"]
     status = final["status"]
     assert status["restarts"] == 1 and status["stale"] == 0 and status["implausible"] == 1
     assert status["lost"] == 0 and status["missed"] <= 2  # (the updates after the script's end wait in vain)

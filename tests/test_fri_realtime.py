@@ -72,7 +72,8 @@ def _run(script, controller, config):
 
 
 def _config(**kw):
-    fields = dict(port=0, receive_timeout=0.5, startup_timeout=3.0, torque_ramp_time=0.0, max_torque_step=100.0)
+    fields = dict(port=0, await_command=10.0, receive_timeout=0.5, startup_timeout=3.0, torque_ramp_time=0.0,
+                  max_torque_step=100.0)  # lockstep peer: each reply waits for its command
     fields.update(kw)
     return FriConfig(**fields)
 

@@ -38,7 +38,7 @@ def fri_scenario(tmp_path, port, startup_timeout=30.0) -> Path:
     assert "  port: 30200" in text and "duration: 20.0" in text
     text = text.replace("duration: 20.0", f"duration: {DURATION}")
     text = text.replace("  port: 30200", f"  port: {port}\n  startup_timeout: {startup_timeout}\n"
-                        "  receive_timeout: 5.0\n  late_factor: 10.0", 1)
+                        "  receive_timeout: 5.0\n  late_factor: 10.0\n  await_command: 10.0", 1)
     path = tmp_path / "fri.yaml"
     path.write_text(text)
     return path

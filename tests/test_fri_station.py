@@ -40,7 +40,7 @@ from drake_energy_ctrl.stations.interface import check_station_ports
 
 # The robot peers here wait for each reply (lockstep): the core holds each COMMANDING_ACTIVE
 # reply until the diagram's command for that message came, so the replies are deterministic.
-LOCKSTEP = 1.0
+LOCKSTEP = 10.0  # s; generous, so a loaded machine only slows a test down
 
 CODEC = FriV1Codec()
 Q0 = np.array([0.0, 0.5, 0.0, -1.0, 0.0, 1.0, 0.0])

@@ -142,6 +142,10 @@ void Core::command(double robot_time, int state, CommandSlot* out) {
     auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(config_.await_command);
     cmd_waiters_.fetch_add(1);
     while (!stop_.load(std::memory_order_relaxed)) {
+      if (fade_.load(std::memory_order_relaxed)) {  // the end of the run: no command will come
+        session_.request_fade_out();
+        break;
+      }
       uint32_t seen = cmd_count_.load(std::memory_order_acquire);
       read_command(&held_);
       if (held_.valid && held_.stamp >= robot_time - 1e-9) break;

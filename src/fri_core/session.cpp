@@ -41,6 +41,19 @@ const char* counter_name(int i) {
 
 Session::Session(const Config& config) : c_(config) {}
 
+void Session::note_missing(uint32_t seq) {
+  missing_[missing_next_] = seq;
+  missing_set_[missing_next_] = true;
+  missing_next_ = (missing_next_ + 1) % kMissing;
+}
+
+bool Session::take_missing(uint32_t seq) {
+  for (int i = 0; i < kMissing; ++i) {
+    if (missing_set_[i] && missing_[i] == seq) { missing_set_[i] = false; return true; }
+  }
+  return false;
+}
+
 bool Session::plausible_step(const Monitoring& m, const double* q_ref, uint32_t, bool ts_ref, uint32_t sec_ref,
                              uint32_t nsec_ref, int64_t d) const {
   double period = m.has_send_period && m.send_period_ms ? 1e-3 * m.send_period_ms : c_.send_period;
@@ -108,9 +121,21 @@ void Session::handle(const uint8_t* data, size_t size, bool from_robot, double a
       multiplier_ref_set_ = false;
       disposition = kRestart;
       d = 1;
+    } else if (d < 0 && take_missing(m.sequence_counter)) {
+      // counted lost when the newer one came: reordered instead
+      if (counters[cLost] > 0) --counters[cLost];
+      ++counters[cReordered];
+      rec->disposition = kReordered;
+      return;
+    } else if (d < 0 && m.has_timestamp && ts_ && (sec_ || nsec_) &&
+               ts_diff(m.ts_sec, m.ts_nsec, sec_, nsec_) > 0.0) {
+      // an older counter with a later time stamp, outside a new session
+      ++counters[cImplausible];
+      rec->disposition = kImplausible;
+      return;
     } else {
-      ++counters[d == 0 ? cStale : cReordered];
-      rec->disposition = d == 0 ? kStale : kReordered;
+      ++counters[cStale];
+      rec->disposition = kStale;
       return;
     }
   }
@@ -142,9 +167,9 @@ void Session::handle(const uint8_t* data, size_t size, bool from_robot, double a
     if (!reanchor) {
       ++counters[cImplausible];
       rec->disposition = kImplausible;
-      // The robot still gets its reply (a missing one aborts the session), with
-      // the gate closing: no torque is computed from a measurement not trusted.
-      if (may_reply) reply(m, source, true, reply_buf, reply_size, rec);
+      // Not answered: no command goes out on a measurement not trusted (if
+      // they stay implausible the robot stops on its own; re-anchoring ends a
+      // run of them that agree with each other).
       return;
     }
     ++counters[cReanchors];
@@ -158,7 +183,10 @@ void Session::handle(const uint8_t* data, size_t size, bool from_robot, double a
 
   double period = m.has_send_period && m.send_period_ms ? 1e-3 * m.send_period_ms : c_.send_period;
   if (have_) {
-    if (d > 1) counters[cLost] += uint64_t(d - 1);
+    if (d > 1) {
+      counters[cLost] += uint64_t(d - 1);
+      for (int64_t g = 1; g < d && g <= kMissing; ++g) note_missing(seq_ + uint32_t(g));
+    }
     double dt = double(d) * period;
     if (m.has_timestamp && ts_ && (sec_ || nsec_)) dt = ts_diff(m.ts_sec, m.ts_nsec, sec_, nsec_);
     double a = c_.velocity_filter_cutoff > 0 ? 1.0 - std::exp(-2.0 * M_PI * c_.velocity_filter_cutoff * dt) : 1.0;
@@ -261,6 +289,7 @@ void Session::reply(const Monitoring& m, CommandSource* source, bool fault, uint
   rec->gate = gate_;
   rec->watchdog = watchdog_;
   if (state == 0) return;  // IDLE: nothing to answer
+  if (fade_done_) return;  // after the end-of-run fade-out the client is gone
 
   uint32_t multiplier = m.has_receive_multiplier ? m.receive_multiplier : 0;
   if (multiplier > 1) {

@@ -156,6 +156,13 @@ class Session {
   double fade_tau0_[kJoints] = {};
   int fade_i_ = 0, fade_cycles_ = 0;
   uint32_t pending_reply_seq_ = 0;
+  // counters seen missing (counted lost), so a late arrival counts reordered instead
+  static constexpr int kMissing = 64;
+  uint32_t missing_[kMissing] = {};
+  bool missing_set_[kMissing] = {};
+  int missing_next_ = 0;
+  void note_missing(uint32_t seq);
+  bool take_missing(uint32_t seq);
 };
 
 }  // namespace fri_core

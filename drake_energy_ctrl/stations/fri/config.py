@@ -179,6 +179,12 @@ class FriConfig:
     # CPUs the core's thread is pinned to; empty: not pinned.
     cpus: list[int] = dataclasses.field(default_factory=list)
 
+    # Which client the station runs: "core" = the compiled core
+    # (stations/fri/core_client.py: the 1 kHz loop in C++, the diagram at its
+    # own pace); "python" = the Python client (stations/fri/client.py: one
+    # exchange per diagram tick), kept as the reference for its tests.
+    engine: str = "core"
+
     # How long the core waits, for a COMMANDING_ACTIVE message, for the
     # command the diagram computes from that very message before it answers
     # with the held one, s.  0 (real time): never; the core answers at once
@@ -251,6 +257,8 @@ class FriConfig:
             raise ConfigError(f"realtime_priority: must be 0 (off) or 1 to 99, got {self.realtime_priority}")
         if not all(isinstance(cpu, int) and cpu >= 0 for cpu in self.cpus):
             raise ConfigError(f"cpus: must be CPU numbers >= 0, got {self.cpus}")
+        if self.engine not in ("core", "python"):
+            raise ConfigError(f"engine: must be core or python, got {self.engine!r}")
         if not (0.0 <= self.await_command <= 60.0):
             raise ConfigError(f"await_command: must be 0 to 60 s, got {self.await_command}")
         if isinstance(self.ring_capacity, bool) or not (isinstance(self.ring_capacity, int)

@@ -279,8 +279,9 @@ class FriCoreClient(LeafSystem):
             x[_STATUS[field]] = counters[name]
         x[_STATUS["received"]] = (counters["received"] - counters["foreign"] - counters["malformed"])
         x[_STATUS["missed"]] += missed_now
-        x[_STATUS["fault"]] = 1.0 if (self._was_active and x[_SESSION] == SessionState.COMMANDING_ACTIVE
-                                      and x[_GATE] < 1.0) else 0.0
+        # A fault holds the torque down: no message this tick, or the gate not open while commanding.
+        x[_STATUS["fault"]] = 1.0 if (self._was_active and (self.silent_updates > 0 or x[_GATE] < 1.0
+                                                            or x[_SESSION] != SessionState.COMMANDING_ACTIVE)) else 0.0
 
     def _initialize(self, context, discrete_state):
         x = np.array(context.get_discrete_state(self._state_index).value(), copy=True)

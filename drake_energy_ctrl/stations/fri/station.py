@@ -218,7 +218,8 @@ class FriStation(Diagram):
     def __init__(self, config: FriConfig):
         super().__init__()
         builder = DiagramBuilder()
-        client = builder.AddNamedSystem("fri_client", FriCoreClient(config))
+        client_class = FriCoreClient if config.engine == "core" else FriClient
+        client = builder.AddNamedSystem("fri_client", client_class(config))
         builder.ExportInput(client.GetInputPort(TORQUE_COMMANDED), TORQUE_COMMANDED)
         for i in range(client.num_output_ports()):
             port = client.get_output_port(i)
@@ -261,7 +262,7 @@ class FriStation(Diagram):
         """
         context = self.GetMyContextFromRoot(root_context)
         state = SessionState(int(self.GetOutputPort(SESSION_STATE).Eval(context)[0]))
-        if self._client.refused:
+        if getattr(self._client, "refused", None):
             return self._client.refused
         if not self._client.was_active and state != SessionState.COMMANDING_ACTIVE:
             return (f"the FRI session never reached COMMANDING_ACTIVE within startup_timeout "
