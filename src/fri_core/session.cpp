@@ -88,6 +88,12 @@ void Session::handle(const uint8_t* data, size_t size, bool from_robot, double a
   }
   static thread_local Monitoring m;
   DecodeError err = decode_monitoring(c_.protocol, data, size, &m);
+  if (err == DecodeError::kNone && m.has_connection && m.session_state == 0 && !m.measured_q.present) {
+    // IDLE (the session is over) may come without a measurement: keep the last one
+    m.measured_q.present = true;
+    m.measured_q.count = kJoints;
+    std::memcpy(m.measured_q.value, q_, sizeof q_);
+  }
   if (err == DecodeError::kNone && (!m.has_connection || !m.measured_q.present))
     err = DecodeError::kMissingRequired;  // usable FRI, but nothing to control from
   if (err != DecodeError::kNone) {
