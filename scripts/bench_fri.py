@@ -158,6 +158,11 @@ def breakdown(pieces, wall, cycles):
     return [(name, 1e6 * seconds / max(cycles, 1)) for name, seconds in rows]
 
 
+def core_priority(args) -> int:
+    """SCHED_FIFO priority of the core's thread: one below fri-sim, one above the diagram's thread."""
+    return max(2, args.realtime_priority - 1) if args.realtime_priority > 0 and args.engine == "core" else 0
+
+
 def build_client(args, scenario_path=None):
     """(built or None, diagram, station, q0) for the chosen client (scenario_path None: zero torque)."""
     from pydrake.systems.framework import DiagramBuilder
@@ -172,12 +177,13 @@ def build_client(args, scenario_path=None):
 
         scenario = load_scenario(scenario_path)
         scenario.duration = args.seconds
-        scenario.robot = Fri(port=0, send_period=args.period, startup_timeout=30.0, engine=args.engine)
+        scenario.robot = Fri(port=0, send_period=args.period, startup_timeout=30.0, engine=args.engine,
+                             realtime_priority=core_priority(args))
         built = build_diagram(scenario, log=not args.no_log)
         return built, built.diagram, built.station, list(scenario.q0)
     builder = DiagramBuilder()
     station = add_fri_station(builder, FriConfig(port=0, send_period=args.period, startup_timeout=30.0,
-                                                 engine=args.engine))
+                                                 engine=args.engine, realtime_priority=core_priority(args)))
     zero = builder.AddSystem(ConstantVectorSource(np.zeros(7)))
     builder.Connect(zero.get_output_port(), station.GetInputPort("torque_commanded"))
     return None, builder.Build(), station, [0.0, 0.5, 0.0, -1.0, 0.0, 1.0, 0.0]
@@ -351,15 +357,15 @@ def main(argv=None) -> int:
     parser.add_argument("--allow-contaminated", action="store_true",
                         help="print the figures of a contaminated run instead of failing")
     parser.add_argument("--realtime-priority", type=int, default=0,
-                        help="SCHED_FIFO priority of fri-sim (the client one below it); needs root or "
-                             "CAP_SYS_NICE; 0 = normal scheduling")
+                        help="SCHED_FIFO priority of fri-sim (the core's thread one below it, the diagram "
+                             "two below); needs root or CAP_SYS_NICE; 0 = normal scheduling")
     parser.add_argument("--pin", action="store_true", help="client on CPU 0, fri-sim on CPU 1")
     args = parser.parse_args(argv)
 
     from drake_energy_ctrl.stations.fri.realtime import RealtimeError, use_realtime
 
     try:  # before anything is built: fail at once, with one line
-        use_realtime(max(1, args.realtime_priority - 1) if args.realtime_priority > 0 else 0,
+        use_realtime(max(1, args.realtime_priority - 2) if args.realtime_priority > 0 else 0,
                      [0] if args.pin else None)
     except RealtimeError as error:
         print(f"bench_fri: {error}", file=sys.stderr)
