@@ -87,7 +87,8 @@ def test_the_robot_ending_the_session_fails_the_run_with_exit_1(tmp_path, fri_si
                         "--out", str(out), "--quiet", "--no-plots"], capture_output=True, text=True, timeout=300,
                        env=env)
     assert r.returncode == 1, r.stderr
-    assert "error: the run failed: the robot aborted" in r.stderr and "Traceback" not in r.stderr, r.stderr
+    # a normal end on the robot's side, not an abort
+    assert "error: the run failed: the robot ended the motion" in r.stderr and "Traceback" not in r.stderr, r.stderr
     assert "FAIL  fri_session" in r.stdout
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["run"]["status"] == "failed" and not metrics["all_passed"]

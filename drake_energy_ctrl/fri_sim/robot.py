@@ -149,7 +149,10 @@ class FriRobotSimulator:
         self._stop = threading.Event()
         self.stats = RobotSimStats()
         hw = self._h * c.time_scale
-        self._book = ReplyBook(hw, c.receive_multiplier, keep=2 * c.quality_window)
+        # The client answers every N-th message (receive multiplier N), so a
+        # reply is due within N periods, as the KUKA controller allows.
+        self._book = ReplyBook(hw * max(1, int(c.receive_multiplier)), c.receive_multiplier,
+                               keep=2 * c.quality_window)
         self._record_t: list = []
         self._record_q: list = []
         self._record_state: list = []

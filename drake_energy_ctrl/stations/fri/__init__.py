@@ -10,3 +10,33 @@
 
 The robot-side simulator is ``drake_energy_ctrl.fri_sim`` (``drake-energy-ctrl fri-sim``).
 """
+
+
+def _find_installed_core() -> None:
+    """Let ``_core`` (the compiled core, built by ``pip install``) import from a source checkout too.
+
+    ``python -m pytest`` in the repository root imports this source tree ahead of
+    the installed package, and the compiled module exists only in the installed
+    copy: add that copy's folder to this package's path.
+    """
+    import glob
+    import os
+
+    here = os.path.dirname(__file__)
+    if glob.glob(os.path.join(here, "_core.*")):
+        return
+    from importlib import metadata
+
+    try:
+        files = metadata.distribution("drake-energy-ctrl").files or ()
+    except metadata.PackageNotFoundError:
+        return
+    for file in files:
+        if file.parts[:3] == ("drake_energy_ctrl", "stations", "fri") and file.name.startswith("_core."):
+            folder = os.path.dirname(str(file.locate()))
+            if os.path.isdir(folder) and folder not in __path__:
+                __path__.append(folder)
+            return
+
+
+_find_installed_core()

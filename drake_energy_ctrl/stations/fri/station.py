@@ -268,7 +268,7 @@ class FriStation(Diagram):
             return (f"the FRI session never reached COMMANDING_ACTIVE within startup_timeout "
                     f"({self.config.startup_timeout:g} s; last state {state.name})")
         if state != SessionState.COMMANDING_ACTIVE:
-            return f"the robot aborted: the session left COMMANDING_ACTIVE for {state.name}"
+            return left_commanding(state)
         silence = self._client.silent_updates * self.config.receive_timeout
         if silence >= self.config.max_silence:
             return f"no monitoring message for {silence:.2f} s (max_silence {self.config.max_silence:g} s)"
@@ -290,6 +290,18 @@ class FriStation(Diagram):
         until it aborts on the missing replies.
         """
         self._client.close(fade_out=fade_out)
+
+
+def left_commanding(state: SessionState) -> str:
+    """One line for a session that left COMMANDING_ACTIVE for ``state``: an abort or the robot's own end.
+
+    The controller aborts to MONITORING_WAIT (connection quality too low, no
+    valid replies); a motion that ends on the robot's side (the Sunrise app,
+    fri-sim's ``--active-duration``) leaves for MONITORING_READY or IDLE.
+    """
+    if state == SessionState.MONITORING_WAIT:
+        return f"the robot aborted: the session left COMMANDING_ACTIVE for {state.name}"
+    return f"the robot ended the motion before the run's end: the session left COMMANDING_ACTIVE for {state.name}"
 
 
 def lost_share(status: dict, config: FriConfig) -> float:
@@ -316,8 +328,7 @@ def judge_fri_log(log, config: FriConfig) -> tuple[float, list]:
         after = np.flatnonzero(state[active[0]:] != SessionState.COMMANDING_ACTIVE)
         if len(after):
             i = active[0] + after[0]
-            problems.append(f"the robot aborted at t = {time[i]:.3f} s: the session left COMMANDING_ACTIVE "
-                            f"for {SessionState(int(state[i])).name}")
+            problems.append(f"{left_commanding(SessionState(int(state[i])))} at t = {time[i]:.3f} s")
     share = 1.0
     if len(log.get("fri_status", ())):
         status = dict(zip(FRI_STATUS_FIELDS, np.asarray(log["fri_status"])[-1]))
