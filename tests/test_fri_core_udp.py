@@ -7,6 +7,7 @@ only makes the test slower, never wrong).
 
 import socket
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -70,6 +71,12 @@ def test_answers_each_message_with_the_published_command(protocol):
         np.testing.assert_allclose(reply.joint_torque, 1.0)
         np.testing.assert_array_equal(reply.joint_position, Q0)
         log = core.drain()
+        for _ in range(1000):  # the last record lands just after its reply left
+            if len(log["disposition"]) >= 30:
+                break
+            time.sleep(0.01)
+            more = core.drain()
+            log = {k: np.concatenate([log[k], more[k]]) for k in log}
         assert len(log["disposition"]) == 30 and np.all(log["disposition"] == USED)
         assert np.all(log["reply_time"] >= log["arrival_time"])
         np.testing.assert_array_equal(log["sequence_counter"], np.arange(30))

@@ -88,8 +88,11 @@ void Session::handle(const uint8_t* data, size_t size, bool from_robot, double a
   }
   static thread_local Monitoring m;
   DecodeError err = decode_monitoring(c_.protocol, data, size, &m);
+  bool idle_fill = false;
   if (err == DecodeError::kNone && m.has_connection && m.session_state == 0 && !m.measured_q.present) {
-    // IDLE (the session is over) may come without a measurement: keep the last one
+    // IDLE (the session is over) may come without a measurement: keep the last
+    // one (and its time stamp, which a new session's first message is compared with)
+    idle_fill = true;
     m.measured_q.present = true;
     m.measured_q.count = kJoints;
     std::memcpy(m.measured_q.value, q_, sizeof q_);
@@ -150,7 +153,7 @@ void Session::handle(const uint8_t* data, size_t size, bool from_robot, double a
   bool in_range = true;
   for (int i = 0; i < kJoints; ++i)
     if (c_.lower[i] < c_.upper[i] && (q[i] < c_.lower[i] || q[i] > c_.upper[i])) in_range = false;
-  bool ok = in_range && (!have_ || plausible_step(m, q_, seq_, ts_, sec_, nsec_, d));
+  bool ok = idle_fill || (in_range && (!have_ || plausible_step(m, q_, seq_, ts_, sec_, nsec_, d)));
   if (!ok) {
     bool reanchor = false;
     if (in_range) {
@@ -188,7 +191,10 @@ void Session::handle(const uint8_t* data, size_t size, bool from_robot, double a
   cand_count_ = 0;
 
   double period = m.has_send_period && m.send_period_ms ? 1e-3 * m.send_period_ms : c_.send_period;
-  if (have_) {
+  if (have_ && idle_fill) {
+    if (d > 1) counters[cLost] += uint64_t(d - 1);
+    cycles_ += d;
+  } else if (have_) {
     if (d > 1) {
       counters[cLost] += uint64_t(d - 1);
       for (int64_t g = 1; g < d && g <= kMissing; ++g) note_missing(seq_ + uint32_t(g));
@@ -210,9 +216,11 @@ void Session::handle(const uint8_t* data, size_t size, bool from_robot, double a
   }
   have_ = true;
   seq_ = m.sequence_counter;
-  ts_ = m.has_timestamp;
-  sec_ = m.ts_sec;
-  nsec_ = m.ts_nsec;
+  if (!idle_fill) {
+    ts_ = m.has_timestamp;
+    sec_ = m.ts_sec;
+    nsec_ = m.ts_nsec;
+  }
   std::memcpy(q_, q, sizeof q_);
   last_arrival_ = arrival_time;
   ++counters[cUsed];

@@ -6,6 +6,9 @@
 - ``config``: ``FriConfig``, the settings of a scenario's ``robot: !Fri``;
 - ``udp``, ``realtime``: the socket and the real-time settings of the loop;
 - ``client``, ``reply``, ``records``, ``checks``: the client side of a session;
+- ``_core`` (compiled from ``src/fri_core/``), ``core``: the C++ core that owns the socket and answers
+  every robot message on its own thread, with the reply-side safety; ``core_client``: the LeafSystem
+  that exchanges snapshots with it (the station's default client);
 - ``station``: ``FriStation``, the station LeafSystem on the client.
 
 The robot-side simulator is ``drake_energy_ctrl.fri_sim`` (``drake-energy-ctrl fri-sim``).
@@ -27,16 +30,13 @@ def _find_installed_core() -> None:
         return
     from importlib import metadata
 
-    try:
-        files = metadata.distribution("drake-energy-ctrl").files or ()
-    except metadata.PackageNotFoundError:
-        return
-    for file in files:
-        if file.parts[:3] == ("drake_energy_ctrl", "stations", "fri") and file.name.startswith("_core."):
-            folder = os.path.dirname(str(file.locate()))
-            if os.path.isdir(folder) and folder not in __path__:
-                __path__.append(folder)
-            return
-
+    # (every copy on the path: an old source build's metadata may come first)
+    for distribution in metadata.distributions(name="drake-energy-ctrl"):
+        for file in distribution.files or ():
+            if file.parts[:3] == ("drake_energy_ctrl", "stations", "fri") and file.name.startswith("_core."):
+                folder = os.path.dirname(str(file.locate()))
+                if os.path.isdir(folder) and folder not in __path__:
+                    __path__.append(folder)
+                    return
 
 _find_installed_core()

@@ -1,5 +1,13 @@
 """The FRI station: a real (or fri-sim) KUKA LBR iiwa over the Fast Robot Interface.
 
+By default (``FriConfig.engine: core``) the one leaf system inside is
+:class:`~drake_energy_ctrl.stations.fri.core_client.FriCoreClient`: the
+compiled core answers the robot on its own thread and the diagram exchanges
+snapshots with it at its own pace (its module docstring has the timing and
+the reply-side safety).  What follows describes the Python client
+(``engine: python``, :class:`FriClient`), whose state table, counters and log
+the core client keeps.
+
 :class:`FriStation` exports the ports of :mod:`drake_energy_ctrl.stations.interface`
 (plus FRI status ports), so it is swappable for the simulated station.  Inside
 is one leaf system, :class:`FriClient`, that does the UDP work in its discrete
