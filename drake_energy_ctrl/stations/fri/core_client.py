@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import gc
 import logging
-import math
 import time
 from typing import Optional
 
