@@ -152,7 +152,7 @@ def test_command_bytes_equal_python_codec(protocol):
 
 
 def test_known_vectors():
-    """The fact sheet's vectors: the header-only command, raw and 2.7-framed."""
+    """Known vectors (KUKA's SDK output): the header-only command, raw and 2.7-framed."""
     header_only = CommandMessage(sequence_counter=0, reflected_sequence_counter=6)
     assert encode_command("fri1", header_only).hex() == "0a080881800d10001806"
     zero = CommandMessage(sequence_counter=0, reflected_sequence_counter=0)
