@@ -1,5 +1,13 @@
 """The FRI station: a real (or fri-sim) KUKA LBR iiwa over the Fast Robot Interface.
 
+By default (``FriConfig.engine: core``) the one leaf system inside is
+:class:`~drake_energy_ctrl.stations.fri.core_client.FriCoreClient`: the
+compiled core answers the robot on its own thread and the diagram exchanges
+snapshots with it at its own pace (its module docstring has the timing and
+the reply-side safety).  What follows describes the Python client
+(``engine: python``, :class:`FriClient`), whose state table, counters and log
+the core client keeps.
+
 :class:`FriStation` exports the ports of :mod:`drake_energy_ctrl.stations.interface`
 (plus FRI status ports), so it is swappable for the simulated station.  Inside
 is one leaf system, :class:`FriClient`, that does the UDP work in its discrete
@@ -173,6 +181,7 @@ from drake_energy_ctrl.stations.fri.client import (
     FriClient,
     ReceivedLog,
 )
+from drake_energy_ctrl.stations.fri.core_client import FriCoreClient
 from drake_energy_ctrl.stations.interface import TORQUE_COMMANDED
 
 
@@ -217,7 +226,8 @@ class FriStation(Diagram):
     def __init__(self, config: FriConfig):
         super().__init__()
         builder = DiagramBuilder()
-        client = builder.AddNamedSystem("fri_client", FriClient(config))
+        client_class = FriCoreClient if config.engine == "core" else FriClient
+        client = builder.AddNamedSystem("fri_client", client_class(config))
         builder.ExportInput(client.GetInputPort(TORQUE_COMMANDED), TORQUE_COMMANDED)
         for i in range(client.num_output_ports()):
             port = client.get_output_port(i)
@@ -226,7 +236,7 @@ class FriStation(Diagram):
         self._client = client
 
     @property
-    def client(self) -> FriClient:
+    def client(self) -> FriCoreClient:
         return self._client
 
     @property
@@ -260,11 +270,13 @@ class FriStation(Diagram):
         """
         context = self.GetMyContextFromRoot(root_context)
         state = SessionState(int(self.GetOutputPort(SESSION_STATE).Eval(context)[0]))
+        if getattr(self._client, "refused", None):
+            return self._client.refused
         if not self._client.was_active and state != SessionState.COMMANDING_ACTIVE:
             return (f"the FRI session never reached COMMANDING_ACTIVE within startup_timeout "
                     f"({self.config.startup_timeout:g} s; last state {state.name})")
         if state != SessionState.COMMANDING_ACTIVE:
-            return f"the robot aborted: the session left COMMANDING_ACTIVE for {state.name}"
+            return left_commanding(state)
         silence = self._client.silent_updates * self.config.receive_timeout
         if silence >= self.config.max_silence:
             return f"no monitoring message for {silence:.2f} s (max_silence {self.config.max_silence:g} s)"
@@ -286,6 +298,18 @@ class FriStation(Diagram):
         until it aborts on the missing replies.
         """
         self._client.close(fade_out=fade_out)
+
+
+def left_commanding(state: SessionState) -> str:
+    """One line for a session that left COMMANDING_ACTIVE for ``state``: an abort or the robot's own end.
+
+    The controller aborts to MONITORING_WAIT (connection quality too low, no
+    valid replies); a motion that ends on the robot's side (the Sunrise app,
+    fri-sim's ``--active-duration``) leaves for MONITORING_READY or IDLE.
+    """
+    if state == SessionState.MONITORING_WAIT:
+        return f"the robot aborted: the session left COMMANDING_ACTIVE for {state.name}"
+    return f"the robot ended the motion before the run's end: the session left COMMANDING_ACTIVE for {state.name}"
 
 
 def lost_share(status: dict, config: FriConfig) -> float:
@@ -312,8 +336,7 @@ def judge_fri_log(log, config: FriConfig) -> tuple[float, list]:
         after = np.flatnonzero(state[active[0]:] != SessionState.COMMANDING_ACTIVE)
         if len(after):
             i = active[0] + after[0]
-            problems.append(f"the robot aborted at t = {time[i]:.3f} s: the session left COMMANDING_ACTIVE "
-                            f"for {SessionState(int(state[i])).name}")
+            problems.append(f"{left_commanding(SessionState(int(state[i])))} at t = {time[i]:.3f} s")
     share = 1.0
     if len(log.get("fri_status", ())):
         status = dict(zip(FRI_STATUS_FIELDS, np.asarray(log["fri_status"])[-1]))
