@@ -156,7 +156,7 @@ def joint_envelope(limits, effort, M, braking: float) -> list[JointEnvelope]:
     for i in range(limits.num_joints):
         best = None
         for qa in (float(limits.q_activation_lower[i]), float(limits.q_activation_upper[i])):
-            E_field, d_sat = absorbed_energy(lambda d: joint_field_torque(d, qa, limits.omega, limits.dq_min),
+            E_field, d_sat = absorbed_energy(lambda d, qa=qa: joint_field_torque(d, qa, limits.omega, limits.dq_min),
                                              limits.dq_min, qa, float(effort[i]))
             E_stop = max(E_field, braking * float(effort[i]) * (qa - limits.dq_min))
             if best is None or E_stop < best[0]:
