@@ -57,10 +57,10 @@ def new_name(fullname: str) -> str | None:
     """The module path now holding the 0.1 module ``fullname``, or None if it did not move."""
     if not fullname.startswith(_PREFIX):
         return None
-    old = fullname[len(_PREFIX):]
+    old = fullname[len(_PREFIX) :]
     for moved, new in sorted(MOVED.items(), key=lambda kv: -len(kv[0])):
         if old == moved or old.startswith(moved + "."):
-            return _PREFIX + new + old[len(moved):]
+            return _PREFIX + new + old[len(moved) :]
     return None
 
 
@@ -73,8 +73,9 @@ class _Alias(importlib.abc.MetaPathFinder, importlib.abc.Loader):
 
     def create_module(self, spec):
         new = new_name(spec.name)
-        warnings.warn(f"{spec.name} moved to {new}; the old path goes away in the next release",
-                      DeprecationWarning, stacklevel=2)
+        warnings.warn(
+            f"{spec.name} moved to {new}; the old path goes away in the next release", DeprecationWarning, stacklevel=2
+        )
         return importlib.import_module(new)
 
     def exec_module(self, module):

@@ -71,8 +71,10 @@ EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 def _print_summary(run_info: dict, claims, out_dir: Path | None) -> None:
     rtf = run_info["real_time_factor"]
-    print(f"scenario {run_info['scenario']}: {run_info['simulated_time_s']:.2f} s simulated in "
-          f"{run_info['wall_time_s']:.1f} s (real-time factor {rtf:.2f})")
+    print(
+        f"scenario {run_info['scenario']}: {run_info['simulated_time_s']:.2f} s simulated in "
+        f"{run_info['wall_time_s']:.1f} s (real-time factor {rtf:.2f})"
+    )
     dmin = run_info["min_wall_distance_m"]
     if dmin is not None:
         print(f"  min wall distance  {1000 * dmin:8.2f} mm")
@@ -103,9 +105,15 @@ def _load(path: str, settings=()):
 
 
 def _add_set_arg(p) -> None:
-    p.add_argument("--set", dest="settings", action="append", default=[], metavar="PATH=VALUE",
-                   help="set one scenario field, by the field paths of the sweeps (e.g. --set robot.port=30251, "
-                        "--set walls[0].stiffness=20); repeatable")
+    p.add_argument(
+        "--set",
+        dest="settings",
+        action="append",
+        default=[],
+        metavar="PATH=VALUE",
+        help="set one scenario field, by the field paths of the sweeps (e.g. --set robot.port=30251, "
+        "--set walls[0].stiffness=20); repeatable",
+    )
 
 
 def _check_duration(duration, scenario_duration=None) -> None:
@@ -171,8 +179,9 @@ def _lock_out_dir(out: Path) -> None:
         fh.seek(0)
         holder = fh.read().strip() or "unknown"
         fh.close()
-        raise _BadInput(f"--out: {out} is in use by another run (pid {holder}); wait for it to end or choose "
-                        "another --out") from None
+        raise _BadInput(
+            f"--out: {out} is in use by another run (pid {holder}); wait for it to end or choose another --out"
+        ) from None
     fh.seek(0)
     fh.truncate()
     fh.write(f"{os.getpid()}\n")
@@ -188,8 +197,10 @@ def _with_controller_period(scenario, period):
     from drake_energy_ctrl.common.validation import ConfigError
 
     if not scenario.simulated:
-        raise _BadInput(f"--controller-period: sets the simulated robot's controller period (robot: !Sim); "
-                        f"this scenario's robot is !{type(scenario.robot).__name__}")
+        raise _BadInput(
+            f"--controller-period: sets the simulated robot's controller period (robot: !Sim); "
+            f"this scenario's robot is !{type(scenario.robot).__name__}"
+        )
     try:
         hold_steps(period, scenario.robot.time_step)
     except ConfigError as e:
@@ -206,8 +217,11 @@ def _print_envelope(scenario) -> None:
         print(line)
     origins = [w.name for w in scenario.walls if w.contact_mode(scenario.wall_field) == "origins"]
     if origins:
-        print(f"warning: walls {', '.join(origins)} act on the link origins (contact: origins): the links' bodies "
-              f"are not kept out of them; see the min body distance below", file=sys.stderr)
+        print(
+            f"warning: walls {', '.join(origins)} act on the link origins (contact: origins): the links' bodies "
+            f"are not kept out of them; see the min body distance below",
+            file=sys.stderr,
+        )
 
 
 def _cmd_simulate(args) -> int:
@@ -223,8 +237,15 @@ def _cmd_simulate(args) -> int:
 
         meshcat = make_meshcat()
         print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr)
-    _, claims, run_info = run_scenario(scenario, out, duration=args.duration, progress=not args.quiet,
-                                       plots=not args.no_plots, meshcat=meshcat, interactive=args.interactive)
+    _, claims, run_info = run_scenario(
+        scenario,
+        out,
+        duration=args.duration,
+        progress=not args.quiet,
+        plots=not args.no_plots,
+        meshcat=meshcat,
+        interactive=args.interactive,
+    )
     _print_summary(run_info, claims, out)
     from drake_energy_ctrl.analysis.metrics import claims_hold
 
@@ -285,8 +306,15 @@ def _cmd_reproduce(args) -> int:
             raise _BadInput(f"--scenarios: unknown scenario {k!r}; the paper's scenarios are {', '.join(known)}")
     out = _check_out_dir(Path(args.out))
     _lock_out_dir(out)
-    data = reproduce(out, scenarios=keys, duration=args.duration, edge=not args.no_edge, edge_steps=args.edge_steps,
-                     jobs=args.jobs, progress=not args.quiet)
+    data = reproduce(
+        out,
+        scenarios=keys,
+        duration=args.duration,
+        edge=not args.no_edge,
+        edge_steps=args.edge_steps,
+        jobs=args.jobs,
+        progress=not args.quiet,
+    )
     print(f"wrote {out / 'report.md'} ({data['wall_time_s']:.0f} s)")
     from drake_energy_ctrl.analysis.metrics import FAILED, NOT_EXERCISED, claim_verdict, claims_hold, verdict_counts
     from drake_energy_ctrl.analysis.metrics import verdict_sentence
@@ -320,14 +348,20 @@ def _engine(args):
         import importlib.util
 
         if importlib.util.find_spec("distributed") is None:
-            raise _BadInput("--workers: Dask is not installed (pip install 'drake-energy-ctrl[dist]'); "
-                            "--workers 0 runs in this process")
+            raise _BadInput(
+                "--workers: Dask is not installed (pip install 'drake-energy-ctrl[dist]'); "
+                "--workers 0 runs in this process"
+            )
     return engine
 
 
 def _add_engine_args(p) -> None:
-    p.add_argument("--workers", type=int, default=None,
-                   help="local Dask worker processes (default: one per core; 0: serial, in this process)")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="local Dask worker processes (default: one per core; 0: serial, in this process)",
+    )
     p.add_argument("--scheduler", default=None, help="run on an existing Dask cluster, e.g. tcp://HOST:8786")
     p.add_argument("--resume", action="store_true", help="keep the rows already in --out and run only the rest")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -340,9 +374,11 @@ def _cmd_sweep(args) -> int:
     out = _check_out_dir(Path(args.out))
     _lock_out_dir(out)
     summary = run_sweep(args.spec, out, engine=engine, resume=args.resume, progress=not args.quiet)
-    print(f"wrote {summary['table']} ({summary['tasks']} runs: {summary['executed']} run now, "
-          f"{summary['resumed']} resumed, {summary['failed']} failed; {summary['wall_time_s']:.1f} s, "
-          f"{summary['rate_runs_per_s']:.2f} runs/s on {summary['engine']})")
+    print(
+        f"wrote {summary['table']} ({summary['tasks']} runs: {summary['executed']} run now, "
+        f"{summary['resumed']} resumed, {summary['failed']} failed; {summary['wall_time_s']:.1f} s, "
+        f"{summary['rate_runs_per_s']:.2f} runs/s on {summary['engine']})"
+    )
     for f in summary["figures"]:
         print(f"wrote {f}")
     return EXIT_OK
@@ -355,8 +391,10 @@ def _cmd_tune(args) -> int:
     out = _check_out_dir(Path(args.out))
     _lock_out_dir(out)
     result = tune(args.spec, out, engine=engine, resume=args.resume, progress=not args.quiet)
-    print(f"wrote {out / 'report.md'} ({len(result['candidates'])} candidates, {result['runs_executed']} runs, "
-          f"{result['wall_time_s']:.0f} s on {result['engine']})")
+    print(
+        f"wrote {out / 'report.md'} ({len(result['candidates'])} candidates, {result['runs_executed']} runs, "
+        f"{result['wall_time_s']:.0f} s on {result['engine']})"
+    )
     if result["best"] is None:
         print("  no candidate kept every safety claim")
         return EXIT_FAILED
@@ -377,11 +415,21 @@ def _cmd_trials(args) -> int:
         raise _BadInput(f"--max-duration: must be in [0.5, 60] s, got {args.max_duration}")
     out = _check_out_dir(Path(args.out))
     _lock_out_dir(out)
-    result = run_trials(args.runs, args.seed, out, engine=engine, resume=args.resume, progress=not args.quiet,
-                        max_duration=args.max_duration, beyond=args.beyond)
-    print(f"wrote {result['table']} ({result['executed']} run now; {result['wall_time_s']:.0f} s, "
-          f"{result['rate_runs_per_s']:.3f} runs/s on {result['engine']}; contact modes: "
-          f"{', '.join(result['contact_modes'])})")
+    result = run_trials(
+        args.runs,
+        args.seed,
+        out,
+        engine=engine,
+        resume=args.resume,
+        progress=not args.quiet,
+        max_duration=args.max_duration,
+        beyond=args.beyond,
+    )
+    print(
+        f"wrote {result['table']} ({result['executed']} run now; {result['wall_time_s']:.0f} s, "
+        f"{result['rate_runs_per_s']:.3f} runs/s on {result['engine']}; contact modes: "
+        f"{', '.join(result['contact_modes'])})"
+    )
     for kind, n in sorted(result["by_kind"].items()):
         print(f"  {kind}: {n}")
     if result["violations"]:
@@ -393,8 +441,10 @@ def _cmd_trials(args) -> int:
         print("  |---|---|---|---|---|---|")
         for d in result["degradation"]:
             ratio = "-" if d["outside_ratio"] is None else f"{d['outside_ratio']:.2f}"
-            print(f"  | {d['key']} | {ratio} | {d['degraded']} | {1e3 * (d['max_crossing_m'] or 0.0):.1f} | "
-                  f"{d['max_torque_step']:.2f} | {d['min_joint_margin']:.4f} |")
+            print(
+                f"  | {d['key']} | {ratio} | {d['degraded']} | {1e3 * (d['max_crossing_m'] or 0.0):.1f} | "
+                f"{d['max_torque_step']:.2f} | {d['min_joint_margin']:.4f} |"
+            )
     print(f"runs={result['runs']} violations={result['violations']}")
     return EXIT_FAILED if result["violations"] else EXIT_OK
 
@@ -434,17 +484,27 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("scenario", help="scenario YAML file (see diagrams/)")
     s.add_argument("--out", required=True, help="output folder")
     s.add_argument("--duration", type=float, default=None, help="simulate this long instead (s)")
-    s.add_argument("--controller-period", type=float, default=None,
-                   help="run the controller every this many s, a whole number of plant steps, the station holding "
-                        "each command in between (robot: !Sim {controller_period})")
+    s.add_argument(
+        "--controller-period",
+        type=float,
+        default=None,
+        help="run the controller every this many s, a whole number of plant steps, the station holding "
+        "each command in between (robot: !Sim {controller_period})",
+    )
     s.add_argument("--meshcat", action="store_true", help="visualise in Meshcat and save replay.html")
-    s.add_argument("--interactive", action="store_true",
-                   help="Meshcat sliders for Kt, E_max, P_max, wall stiffness and the target (implies --meshcat)")
+    s.add_argument(
+        "--interactive",
+        action="store_true",
+        help="Meshcat sliders for Kt, E_max, P_max, wall stiffness and the target (implies --meshcat)",
+    )
     s.add_argument("--no-plots", action="store_true", help="skip the plots")
     s.add_argument("--quiet", action="store_true", help="no progress bar")
     _add_set_arg(s)
-    s.add_argument("--strict", action="store_true",
-                   help="exit 1 unless every claim was exercised and held (a claim not exercised counts as failed)")
+    s.add_argument(
+        "--strict",
+        action="store_true",
+        help="exit 1 unless every claim was exercised and held (a claim not exercised counts as failed)",
+    )
     w = sub.add_parser("view", help="draw the cell in Meshcat at the start posture; starts no station")
     w.add_argument("scenario")
     w.add_argument("--html", default=None, help="also save the drawing as a static page (FILE.html)")
@@ -462,8 +522,9 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--edge-steps", type=int, default=6, help="bisection steps per edge (default 6)")
     r.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
     r.add_argument("--quiet", action="store_true", help="no progress lines")
-    r.add_argument("--strict", action="store_true",
-                   help="exit 1 unless every claim was exercised and held with zone damping")
+    r.add_argument(
+        "--strict", action="store_true", help="exit 1 unless every claim was exercised and held with zone damping"
+    )
     w = sub.add_parser("sweep", help="run a scenario over a grid of parameters; write a table and plots")
     w.add_argument("spec", help="sweep spec YAML (see diagrams/sweeps/wall_field.yaml)")
     w.add_argument("--out", required=True, help="output folder")
@@ -474,8 +535,11 @@ def _parser() -> argparse.ArgumentParser:
     _add_engine_args(t)
     tr = sub.add_parser("trials", help="randomized closed-loop trials judged from their logs")
     tr.add_argument("--runs", type=int, required=True, help="number of trials")
-    tr.add_argument("--beyond", action="store_true",
-                    help="draw the people outside the safety envelope and report how the controller degrades")
+    tr.add_argument(
+        "--beyond",
+        action="store_true",
+        help="draw the people outside the safety envelope and report how the controller degrades",
+    )
     tr.add_argument("--seed", type=int, default=0, help="seed of the campaign (trial i draws from [seed, i])")
     tr.add_argument("--out", required=True, help="output folder")
     tr.add_argument("--max-duration", type=float, default=8.0, help="longest trial, s (default 8)")
@@ -496,7 +560,9 @@ def main(argv=None) -> int:
     if threading.current_thread() is threading.main_thread():
         # SIGTERM ends a run like Ctrl-C: the torque fades out, the log is written.
         signal.signal(signal.SIGTERM, signal.default_int_handler)
-    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    logging.basicConfig(
+        level=logging.INFO if args.verbose else logging.WARNING, format="%(levelname)s %(name)s: %(message)s"
+    )
     from drake_energy_ctrl.common.validation import ConfigError
 
     try:

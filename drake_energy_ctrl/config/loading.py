@@ -61,8 +61,9 @@ def load_typed(schema: type, raw: dict, defaults=None):
             return yaml_load_typed(schema=schema, data=yaml_dump(raw), defaults=defaults)
         except Exception as e:  # pydrake raises RuntimeError, ValueError or TypeError
             text = str(e).strip()
-            problem = (_problem(raw, schema, "", scalars=True, base=defaults)
-                       or (text.splitlines()[0] if text else type(e).__name__))
+            problem = _problem(raw, schema, "", scalars=True, base=defaults) or (
+                text.splitlines()[0] if text else type(e).__name__
+            )
     raise ConfigError(problem)
 
 
@@ -203,8 +204,10 @@ def _union_problem(value, members: list, path: str, scalars: bool, base=None) ->
     tag = value.get(_TAG)
     if tag is None and base is not None and type(base) in members and type(base) is not members[0]:
         # An untagged entry is the first member, whatever the base had: say so rather than drop the base's type.
-        return (f"{path}: the base is {tag_of(type(base))}; an overlay entry without a tag is {tags[0]}: "
-                f"write {path}: {tag_of(type(base))} {{...}} to change the base's fields")
+        return (
+            f"{path}: the base is {tag_of(type(base))}; an overlay entry without a tag is {tags[0]}: "
+            f"write {path}: {tag_of(type(base))} {{...}} to change the base's fields"
+        )
     if tag is not None and tag not in tags:
         return f"{path}: unknown type {tag}{suggest(tag, tags, 'types')}"
     chosen = members[tags.index(tag)] if tag is not None else members[0]
@@ -212,12 +215,15 @@ def _union_problem(value, members: list, path: str, scalars: bool, base=None) ->
         unknown = [k for k in value if k not in fields_of(chosen)]
         fits = [m for m in members[1:] if set(value) <= set(fields_of(m))]
         if unknown and fits:
-            return (f"{_join(path, unknown[0])}: unknown field of {tags[0]} (an untagged entry); "
-                    f"tag it {tag_of(fits[0])}")
+            return (
+                f"{_join(path, unknown[0])}: unknown field of {tags[0]} (an untagged entry); tag it {tag_of(fits[0])}"
+            )
         owners = [m for m in members[1:] if unknown and unknown[0] in fields_of(m)]
         if unknown and owners:
-            return (f"{_join(path, unknown[0])}: unknown field of {tags[0]}, the station this entry is; "
-                    f"{unknown[0]} is a field of {', '.join(tag_of(m) for m in owners)}")
+            return (
+                f"{_join(path, unknown[0])}: unknown field of {tags[0]}, the station this entry is; "
+                f"{unknown[0]} is a field of {', '.join(tag_of(m) for m in owners)}"
+            )
     same = base if base is not None and type(base) is chosen else None
     return _fields_problem({k: v for k, v in value.items() if k != _TAG}, chosen, path, scalars, same)
 

@@ -41,8 +41,10 @@ def check_with_model(s, plant=None) -> None:
         )
     for i, hand in enumerate(s.hands):
         if hand.contact >= s.duration:
-            raise ConfigError(f"hands[{i}].contact: {hand.contact!r} s is not before the end of the run "
-                              f"(duration {s.duration!r} s), so the hand never acts")
+            raise ConfigError(
+                f"hands[{i}].contact: {hand.contact!r} s is not before the end of the run "
+                f"(duration {s.duration!r} s), so the hand never acts"
+            )
 
     limits = joint_limits(plant)
     q0 = np.asarray(s.q0, dtype=float)
@@ -70,7 +72,8 @@ def check_with_model(s, plant=None) -> None:
         for i in range(7):
             if not lower[i] <= q0[i] <= upper[i]:
                 raise ConfigError(
-                    f"q0[{i}]: {q0[i]!r} rad is beyond the controller limits [{lower[i]:.4f}, {upper[i]:.4f}]")
+                    f"q0[{i}]: {q0[i]!r} rad is beyond the controller limits [{lower[i]:.4f}, {upper[i]:.4f}]"
+                )
 
     for key, cartesian in (("pushes", CartesianPush), ("hands", CartesianHand)):
         for i, entry in enumerate(getattr(s, key)):
@@ -82,8 +85,10 @@ def check_with_model(s, plant=None) -> None:
     for i, hand in enumerate(s.hands):  # a hand pulls no harder than a scripted push may push
         cap, unit = (MAX_PUSH_FORCE, "N") if isinstance(hand, CartesianHand) else (MAX_PUSH_TORQUE, "N m")
         if hand.max_force > cap:
-            raise ConfigError(f"hands[{i}].max_force: {float(hand.max_force):.6g} {unit} is more than a push may "
-                              f"apply ({cap:g} {unit})")
+            raise ConfigError(
+                f"hands[{i}].max_force: {float(hand.max_force):.6g} {unit} is more than a push may "
+                f"apply ({cap:g} {unit})"
+            )
 
     from drake_energy_ctrl.robot.kinematics import RobotKinematics
 
@@ -217,8 +222,10 @@ def _check_reach(s, kin) -> None:
     for i, wp in enumerate(s.trajectory.waypoints):
         far = float(np.linalg.norm(np.asarray(wp.position, dtype=float) - shoulder))
         if far > reach + REACH_TOLERANCE:
-            raise ConfigError(f"trajectory.waypoints[{i}].position: {far:.3f} m from the shoulder (link 2's origin), "
-                              f"beyond the arm's reach of {reach:.3f} m (by more than {REACH_TOLERANCE:g} m)")
+            raise ConfigError(
+                f"trajectory.waypoints[{i}].position: {far:.3f} m from the shoulder (link 2's origin), "
+                f"beyond the arm's reach of {reach:.3f} m (by more than {REACH_TOLERANCE:g} m)"
+            )
 
 
 def scenario_envelope(s, plant=None, kin=None):
@@ -231,7 +238,8 @@ def scenario_envelope(s, plant=None, kin=None):
         from drake_energy_ctrl.robot.kinematics import RobotKinematics
 
         kin = RobotKinematics(plant, LINK_NAMES, s.controller.end_effector_frame).compute(
-            np.asarray(s.q0, dtype=float), np.zeros(7))
+            np.asarray(s.q0, dtype=float), np.zeros(7)
+        )
     model = joint_limits(plant)
     jl, f = s.joint_limits, s.wall_field
     braking = jl.braking if jl.enabled else 0.0
@@ -241,8 +249,19 @@ def scenario_envelope(s, plant=None, kin=None):
         l = wall.stiffness if wall.stiffness is not None else f.stiffness
         if l == 0.0:
             continue
-        env.walls.append(wall_envelope(shape, [LINK_NAMES.index(n) for n in links], kin, model.effort, float(x),
-                                       float(l), float(f.gamma), float(f.d_min), LINK_NAMES))
+        env.walls.append(
+            wall_envelope(
+                shape,
+                [LINK_NAMES.index(n) for n in links],
+                kin,
+                model.effort,
+                float(x),
+                float(l),
+                float(f.gamma),
+                float(f.d_min),
+                LINK_NAMES,
+            )
+        )
     if jl.enabled and jl.omega > 0.0:
         lower, upper = jl.bounds(model.lower, model.upper)
         limits = JointLimitParameters(lower, upper, jl.activation_lower, jl.activation_upper, jl.omega, jl.dq_min)
@@ -260,15 +279,18 @@ def _check_envelope(s, plant, kin) -> None:
             raise ConfigError(
                 f"{where}: wall {w.name!r}'s force reaches the drives' {w.F_drive_N:.0f} N at {w.link} already "
                 f"{1e3 * w.d_sat_m:.1f} mm from it, in the outer half of its {1e3 * w.activation_m:.0f} mm zone; "
-                f"lower the stiffness")
+                f"lower the stiffness"
+            )
     for w in sorted(env.walls, key=lambda w: w.E_stop_J):  # the weakest wall named first
         if s.controller.E_max > w.E_stop_J:
             raise ConfigError(
                 f"controller.E_max: {s.controller.E_max:g} J is more than wall {w.name!r} can stop "
                 f"({w.E_stop_J:.3g} J at {w.link}, the drives saturating at {1e3 * w.d_sat_m:.1f} mm); lower E_max "
-                f"or widen the wall's activation distance")
+                f"or widen the wall's activation distance"
+            )
     for j in env.joints:
         if s.controller.E_max > j.E_stop_J:
             raise ConfigError(
                 f"controller.E_max: {s.controller.E_max:g} J is more than the limits of joint {j.joint} can stop "
-                f"({j.E_stop_J:.3g} J); lower E_max or raise joint_limits.braking")
+                f"({j.E_stop_J:.3g} J); lower E_max or raise joint_limits.braking"
+            )

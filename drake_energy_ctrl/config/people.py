@@ -183,8 +183,9 @@ class JointPush:
         """Raise ``ConfigError`` naming the field."""
         check_finite("torque", self.torque, shape=())
         if abs(self.torque) > MAX_PUSH_TORQUE:
-            raise ConfigError(f"torque: {self.torque!r} N m is more than a scripted push may apply "
-                              f"({MAX_PUSH_TORQUE:g} N m)")
+            raise ConfigError(
+                f"torque: {self.torque!r} N m is more than a scripted push may apply ({MAX_PUSH_TORQUE:g} N m)"
+            )
         _check_profile(self)
 
 
@@ -199,6 +200,13 @@ Hand = typing.Union[CartesianHand, JointHand]
 Push = typing.Union[CartesianPush, JointPush]
 
 __all__ = [
-    "CartesianHand", "CartesianPush", "Hand", "JointHand", "JointPush", "MAX_HAND_SPEED", "MAX_PUSH_FORCE",
-    "MAX_PUSH_TORQUE", "Push",
+    "CartesianHand",
+    "CartesianPush",
+    "Hand",
+    "JointHand",
+    "JointPush",
+    "MAX_HAND_SPEED",
+    "MAX_PUSH_FORCE",
+    "MAX_PUSH_TORQUE",
+    "Push",
 ]

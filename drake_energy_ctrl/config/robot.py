@@ -53,8 +53,10 @@ def hold_steps(controller_period: float | None, time_step: float) -> int:
         raise ConfigError(f"controller_period: must be at most {MAX_CONTROLLER_PERIOD:g} s, got {period!r}")
     steps = round(period / time_step)
     if steps < 1 or abs(period / time_step - steps) > 1e-9 * steps:
-        raise ConfigError(f"controller_period: must be a whole number of plant steps (time_step {time_step:g} s: "
-                          f"{time_step:g}, {2 * time_step:g}, ... s), got {period!r}")
+        raise ConfigError(
+            f"controller_period: must be a whole number of plant steps (time_step {time_step:g} s: "
+            f"{time_step:g}, {2 * time_step:g}, ... s), got {period!r}"
+        )
     return steps
 
 
@@ -62,8 +64,10 @@ def _check_plant_config(config: MultibodyPlantConfig, time_step: float) -> None:
     """A plant config the station can apply: its time step the robot's, Drake's own checks passed."""
     default = MultibodyPlantConfig().time_step
     if config.time_step not in (default, time_step):
-        raise ConfigError(f"time_step: the plant steps at robot.time_step ({time_step:g} s); set that instead, "
-                          f"got {config.time_step!r}")
+        raise ConfigError(
+            f"time_step: the plant steps at robot.time_step ({time_step:g} s); set that instead, "
+            f"got {config.time_step!r}"
+        )
     for field in MultibodyPlantConfig.__fields__:  # one field at a time, so the message names it
         probe = MultibodyPlantConfig(time_step=time_step)
         setattr(probe, field.name, getattr(config, field.name))
@@ -177,13 +181,16 @@ class Sim:
                 _check_plant_config(self.plant_config, self.time_step)
         if self.time_step > MAX_TIME_STEP:
             raise ConfigError(
-                f"time_step: must be <= {MAX_TIME_STEP} s for a stable 1 kHz-class controller, got {self.time_step!r}")
+                f"time_step: must be <= {MAX_TIME_STEP} s for a stable 1 kHz-class controller, got {self.time_step!r}"
+            )
         hold_steps(self.controller_period, self.time_step)
         rate = self.target_realtime_rate
         if not (rate == 0.0 or MIN_REALTIME_RATE <= rate <= MAX_REALTIME_RATE):
             # Slower than 1/100 of real time a 1 h run would take over four days.
-            raise ConfigError(f"target_realtime_rate: must be 0 (as fast as possible) or {MIN_REALTIME_RATE:g} to "
-                              f"{MAX_REALTIME_RATE:g} x real time, got {rate!r}")
+            raise ConfigError(
+                f"target_realtime_rate: must be 0 (as fast as possible) or {MIN_REALTIME_RATE:g} to "
+                f"{MAX_REALTIME_RATE:g} x real time, got {rate!r}"
+            )
         with within("friction"):
             self.friction.validate()
 

@@ -219,7 +219,9 @@ class WallConfig:
             self.shape.validate(self.name)
             check = getattr(self.shape, "validate_activation", None)  # a shape whose geometry must fit the field
             if check is not None:
-                check(self.activation_distance if self.activation_distance is not None else defaults.activation_distance)
+                check(
+                    self.activation_distance if self.activation_distance is not None else defaults.activation_distance
+                )
 
 
 @dataclass
@@ -398,8 +400,10 @@ class Scenario:
             names.add(wall.name)
         for key, what in (("pushes", "scripted pushes"), ("hands", "simulated hands")):
             if getattr(self, key) and not self.simulated:
-                raise ConfigError(f"{key}: {what} act on the simulated robot only (robot: !Sim), "
-                                  f"got robot !{type(self.robot).__name__}")
+                raise ConfigError(
+                    f"{key}: {what} act on the simulated robot only (robot: !Sim), "
+                    f"got robot !{type(self.robot).__name__}"
+                )
         for i, push in enumerate(self.pushes):
             with within(f"pushes[{i}]"):
                 push.validate()
@@ -410,8 +414,10 @@ class Scenario:
                     raise ConfigError(f"name: duplicate hand name {hand.name!r}")
                 hand.validate()
                 if hand.contact >= self.duration:
-                    raise ConfigError(f"contact: {float(hand.contact)!r} s is not before the end of the run "
-                                      f"(duration {self.duration} s)")
+                    raise ConfigError(
+                        f"contact: {float(hand.contact)!r} s is not before the end of the run "
+                        f"(duration {self.duration} s)"
+                    )
             names.add(hand.name)
         for i, name in enumerate(self.figures):
             if name not in FIGURES:
@@ -443,25 +449,36 @@ def load_scenario(path, *, validate: bool = True, settings=(), _chain: tuple = (
         text = data.decode("utf-8")
     except UnicodeDecodeError as e:
         raise ScenarioError(f"{path}: not UTF-8 text: byte 0x{data[e.start]:02x} at offset {e.start}") from None
-    return loads_scenario(text, source=str(path), validate=validate, base_dir=path.parent, settings=settings,
-                          _chain=_chain + (path.resolve(),))
+    return loads_scenario(
+        text,
+        source=str(path),
+        validate=validate,
+        base_dir=path.parent,
+        settings=settings,
+        _chain=_chain + (path.resolve(),),
+    )
 
 
 def _load_base(name, source: str, base_dir, chain: tuple) -> "Scenario":
     """The scenario an overlay's ``base:`` names, unvalidated (the overlay is validated as a whole)."""
     if not isinstance(name, str) or not name.strip():
-        raise ConfigError(f"{BASE_KEY}: must be a scenario file name, e.g. base: scenario1_multi_wall.yaml, got {name!r}")
+        raise ConfigError(
+            f"{BASE_KEY}: must be a scenario file name, e.g. base: scenario1_multi_wall.yaml, got {name!r}"
+        )
     path = Path(name)
     if not path.is_absolute():
         if base_dir is None:
-            raise ConfigError(f"{BASE_KEY}: {name!r} is relative, and a scenario given as text has no folder to "
-                              "resolve it in (load it from a file, or give an absolute path)")
+            raise ConfigError(
+                f"{BASE_KEY}: {name!r} is relative, and a scenario given as text has no folder to "
+                "resolve it in (load it from a file, or give an absolute path)"
+            )
         path = Path(base_dir) / path
     if not path.is_file():
         raise ConfigError(f"{BASE_KEY}: no scenario file {name!r} beside {source}")
     if path.resolve() in chain:
-        raise ConfigError(f"{BASE_KEY}: {name!r} is a base of itself ({' -> '.join(p.name for p in chain)} -> "
-                          f"{path.name})")
+        raise ConfigError(
+            f"{BASE_KEY}: {name!r} is a base of itself ({' -> '.join(p.name for p in chain)} -> {path.name})"
+        )
     if len(chain) >= MAX_BASE_DEPTH:
         raise ConfigError(f"{BASE_KEY}: more than {MAX_BASE_DEPTH} bases deep at {name!r}")
     try:
@@ -507,8 +524,9 @@ def apply_settings(scenario: "Scenario", settings) -> "Scenario":
         raise ConfigError(f"--set: {e}") from None
 
 
-def loads_scenario(text: str, *, source: str = "<scenario>", validate: bool = True, base_dir=None,
-                   settings=(), _chain: tuple = ()) -> Scenario:
+def loads_scenario(
+    text: str, *, source: str = "<scenario>", validate: bool = True, base_dir=None, settings=(), _chain: tuple = ()
+) -> Scenario:
     """Load and validate a scenario from YAML text (an overlay on its ``base:``, resolved in ``base_dir``)."""
     try:
         _refuse_alias_bombs(text)
@@ -580,8 +598,10 @@ def _refuse_alias_bombs(text: str) -> None:
             return sizes[key]
         if key in open_nodes:
             mark = node.start_mark
-            raise ConfigError(f"a YAML alias refers to the value that contains it (line {mark.line + 1}): "
-                              "a recursive alias has no end")
+            raise ConfigError(
+                f"a YAML alias refers to the value that contains it (line {mark.line + 1}): "
+                "a recursive alias has no end"
+            )
         open_nodes.add(key)
         if isinstance(node, yaml.MappingNode):
             n = 1 + sum(size(k) + size(v) for k, v in node.value)
@@ -591,8 +611,10 @@ def _refuse_alias_bombs(text: str) -> None:
             n = 1
         open_nodes.discard(key)
         if n > MAX_YAML_VALUES:
-            raise ConfigError(f"YAML aliases expand to more than {MAX_YAML_VALUES} values; a scenario has a few "
-                              "thousand: write the values out, or alias less")
+            raise ConfigError(
+                f"YAML aliases expand to more than {MAX_YAML_VALUES} values; a scenario has a few "
+                "thousand: write the values out, or alias less"
+            )
         sizes[key] = n
         return n
 
@@ -620,8 +642,9 @@ def _refuse_duplicate_keys(text: str) -> None:
                 name = key.value if isinstance(key, yaml.ScalarNode) else str(key.value)
                 here = f"{path}.{name}" if path else name
                 if name in seen:
-                    raise ConfigError(f"{here}: written twice (lines {seen[name]} and {key.start_mark.line + 1}); "
-                                      "keep one")
+                    raise ConfigError(
+                        f"{here}: written twice (lines {seen[name]} and {key.start_mark.line + 1}); keep one"
+                    )
                 seen[name] = key.start_mark.line + 1
                 walk(value, here)
         elif isinstance(node, yaml.SequenceNode):

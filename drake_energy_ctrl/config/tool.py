@@ -239,8 +239,10 @@ class ToolConfig:
         triangle inequality of its principal moments.
         """
         if (self.inertia is None) == (self.inertia_matrix is None):
-            raise ConfigError("inertia: give either inertia: [Ixx, Iyy, Izz, Ixy, Ixz, Iyz] or inertia_matrix: 3x3 "
-                              "(kg m^2, about the centre of mass)" + (", not both" if self.inertia is not None else ""))
+            raise ConfigError(
+                "inertia: give either inertia: [Ixx, Iyy, Izz, Ixy, Ixz, Iyz] or inertia_matrix: 3x3 "
+                "(kg m^2, about the centre of mass)" + (", not both" if self.inertia is not None else "")
+            )
         if self.inertia is not None:
             key = "inertia"
             ixx, iyy, izz, ixy, ixz, iyz = check_finite(key, self.inertia, shape=(6,))

@@ -50,7 +50,8 @@ class KeepInBoxWall(SolidWall):
         if not np.isfinite(rho) or rho <= 0.0 or rho >= 0.5 * s.min():
             raise ValueError(
                 f"{w}: the edge_radius must be a finite number > 0 m and below half the smallest size "
-                f"({0.5 * s.min():g} m), got {edge_radius!r}")
+                f"({0.5 * s.min():g} m), got {edge_radius!r}"
+            )
         self._size, self._rho = s, rho
         self._h_inner = 0.5 * s - rho
         super().__init__(name, c, R_WC)
@@ -119,7 +120,8 @@ class KeepInBox:
             raise ConfigError(
                 f"edge_radius: {self.edge_radius!r} m is below the wall's activation distance {activation_distance!r} m; "
                 f"near an inner edge the force would turn at once where two faces are equally near: make it at least "
-                f"{activation_distance!r} m")
+                f"{activation_distance!r} m"
+            )
 
     def build(self, name: str) -> KeepInBoxWall:
         """The wall (``KeepInBoxWall``); ``ValueError`` naming the wall if a field is wrong."""

@@ -347,8 +347,7 @@ class JointLimitParameters:
         and beyond a limit.  Both limits in one pass over a (2n,) distance.
         """
         q = np.asarray(q, dtype=float)
-        d = np.minimum(np.maximum(self._sign2 * np.concatenate((q, q)) - self._offset2, self.dq_min),
-                       self._activation2)
+        d = np.minimum(np.maximum(self._sign2 * np.concatenate((q, q)) - self._offset2, self.dq_min), self._activation2)
         t = self.omega / d**2 * (1.0 / d - self._inv_activation2)
         n = q.shape[0]
         return t[:n] - t[n:]
@@ -359,8 +358,9 @@ class JointLimitParameters:
         ``-dV/dq_i`` is ``torque(q)[i]``; 0 outside both zones and for ``omega = 0``.
         """
         q = np.asarray(q, dtype=float)
-        v = joint_limit_potential(self._sign2 * np.concatenate((q, q)) - self._offset2, self._activation2,
-                                  self.omega, self.dq_min)
+        v = joint_limit_potential(
+            self._sign2 * np.concatenate((q, q)) - self._offset2, self._activation2, self.omega, self.dq_min
+        )
         n = q.shape[0]
         return v[:n] + v[n:]
 

@@ -61,8 +61,23 @@ CORNER_TOLERANCE = 1e-3
 class _StackedRectangles:
     """Frames of W rectangles as arrays, and the distance kernel on them."""
 
-    __slots__ = ("W", "A", "offset", "axes", "h1", "h2", "A3", "A3_flat", "offset3", "h3", "neg_h3", "bounded",
-                 "offset_rows", "half", "_no_spread")
+    __slots__ = (
+        "W",
+        "A",
+        "offset",
+        "axes",
+        "h1",
+        "h2",
+        "A3",
+        "A3_flat",
+        "offset3",
+        "h3",
+        "neg_h3",
+        "bounded",
+        "offset_rows",
+        "half",
+        "_no_spread",
+    )
 
     def __init__(self, p_WC: np.ndarray, R_WC: np.ndarray, half_extents: np.ndarray):
         W = p_WC.shape[0]
@@ -162,8 +177,7 @@ class _StackedRectangles:
         ds, dt, z = self.offsets(p_W)
         return p_W[..., None, :] - self.to_world(ds, dt, z)
 
-    def capsule_distances(self, a_W: np.ndarray, b_W: np.ndarray, radius: np.ndarray, side=None,
-                          spread_below=None):
+    def capsule_distances(self, a_W: np.ndarray, b_W: np.ndarray, radius: np.ndarray, side=None, spread_below=None):
         """K capsules (end points (K, 3), radii (K,)) against all W walls.
 
         The rule of ``capsule_plate.segment_plate``, compiled (``kernels.walls.capsules_rectangles``).
@@ -179,9 +193,22 @@ class _StackedRectangles:
         use_side = side is not None
         side = self._ones(K) if side is None else np.ascontiguousarray(side, dtype=float)
         below = self._no_spread if spread_below is None else kernel_array(spread_below)
-        capsules_rectangles(np.ascontiguousarray(a_W, dtype=float), np.ascontiguousarray(b_W, dtype=float),
-                            kernel_array(radius), self.axes, self.offset_rows, self.half,
-                            side, use_side, d, q, u_W, s, p_app, below)
+        capsules_rectangles(
+            np.ascontiguousarray(a_W, dtype=float),
+            np.ascontiguousarray(b_W, dtype=float),
+            kernel_array(radius),
+            self.axes,
+            self.offset_rows,
+            self.half,
+            side,
+            use_side,
+            d,
+            q,
+            u_W,
+            s,
+            p_app,
+            below,
+        )
         if spread_below is None:
             return d, q, u_W, s
         return d, q, u_W, s, p_app
@@ -270,9 +297,7 @@ class RectangleWall(Wall):
         lengths = np.linalg.norm(e, axis=1)
         for k in range(4):
             if lengths[k] <= tol:
-                raise ValueError(
-                    f"{w}: corners {k + 1} and {(k + 1) % 4 + 1} coincide, so the rectangle has zero area"
-                )
+                raise ValueError(f"{w}: corners {k + 1} and {(k + 1) % 4 + 1} coincide, so the rectangle has zero area")
         n_raw = np.cross(e[0], e[1])
         if np.linalg.norm(n_raw) / lengths[1] <= tol:
             raise ValueError(f"{w}: corners 1-3 lie on one line, so the rectangle has zero area")

@@ -173,15 +173,15 @@ class WallSet:
         s = np.array(np.broadcast_to(1.0 if side is None else side, (W, N)), dtype=float)
         if self._rect.size:
             d[self._rect], e[:, self._rect], s[self._rect] = self._stack.planar_distances_and_directions(
-                p_W, s[self._rect])
+                p_W, s[self._rect]
+            )
         for i, wall in self._others:
             d_i, u_i = wall.distance_and_direction(p_W)
             d[i] = d_i
             e[:, i] = (u_i @ self._R_WC[i]).T
         return d, e, s
 
-    def capsule_distances(self, a_W: np.ndarray, b_W: np.ndarray, radius: np.ndarray, side=None,
-                          spread_below=None):
+    def capsule_distances(self, a_W: np.ndarray, b_W: np.ndarray, radius: np.ndarray, side=None, spread_below=None):
         """K capsules against all walls, walls first: the body-contact fast path.
 
         Args:
@@ -207,12 +207,21 @@ class WallSet:
         if self._rect.size:
             below = None if spread_below is None else np.asarray(spread_below, dtype=float)[self._rect]
             d[self._rect], p[self._rect], u[self._rect], s[self._rect], *p_rect = self._stack.capsule_distances(
-                a_W, b_W, radius, s[self._rect], below)
+                a_W, b_W, radius, s[self._rect], below
+            )
         if self._sph.size:
             S = self._sph.size
             d_s, p_s, u_s = np.empty((S, K)), np.empty((S, K, 3)), np.empty((S, K, 3))
-            capsules_spheres(np.ascontiguousarray(a_W, dtype=float), np.ascontiguousarray(b_W, dtype=float),
-                             kernel_array(radius), self._sph_c, self._sph_r, d_s, p_s, u_s)
+            capsules_spheres(
+                np.ascontiguousarray(a_W, dtype=float),
+                np.ascontiguousarray(b_W, dtype=float),
+                kernel_array(radius),
+                self._sph_c,
+                self._sph_r,
+                d_s,
+                p_s,
+                u_s,
+            )
             d[self._sph], p[self._sph], u[self._sph] = d_s, p_s, u_s
         for i, wall in self._rest:
             d[i], p[i], u[i] = wall.capsule_distance(a_W, b_W, radius)[:3]
@@ -248,8 +257,9 @@ class WallSet:
             R = self._rect.size
             d_r, u_r, s_r = np.empty((R, N)), np.empty((R, N, 3)), np.empty((R, N))
             st = self._stack
-            points_rectangles(p_W, st.axes, st.offset_rows, st.half, np.ascontiguousarray(s[self._rect]), use_side,
-                              d_r, u_r, s_r)
+            points_rectangles(
+                p_W, st.axes, st.offset_rows, st.half, np.ascontiguousarray(s[self._rect]), use_side, d_r, u_r, s_r
+            )
             d[self._rect], u[self._rect], s[self._rect] = d_r, u_r, s_r
         if self._sph.size:
             S = self._sph.size

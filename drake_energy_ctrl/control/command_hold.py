@@ -103,10 +103,12 @@ class CommandHold(LeafSystem):
         self._ticks = ticks
         self._input = self.DeclareVectorInputPort(COMMAND, size)
         self._kept = self.DeclareDiscreteState(np.zeros(size))
-        self.DeclareVectorOutputPort(HELD, size, self._calc_held,
-                                     prerequisites_of_calc={self._input.ticket(),
-                                                            self.discrete_state_ticket(self._kept),
-                                                            self.time_ticket()})
+        self.DeclareVectorOutputPort(
+            HELD,
+            size,
+            self._calc_held,
+            prerequisites_of_calc={self._input.ticket(), self.discrete_state_ticket(self._kept), self.time_ticket()},
+        )
         # Unrestricted, like the MultibodyPlant's own step: Drake computes all unrestricted updates of one
         # instant from the same state, so the value kept at a tick is the command that step received.
         self.DeclarePeriodicUnrestrictedUpdateEvent(ticks.time_step, 0.0, self._update)

@@ -102,8 +102,11 @@ class ControllerParameters:
         model = joint_limits(plant)
         return dataclasses.replace(
             self,
-            joint_limits=(JointLimitParameters.from_model_limits(model.lower, model.upper)
-                          if self.joint_limits is None else self.joint_limits),
+            joint_limits=(
+                JointLimitParameters.from_model_limits(model.lower, model.upper)
+                if self.joint_limits is None
+                else self.joint_limits
+            ),
             effort_limits=model.effort if self.effort_limits is None else self.effort_limits,
         )
 

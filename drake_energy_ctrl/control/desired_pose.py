@@ -116,9 +116,7 @@ class DesiredPoseSource(LeafSystem):
         self._pose_port = self.DeclareAbstractOutputPort(
             "X_WD", lambda: AbstractValue.Make(RigidTransform()), self._calc_pose, prerequisites_of_calc=time_only
         )
-        self.DeclareVectorOutputPort(
-            "p_WD", 3, self._calc_position, prerequisites_of_calc=time_only
-        )
+        self.DeclareVectorOutputPort("p_WD", 3, self._calc_position, prerequisites_of_calc=time_only)
 
     @property
     def trajectory(self) -> DesiredPoseTrajectory:

@@ -57,7 +57,7 @@ def wall_force(d, x: float, l: float, gamma: float, d_min: float):
 def joint_field_torque(d, q_activation: float, omega: float, dq_min: float):
     """eq. 23's torque magnitude ``Omega / d^2 (1/d - 1/qJ)`` at distances ``d`` from a limit (held below dq_min)."""
     d = np.maximum(np.asarray(d, dtype=float), dq_min)
-    return np.where(d <= q_activation, omega / d ** 2 * np.maximum(1.0 / d - 1.0 / q_activation, 0.0), 0.0)
+    return np.where(d <= q_activation, omega / d**2 * np.maximum(1.0 / d - 1.0 / q_activation, 0.0), 0.0)
 
 
 def _grid(low: float, high: float) -> np.ndarray:
@@ -129,21 +129,33 @@ class Envelope:
         return min(items)[1] if items else "none"
 
     def to_dict(self) -> dict:
-        return {"E_max_J": self.E_max_J, "E_stop_J": self.E_stop_J, "W_people_J": self.W_people_J,
-                "weakest": self.weakest(), "braking": self.braking,
-                "walls": [asdict(w) for w in self.walls], "joints": [asdict(j) for j in self.joints]}
+        return {
+            "E_max_J": self.E_max_J,
+            "E_stop_J": self.E_stop_J,
+            "W_people_J": self.W_people_J,
+            "weakest": self.weakest(),
+            "braking": self.braking,
+            "walls": [asdict(w) for w in self.walls],
+            "joints": [asdict(j) for j in self.joints],
+        }
 
     def summary(self) -> list[str]:
         """Lines for a person: the envelope, then each wall and joint limit."""
-        lines = [f"envelope: the fields stop {self.E_stop_J:.3g} J (weakest: {self.weakest()}); E_max {self.E_max_J:g} J, "
-                 f"so people may add {self.W_people_J:.3g} J of work"]
+        lines = [
+            f"envelope: the fields stop {self.E_stop_J:.3g} J (weakest: {self.weakest()}); E_max {self.E_max_J:g} J, "
+            f"so people may add {self.W_people_J:.3g} J of work"
+        ]
         for w in self.walls:
-            lines.append(f"  wall {w.name}: stops {w.E_stop_J:.3g} J, {w.v_stop_m_s:.2f} m/s at {w.link} "
-                         f"(drives {w.F_drive_N:.0f} N, reached at {1e3 * w.d_sat_m:.1f} mm of "
-                         f"{1e3 * w.activation_m:.0f})")
+            lines.append(
+                f"  wall {w.name}: stops {w.E_stop_J:.3g} J, {w.v_stop_m_s:.2f} m/s at {w.link} "
+                f"(drives {w.F_drive_N:.0f} N, reached at {1e3 * w.d_sat_m:.1f} mm of "
+                f"{1e3 * w.activation_m:.0f})"
+            )
         for j in self.joints:
-            lines.append(f"  joint {j.joint} limits: stop {j.E_stop_J:.3g} J, {j.v_stop_rad_s:.2f} rad/s "
-                         f"(field alone {j.E_field_J:.3g} J)")
+            lines.append(
+                f"  joint {j.joint} limits: stop {j.E_stop_J:.3g} J, {j.v_stop_rad_s:.2f} rad/s "
+                f"(field alone {j.E_field_J:.3g} J)"
+            )
         return lines
 
 
@@ -156,8 +168,12 @@ def joint_envelope(limits, effort, M, braking: float) -> list[JointEnvelope]:
     for i in range(limits.num_joints):
         best = None
         for qa in (float(limits.q_activation_lower[i]), float(limits.q_activation_upper[i])):
-            E_field, d_sat = absorbed_energy(lambda d, qa=qa: joint_field_torque(d, qa, limits.omega, limits.dq_min),
-                                             limits.dq_min, qa, float(effort[i]))
+            E_field, d_sat = absorbed_energy(
+                lambda d, qa=qa: joint_field_torque(d, qa, limits.omega, limits.dq_min),
+                limits.dq_min,
+                qa,
+                float(effort[i]),
+            )
             E_stop = max(E_field, braking * float(effort[i]) * (qa - limits.dq_min))
             if best is None or E_stop < best[0]:
                 best = (E_stop, E_field, d_sat)
@@ -167,8 +183,9 @@ def joint_envelope(limits, effort, M, braking: float) -> list[JointEnvelope]:
     return out
 
 
-def wall_envelope(wall, link_indices, kin, effort, x: float, l: float, gamma: float, d_min: float,
-                  link_names) -> WallEnvelope:
+def wall_envelope(
+    wall, link_indices, kin, effort, x: float, l: float, gamma: float, d_min: float, link_names
+) -> WallEnvelope:
     """One wall's figures at the pose of ``kin`` (``KinematicsData``) over the links (0-based) it acts on."""
     idx = np.asarray(link_indices, dtype=int)
     p = kin.p_WL[idx]

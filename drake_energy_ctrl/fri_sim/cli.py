@@ -26,7 +26,6 @@ from drake_energy_ctrl.robot.model import NUM_JOINTS
 _log = logging.getLogger("drake_energy_ctrl.fri_sim")
 
 
-
 def _floats(text: str) -> list:
     values = [float(v) for v in text.replace(",", " ").split()]
     if len(values) != NUM_JOINTS:
@@ -55,70 +54,156 @@ def build_parser(prog: str = "drake-energy-ctrl fri-sim") -> argparse.ArgumentPa
     """The ``fri-sim`` argument parser (defaults from RobotSimConfig and FaultConfig)."""
     d, f = RobotSimConfig(), FaultConfig()
     p = _Parser(
-        prog=prog, description="Simulated KUKA Sunrise controller for an FRI 1.x client "
-        "(iiwa 7 in torque or joint-position mode, real time or lockstep, on a local UDP socket).")
-    p.add_argument("--scenario", default="",
-                   help="take q0 and the robot: !Fri settings (port, send period, protocol) from this "
-                        "scenario file; explicit options still win")
-    p.add_argument("--set", dest="settings", action="append", default=[], metavar="PATH=VALUE",
-                   help="with --scenario: set one scenario field first (e.g. --set robot.port=30251); repeatable")
+        prog=prog,
+        description="Simulated KUKA Sunrise controller for an FRI 1.x client "
+        "(iiwa 7 in torque or joint-position mode, real time or lockstep, on a local UDP socket).",
+    )
+    p.add_argument(
+        "--scenario",
+        default="",
+        help="take q0 and the robot: !Fri settings (port, send period, protocol) from this "
+        "scenario file; explicit options still win",
+    )
+    p.add_argument(
+        "--set",
+        dest="settings",
+        action="append",
+        default=[],
+        metavar="PATH=VALUE",
+        help="with --scenario: set one scenario field first (e.g. --set robot.port=30251); repeatable",
+    )
     g = p.add_argument_group("link")
-    g.add_argument("--client", default=None, metavar="HOST:PORT",
-                   help="the FRI client's address; replies from any other address and port are refused "
-                        "(default: --client-host, any port of it)")
+    g.add_argument(
+        "--client",
+        default=None,
+        metavar="HOST:PORT",
+        help="the FRI client's address; replies from any other address and port are refused "
+        "(default: --client-host, any port of it)",
+    )
     g.add_argument("--client-host", default=d.client_host, help="FRI client IP address (default %(default)s)")
-    g.add_argument("--client-port", type=int, default=None,
-                   help=f"FRI client UDP port (default: the scenario's robot port, else {d.client_port})")
+    g.add_argument(
+        "--client-port",
+        type=int,
+        default=None,
+        help=f"FRI client UDP port (default: the scenario's robot port, else {d.client_port})",
+    )
     g.add_argument("--bind-host", default=d.bind_host, help="local address to send from (default %(default)s)")
     g.add_argument("--port", type=int, default=d.port, help="local UDP port, 0 = any free (default %(default)s)")
-    g.add_argument("--send-period", type=float, default=None,
-                   help=f"FRI send period and plant step, s (default: the scenario's, else {d.send_period})")
-    g.add_argument("--protocol", default=None,
-                   help=f"wire generation fri1 | fri2.5 | fri2.7 (default: the scenario's, else {d.protocol})")
+    g.add_argument(
+        "--send-period",
+        type=float,
+        default=None,
+        help=f"FRI send period and plant step, s (default: the scenario's, else {d.send_period})",
+    )
+    g.add_argument(
+        "--protocol",
+        default=None,
+        help=f"wire generation fri1 | fri2.5 | fri2.7 (default: the scenario's, else {d.protocol})",
+    )
     g.add_argument("--receive-multiplier", type=int, default=d.receive_multiplier)
-    g.add_argument("--client-command-mode", choices=COMMAND_MODES, default=d.client_command_mode,
-                   help="the app's overlay: torque (the client's jointTorque on gravity compensation) or "
-                        "position (the joints follow the client's jointPosition) (default %(default)s)")
-    g.add_argument("--position-bandwidth", type=float, default=d.position_bandwidth,
-                   help="position mode: joint controller bandwidth, Hz (default %(default)s)")
+    g.add_argument(
+        "--client-command-mode",
+        choices=COMMAND_MODES,
+        default=d.client_command_mode,
+        help="the app's overlay: torque (the client's jointTorque on gravity compensation) or "
+        "position (the joints follow the client's jointPosition) (default %(default)s)",
+    )
+    g.add_argument(
+        "--position-bandwidth",
+        type=float,
+        default=d.position_bandwidth,
+        help="position mode: joint controller bandwidth, Hz (default %(default)s)",
+    )
     g = p.add_argument_group("session")
-    g.add_argument("--q0", type=_floats, default=None,
-                   help="initial joint positions, rad, 7 comma-separated (default: the scenario's, else zeros)")
+    g.add_argument(
+        "--q0",
+        type=_floats,
+        default=None,
+        help="initial joint positions, rad, 7 comma-separated (default: the scenario's, else zeros)",
+    )
     g.add_argument("--duration", type=float, default=d.duration, help="session length, s; 0 = until stopped")
-    g.add_argument("--active-duration", type=float, default=d.active_duration,
-                   help="stop this long after commanding starts, s; 0 = no limit")
-    g.add_argument("--command-delay", type=float, default=d.command_delay,
-                   help="time in MONITORING_READY before the overlay starts, s")
+    g.add_argument(
+        "--active-duration",
+        type=float,
+        default=d.active_duration,
+        help="stop this long after commanding starts, s; 0 = no limit",
+    )
+    g.add_argument(
+        "--command-delay",
+        type=float,
+        default=d.command_delay,
+        help="time in MONITORING_READY before the overlay starts, s",
+    )
     g.add_argument("--wait-duration", type=float, default=d.wait_duration, help="time in COMMANDING_WAIT, s")
-    g.add_argument("--restart-after", type=float, default=d.restart_after,
-                   help="after an abort, command again this long after quality is GOOD, s; <0 never")
-    g.add_argument("--command-timeout", type=float, default=d.command_timeout,
-                   help="abort commanding after this long without a valid reply, s")
+    g.add_argument(
+        "--restart-after",
+        type=float,
+        default=d.restart_after,
+        help="after an abort, command again this long after quality is GOOD, s; <0 never",
+    )
+    g.add_argument(
+        "--command-timeout",
+        type=float,
+        default=d.command_timeout,
+        help="abort commanding after this long without a valid reply, s",
+    )
     g.add_argument("--quality-window", type=int, default=d.quality_window, help="quality window, cycles")
     for name in ("excellent", "good", "fair"):
-        g.add_argument(f"--{name}-miss-share", type=float, default=getattr(d, f"{name}_miss_share"),
-                       help=f"largest share of late replies in the window for {name.upper()} (default %(default)s)")
-    g.add_argument("--time-scale", type=float, default=d.time_scale,
-                   help="wall seconds per robot second; >1 runs the robot in slow motion (default %(default)s)")
-    g.add_argument("--lockstep", action="store_true",
-                   help="each tick waits for the client's reply (tests and dry runs: no cycle is lost to load)")
-    g.add_argument("--lockstep-timeout", type=float, default=d.lockstep_timeout,
-                   help="lockstep: longest wait for a reply beyond the tick, s (default %(default)s)")
-    g.add_argument("--realtime-priority", type=int, default=0,
-                   help="run under SCHED_FIFO at this priority (1-99; needs root or CAP_SYS_NICE), "
-                        "as drake-iiwa-driver's --sched_fifo; 0 = normal scheduling")
-    g.add_argument("--max-catch-up", type=int, default=d.max_catch_up,
-                   help="ticks this loop may fall behind and still send (late) before it skips them "
-                        "(default %(default)s)")
-    g.add_argument("--cpus", default="",
-                   help="pin fri-sim to these CPUs (comma-separated numbers, os.sched_setaffinity); "
-                        "default: any")
-    g.add_argument("--spin", type=float, default=d.spin,
-                   help="busy-poll this long before each tick instead of sleeping, s (default %(default)s)")
+        g.add_argument(
+            f"--{name}-miss-share",
+            type=float,
+            default=getattr(d, f"{name}_miss_share"),
+            help=f"largest share of late replies in the window for {name.upper()} (default %(default)s)",
+        )
+    g.add_argument(
+        "--time-scale",
+        type=float,
+        default=d.time_scale,
+        help="wall seconds per robot second; >1 runs the robot in slow motion (default %(default)s)",
+    )
+    g.add_argument(
+        "--lockstep",
+        action="store_true",
+        help="each tick waits for the client's reply (tests and dry runs: no cycle is lost to load)",
+    )
+    g.add_argument(
+        "--lockstep-timeout",
+        type=float,
+        default=d.lockstep_timeout,
+        help="lockstep: longest wait for a reply beyond the tick, s (default %(default)s)",
+    )
+    g.add_argument(
+        "--realtime-priority",
+        type=int,
+        default=0,
+        help="run under SCHED_FIFO at this priority (1-99; needs root or CAP_SYS_NICE), "
+        "as drake-iiwa-driver's --sched_fifo; 0 = normal scheduling",
+    )
+    g.add_argument(
+        "--max-catch-up",
+        type=int,
+        default=d.max_catch_up,
+        help="ticks this loop may fall behind and still send (late) before it skips them (default %(default)s)",
+    )
+    g.add_argument(
+        "--cpus",
+        default="",
+        help="pin fri-sim to these CPUs (comma-separated numbers, os.sched_setaffinity); default: any",
+    )
+    g.add_argument(
+        "--spin",
+        type=float,
+        default=d.spin,
+        help="busy-poll this long before each tick instead of sleeping, s (default %(default)s)",
+    )
     g = p.add_argument_group("faults")
     g.add_argument("--seed", type=int, default=f.seed)
-    g.add_argument("--faults-from", type=float, default=f.start_at,
-                   help="inject the random faults only from this session time on, s")
+    g.add_argument(
+        "--faults-from",
+        type=float,
+        default=f.start_at,
+        help="inject the random faults only from this session time on, s",
+    )
     g.add_argument("--loss-rate", type=float, default=f.loss_rate, help="monitoring message loss probability")
     g.add_argument("--reply-loss-rate", type=float, default=f.reply_loss_rate, help="reply loss probability")
     g.add_argument("--delay", type=float, default=f.delay, help="extra monitoring latency, s")
@@ -127,8 +212,11 @@ def build_parser(prog: str = "drake-energy-ctrl fri-sim") -> argparse.ArgumentPa
     g.add_argument("--duplicate-rate", type=float, default=f.duplicate_rate)
     g.add_argument("--reorder-rate", type=float, default=f.reorder_rate)
     g.add_argument("--malformed-rate", type=float, default=f.malformed_rate)
-    g.add_argument("--malformed-kinds", default=",".join(MALFORMED_KINDS),
-                   help="comma-separated subset of " + ",".join(MALFORMED_KINDS))
+    g.add_argument(
+        "--malformed-kinds",
+        default=",".join(MALFORMED_KINDS),
+        help="comma-separated subset of " + ",".join(MALFORMED_KINDS),
+    )
     g.add_argument("--disconnect-at", type=float, default=f.disconnect_at, help="cut the link at, s; <0 never")
     g.add_argument("--reconnect-at", type=float, default=f.reconnect_at, help="restore the link at, s; <0 never")
     g = p.add_argument_group("output")
@@ -159,28 +247,48 @@ def configs_from_args(args) -> tuple:
         if args.client_port is not None and args.client_port != client_port:
             raise ValueError(f"--client {args.client} and --client-port {args.client_port} disagree; give one")
     sim = RobotSimConfig(
-        client_host=client_host, strict_client=strict,
+        client_host=client_host,
+        strict_client=strict,
         client_port=args.client_port if args.client_port is not None else client_port,
-        bind_host=args.bind_host, port=args.port,
+        bind_host=args.bind_host,
+        port=args.port,
         send_period=args.send_period if args.send_period is not None else send_period,
         protocol=args.protocol if args.protocol is not None else protocol,
         q0=list(args.q0) if args.q0 is not None else list(q0),
-        duration=args.duration, active_duration=args.active_duration,
-        command_delay=args.command_delay, wait_duration=args.wait_duration,
-        restart_after=args.restart_after, command_timeout=args.command_timeout,
-        quality_window=args.quality_window, receive_multiplier=args.receive_multiplier, spin=args.spin,
+        duration=args.duration,
+        active_duration=args.active_duration,
+        command_delay=args.command_delay,
+        wait_duration=args.wait_duration,
+        restart_after=args.restart_after,
+        command_timeout=args.command_timeout,
+        quality_window=args.quality_window,
+        receive_multiplier=args.receive_multiplier,
+        spin=args.spin,
         max_catch_up=args.max_catch_up,
-        time_scale=args.time_scale, lockstep=args.lockstep, lockstep_timeout=args.lockstep_timeout,
-        excellent_miss_share=args.excellent_miss_share, good_miss_share=args.good_miss_share,
-        fair_miss_share=args.fair_miss_share, client_command_mode=args.client_command_mode,
-        position_bandwidth=args.position_bandwidth)
+        time_scale=args.time_scale,
+        lockstep=args.lockstep,
+        lockstep_timeout=args.lockstep_timeout,
+        excellent_miss_share=args.excellent_miss_share,
+        good_miss_share=args.good_miss_share,
+        fair_miss_share=args.fair_miss_share,
+        client_command_mode=args.client_command_mode,
+        position_bandwidth=args.position_bandwidth,
+    )
     faults = FaultConfig(
-        seed=args.seed, start_at=args.faults_from, loss_rate=args.loss_rate, reply_loss_rate=args.reply_loss_rate,
-        delay=args.delay, jitter=args.jitter, reply_delay=args.reply_delay,
-        duplicate_rate=args.duplicate_rate, reorder_rate=args.reorder_rate,
+        seed=args.seed,
+        start_at=args.faults_from,
+        loss_rate=args.loss_rate,
+        reply_loss_rate=args.reply_loss_rate,
+        delay=args.delay,
+        jitter=args.jitter,
+        reply_delay=args.reply_delay,
+        duplicate_rate=args.duplicate_rate,
+        reorder_rate=args.reorder_rate,
         malformed_rate=args.malformed_rate,
         malformed_kinds=[k for k in args.malformed_kinds.split(",") if k],
-        disconnect_at=args.disconnect_at, reconnect_at=args.reconnect_at)
+        disconnect_at=args.disconnect_at,
+        reconnect_at=args.reconnect_at,
+    )
     return sim, faults
 
 
@@ -188,8 +296,10 @@ def main(argv=None) -> int:
     """Entry point of ``drake-energy-ctrl fri-sim``; returns the exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    logging.basicConfig(level=getattr(logging, str(args.log_level).upper(), logging.INFO),
-                        format="%(asctime)s %(levelname)s %(message)s")
+    logging.basicConfig(
+        level=getattr(logging, str(args.log_level).upper(), logging.INFO),
+        format="%(asctime)s %(levelname)s %(message)s",
+    )
     for name in ("duration", "active_duration"):
         value = getattr(args, name)
         if not value >= 0:  # also NaN; 0 means no limit, a negative one would too, silently
@@ -200,8 +310,10 @@ def main(argv=None) -> int:
         fault_config.validate()
         robot = FriRobotSimulator(sim_config, fault_config)
     except Exception as error:  # bad options, a bad scenario file, a port in use
-        print(f"fri-sim: {str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__}",
-              file=sys.stderr)
+        print(
+            f"fri-sim: {str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__}",
+            file=sys.stderr,
+        )
         return 2
 
     def on_signal(signum, frame):
@@ -222,14 +334,27 @@ def main(argv=None) -> int:
             previous[signum] = signal.signal(signum, on_signal)
     try:
         host, port = robot.address
-        _log.info("fri-sim: sending from %s:%d to %s:%d every %.1f ms%s",
-                  host, port, sim_config.client_host, sim_config.client_port, 1e3 * sim_config.send_period,
-                  "; replies from any other address refused" if sim_config.strict_client else "")
+        _log.info(
+            "fri-sim: sending from %s:%d to %s:%d every %.1f ms%s",
+            host,
+            port,
+            sim_config.client_host,
+            sim_config.client_port,
+            1e3 * sim_config.send_period,
+            "; replies from any other address refused" if sim_config.strict_client else "",
+        )
         stats = robot.run()
         summary = dataclasses.asdict(stats)
-        _log.info("fri-sim: sent %d, replies %d, on time %d, missed %d, aborts %d, p50 %.3f ms, p99 %.3f ms",
-                  stats.sent, stats.replies, stats.on_time, stats.missed, stats.aborts,
-                  1e3 * stats.latency_p50, 1e3 * stats.latency_p99)
+        _log.info(
+            "fri-sim: sent %d, replies %d, on time %d, missed %d, aborts %d, p50 %.3f ms, p99 %.3f ms",
+            stats.sent,
+            stats.replies,
+            stats.on_time,
+            stats.missed,
+            stats.aborts,
+            1e3 * stats.latency_p50,
+            1e3 * stats.latency_p99,
+        )
         if args.stats_json:
             with open(args.stats_json, "w") as file:
                 json.dump(summary, file, indent=1, default=float)

@@ -104,15 +104,15 @@ class RobotSimStats:
 
     sent: int = 0
     replies: int = 0
-    invalid_replies: int = 0       # undecodable, wrong id or inconsistent with the state
-    foreign_datagrams: int = 0     # from an address other than the client's
-    on_time: int = 0               # messages answered within one tick of being sent
-    missed: int = 0                # messages not answered within one tick of being sent
-    stalls: int = 0                # ticks this loop sent more than one period late (its own stalls)
-    overruns: int = 0              # ticks skipped after a stall longer than max_catch_up periods
+    invalid_replies: int = 0  # undecodable, wrong id or inconsistent with the state
+    foreign_datagrams: int = 0  # from an address other than the client's
+    on_time: int = 0  # messages answered within one tick of being sent
+    missed: int = 0  # messages not answered within one tick of being sent
+    stalls: int = 0  # ticks this loop sent more than one period late (its own stalls)
+    overruns: int = 0  # ticks skipped after a stall longer than max_catch_up periods
     aborts: int = 0
     active_cycles: int = 0
-    sent_active: int = 0           # monitoring messages sent in COMMANDING_ACTIVE
+    sent_active: int = 0  # monitoring messages sent in COMMANDING_ACTIVE
     # Reply latency (monitoring message sent -> its reply in), over all
     # messages of the session, and the share answered within 1 / 5 ms.
     latency_p50: float = math.nan

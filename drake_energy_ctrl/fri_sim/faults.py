@@ -84,15 +84,24 @@ class FaultConfig:
                 raise ValueError(f"faults.{name} must be >= 0 s, got {value}")
         unknown = set(self.malformed_kinds) - set(MALFORMED_KINDS)
         if unknown or (self.malformed_rate > 0 and not self.malformed_kinds):
-            raise ValueError(f"faults.malformed_kinds must be a non-empty subset of {MALFORMED_KINDS}, "
-                             f"got {self.malformed_kinds}")
+            raise ValueError(
+                f"faults.malformed_kinds must be a non-empty subset of {MALFORMED_KINDS}, got {self.malformed_kinds}"
+            )
 
     @property
     def any(self) -> bool:
         """True if this configuration injects anything at all."""
-        return (self.loss_rate > 0 or self.reply_loss_rate > 0 or self.delay > 0 or self.jitter > 0
-                or self.reply_delay > 0 or self.duplicate_rate > 0 or self.reorder_rate > 0
-                or self.malformed_rate > 0 or self.disconnect_at >= 0)
+        return (
+            self.loss_rate > 0
+            or self.reply_loss_rate > 0
+            or self.delay > 0
+            or self.jitter > 0
+            or self.reply_delay > 0
+            or self.duplicate_rate > 0
+            or self.reorder_rate > 0
+            or self.malformed_rate > 0
+            or self.disconnect_at >= 0
+        )
 
 
 @dataclasses.dataclass
@@ -156,7 +165,7 @@ class FaultInjector:
             return wrong_id()
         if kind == "truncate" and len(datagram) > 1:
             # Cut inside the message, never at its end.
-            return datagram[:rng.randrange(1, len(datagram))]
+            return datagram[: rng.randrange(1, len(datagram))]
         if kind == "bitflip" and datagram:
             data = bytearray(datagram)
             for _ in range(rng.randint(1, 4)):
@@ -164,8 +173,9 @@ class FaultInjector:
             return bytes(data)
         return bytes(rng.randrange(256) for _ in range(rng.randint(1, 64)))
 
-    def send(self, datagram: bytes, now: float, session_time: float,
-             wrong_id: Optional[Callable[[], bytes]] = None, tag=None) -> None:
+    def send(
+        self, datagram: bytes, now: float, session_time: float, wrong_id: Optional[Callable[[], bytes]] = None, tag=None
+    ) -> None:
         """Queue one monitoring datagram; ``wrong_id()`` builds the "wrong_id" variant."""
         c, rng, counts = self.config, self._down_rng, self.counts
         if self.disconnected(session_time):

@@ -42,13 +42,14 @@ def reply_problem(mode: str, joint_position, joint_torque) -> str | None:
 class JointPositionControl:
     """The stiff joint-position controller of position mode, on fri-sim's plant (see the module docstring)."""
 
-    def __init__(self, plant, plant_context, period: float, bandwidth_hz: float = 10.0,
-                 axis_delta_factor: float = 1.5):
+    def __init__(self, plant, plant_context, period: float, bandwidth_hz: float = 10.0, axis_delta_factor: float = 1.5):
         self._plant, self._context = plant, plant_context
         self._wn = 2.0 * math.pi * float(bandwidth_hz)
         if not 0.0 < self._wn * period <= 0.5:
-            raise ValueError(f"position_bandwidth: 2 pi f h must be in (0, 0.5] for a stable follower, "
-                             f"got f = {bandwidth_hz} Hz at h = {period} s")
+            raise ValueError(
+                f"position_bandwidth: 2 pi f h must be in (0, 0.5] for a stable follower, "
+                f"got f = {bandwidth_hz} Hz at h = {period} s"
+            )
         self._max_step = axis_delta_factor * plant.GetVelocityUpperLimits() * period
 
     def torque(self, q_cmd) -> np.ndarray:
@@ -57,14 +58,16 @@ class JointPositionControl:
         q, v = plant.GetPositions(context), plant.GetVelocities(context)
         M = plant.CalcMassMatrix(context)
         Cv = plant.CalcBiasTerm(context)
-        acceleration = self._wn ** 2 * (np.asarray(q_cmd, dtype=float) - q) - 2.0 * self._wn * v
+        acceleration = self._wn**2 * (np.asarray(q_cmd, dtype=float) - q) - 2.0 * self._wn * v
         return M @ acceleration + Cv
 
     def axis_delta_problem(self, q_cmd, q_previous) -> str | None:
-        """"Illegal axis delta": a commanded step beyond what the joint's speed limit allows in one period."""
+        """ "Illegal axis delta": a commanded step beyond what the joint's speed limit allows in one period."""
         step = np.abs(np.asarray(q_cmd, dtype=float) - np.asarray(q_previous, dtype=float))
         if np.any(step > self._max_step):
             j = int(np.argmax(step - self._max_step))
-            return (f"illegal axis delta: joint {j + 1} commanded {step[j]:.4f} rad in one period "
-                    f"(at most {self._max_step[j]:.4f} rad)")
+            return (
+                f"illegal axis delta: joint {j + 1} commanded {step[j]:.4f} rad in one period "
+                f"(at most {self._max_step[j]:.4f} rad)"
+            )
         return None

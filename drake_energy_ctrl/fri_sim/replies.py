@@ -25,14 +25,14 @@ class ReplyBook:
         self.deadline = float(deadline)
         self.multiplier = max(1, int(multiplier))
         self.keep = max(int(keep), 4 * self.multiplier)
-        self.sent_at = {}        # seq -> when the robot sent it (its deadline runs from here)
-        self.wire_at = {}        # seq -> when the datagram went on the wire (latency runs from here)
-        self.active = {}         # seq -> sent while COMMANDING_ACTIVE?
-        self.arrival = {}        # seq -> arrival of the first valid reply reflecting it
-        self.latencies = []      # arrival - wire time of each answered message, s
-        self.active_flags = []   # was that message sent while COMMANDING_ACTIVE?
+        self.sent_at = {}  # seq -> when the robot sent it (its deadline runs from here)
+        self.wire_at = {}  # seq -> when the datagram went on the wire (latency runs from here)
+        self.active = {}  # seq -> sent while COMMANDING_ACTIVE?
+        self.arrival = {}  # seq -> arrival of the first valid reply reflecting it
+        self.latencies = []  # arrival - wire time of each answered message, s
+        self.active_flags = []  # was that message sent while COMMANDING_ACTIVE?
         self._unjudged = collections.deque()  # seqs sent and not judged yet, oldest first
-        self._order = collections.deque()     # every seq recorded, oldest first (for forgetting)
+        self._order = collections.deque()  # every seq recorded, oldest first (for forgetting)
 
     def sent(self, seq: int, now: float, active: bool) -> None:
         """The robot sent message ``seq`` at ``now`` (before any injected delay)."""

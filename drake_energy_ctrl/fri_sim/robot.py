@@ -90,6 +90,7 @@ from drake_energy_ctrl.fri_sim.replies import ReplyBook
 
 _log = logging.getLogger(__name__)
 
+
 class FriRobotSimulator:
     """The simulated KUKA controller; see the module docstring.
 
@@ -112,8 +113,9 @@ class FriRobotSimulator:
         if not 1.0 <= c.time_scale <= 100.0:
             raise ValueError(f"time_scale must be 1 (real time) to 100, got {c.time_scale}")
         if c.client_command_mode not in COMMAND_MODES:
-            raise ValueError(f"client_command_mode must be one of {', '.join(COMMAND_MODES)}, "
-                             f"got {c.client_command_mode!r}")
+            raise ValueError(
+                f"client_command_mode must be one of {', '.join(COMMAND_MODES)}, got {c.client_command_mode!r}"
+            )
         self._h = float(c.send_period)
         self._codec = make_codec(c.protocol)
         self._faults = FaultInjector(faults)
@@ -132,12 +134,16 @@ class FriRobotSimulator:
         self._torque_port = self._station.GetInputPort("torque_commanded")
         # One fixed input value, overwritten in place each tick (no per-tick allocation).
         self._torque_value = self._torque_port.FixValue(self._station_context, np.zeros(NUM_JOINTS))
-        self._measured_ports = [self._station.GetOutputPort(name) for name in
-                                ("position_measured", "torque_measured", "torque_external")]
+        self._measured_ports = [
+            self._station.GetOutputPort(name) for name in ("position_measured", "torque_measured", "torque_external")
+        ]
         self._simulator.Initialize()
         self._position_mode = c.client_command_mode == "position"
-        self._joint_control = (JointPositionControl(self._plant, self._plant_context, self._h, c.position_bandwidth)
-                               if self._position_mode else None)
+        self._joint_control = (
+            JointPositionControl(self._plant, self._plant_context, self._h, c.position_bandwidth)
+            if self._position_mode
+            else None
+        )
 
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
@@ -152,8 +158,7 @@ class FriRobotSimulator:
         hw = self._h * c.time_scale
         # The client answers every N-th message (receive multiplier N), so a
         # reply is due within N periods, as the KUKA controller allows.
-        self._book = ReplyBook(hw * max(1, int(c.receive_multiplier)), c.receive_multiplier,
-                               keep=2 * c.quality_window)
+        self._book = ReplyBook(hw * max(1, int(c.receive_multiplier)), c.receive_multiplier, keep=2 * c.quality_window)
         self._record_t: list = []
         self._record_q: list = []
         self._record_state: list = []
@@ -194,8 +199,12 @@ class FriRobotSimulator:
 
     def recorded(self):
         """(t (s, plant time), q (N x 7, rad), state (N,), torque (N x 7, N m)) per tick."""
-        return (np.array(self._record_t), np.array(self._record_q).reshape(-1, NUM_JOINTS),
-                np.array(self._record_state), np.array(self._record_torque).reshape(-1, NUM_JOINTS))
+        return (
+            np.array(self._record_t),
+            np.array(self._record_q).reshape(-1, NUM_JOINTS),
+            np.array(self._record_state),
+            np.array(self._record_torque).reshape(-1, NUM_JOINTS),
+        )
 
     # ------------------------------------------------------------------ internals
     def _measure(self):
@@ -258,8 +267,9 @@ class FriRobotSimulator:
             if addr[0] != self._client[0] or (self.config.strict_client and addr[1] != self._client[1]):
                 self.stats.foreign_datagrams += 1
                 if self.stats.foreign_datagrams == 1:
-                    _log.warning("fri-sim: ignoring datagrams from %s:%d, not the client %s:%d",
-                                 addr[0], addr[1], *self._client)
+                    _log.warning(
+                        "fri-sim: ignoring datagrams from %s:%d, not the client %s:%d", addr[0], addr[1], *self._client
+                    )
                 continue
             if addr[:2] != self._peer:  # say whom it commands, the first time and whenever that changes
                 self._peer = tuple(addr[:2])
@@ -290,24 +300,24 @@ class FriRobotSimulator:
         window = collections.deque(maxlen=c.quality_window)  # 1 on time / 0 missed, last cycles
         state = SessionState.MONITORING_WAIT
         stats.transitions.append((0.0, int(state)))
-        state_since = 0.0                # session time of the last state change
-        quality_good_since = None        # session time quality became >= GOOD
+        state_since = 0.0  # session time of the last state change
+        quality_good_since = None  # session time quality became >= GOOD
         aborted = False
         first_active_time = None
-        torque = np.zeros(NUM_JOINTS)    # last valid commanded torque, N m
-        q_cmd = None                     # last commanded joint position, rad
-        last_valid_reply = None          # time of the last valid reply: wall, or robot time in lockstep
-        q_hold = None                    # interpolator hold position while commanding
+        torque = np.zeros(NUM_JOINTS)  # last valid commanded torque, N m
+        q_cmd = None  # last commanded joint position, rad
+        last_valid_reply = None  # time of the last valid reply: wall, or robot time in lockstep
+        q_hold = None  # interpolator hold position while commanding
         plant_time = 0.0
-        client_seq = 0                   # client's last command counter (reflected)
+        client_seq = 0  # client's last command counter (reflected)
         newest_reply_seq = -1
-        wait_valid = 0                   # valid replies in a row in COMMANDING_WAIT
+        wait_valid = 0  # valid replies in a row in COMMANDING_WAIT
         n_mult = max(1, int(c.receive_multiplier))
-        delivered_max = -1               # newest monitoring message put on the wire
-        self._arrived_upto = -1          # lockstep: newest message a reply (off the socket) reflects
+        delivered_max = -1  # newest monitoring message put on the wire
+        self._arrived_upto = -1  # lockstep: newest message a reply (off the socket) reflects
 
         send_period_ms = int(round(h * 1000))
-        hw = h * c.time_scale            # wall-clock time per tick, s
+        hw = h * c.time_scale  # wall-clock time per tick, s
 
         def set_state(new, session_time):
             nonlocal state, state_since, wait_valid
@@ -323,7 +333,7 @@ class FriRobotSimulator:
         T0 = time.perf_counter()
         unix0 = time.time()
         k = 0
-        last_sent = None                 # tick of the last monitoring message
+        last_sent = None  # tick of the last monitoring message
         while not self._stop.is_set():
             now = time.perf_counter()
             if c.lockstep:
@@ -347,8 +357,11 @@ class FriRobotSimulator:
             session_time = k * h
             if c.duration > 0 and session_time >= c.duration:
                 break
-            if (c.active_duration > 0 and first_active_time is not None
-                    and session_time - first_active_time >= c.active_duration):
+            if (
+                c.active_duration > 0
+                and first_active_time is not None
+                and session_time - first_active_time >= c.active_duration
+            ):
                 break
 
             # -- on-time verdicts of the messages whose reply deadline has passed
@@ -385,13 +398,19 @@ class FriRobotSimulator:
             if state == SessionState.COMMANDING_ACTIVE:
                 # Lockstep counts the silence in robot time (ticks without a
                 # valid reply), so a stalled machine cannot make it abort.
-                clock, limit = (session_time, c.command_timeout) if c.lockstep else (now, c.command_timeout * c.time_scale)
+                clock, limit = (
+                    (session_time, c.command_timeout) if c.lockstep else (now, c.command_timeout * c.time_scale)
+                )
                 silent = clock - last_valid_reply if last_valid_reply is not None else math.inf
                 if quality == ConnectionQuality.POOR or silent > limit + 1e-9:
                     stats.aborts += 1
                     aborted = True
-                    _log.warning("fri-sim: abort at %.3f s (quality %s, no valid reply for %.1f ms): "
-                                 "brakes, hold position", session_time, quality.name, 1e3 * silent)
+                    _log.warning(
+                        "fri-sim: abort at %.3f s (quality %s, no valid reply for %.1f ms): brakes, hold position",
+                        session_time,
+                        quality.name,
+                        1e3 * silent,
+                    )
                     # Brakes: freeze the arm where it is.
                     plant.SetVelocities(plant_context, iiwa, np.zeros(NUM_JOINTS))
                     torque = np.zeros(NUM_JOINTS)
@@ -404,8 +423,10 @@ class FriRobotSimulator:
                     # the overlay does not start, the app's motion ends with an error.
                     stats.aborts += 1
                     aborted = True
-                    _log.warning("fri-sim: no valid reply in COMMANDING_WAIT for %.0f ms: back to "
-                                 "MONITORING_WAIT", 1e3 * (session_time - state_since))
+                    _log.warning(
+                        "fri-sim: no valid reply in COMMANDING_WAIT for %.0f ms: back to MONITORING_WAIT",
+                        1e3 * (session_time - state_since),
+                    )
                     set_state(SessionState.MONITORING_WAIT, session_time)
                 elif wait_valid > 0 and session_time - state_since >= c.wait_duration - 1e-9:
                     set_state(SessionState.COMMANDING_ACTIVE, session_time)
@@ -437,24 +458,32 @@ class FriRobotSimulator:
             robot_time = unix0 + k * h
             sec = int(robot_time)
             message = MonitoringMessage(
-                sequence_counter=k, reflected_sequence_counter=client_seq,
-                session_state=state, quality=quality,
-                send_period_ms=send_period_ms, receive_multiplier=c.receive_multiplier,
-                number_of_joints=NUM_JOINTS, safety_state=SafetyState.NORMAL_OPERATION,
+                sequence_counter=k,
+                reflected_sequence_counter=client_seq,
+                session_state=state,
+                quality=quality,
+                send_period_ms=send_period_ms,
+                receive_multiplier=c.receive_multiplier,
+                number_of_joints=NUM_JOINTS,
+                safety_state=SafetyState.NORMAL_OPERATION,
                 drive_states=(DriveState.ACTIVE,) * NUM_JOINTS,
                 operation_mode=OperationMode.AUTOMATIC_MODE,
-                control_mode=(ControlMode.POSITION_CONTROLMODE if self._position_mode
-                              else ControlMode.JOINT_IMPEDANCE_CONTROLMODE),
-                measured_joint_position=q, measured_torque=MEASURED_TORQUE_SIGN * tau_meas,
-                commanded_joint_position=q_cmd, commanded_torque=torque,
+                control_mode=(
+                    ControlMode.POSITION_CONTROLMODE if self._position_mode else ControlMode.JOINT_IMPEDANCE_CONTROLMODE
+                ),
+                measured_joint_position=q,
+                measured_torque=MEASURED_TORQUE_SIGN * tau_meas,
+                commanded_joint_position=q_cmd,
+                commanded_torque=torque,
                 external_torque=tau_ext,
                 timestamp=(sec, min(int(round((robot_time - sec) * 1e9)), 999_999_999)),
                 ipo_joint_position=q_hold if commanding else None,
                 client_command_mode=(ClientCommandMode.POSITION if self._position_mode else ClientCommandMode.TORQUE)
-                if commanding else None,
+                if commanding
+                else None,
                 overlay_type=OverlayType.JOINT if commanding else None,
-                tracking_performance=(1.0 if state == SessionState.COMMANDING_ACTIVE else 0.0)
-                if commanding else None)
+                tracking_performance=(1.0 if state == SessionState.COMMANDING_ACTIVE else 0.0) if commanding else None,
+            )
             datagram = self._codec.encode_monitoring(message)
             self._record_t.append(plant_time)
             self._record_q.append(q)
@@ -463,11 +492,11 @@ class FriRobotSimulator:
 
             def wrong_id(message=message):
                 return self._codec.encode_monitoring(
-                    dataclasses.replace(message, message_identifier=COMMAND_MESSAGE_ID))
+                    dataclasses.replace(message, message_identifier=COMMAND_MESSAGE_ID)
+                )
 
-            faults.send(datagram, session_time if c.lockstep else time.perf_counter(), session_time, wrong_id,
-                        tag=k)
-            expect = None                # lockstep: the reply this tick waits for (to its newest delivery)
+            faults.send(datagram, session_time if c.lockstep else time.perf_counter(), session_time, wrong_id, tag=k)
+            expect = None  # lockstep: the reply this tick waits for (to its newest delivery)
             book.sent(k, time.perf_counter(), state == SessionState.COMMANDING_ACTIVE)
             last_sent = k
             stats.sent += 1
@@ -501,8 +530,7 @@ class FriRobotSimulator:
                         last_valid_reply = session_time if c.lockstep else now
                         if command.joint_position is not None:
                             q_cmd = command.joint_position
-                        if (state == SessionState.COMMANDING_ACTIVE
-                                and command.joint_torque is not None):
+                        if state == SessionState.COMMANDING_ACTIVE and command.joint_torque is not None:
                             torque = command.joint_torque
                 if c.lockstep:
                     answered = book.covered(k) if n_mult > 1 else expect is None or self._arrived_upto >= expect
@@ -525,8 +553,12 @@ class FriRobotSimulator:
 
         # Close the session: a few IDLE messages, as the controller does.
         for i in range(self.config.idle_messages):
-            idle = MonitoringMessage(sequence_counter=k + i, reflected_sequence_counter=client_seq,
-                                     session_state=SessionState.IDLE, quality=ConnectionQuality.POOR)
+            idle = MonitoringMessage(
+                sequence_counter=k + i,
+                reflected_sequence_counter=client_seq,
+                session_state=SessionState.IDLE,
+                quality=ConnectionQuality.POOR,
+            )
             self._send_raw(self._codec.encode_monitoring(idle))
         set_state(SessionState.IDLE, k * h)
         self._finish_stats(state)
@@ -539,8 +571,7 @@ class FriRobotSimulator:
         everything = np.array(self._book.latencies)
         active = np.array([lat for lat, a in zip(self._book.latencies, self._book.active_flags) if a])
         # Shares are of the messages sent, so unanswered ones count against them.
-        for prefix, latencies, sent in (("", everything, stats.sent),
-                                        ("active_", active, stats.sent_active)):
+        for prefix, latencies, sent in (("", everything, stats.sent), ("active_", active, stats.sent_active)):
             if latencies.size:
                 setattr(stats, prefix + "latency_p50", float(np.percentile(latencies, 50)))
                 setattr(stats, prefix + "latency_p99", float(np.percentile(latencies, 99)))

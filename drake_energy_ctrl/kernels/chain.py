@@ -126,8 +126,10 @@ def chain_model(plant, link_names, end_effector_frame: str) -> ChainModel:
         raise ValueError("chain_model() needs a finalized MultibodyPlant")
     n = len(link_names)
     if plant.num_positions() != n or plant.num_velocities() != n:
-        _refuse(f"the plant has {plant.num_positions()} positions and {plant.num_velocities()} velocities, "
-                f"{n} links need {n} of each")
+        _refuse(
+            f"the plant has {plant.num_positions()} positions and {plant.num_velocities()} velocities, "
+            f"{n} links need {n} of each"
+        )
     context = plant.CreateDefaultContext()
     links = [plant.GetBodyByName(name) for name in link_names]
     link_of = {body.index(): i for i, body in enumerate(links)}
@@ -142,8 +144,10 @@ def chain_model(plant, link_names, end_effector_frame: str) -> ChainModel:
         if i is None:
             _refuse(f"joint {joint.name()!r} moves {joint.child_body().name()!r}, which is not one of the links")
         if joint.position_start() != i or joint.velocity_start() != i:
-            _refuse(f"joint {joint.name()!r} of link {i} has position {joint.position_start()} and velocity "
-                    f"{joint.velocity_start()}, not {i}")
+            _refuse(
+                f"joint {joint.name()!r} of link {i} has position {joint.position_start()} and velocity "
+                f"{joint.velocity_start()}, not {i}"
+            )
         inboard[i] = joint
     welded = [{b.index() for b in plant.GetBodiesWeldedTo(link)} for link in links]
     ground = {b.index() for b in plant.GetBodiesWeldedTo(plant.world_body())}
@@ -153,8 +157,10 @@ def chain_model(plant, link_names, end_effector_frame: str) -> ChainModel:
         joint = inboard[i]
         parents = ground if i == 0 else welded[i - 1]
         if joint.parent_body().index() not in parents:
-            _refuse(f"joint {joint.name()!r} hangs link {i} from {joint.parent_body().name()!r}, "
-                    f"not from {'the world' if i == 0 else repr(link_names[i - 1])} or a body welded to it")
+            _refuse(
+                f"joint {joint.name()!r} hangs link {i} from {joint.parent_body().name()!r}, "
+                f"not from {'the world' if i == 0 else repr(link_names[i - 1])} or a body welded to it"
+            )
         reference = plant.world_frame() if i == 0 else links[i - 1].body_frame()
         X_PF = joint.frame_on_parent().CalcPose(context, reference)
         X_MC = joint.frame_on_child().CalcPoseInBodyFrame(context).inverse()
@@ -182,10 +188,10 @@ def chain_model(plant, link_names, end_effector_frame: str) -> ChainModel:
     if ee_link is None:
         raise ValueError(f"end-effector frame {end_effector_frame!r} is not fixed to a link of the chain")
     X_LE = frame_E.CalcPose(context, links[ee_link].body_frame())
-    extra = np.concatenate((gravity.gravity_vector(), [ee_link], X_LE.rotation().matrix().reshape(9),
-                            X_LE.translation()))
-    return ChainModel(tuple(link_names), np.ascontiguousarray(rows), np.ascontiguousarray(extra, dtype=float),
-                      ee_link)
+    extra = np.concatenate(
+        (gravity.gravity_vector(), [ee_link], X_LE.rotation().matrix().reshape(9), X_LE.translation())
+    )
+    return ChainModel(tuple(link_names), np.ascontiguousarray(rows), np.ascontiguousarray(extra, dtype=float), ee_link)
 
 
 @njit
@@ -219,13 +225,17 @@ def chain_pass(q, v, joints, extra, q_out, v_out, p_WL, R_WL, A_WE, J_WE, M, Cv,
                 if i == 0:
                     R_WF[a, b] = r[_R_PF + 3 * a + b]
                 else:
-                    R_WF[a, b] = (R_WL[i - 1, a, 0] * r[_R_PF + b] + R_WL[i - 1, a, 1] * r[_R_PF + 3 + b]
-                                  + R_WL[i - 1, a, 2] * r[_R_PF + 6 + b])
+                    R_WF[a, b] = (
+                        R_WL[i - 1, a, 0] * r[_R_PF + b]
+                        + R_WL[i - 1, a, 1] * r[_R_PF + 3 + b]
+                        + R_WL[i - 1, a, 2] * r[_R_PF + 6 + b]
+                    )
             if i == 0:
                 o[i, a] = r[_P_PF + a]
             else:
-                o[i, a] = p_WL[i - 1, a] + (R_WL[i - 1, a, 0] * r[_P_PF] + R_WL[i - 1, a, 1] * r[_P_PF + 1]
-                                            + R_WL[i - 1, a, 2] * r[_P_PF + 2])
+                o[i, a] = p_WL[i - 1, a] + (
+                    R_WL[i - 1, a, 0] * r[_P_PF] + R_WL[i - 1, a, 1] * r[_P_PF + 1] + R_WL[i - 1, a, 2] * r[_P_PF + 2]
+                )
         x, y, w = r[_AXIS], r[_AXIS + 1], r[_AXIS + 2]
         for a in range(3):
             z[i, a] = R_WF[a, 0] * x + R_WF[a, 1] * y + R_WF[a, 2] * w
@@ -241,8 +251,9 @@ def chain_pass(q, v, joints, extra, q_out, v_out, p_WL, R_WL, A_WE, J_WE, M, Cv,
         # Link i: X_WL = X_WM X_MC (Mo = Fo = o_i).
         for a in range(3):
             for b in range(3):
-                R_WL[i, a, b] = (R_WM[a, 0] * r[_R_MC + b] + R_WM[a, 1] * r[_R_MC + 3 + b]
-                                 + R_WM[a, 2] * r[_R_MC + 6 + b])
+                R_WL[i, a, b] = (
+                    R_WM[a, 0] * r[_R_MC + b] + R_WM[a, 1] * r[_R_MC + 3 + b] + R_WM[a, 2] * r[_R_MC + 6 + b]
+                )
             p_WL[i, a] = o[i, a] + R_WM[a, 0] * r[_P_MC] + R_WM[a, 1] * r[_P_MC + 1] + R_WM[a, 2] * r[_P_MC + 2]
         # Inertia about Wo in W: I = R I_cm R^T + m (|c|^2 1 - c c^T).
         m = r[_MASS]
@@ -308,12 +319,39 @@ def chain_pass(q, v, joints, extra, q_out, v_out, p_WL, R_WL, A_WE, J_WE, M, Cv,
         P5 = m * u2 - (h0 * w1 - h1 * w0)
         a0, a1, a2, b0, b1, b2 = A[0], A[1], A[2], A[3], A[4], A[5]
         # F = I A + V x* P, with [w; u] x* [n; f] = [w x n + u x f; w x f].
-        F[i, 0] = (I[i, 0, 0] * a0 + I[i, 0, 1] * a1 + I[i, 0, 2] * a2 + h1 * b2 - h2 * b1
-                   + w1 * P2 - w2 * P1 + u1 * P5 - u2 * P4)
-        F[i, 1] = (I[i, 1, 0] * a0 + I[i, 1, 1] * a1 + I[i, 1, 2] * a2 + h2 * b0 - h0 * b2
-                   + w2 * P0 - w0 * P2 + u2 * P3 - u0 * P5)
-        F[i, 2] = (I[i, 2, 0] * a0 + I[i, 2, 1] * a1 + I[i, 2, 2] * a2 + h0 * b1 - h1 * b0
-                   + w0 * P1 - w1 * P0 + u0 * P4 - u1 * P3)
+        F[i, 0] = (
+            I[i, 0, 0] * a0
+            + I[i, 0, 1] * a1
+            + I[i, 0, 2] * a2
+            + h1 * b2
+            - h2 * b1
+            + w1 * P2
+            - w2 * P1
+            + u1 * P5
+            - u2 * P4
+        )
+        F[i, 1] = (
+            I[i, 1, 0] * a0
+            + I[i, 1, 1] * a1
+            + I[i, 1, 2] * a2
+            + h2 * b0
+            - h0 * b2
+            + w2 * P0
+            - w0 * P2
+            + u2 * P3
+            - u0 * P5
+        )
+        F[i, 2] = (
+            I[i, 2, 0] * a0
+            + I[i, 2, 1] * a1
+            + I[i, 2, 2] * a2
+            + h0 * b1
+            - h1 * b0
+            + w0 * P1
+            - w1 * P0
+            + u0 * P4
+            - u1 * P3
+        )
         F[i, 3] = m * b0 - (h1 * a2 - h2 * a1) + w1 * P5 - w2 * P4
         F[i, 4] = m * b1 - (h2 * a0 - h0 * a2) + w2 * P3 - w0 * P5
         F[i, 5] = m * b2 - (h0 * a1 - h1 * a0) + w0 * P4 - w1 * P3
@@ -335,8 +373,12 @@ def chain_pass(q, v, joints, extra, q_out, v_out, p_WL, R_WL, A_WE, J_WE, M, Cv,
         s0, s1, s2, s3, s4, s5 = axes[0, i], axes[1, i], axes[2, i], axes[3, i], axes[4, i], axes[5, i]
         Cv[i] = s0 * Fc[0] + s1 * Fc[1] + s2 * Fc[2] + s3 * Fc[3] + s4 * Fc[4] + s5 * Fc[5]
         # Gravity wrench of the composite about Wo: [h_c x g; m_c g].
-        tau_g[i] = (s0 * (hc[1] * g2 - hc[2] * g1) + s1 * (hc[2] * g0 - hc[0] * g2) + s2 * (hc[0] * g1 - hc[1] * g0)
-                    + mc * (s3 * g0 + s4 * g1 + s5 * g2))
+        tau_g[i] = (
+            s0 * (hc[1] * g2 - hc[2] * g1)
+            + s1 * (hc[2] * g0 - hc[0] * g2)
+            + s2 * (hc[0] * g1 - hc[1] * g0)
+            + mc * (s3 * g0 + s4 * g1 + s5 * g2)
+        )
         # Momentum of the composite moving about joint i at unit rate: I_c s_i.
         n0 = Ic[0, 0] * s0 + Ic[0, 1] * s1 + Ic[0, 2] * s2 + hc[1] * s5 - hc[2] * s4
         n1 = Ic[1, 0] * s0 + Ic[1, 1] * s1 + Ic[1, 2] * s2 + hc[2] * s3 - hc[0] * s5
@@ -345,8 +387,14 @@ def chain_pass(q, v, joints, extra, q_out, v_out, p_WL, R_WL, A_WE, J_WE, M, Cv,
         f1 = mc * s4 - (hc[2] * s0 - hc[0] * s2)
         f2 = mc * s5 - (hc[0] * s1 - hc[1] * s0)
         for j in range(i + 1):
-            Mji = (axes[0, j] * n0 + axes[1, j] * n1 + axes[2, j] * n2
-                   + axes[3, j] * f0 + axes[4, j] * f1 + axes[5, j] * f2)
+            Mji = (
+                axes[0, j] * n0
+                + axes[1, j] * n1
+                + axes[2, j] * n2
+                + axes[3, j] * f0
+                + axes[4, j] * f1
+                + axes[5, j] * f2
+            )
             M[j, i] = Mji
             M[i, j] = Mji
         M[i, i] += joints[i, _ROTOR]

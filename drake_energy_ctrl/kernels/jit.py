@@ -27,7 +27,10 @@ def njit(function):
         return numba.njit(cache=True)(function)
     except RuntimeError as error:  # numba: "cannot cache function ...: no locator available"
         if not _warned:
-            _log.warning("numba cannot write a kernel cache (%s); compiling the kernels in memory "
-                         "(set NUMBA_CACHE_DIR to a writable folder to keep them)", error)
+            _log.warning(
+                "numba cannot write a kernel cache (%s); compiling the kernels in memory "
+                "(set NUMBA_CACHE_DIR to a writable folder to keep them)",
+                error,
+            )
             _warned = True
         return numba.njit(cache=False)(function)

@@ -85,8 +85,9 @@ def potential(q, q_lower, q_upper, inv_qa_lower, inv_qa_upper, omega, dq_min):
     for i in range(q.shape[0]):
         tau_lower = omega / (dq_min * dq_min) * (1.0 / dq_min - inv_qa_lower[i])
         tau_upper = omega / (dq_min * dq_min) * (1.0 / dq_min - inv_qa_upper[i])
-        total += (_limit_potential(q[i] - q_lower[i], inv_qa_lower[i], omega, dq_min, tau_lower)
-                  + _limit_potential(q_upper[i] - q[i], inv_qa_upper[i], omega, dq_min, tau_upper))
+        total += _limit_potential(q[i] - q_lower[i], inv_qa_lower[i], omega, dq_min, tau_lower) + _limit_potential(
+            q_upper[i] - q[i], inv_qa_upper[i], omega, dq_min, tau_upper
+        )
     return total
 
 

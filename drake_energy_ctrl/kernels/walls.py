@@ -31,6 +31,7 @@ import math
 import numpy as np
 from drake_energy_ctrl.kernels.jit import njit
 
+
 def kernel_array(a) -> np.ndarray:
     """``a`` as a writable, C-contiguous float array: one compiled specialisation per kernel (numba
     compiles read-only arrays separately), a copy only when needed."""
@@ -268,7 +269,9 @@ def capsules_spheres(a_W, b_W, radius, centers, radii, d, p, u):
         for k in range(a_W.shape[0]):
             e0, e1, e2 = b_W[k, 0] - a_W[k, 0], b_W[k, 1] - a_W[k, 1], b_W[k, 2] - a_W[k, 2]
             L2 = e0 * e0 + e1 * e1 + e2 * e2
-            lam = ((c[0] - a_W[k, 0]) * e0 + (c[1] - a_W[k, 1]) * e1 + (c[2] - a_W[k, 2]) * e2) / (L2 if L2 > 0.0 else 1.0)
+            lam = ((c[0] - a_W[k, 0]) * e0 + (c[1] - a_W[k, 1]) * e1 + (c[2] - a_W[k, 2]) * e2) / (
+                L2 if L2 > 0.0 else 1.0
+            )
             lam = min(max(lam, 0.0), 1.0)
             qx, qy, qz = a_W[k, 0] + lam * e0, a_W[k, 1] + lam * e1, a_W[k, 2] + lam * e2
             _sphere_point(qx, qy, qz, c, radii[w], out)

@@ -80,7 +80,9 @@ class TargetPath:
     """
 
     def __init__(self, start, waypoints, speed: float):
-        pts = np.vstack([np.atleast_1d(np.asarray(start, dtype=float)), np.atleast_2d(np.asarray(waypoints, dtype=float))])
+        pts = np.vstack(
+            [np.atleast_1d(np.asarray(start, dtype=float)), np.atleast_2d(np.asarray(waypoints, dtype=float))]
+        )
         if not speed > 0:
             raise ValueError(f"speed must be > 0, got {speed}")
         self._pts = pts
@@ -224,8 +226,13 @@ class HumanHands(LeafSystem):
         self._xd = self.DeclareDiscreteState(_STATE_SIZE * H)
         if H:
             self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
-        deps = {self.time_ticket(), self.xd_ticket(), self._poses.ticket(), self._velocities.ticket(),
-                self._state_in.ticket()}
+        deps = {
+            self.time_ticket(),
+            self.xd_ticket(),
+            self._poses.ticket(),
+            self._velocities.ticket(),
+            self._state_in.ticket(),
+        }
         self._values = self.DeclareCacheEntry(
             "hand_values",
             ValueProducer(allocate=lambda: AbstractValue.Make(self._zero_values()), calc=self._calc_values),
@@ -239,20 +246,26 @@ class HumanHands(LeafSystem):
             prerequisites_of_calc=cached,
         )
         self.DeclareVectorOutputPort(
-            "applied_generalized_force", self._n,
-            lambda context, out: out.SetFromVector(self._values.Eval(context).tau), prerequisites_of_calc=cached,
+            "applied_generalized_force",
+            self._n,
+            lambda context, out: out.SetFromVector(self._values.Eval(context).tau),
+            prerequisites_of_calc=cached,
         )
         self.DeclareVectorOutputPort(
-            "hand_force", 3 * H,
+            "hand_force",
+            3 * H,
             lambda context, out: out.SetFromVector(self._values.Eval(context).forces.reshape(-1)),
             prerequisites_of_calc=cached,
         )
         self.DeclareVectorOutputPort(
-            "hand_torque", H,
-            lambda context, out: out.SetFromVector(self._values.Eval(context).torques), prerequisites_of_calc=cached,
+            "hand_torque",
+            H,
+            lambda context, out: out.SetFromVector(self._values.Eval(context).torques),
+            prerequisites_of_calc=cached,
         )
         self.DeclareVectorOutputPort(
-            "hand_target", 3 * H,
+            "hand_target",
+            3 * H,
             lambda context, out: out.SetFromVector(self._values.Eval(context).targets.reshape(-1)),
             prerequisites_of_calc=cached,
         )
@@ -382,10 +395,12 @@ class AppliedForceAdder(LeafSystem):
         super().__init__()
         if prototype is None:
             prototype = AbstractValue.Make([ExternallyAppliedSpatialForce()])
-        self._spatial = [self.DeclareAbstractInputPort(f"applied_spatial_force_{i}", prototype)
-                         for i in range(num_sources)]
-        self._generalized = [self.DeclareVectorInputPort(f"applied_generalized_force_{i}", num_velocities)
-                             for i in range(num_sources)]
+        self._spatial = [
+            self.DeclareAbstractInputPort(f"applied_spatial_force_{i}", prototype) for i in range(num_sources)
+        ]
+        self._generalized = [
+            self.DeclareVectorInputPort(f"applied_generalized_force_{i}", num_velocities) for i in range(num_sources)
+        ]
         self.DeclareAbstractOutputPort(
             "applied_spatial_force",
             lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
@@ -393,7 +408,9 @@ class AppliedForceAdder(LeafSystem):
             prerequisites_of_calc={p.ticket() for p in self._spatial},
         )
         self.DeclareVectorOutputPort(
-            "applied_generalized_force", num_velocities, self._calc_generalized,
+            "applied_generalized_force",
+            num_velocities,
+            self._calc_generalized,
             prerequisites_of_calc={p.ticket() for p in self._generalized},
         )
 

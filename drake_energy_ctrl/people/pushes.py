@@ -80,7 +80,9 @@ class ExternalPushes(LeafSystem):
             self._calc_spatial,
             prerequisites_of_calc=time_only,
         )
-        self.DeclareVectorOutputPort("applied_generalized_force", self._n, self._calc_generalized, prerequisites_of_calc=time_only)
+        self.DeclareVectorOutputPort(
+            "applied_generalized_force", self._n, self._calc_generalized, prerequisites_of_calc=time_only
+        )
         self.DeclareVectorOutputPort("push_force", 3 * H, self._calc_force, prerequisites_of_calc=time_only)
         self.DeclareVectorOutputPort("push_torque", H, self._calc_torque, prerequisites_of_calc=time_only)
 
@@ -122,5 +124,7 @@ class ExternalPushes(LeafSystem):
 
     def _calc_torque(self, context, output):
         t = context.get_time()
-        out = np.array([self._scale(p, t) * p.torque if d is not None else 0.0 for p, d in zip(self._pushes, self._dofs)])
+        out = np.array(
+            [self._scale(p, t) * p.torque if d is not None else 0.0 for p, d in zip(self._pushes, self._dofs)]
+        )
         output.SetFromVector(out)

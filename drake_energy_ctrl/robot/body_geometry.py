@@ -58,8 +58,12 @@ def shape_capsule(shape) -> tuple[np.ndarray, np.ndarray, float, str]:
     if isinstance(shape, (Cylinder, Capsule)):
         h = 0.5 * shape.length()
         kind = "cylinder" if isinstance(shape, Cylinder) else "capsule"
-        return (np.array([0.0, 0.0, -h]), np.array([0.0, 0.0, h]), float(shape.radius()),
-                f"{kind} r={shape.radius():.4g} L={shape.length():.4g}")
+        return (
+            np.array([0.0, 0.0, -h]),
+            np.array([0.0, 0.0, h]),
+            float(shape.radius()),
+            f"{kind} r={shape.radius():.4g} L={shape.length():.4g}",
+        )
     if isinstance(shape, Sphere):
         z = np.zeros(3)
         return z, z.copy(), float(shape.radius()), f"sphere r={shape.radius():.4g}"
@@ -70,8 +74,9 @@ def shape_capsule(shape) -> tuple[np.ndarray, np.ndarray, float, str]:
         a = np.zeros(3)
         a[axis] = 0.5 * size[axis]
         return -a, a, float(0.5 * np.hypot(*others)), f"box {size[0]:.4g}x{size[1]:.4g}x{size[2]:.4g}"
-    raise ValueError(f"body contact needs cylinders, capsules, spheres or boxes as collision geometry, "
-                     f"got {type(shape).__name__}")
+    raise ValueError(
+        f"body contact needs cylinders, capsules, spheres or boxes as collision geometry, got {type(shape).__name__}"
+    )
 
 
 class LinkCapsules:
@@ -106,8 +111,15 @@ class LinkCapsules:
         """Axis end points in W, (K, 3) each, from the link origins ``p_WL`` (n, 3) and orientations ``R_WL`` (n, 3, 3)."""
         K = len(self.capsules)
         a, b = np.empty((K, 3)), np.empty((K, 3))
-        capsule_ends(np.ascontiguousarray(p_WL, dtype=float), np.ascontiguousarray(R_WL, dtype=float),
-                     self._link, self._a_L, self._b_L, a, b)
+        capsule_ends(
+            np.ascontiguousarray(p_WL, dtype=float),
+            np.ascontiguousarray(R_WL, dtype=float),
+            self._link,
+            self._a_L,
+            self._b_L,
+            a,
+            b,
+        )
         return a, b
 
 

@@ -134,8 +134,9 @@ class KinematicsData:
         cols *= joint_selection(link_index, n).T[:, :, None]  # joint j moves link i iff j <= i
         return np.transpose(cols, (0, 2, 1))
 
-    def point_forces_to_joint_torques(self, link_index, p_WP: np.ndarray, f_WP: np.ndarray,
-                                      selection: np.ndarray | None = None) -> np.ndarray:
+    def point_forces_to_joint_torques(
+        self, link_index, p_WP: np.ndarray, f_WP: np.ndarray, selection: np.ndarray | None = None
+    ) -> np.ndarray:
         """Joint torques ``sum_P Jv_WP^T f_P`` of forces on points fixed to links, without forming Jv.
 
         ``tau_j = [z_j; o_j x z_j] . sum_{P moved by j} [p_WP x f_P; f_P]``: the wrench
@@ -304,9 +305,16 @@ class RobotKinematics(LeafSystem):
     def _blank(self) -> KinematicsData:
         n = self._n
         return KinematicsData(
-            q=np.zeros(n), v=np.zeros(n), p_WL=np.zeros((n, 3)), R_WL=np.tile(np.eye(3), (n, 1, 1)),
-            X_WE=RigidTransform(), J_WE=np.zeros((6, n)), M=np.eye(n), Cv=np.zeros(n),
-            tau_g=np.zeros(n), T=0.0,
+            q=np.zeros(n),
+            v=np.zeros(n),
+            p_WL=np.zeros((n, 3)),
+            R_WL=np.tile(np.eye(3), (n, 1, 1)),
+            X_WE=RigidTransform(),
+            J_WE=np.zeros((6, n)),
+            M=np.eye(n),
+            Cv=np.zeros(n),
+            tau_g=np.zeros(n),
+            T=0.0,
         )
 
     @property
@@ -334,8 +342,20 @@ class RobotKinematics(LeafSystem):
         T = chain_pass(q, v, chain.joints, chain.extra, q_out, v_out, p_WL, R_WL, A_WE, J_WE, M, Cv, tau_g, axes)
         if T != T:  # NaN: a NaN or an infinity in q or v
             return self._not_finite(q.copy(), v.copy())
-        return KinematicsData(q=q_out, v=v_out, p_WL=p_WL, R_WL=R_WL, X_WE=None, J_WE=J_WE, M=M, Cv=Cv,
-                              tau_g=tau_g, T=T, joint_axes=axes, A_WE=A_WE)
+        return KinematicsData(
+            q=q_out,
+            v=v_out,
+            p_WL=p_WL,
+            R_WL=R_WL,
+            X_WE=None,
+            J_WE=J_WE,
+            M=M,
+            Cv=Cv,
+            tau_g=tau_g,
+            T=T,
+            joint_axes=axes,
+            A_WE=A_WE,
+        )
 
     def _compute_with_drake(self, q: np.ndarray, v: np.ndarray) -> KinematicsData:
         """``compute`` with Drake's queries on one cached pose pass."""
@@ -350,17 +370,30 @@ class RobotKinematics(LeafSystem):
         X_WE = poses[self._ee_link_index]
         if not self._E_is_link_frame:
             X_WE = X_WE @ self._X_LE
-        J_WE = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, self._frame_E, self._zero3,
-                                                 self._world, self._world)
+        J_WE = plant.CalcJacobianSpatialVelocity(
+            ctx, JacobianWrtVariable.kV, self._frame_E, self._zero3, self._world, self._world
+        )
         A_tip = A[-1]
-        axes = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, self._tip_frame,
-                                                 -(A_tip[:, 3] @ A_tip[:, :3]), self._world, self._world)
+        axes = plant.CalcJacobianSpatialVelocity(
+            ctx, JacobianWrtVariable.kV, self._tip_frame, -(A_tip[:, 3] @ A_tip[:, :3]), self._world, self._world
+        )
         M = plant.CalcMassMatrix(ctx)
         Cv = plant.CalcBiasTerm(ctx)
         tau_g = plant.CalcGravityGeneralizedForces(ctx)
         T = 0.5 * float(v @ M @ v)
-        return KinematicsData(q=q, v=v, p_WL=A[:, :, 3], R_WL=A[:, :, :3], X_WE=X_WE, J_WE=J_WE, M=M, Cv=Cv,
-                              tau_g=tau_g, T=T, joint_axes=axes)
+        return KinematicsData(
+            q=q,
+            v=v,
+            p_WL=A[:, :, 3],
+            R_WL=A[:, :, :3],
+            X_WE=X_WE,
+            J_WE=J_WE,
+            M=M,
+            Cv=Cv,
+            tau_g=tau_g,
+            T=T,
+            joint_axes=axes,
+        )
 
     def _not_finite(self, q: np.ndarray, v: np.ndarray) -> KinematicsData:
         """A NaN state (a broken sensor, a bad packet): every quantity NaN, so every
@@ -372,9 +405,17 @@ class RobotKinematics(LeafSystem):
         n = self._n
         nan = np.nan
         return KinematicsData(
-            q=q, v=v, p_WL=np.full((n, 3), nan), R_WL=np.full((n, 3, 3), nan),
-            X_WE=RigidTransform(), J_WE=np.full((6, n), nan), M=np.full((n, n), nan),
-            Cv=np.full(n, nan), tau_g=np.full(n, nan), T=nan, joint_axes=np.full((6, n), nan),
+            q=q,
+            v=v,
+            p_WL=np.full((n, 3), nan),
+            R_WL=np.full((n, 3, 3), nan),
+            X_WE=RigidTransform(),
+            J_WE=np.full((6, n), nan),
+            M=np.full((n, n), nan),
+            Cv=np.full(n, nan),
+            tau_g=np.full(n, nan),
+            T=nan,
+            joint_axes=np.full((6, n), nan),
         )
 
     def _calc_kinematics(self, context, output):

@@ -84,9 +84,7 @@ def add_iiwa(plant: MultibodyPlant, model_name: str = "iiwa", tool=None) -> Mode
     if plant.GetModelInstanceName(instance) != model_name:
         plant.RenameModelInstance(instance, model_name)
     X_W0 = RigidTransform()
-    plant.WeldFrames(
-        plant.world_frame(), plant.GetFrameByName(BASE_LINK, instance), X_W0
-    )
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(BASE_LINK, instance), X_W0)
     if tool is not None:
         add_tool(plant, tool, instance)
     return instance

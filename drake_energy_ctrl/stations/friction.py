@@ -122,7 +122,9 @@ class JointFriction(LeafSystem):
         self._state = self.DeclareVectorInputPort("state", 2 * NUM_JOINTS)
         self._applied = self.DeclareVectorInputPort("applied_generalized_force", NUM_JOINTS)
         self.DeclareVectorOutputPort(
-            "generalized_force", NUM_JOINTS, self._calc_total,
+            "generalized_force",
+            NUM_JOINTS,
+            self._calc_total,
             prerequisites_of_calc={self._state.ticket(), self._applied.ticket()},
         )
         self.DeclareVectorOutputPort(

@@ -72,18 +72,24 @@ def check_station_ports(station):
     """Raise ``StationContractError`` (a ValueError) unless ``station`` exports the station ports with the right sizes."""
     for name, size in STATION_INPUTS.items():
         if not station.HasInputPort(name):
-            raise StationContractError(f"station {_name(station)!r} has no input port {name!r} (a station exports "
-                                       f"{_port_list()})")
+            raise StationContractError(
+                f"station {_name(station)!r} has no input port {name!r} (a station exports {_port_list()})"
+            )
         if station.GetInputPort(name).size() != size:
-            raise StationContractError(f"station {_name(station)!r}: input {name!r} must have size {size}, "
-                                       f"got {station.GetInputPort(name).size()}")
+            raise StationContractError(
+                f"station {_name(station)!r}: input {name!r} must have size {size}, "
+                f"got {station.GetInputPort(name).size()}"
+            )
     for name, size in STATION_OUTPUTS.items():
         if not station.HasOutputPort(name):
-            raise StationContractError(f"station {_name(station)!r} has no output port {name!r} (a station exports "
-                                       f"{_port_list()})")
+            raise StationContractError(
+                f"station {_name(station)!r} has no output port {name!r} (a station exports {_port_list()})"
+            )
         if station.GetOutputPort(name).size() != size:
-            raise StationContractError(f"station {_name(station)!r}: output {name!r} must have size {size}, "
-                                       f"got {station.GetOutputPort(name).size()}")
+            raise StationContractError(
+                f"station {_name(station)!r}: output {name!r} must have size {size}, "
+                f"got {station.GetOutputPort(name).size()}"
+            )
 
 
 @runtime_checkable
@@ -120,10 +126,12 @@ def gravity_decision(station) -> bool:
             f"station {_name(station)!r} does not declare whether it compensates gravity: set "
             f"{GRAVITY_DECLARATION} = True (it adds gravity compensation itself, e.g. Drake's "
             f"InverseDynamics(kGravityCompensation) on the command) or False (the controller adds it), "
-            f"e.g. with stations.interface.declare_station(station, compensates_gravity=...)")
+            f"e.g. with stations.interface.declare_station(station, compensates_gravity=...)"
+        )
     if not isinstance(value, bool):
         raise StationContractError(
-            f"station {_name(station)!r}: {GRAVITY_DECLARATION} must be True or False, got {value!r}")
+            f"station {_name(station)!r}: {GRAVITY_DECLARATION} must be True or False, got {value!r}"
+        )
     return value
 
 

@@ -40,7 +40,8 @@ class LcmConfig:
         provider, sep, address = self.url.partition("://")
         if not sep or provider not in LCM_PROVIDERS:
             raise ConfigError(
-                f"url: must be an LCM URL {' | '.join(p + '://...' for p in LCM_PROVIDERS)}, got {self.url!r}")
+                f"url: must be an LCM URL {' | '.join(p + '://...' for p in LCM_PROVIDERS)}, got {self.url!r}"
+            )
         if provider == "udpm" and not address.startswith("?") and address:  # empty: LCM's default group
             host, _, rest = address.partition(":")
             port = rest.partition("?")[0]

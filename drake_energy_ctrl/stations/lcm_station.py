@@ -82,8 +82,9 @@ class LcmStatusPacer(LeafSystem):
     - ``status_count`` (1): status messages received so far.
     """
 
-    def __init__(self, lcm: DrakeLcmInterface, channel: str, period: float,
-                 receive_timeout: float, startup_timeout: float):
+    def __init__(
+        self, lcm: DrakeLcmInterface, channel: str, period: float, receive_timeout: float, startup_timeout: float
+    ):
         super().__init__()
         self._lcm = lcm
         self._count = 0
@@ -99,9 +100,11 @@ class LcmStatusPacer(LeafSystem):
         # unrestricted) initialization copies the received message in.
         self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
         self.DeclareVectorOutputPort(
-            "status_count", 1, lambda context, output: output.SetFromVector(
-                context.get_discrete_state(self._state).value()),
-            prerequisites_of_calc={self.xd_ticket()})
+            "status_count",
+            1,
+            lambda context, output: output.SetFromVector(context.get_discrete_state(self._state).value()),
+            prerequisites_of_calc={self.xd_ticket()},
+        )
 
     def _on_message(self, data: bytes) -> None:
         self._count += 1
@@ -121,8 +124,10 @@ class LcmStatusPacer(LeafSystem):
 
     def _initialize(self, context, state):
         if not self._wait(self._startup_timeout):
-            _log.error("LCM: no status message within %.1f s; the station outputs zeros until one "
-                       "arrives", self._startup_timeout)
+            _log.error(
+                "LCM: no status message within %.1f s; the station outputs zeros until one arrives",
+                self._startup_timeout,
+            )
         state.get_mutable_discrete_state(self._state).SetFromVector([self._count])
 
     def _update(self, context, discrete_state):
@@ -131,8 +136,11 @@ class LcmStatusPacer(LeafSystem):
             now = time.monotonic()
             if now - self._last_report > 1.0:
                 self._last_report = now
-                _log.warning("LCM: no status message within %.0f ms (%d missed so far); holding the "
-                             "last one", 1e3 * self._receive_timeout, self._missed)
+                _log.warning(
+                    "LCM: no status message within %.0f ms (%d missed so far); holding the last one",
+                    1e3 * self._receive_timeout,
+                    self._missed,
+                )
         discrete_state.get_mutable_vector(self._state).SetFromVector([self._count])
 
 
@@ -170,18 +178,25 @@ class LcmStation(Diagram):
     #: The driver side (KUKA or SimIiwaDriver) adds gravity compensation.
     compensates_gravity = True
 
-    def __init__(self, config: LcmConfig, *, lcm: Optional[DrakeLcmInterface] = None,
-                 paced: Optional[bool] = None, receive_timeout: float = 0.1, startup_timeout: float = 10.0):
+    def __init__(
+        self,
+        config: LcmConfig,
+        *,
+        lcm: Optional[DrakeLcmInterface] = None,
+        paced: Optional[bool] = None,
+        receive_timeout: float = 0.1,
+        startup_timeout: float = 10.0,
+    ):
         """Args:
-            config: URL, channels and command period (s).
-            lcm: an existing ``DrakeLcm`` to share (e.g. with a simulated driver
-                in the same diagram, where an ``LcmInterfaceSystem`` around it
-                pumps the messages); None: the station makes
-                ``DrakeLcm(config.url)``.
-            paced: block on the status messages each period (see the module
-                docstring); default: True with its own LCM, False with a shared one.
-            receive_timeout: longest wait for one status message when paced, s.
-            startup_timeout: longest wait for the first status message when paced, s.
+        config: URL, channels and command period (s).
+        lcm: an existing ``DrakeLcm`` to share (e.g. with a simulated driver
+            in the same diagram, where an ``LcmInterfaceSystem`` around it
+            pumps the messages); None: the station makes
+            ``DrakeLcm(config.url)``.
+        paced: block on the status messages each period (see the module
+            docstring); default: True with its own LCM, False with a shared one.
+        receive_timeout: longest wait for one status message when paced, s.
+        startup_timeout: longest wait for the first status message when paced, s.
         """
         super().__init__()
         config.validate()
@@ -194,24 +209,34 @@ class LcmStation(Diagram):
             # Someone has to pump the subscriptions during the simulation.
             builder.AddNamedSystem("lcm", LcmInterfaceSystem(self._lcm))
         if paced:
-            builder.AddNamedSystem("pacer", LcmStatusPacer(
-                self._lcm, config.status_channel, config.period, receive_timeout, startup_timeout))
+            builder.AddNamedSystem(
+                "pacer",
+                LcmStatusPacer(self._lcm, config.status_channel, config.period, receive_timeout, startup_timeout),
+            )
 
-        subscriber = builder.AddNamedSystem("status_subscriber", LcmSubscriberSystem.Make(
-            channel=config.status_channel, lcm_type=lcmt_iiwa_status, lcm=lcm_for_systems,
-            use_cpp_serializer=True))
+        subscriber = builder.AddNamedSystem(
+            "status_subscriber",
+            LcmSubscriberSystem.Make(
+                channel=config.status_channel, lcm_type=lcmt_iiwa_status, lcm=lcm_for_systems, use_cpp_serializer=True
+            ),
+        )
         receiver = builder.AddNamedSystem("status_receiver", IiwaStatusReceiver(NUM_JOINTS))
-        sender = builder.AddNamedSystem("command_sender",
-                                        IiwaCommandSender(NUM_JOINTS, IiwaControlMode.kTorqueOnly))
-        publisher = builder.AddNamedSystem("command_publisher", LcmPublisherSystem.Make(
-            channel=config.command_channel, lcm_type=lcmt_iiwa_command, lcm=lcm_for_systems,
-            publish_period=config.period, use_cpp_serializer=True))
+        sender = builder.AddNamedSystem("command_sender", IiwaCommandSender(NUM_JOINTS, IiwaControlMode.kTorqueOnly))
+        publisher = builder.AddNamedSystem(
+            "command_publisher",
+            LcmPublisherSystem.Make(
+                channel=config.command_channel,
+                lcm_type=lcmt_iiwa_command,
+                lcm=lcm_for_systems,
+                publish_period=config.period,
+                use_cpp_serializer=True,
+            ),
+        )
         builder.Connect(subscriber.get_output_port(), receiver.GetInputPort("lcmt_iiwa_status"))
         builder.Connect(sender.GetOutputPort("lcmt_iiwa_command"), publisher.get_input_port())
 
         builder.ExportInput(sender.GetInputPort("torque"), TORQUE_COMMANDED)
-        for name in (POSITION_MEASURED, VELOCITY_ESTIMATED, TORQUE_EXTERNAL, "position_commanded",
-                     "time_measured"):
+        for name in (POSITION_MEASURED, VELOCITY_ESTIMATED, TORQUE_EXTERNAL, "position_commanded", "time_measured"):
             builder.ExportOutput(receiver.GetOutputPort(name), name)
         for source, name in ((TORQUE_MEASURED, TORQUE_MEASURED), ("torque_commanded", "torque_commanded_measured")):
             flip = builder.AddNamedSystem(f"{name}_sign", Gain(IIWA_STATUS_TORQUE_SIGN, NUM_JOINTS))
@@ -235,8 +260,14 @@ class LcmStation(Diagram):
         return self._config
 
 
-def add_lcm_station(builder: DiagramBuilder, config: LcmConfig, *, name: str = "station",
-                    lcm: Optional[DrakeLcmInterface] = None, paced: Optional[bool] = None) -> LcmStation:
+def add_lcm_station(
+    builder: DiagramBuilder,
+    config: LcmConfig,
+    *,
+    name: str = "station",
+    lcm: Optional[DrakeLcmInterface] = None,
+    paced: Optional[bool] = None,
+) -> LcmStation:
     """Build an :class:`LcmStation`, add it to ``builder`` as ``name`` and return it."""
     station = LcmStation(config, lcm=lcm, paced=paced)
     station.set_name(name)

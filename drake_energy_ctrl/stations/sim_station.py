@@ -107,8 +107,8 @@ class IiwaTorqueDrive(LeafSystem):
 
     def __init__(self, controller_plant: MultibodyPlant):
         """Args:
-            controller_plant: a finalized plant holding only the iiwa (7 dof);
-                kept by reference, it must outlive this system.
+        controller_plant: a finalized plant holding only the iiwa (7 dof);
+            kept by reference, it must outlive this system.
         """
         super().__init__()
         if controller_plant.num_velocities() != NUM_JOINTS:
@@ -124,12 +124,8 @@ class IiwaTorqueDrive(LeafSystem):
         self._state = self.DeclareVectorInputPort(STATE, 2 * NUM_JOINTS)
         self._command = self.DeclareVectorInputPort(TORQUE_COMMANDED, NUM_JOINTS)
         both = {self._state.ticket(), self._command.ticket()}
-        self.DeclareVectorOutputPort(
-            "actuation", NUM_JOINTS, self._calc_actuation, prerequisites_of_calc=both
-        )
-        self.DeclareVectorOutputPort(
-            TORQUE_CLIPPED, 1, self._calc_clipped, prerequisites_of_calc=both
-        )
+        self.DeclareVectorOutputPort("actuation", NUM_JOINTS, self._calc_actuation, prerequisites_of_calc=both)
+        self.DeclareVectorOutputPort(TORQUE_CLIPPED, 1, self._calc_clipped, prerequisites_of_calc=both)
         self.DeclareVectorOutputPort(
             "gravity_compensation",
             NUM_JOINTS,
@@ -200,10 +196,10 @@ class ExternalTorqueEstimator(LeafSystem):
 
     def __init__(self, controller_plant: MultibodyPlant, sim_plant: MultibodyPlant, iiwa: ModelInstanceIndex):
         """Args:
-            controller_plant: finalized plant with only the iiwa (kinematics).
-            sim_plant: the simulated plant; used only here, to map its body
-                indices (those in ExternallyAppliedSpatialForce) to iiwa bodies.
-            iiwa: the iiwa's model instance in ``sim_plant``.
+        controller_plant: finalized plant with only the iiwa (kinematics).
+        sim_plant: the simulated plant; used only here, to map its body
+            indices (those in ExternallyAppliedSpatialForce) to iiwa bodies.
+        iiwa: the iiwa's model instance in ``sim_plant``.
         """
         super().__init__()
         self._plant = controller_plant
@@ -331,20 +327,28 @@ class SimulatedIiwaStation(Diagram):
     #: The station adds gravity compensation itself (like a KUKA in FRI torque mode).
     compensates_gravity = True
 
-    def __init__(self, *, time_step: float = 1e-3, q0=None, friction: FrictionLaw | None = None, tool=None,
-                 load_data=_SAME_AS_TOOL, plant_config: MultibodyPlantConfig | None = None):
+    def __init__(
+        self,
+        *,
+        time_step: float = 1e-3,
+        q0=None,
+        friction: FrictionLaw | None = None,
+        tool=None,
+        load_data=_SAME_AS_TOOL,
+        plant_config: MultibodyPlantConfig | None = None,
+    ):
         """Args:
-            time_step: the plant's discrete time step, s (> 0).
-            q0: default joint positions, rad (7 values; default zeros).
-            friction: the joints' friction law; None: frictionless.
-            tool: a validated ``config.tool.ToolConfig`` on the flange of the
-                simulated arm (body, collision and visual geometry), or None.
-            load_data: the tool the drives' gravity model knows (the load data
-                configured on a real robot): by default ``tool`` itself; None
-                compensates the bare arm only.
-            plant_config: a ``MultibodyPlantConfig`` for the plant (contact model,
-                approximation, ...); its ``time_step`` is replaced by ``time_step``.
-                None: Drake's defaults.
+        time_step: the plant's discrete time step, s (> 0).
+        q0: default joint positions, rad (7 values; default zeros).
+        friction: the joints' friction law; None: frictionless.
+        tool: a validated ``config.tool.ToolConfig`` on the flange of the
+            simulated arm (body, collision and visual geometry), or None.
+        load_data: the tool the drives' gravity model knows (the load data
+            configured on a real robot): by default ``tool`` itself; None
+            compensates the bare arm only.
+        plant_config: a ``MultibodyPlantConfig`` for the plant (contact model,
+            approximation, ...); its ``time_step`` is replaced by ``time_step``.
+            None: Drake's defaults.
         """
         super().__init__()
         time_step = float(time_step)
@@ -371,9 +375,7 @@ class SimulatedIiwaStation(Diagram):
         controller_plant = make_controller_plant(tool if load_data is _SAME_AS_TOOL else load_data)
 
         drive = builder.AddNamedSystem("drive", IiwaTorqueDrive(controller_plant))
-        estimator = builder.AddNamedSystem(
-            "external_torque", ExternalTorqueEstimator(controller_plant, plant, iiwa)
-        )
+        estimator = builder.AddNamedSystem("external_torque", ExternalTorqueEstimator(controller_plant, plant, iiwa))
         demux = builder.AddNamedSystem("state_demux", Demultiplexer(2 * NUM_JOINTS, NUM_JOINTS))
 
         state = plant.get_state_output_port(iiwa)
@@ -460,8 +462,14 @@ class SimulatedIiwaStation(Diagram):
 
 
 def add_simulated_iiwa_station(
-    builder: DiagramBuilder, *, time_step: float = 1e-3, q0=None, friction: FrictionLaw | None = None,
-    name: str = "station", tool=None, plant_config: MultibodyPlantConfig | None = None,
+    builder: DiagramBuilder,
+    *,
+    time_step: float = 1e-3,
+    q0=None,
+    friction: FrictionLaw | None = None,
+    name: str = "station",
+    tool=None,
+    plant_config: MultibodyPlantConfig | None = None,
 ) -> SimulatedIiwaStation:
     """Build a :class:`SimulatedIiwaStation`, add it to ``builder`` as ``name`` and return it.
 
@@ -474,8 +482,7 @@ def add_simulated_iiwa_station(
         tool: a validated ``config.tool.ToolConfig`` on the flange (in the plant and the drives' gravity model).
         plant_config: a ``MultibodyPlantConfig`` applied to the plant (its time step replaced); None: the defaults.
     """
-    station = SimulatedIiwaStation(time_step=time_step, q0=q0, friction=friction, tool=tool,
-                                   plant_config=plant_config)
+    station = SimulatedIiwaStation(time_step=time_step, q0=q0, friction=friction, tool=tool, plant_config=plant_config)
     station.set_name(name)
     builder.AddSystem(station)
     return station

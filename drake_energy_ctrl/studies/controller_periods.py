@@ -32,9 +32,26 @@ import numpy as np
 PERIODS = (0.001, 0.002, 0.005, 0.010)
 
 #: The log signals a run keeps with ``signals_dir`` (``logs`` module table).
-SIGNALS = ("time", "q", "v", "tau_held", "tau_commanded", "E_total", "lambda", "beta", "beta_printed", "beta_max",
-           "P_excess", "wall_distance", "sigma",
-           "joint_limit_distance", "torque_clipped", "body_distance", "wall_names", "link_names")
+SIGNALS = (
+    "time",
+    "q",
+    "v",
+    "tau_held",
+    "tau_commanded",
+    "E_total",
+    "lambda",
+    "beta",
+    "beta_printed",
+    "beta_max",
+    "P_excess",
+    "wall_distance",
+    "sigma",
+    "joint_limit_distance",
+    "torque_clipped",
+    "body_distance",
+    "wall_names",
+    "link_names",
+)
 
 #: The override that sets the period (a path of the scenario file, ``sweep_task.set_path``).
 PERIOD_FIELD = "robot.controller_period"
@@ -44,8 +61,13 @@ DAMPING_FIELD = "controller.damping_injection"
 CHATTER_STEP = 1.0
 
 
-def tasks(periods=PERIODS, scenarios=None, duration: float | None = None, signals_dir=None,
-          damping_injection: str | None = None) -> list[dict]:
+def tasks(
+    periods=PERIODS,
+    scenarios=None,
+    duration: float | None = None,
+    signals_dir=None,
+    damping_injection: str | None = None,
+) -> list[dict]:
     """One runner task per (scenario key of ``reproduce.SCENARIOS``, period); plain data.
 
     ``signals_dir``: each run keeps the log signals of :data:`SIGNALS` there (``<key>.npz``).
@@ -59,16 +81,20 @@ def tasks(periods=PERIODS, scenarios=None, duration: float | None = None, signal
             continue
         text = scenario_file(spec.file).read_text(encoding="utf-8")
         for period in periods:
-            out.append({
-                "key": f"s{spec.key}_{1000 * period:g}ms",
-                "scenario": text,
-                "source": spec.file,
-                "overrides": {PERIOD_FIELD: float(period),
-                              **({} if damping_injection is None else {DAMPING_FIELD: damping_injection})},
-                "duration": duration,
-                "signals_dir": None if signals_dir is None else str(signals_dir),
-                "columns": {"scenario_key": spec.key, "scenario_title": spec.title, "period_s": float(period)},
-            })
+            out.append(
+                {
+                    "key": f"s{spec.key}_{1000 * period:g}ms",
+                    "scenario": text,
+                    "source": spec.file,
+                    "overrides": {
+                        PERIOD_FIELD: float(period),
+                        **({} if damping_injection is None else {DAMPING_FIELD: damping_injection}),
+                    },
+                    "duration": duration,
+                    "signals_dir": None if signals_dir is None else str(signals_dir),
+                    "columns": {"scenario_key": spec.key, "scenario_title": spec.title, "period_s": float(period)},
+                }
+            )
     return out
 
 
@@ -88,9 +114,21 @@ def run_period(task: dict) -> dict:
         "scenario": scenario.name,
         "claims": [{**c.to_dict(), "relation": c.relation} for c in claims],
         "loop": loop_figures(log, scenario.robot.controller_steps),
-        "run": {k: info[k] for k in ("status", "failure", "simulated_time_s", "wall_time_s", "min_wall_distance_m",
-                                     "min_body_distance_m", "max_E_total_J", "controller_saturated_samples",
-                                     "drive_clipped_samples", "fault_samples")},
+        "run": {
+            k: info[k]
+            for k in (
+                "status",
+                "failure",
+                "simulated_time_s",
+                "wall_time_s",
+                "min_wall_distance_m",
+                "min_body_distance_m",
+                "max_E_total_J",
+                "controller_saturated_samples",
+                "drive_clipped_samples",
+                "fault_samples",
+            )
+        },
     }
 
 
@@ -136,8 +174,17 @@ def chatter(at_ticks, threshold: float = CHATTER_STEP) -> tuple[float, int]:
     return float(size.max()), int(np.any(alternating, axis=1).sum())
 
 
-def run_study(out_dir, *, periods=PERIODS, scenarios=None, duration: float | None = None, workers: int = 0,
-              progress: bool = True, keep_signals: bool = False, damping_injection: str | None = None) -> dict:
+def run_study(
+    out_dir,
+    *,
+    periods=PERIODS,
+    scenarios=None,
+    duration: float | None = None,
+    workers: int = 0,
+    progress: bool = True,
+    keep_signals: bool = False,
+    damping_injection: str | None = None,
+) -> dict:
     """Run every task on the runner (``workers`` 0: serial); write ``report.md`` and ``report.json`` into ``out_dir``
     (``keep_signals``: and each run's main signals into ``out_dir/signals/``)."""
     from drake_energy_ctrl.studies.runner import Engine, run_tasks
@@ -145,14 +192,26 @@ def run_study(out_dir, *, periods=PERIODS, scenarios=None, duration: float | Non
     out = Path(out_dir)
     start = time.perf_counter()
     signals = out / "signals" if keep_signals else None
-    summary = run_tasks(f"{__name__}:run_period", tasks(periods, scenarios, duration, signals, damping_injection), out,
-                        engine=Engine(workers=workers), progress=progress, label="runs")
+    summary = run_tasks(
+        f"{__name__}:run_period",
+        tasks(periods, scenarios, duration, signals, damping_injection),
+        out,
+        engine=Engine(workers=workers),
+        progress=progress,
+        label="runs",
+    )
     failed = [r for r in summary.rows if r["error"] is not None]
     if failed:
-        raise RuntimeError(f"run {failed[0]['key']}: {failed[0]['error']} ({len(failed)} of {len(summary.rows)} failed)")
-    data = {"periods_s": list(periods), "rows": summary.rows, "engine": summary.engine,
-            "damping_injection": damping_injection or "as the files say",
-            "wall_time_s": time.perf_counter() - start}
+        raise RuntimeError(
+            f"run {failed[0]['key']}: {failed[0]['error']} ({len(failed)} of {len(summary.rows)} failed)"
+        )
+    data = {
+        "periods_s": list(periods),
+        "rows": summary.rows,
+        "engine": summary.engine,
+        "damping_injection": damping_injection or "as the files say",
+        "wall_time_s": time.perf_counter() - start,
+    }
     (out / "report.json").write_text(json.dumps(data, indent=1, default=_plain) + "\n", encoding="utf-8")
     (out / "report.md").write_text("\n".join(claim_table(data)) + "\n", encoding="utf-8")
     return data
@@ -213,22 +272,28 @@ def claim_table(data: dict) -> list[str]:
                 if claim is not None:
                     bound = fmt_bound(claim)
             lines.append(f"| {key} | {name} | {bound} | " + " | ".join(cells) + " |")
-        for label, fig, unit in (("peak held torque", "peak_torque_Nm", "N m"),
-                                 ("largest step between ticks", "max_tick_step_Nm", "N m"),
-                                 ("chatter (largest alternating step)", "chatter_Nm", "N m"),
-                                 ("largest beta", "max_beta", ""),
-                                 ("energy above P_max", "power_excess_J", "J"),
-                                 ("drives clipped", "drive_clipped_s", "s")):
-            cells = [f"{by_period[p]['loop'].get(fig, math.nan):.3g} {unit}".rstrip() if p in by_period else "-"
-                     for p in periods]
+        for label, fig, unit in (
+            ("peak held torque", "peak_torque_Nm", "N m"),
+            ("largest step between ticks", "max_tick_step_Nm", "N m"),
+            ("chatter (largest alternating step)", "chatter_Nm", "N m"),
+            ("largest beta", "max_beta", ""),
+            ("energy above P_max", "power_excess_J", "J"),
+            ("drives clipped", "drive_clipped_s", "s"),
+        ):
+            cells = [
+                f"{by_period[p]['loop'].get(fig, math.nan):.3g} {unit}".rstrip() if p in by_period else "-"
+                for p in periods
+            ]
             lines.append(f"| {key} | *{label}* | - | " + " | ".join(cells) + " |")
     lines.append("")
     for key in keys:
         title = next(r["scenario_title"] for r in rows if r["scenario_key"] == key)
         broken = first[key]
         if broken is None:
-            lines.append(f"- Scenario {key} ({title}): every claim that holds at {1000 * periods[0]:g} ms holds "
-                         f"at every period up to {1000 * periods[-1]:g} ms.")
+            lines.append(
+                f"- Scenario {key} ({title}): every claim that holds at {1000 * periods[0]:g} ms holds "
+                f"at every period up to {1000 * periods[-1]:g} ms."
+            )
         else:
             p, names = broken
             lines.append(f"- Scenario {key} ({title}): first to break at {1000 * p:g} ms: {', '.join(names)}.")

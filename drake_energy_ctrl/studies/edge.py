@@ -92,9 +92,15 @@ class EdgeResult:
         return f"{self.held:.3g} {self.unit} (held; {self.failed:.3g} {self.unit} crossed)"
 
     def to_dict(self) -> dict:
-        return {"label": self.label, "quantity": self.quantity, "unit": self.unit, "held": self.held,
-                "failed": None if math.isinf(self.failed) else self.failed,
-                "trials": [list(t) for t in self.trials], "wall_time_s": self.wall_time_s}
+        return {
+            "label": self.label,
+            "quantity": self.quantity,
+            "unit": self.unit,
+            "held": self.held,
+            "failed": None if math.isinf(self.failed) else self.failed,
+            "trials": [list(t) for t in self.trials],
+            "wall_time_s": self.wall_time_s,
+        }
 
 
 # ----------------------------------------------------------------------------
@@ -130,8 +136,14 @@ def wall_start_pose(scenario: Scenario, wall: str, link: str, distance: float) -
     ik = InverseKinematics(plant)
     q = ik.q()
     prog = ik.get_mutable_prog()
-    ik.AddPositionConstraint(plant.GetFrameByName(link), np.zeros(3), plant.world_frame(), RigidTransform(R_WA),
-                             np.array([-np.inf, -np.inf, c - 1e-5]), np.array([np.inf, np.inf, c + 1e-5]))
+    ik.AddPositionConstraint(
+        plant.GetFrameByName(link),
+        np.zeros(3),
+        plant.world_frame(),
+        RigidTransform(R_WA),
+        np.array([-np.inf, -np.inf, c - 1e-5]),
+        np.array([np.inf, np.inf, c + 1e-5]),
+    )
     limits = joint_limits(plant)
     jl = scenario.joint_limits
     lo = limits.lower + jl.margin + jl.activation_lower + 0.02
@@ -242,8 +254,9 @@ def _bisect(label, quantity, unit, top, steps, held_at) -> EdgeResult:
     return result
 
 
-def wall_force_edge(case: EdgeCase, *, steps: int = 6, top: float = 400.0, hold: float = 2.0,
-                    ramp: float = RAMP) -> EdgeResult:
+def wall_force_edge(
+    case: EdgeCase, *, steps: int = 6, top: float = 400.0, hold: float = 2.0, ramp: float = RAMP
+) -> EdgeResult:
     """The largest constant force (N) into ``case.wall`` on ``case.link`` that the wall holds."""
     x = _activation(case)
     q0 = wall_start_pose(case.scenario, case.wall, case.link, x + FORCE_START_MARGIN)
@@ -253,8 +266,17 @@ def wall_force_edge(case: EdgeCase, *, steps: int = 6, top: float = 400.0, hold:
 
     def held_at(force):
         s = _base(case, q0, ramp + hold)
-        s.pushes = [CartesianPush(name="edge", link=case.link, force=(-force * u).tolist(), start=0.0, ramp=ramp,
-                                  hold=10.0 * hold, release=0.0)]
+        s.pushes = [
+            CartesianPush(
+                name="edge",
+                link=case.link,
+                force=(-force * u).tolist(),
+                start=0.0,
+                ramp=ramp,
+                hold=10.0 * hold,
+                release=0.0,
+            )
+        ]
         return _trial(s, None, _wall_watch(case.wall))
 
     return _bisect(case.label, "force_lean" if ramp > 0 else "force_step", "N", top, steps, held_at)
@@ -281,8 +303,11 @@ def wall_speed_edge(case: EdgeCase, *, steps: int = 6, top: float = 3.0, watch: 
 def _activation(case: EdgeCase) -> float:
     for w in case.scenario.walls:
         if w.name == case.wall:
-            return float(w.activation_distance if w.activation_distance is not None
-                         else case.scenario.wall_field.activation_distance)
+            return float(
+                w.activation_distance
+                if w.activation_distance is not None
+                else case.scenario.wall_field.activation_distance
+            )
     raise ValueError(f"scenario {case.scenario.name!r} has no wall {case.wall!r}")
 
 
@@ -300,16 +325,30 @@ def _joint_start(case: EdgeCase, distance: float) -> tuple[np.ndarray, float]:
     return q0, -1.0
 
 
-def joint_torque_edge(case: EdgeCase, *, steps: int = 6, top: float = 200.0, hold: float = 2.0,
-                      ramp: float = RAMP) -> EdgeResult:
+def joint_torque_edge(
+    case: EdgeCase, *, steps: int = 6, top: float = 200.0, hold: float = 2.0, ramp: float = RAMP
+) -> EdgeResult:
     """The largest constant torque (N m) towards a joint limit that the limit field holds."""
-    act = case.scenario.joint_limits.activation_upper if case.side == "upper" else case.scenario.joint_limits.activation_lower
+    act = (
+        case.scenario.joint_limits.activation_upper
+        if case.side == "upper"
+        else case.scenario.joint_limits.activation_lower
+    )
     q0, sign = _joint_start(case, act + FORCE_START_MARGIN)
 
     def held_at(torque):
         s = _base(case, q0, ramp + hold)
-        s.pushes = [JointPush(name="edge", joint=JOINT_NAMES[case.joint - 1], torque=sign * torque, start=0.0,
-                              ramp=ramp, hold=10.0 * hold, release=0.0)]
+        s.pushes = [
+            JointPush(
+                name="edge",
+                joint=JOINT_NAMES[case.joint - 1],
+                torque=sign * torque,
+                start=0.0,
+                ramp=ramp,
+                hold=10.0 * hold,
+                release=0.0,
+            )
+        ]
         return _trial(s, None, _joint_watch(case.joint - 1))
 
     return _bisect(case.label, "force_lean" if ramp > 0 else "force_step", "N m", top, steps, held_at)
@@ -317,7 +356,11 @@ def joint_torque_edge(case: EdgeCase, *, steps: int = 6, top: float = 200.0, hol
 
 def joint_speed_edge(case: EdgeCase, *, steps: int = 6, top: float = 3.0, watch: float = 1.0) -> EdgeResult:
     """The largest rate (rad/s) at which a joint enters its limit zone and is stopped."""
-    act = case.scenario.joint_limits.activation_upper if case.side == "upper" else case.scenario.joint_limits.activation_lower
+    act = (
+        case.scenario.joint_limits.activation_upper
+        if case.side == "upper"
+        else case.scenario.joint_limits.activation_lower
+    )
     q0, sign = _joint_start(case, act)
     e = np.zeros(7)
     e[case.joint - 1] = sign
@@ -331,7 +374,13 @@ def joint_speed_edge(case: EdgeCase, *, steps: int = 6, top: float = 3.0, watch:
 def measure(case: EdgeCase, *, steps: int = 6) -> list[EdgeResult]:
     """The edges of one case: [force (torque) leaning in, force (torque) as a step, entry speed]."""
     if case.joint is not None:
-        return [joint_torque_edge(case, steps=steps), joint_torque_edge(case, steps=steps, ramp=0.0),
-                joint_speed_edge(case, steps=steps)]
-    return [wall_force_edge(case, steps=steps), wall_force_edge(case, steps=steps, ramp=0.0),
-            wall_speed_edge(case, steps=steps)]
+        return [
+            joint_torque_edge(case, steps=steps),
+            joint_torque_edge(case, steps=steps, ramp=0.0),
+            joint_speed_edge(case, steps=steps),
+        ]
+    return [
+        wall_force_edge(case, steps=steps),
+        wall_force_edge(case, steps=steps, ramp=0.0),
+        wall_speed_edge(case, steps=steps),
+    ]

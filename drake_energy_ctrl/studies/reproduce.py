@@ -101,7 +101,7 @@ PAPER_STATEMENTS = {
     ("2", "return_time"): '"Once the robot is released, it automatically approaches back on the desired '
     'trajectory" (IV-A2)',
     ("2", "energy_bound"): '"[...] while complying with the specified safe energy threshold" (IV-A2)',
-    ("2", "simultaneous_walls"): "setup: links 4, 6, 7 pushed against C3 together \"for a period of 5.5s\" (IV-A2)",
+    ("2", "simultaneous_walls"): 'setup: links 4, 6, 7 pushed against C3 together "for a period of 5.5s" (IV-A2)',
     ("2", "reversals_walls"): '"multiple links encountered Cartesian constraints. No oscillatory behaviour could '
     'be monitored" (V)',
     ("3", "joint_limits"): '"None of these joints violated these limits" (IV-B)',
@@ -158,7 +158,10 @@ def scenario_file(name: str) -> Path:
 
         logging.getLogger(__name__).info(
             "shipped scenarios are read from this checkout's %s/, not the installed copies in %s "
-            "(pip install -e . makes them one)", checkout, shipped.parent)
+            "(pip install -e . makes them one)",
+            checkout,
+            shipped.parent,
+        )
     return mine
 
 
@@ -266,8 +269,11 @@ def _run_scenario(job: dict) -> dict:
         if not isinstance(entry, Reversals):
             continue
         joints = entry.joints is not None
-        e = dataclasses.replace(entry, h=0.001 if joints else 0.0001,
-                                name=(entry.name or f"reversals_{'joints' if joints else 'walls'}") + "_fine")
+        e = dataclasses.replace(
+            entry,
+            h=0.001 if joints else 0.0001,
+            name=(entry.name or f"reversals_{'joints' if joints else 'walls'}") + "_fine",
+        )
         (c,) = evaluate_claims(log, log.model, [e])
         fine.append({"name": c.name, "h": e.h, "value": c.value, "detail": c.detail})
     return {
@@ -290,10 +296,18 @@ def _run_edge(job: dict) -> dict:
     spec = next(s for s in SCENARIOS if s.key == job["key"])
     scenario = with_controller(load_scenario(controller_file(spec, job["controller"])), job["controller"])
     where = job["case"]
-    label = f"{where['wall']}, {where['link']}" if "wall" in where else f"joint {where['joint']} ({where['side']} limit)"
+    label = (
+        f"{where['wall']}, {where['link']}" if "wall" in where else f"joint {where['joint']} ({where['side']} limit)"
+    )
     results = measure(EdgeCase(scenario, label, **where), steps=job["steps"])
-    return {"key": spec.key, "controller": job["controller"], "case": where, "label": label,
-            "mode": scenario.controller.mode, "results": [r.to_dict() for r in results]}
+    return {
+        "key": spec.key,
+        "controller": job["controller"],
+        "case": where,
+        "label": label,
+        "mode": scenario.controller.mode,
+        "results": [r.to_dict() for r in results],
+    }
 
 
 def _job(task: dict) -> dict:
@@ -308,8 +322,13 @@ def _map(fn, jobs: list[dict], workers: int, progress: bool, what: str) -> list[
     from drake_energy_ctrl.studies.runner import Engine, run_tasks
 
     tasks = [{"key": f"{i:03d}", "fn": f"{fn.__module__}:{fn.__name__}", "job": job} for i, job in enumerate(jobs)]
-    summary = run_tasks(f"{__name__}:_job", tasks, engine=Engine(workers=0 if workers <= 1 else workers),
-                        progress=progress, label=what + "s")
+    summary = run_tasks(
+        f"{__name__}:_job",
+        tasks,
+        engine=Engine(workers=0 if workers <= 1 else workers),
+        progress=progress,
+        label=what + "s",
+    )
     failed = [(r, jobs[int(r["key"])]) for r in summary.rows if r["error"] is not None]
     if failed:
         row, job = failed[0]
@@ -317,8 +336,17 @@ def _map(fn, jobs: list[dict], workers: int, progress: bool, what: str) -> list[
     return [r["result"] for r in summary.rows]
 
 
-def reproduce(out_dir, *, scenarios=None, duration: float | None = None, edge: bool = True, edge_steps: int = 6,
-              jobs: int = 1, progress: bool = True, edge_cases=EDGE_CASES) -> dict:
+def reproduce(
+    out_dir,
+    *,
+    scenarios=None,
+    duration: float | None = None,
+    edge: bool = True,
+    edge_steps: int = 6,
+    jobs: int = 1,
+    progress: bool = True,
+    edge_cases=EDGE_CASES,
+) -> dict:
     """Run the paper's scenarios with both controllers, measure the edge, write ``report.md``.
 
     Args:
@@ -349,14 +377,27 @@ def reproduce(out_dir, *, scenarios=None, duration: float | None = None, edge: b
         raise ValueError(f"jobs: must be a positive integer, got {jobs}")
     start = time.perf_counter()
     specs = [s for s in SCENARIOS if s.key in keys]
-    run_jobs = [{"key": s.key, "friction": f, "controller": c, "duration": duration,
-                 "out": str(out / Path(s.file).stem / f / c)}
-                for s in specs for f in FRICTIONS for c in CONTROLLERS]
+    run_jobs = [
+        {
+            "key": s.key,
+            "friction": f,
+            "controller": c,
+            "duration": duration,
+            "out": str(out / Path(s.file).stem / f / c),
+        }
+        for s in specs
+        for f in FRICTIONS
+        for c in CONTROLLERS
+    ]
     runs = _map(_run_scenario, run_jobs, jobs, progress, "scenario run")
     edges = []
     if edge:
-        edge_jobs = [{"key": k, "controller": c, "case": case, "steps": int(edge_steps)}
-                     for k, case in edge_cases if k in keys for c in EDGE_CONTROLLERS]
+        edge_jobs = [
+            {"key": k, "controller": c, "case": case, "steps": int(edge_steps)}
+            for k, case in edge_cases
+            if k in keys
+            for c in EDGE_CONTROLLERS
+        ]
         edges = _map(_run_edge, edge_jobs, jobs, progress, "edge case")
     data = {
         "scenarios": [{"key": s.key, "file": s.file, "title": s.title, "name": Path(s.file).stem} for s in specs],
@@ -380,15 +421,23 @@ def _body_figure(out: Path, runs: list[dict]) -> str | None:
     from drake_energy_ctrl.wiring.logs import load_log
     from drake_energy_ctrl.analysis.plots.body_contact import body_vs_origins_figure
 
-    found = {r["controller"]: Path(r["out"]) / "log.npz" for r in runs
-             if r["key"] == "1" and r.get("friction", "published") == "published"}
+    found = {
+        r["controller"]: Path(r["out"]) / "log.npz"
+        for r in runs
+        if r["key"] == "1" and r.get("friction", "published") == "published"
+    }
     if not {"paper", "body"} <= set(found) or not all(found[c].exists() for c in ("paper", "body")):
         return None
     logs = {c: load_log(found[c]) for c in ("paper", "body")}
-    panels = {"paper's controller: the paper's walls on the link origins": (logs["paper"], logs["paper"].model),
-              "shipped controller: walls on the link bodies": (logs["body"], logs["body"].model)}
-    path = body_vs_origins_figure(panels, out / "scenario1_multi_wall" / "body_vs_origins.png",
-                                  "Scenario 1: distance of the nearest link origin and link body to each wall")
+    panels = {
+        "paper's controller: the paper's walls on the link origins": (logs["paper"], logs["paper"].model),
+        "shipped controller: walls on the link bodies": (logs["body"], logs["body"].model),
+    }
+    path = body_vs_origins_figure(
+        panels,
+        out / "scenario1_multi_wall" / "body_vs_origins.png",
+        "Scenario 1: distance of the nearest link origin and link body to each wall",
+    )
     return str(path)
 
 
@@ -430,8 +479,10 @@ def fmt_bound(claim: dict) -> str:
 
 
 def _claims_by_run(data: dict) -> dict:
-    return {(r["key"], r.get("friction", "published"), r["controller"]): {c["name"]: c for c in r["claims"]}
-            for r in data["runs"]}
+    return {
+        (r["key"], r.get("friction", "published"), r["controller"]): {c["name"]: c for c in r["claims"]}
+        for r in data["runs"]
+    }
 
 
 def _columns(data: dict) -> list[tuple[str, str]]:
@@ -473,19 +524,31 @@ def disagreements(data: dict) -> list[str]:
                     z = zone.get(name)
                     fix = " With zone damping it holds" if z and z["passed"] else " It fails with zone damping too"
                     fix += f" ({fmt_value(z['value'], z['unit'])})." if z else "."
-                    lines.append(f"Scenario {k} ({titles[k]}), {plant}, `{name}`: the paper's controller measures "
-                                 f"{fmt_value(c['value'], c['unit'])} against {fmt_bound(c)}: {c['detail']}.{fix}")
+                    lines.append(
+                        f"Scenario {k} ({titles[k]}), {plant}, `{name}`: the paper's controller measures "
+                        f"{fmt_value(c['value'], c['unit'])} against {fmt_bound(c)}: {c['detail']}.{fix}"
+                    )
             for name, c in zone.items():
                 if not c["passed"] and not not_exercised(c) and paper.get(name, {}).get("passed", False):
-                    lines.append(f"Scenario {k}, {plant}, `{name}`: fails with zone damping only "
-                                 f"({fmt_value(c['value'], c['unit'])}): {c['detail']}.")
+                    lines.append(
+                        f"Scenario {k}, {plant}, `{name}`: fails with zone damping only "
+                        f"({fmt_value(c['value'], c['unit'])}): {c['detail']}."
+                    )
     for r in data["runs"]:
         if r["controller"] != "paper":
             continue
         friction = r.get("friction", "published")
         for f in r["fine_reversals"]:
-            z = next((x for x in data["runs"] if x["key"] == r["key"] and x.get("friction", "published") == friction
-                      and x["controller"] == "zone_damping"), None)
+            z = next(
+                (
+                    x
+                    for x in data["runs"]
+                    if x["key"] == r["key"]
+                    and x.get("friction", "published") == friction
+                    and x["controller"] == "zone_damping"
+                ),
+                None,
+            )
             zf = next((x for x in (z or {}).get("fine_reversals", []) if x["name"] == f["name"]), None)
             if f["value"] is not None and math.isfinite(f["value"]) and f["value"] > 2:
                 lines.append(
@@ -498,8 +561,13 @@ def disagreements(data: dict) -> list[str]:
 
 def unexercised(data: dict) -> list[str]:
     """The claims a run failed without testing them (cut short, or a setup that missed)."""
-    return [f"scenario {r['key']} ({_column_name(r.get('friction', 'published'), r['controller'])}), "
-            f"`{c['name']}`: {c['detail']}" for r in data["runs"] for c in r["claims"] if not_exercised(c)]
+    return [
+        f"scenario {r['key']} ({_column_name(r.get('friction', 'published'), r['controller'])}), "
+        f"`{c['name']}`: {c['detail']}"
+        for r in data["runs"]
+        for c in r["claims"]
+        if not_exercised(c)
+    ]
 
 
 def _verdict_cell(claim: dict) -> str:
@@ -521,14 +589,23 @@ def write_report(data: dict, path) -> Path:
         "inertia, 1 ms) on two plants, "
         + "; ".join(f"**{f} friction** = {what}" for f, what in data.get("frictions", {}).items())
         + ", each with the controllers "
-        + "; ".join(f"**{c.replace('_', ' ')}** = {what}" for c, what in data["controllers"].items()) + "."
-        + (f" Runs were cut at {cap:g} s: claims that need the whole run are not exercised for that reason alone."
-           if cap else "")
+        + "; ".join(f"**{c.replace('_', ' ')}** = {what}" for c, what in data["controllers"].items())
+        + "."
+        + (
+            f" Runs were cut at {cap:g} s: claims that need the whole run are not exercised for that reason alone."
+            if cap
+            else ""
+        )
     )
-    lines += ["", "## Claims", "",
-              "| scenario | claim | the paper's statement | bound | "
-              + " | ".join(f"{_column_name(f, c)}: measured | verdict" for f, c in columns) + " |",
-              "|---|---|---|---|" + "---|---|" * len(columns)]
+    lines += [
+        "",
+        "## Claims",
+        "",
+        "| scenario | claim | the paper's statement | bound | "
+        + " | ".join(f"{_column_name(f, c)}: measured | verdict" for f, c in columns)
+        + " |",
+        "|---|---|---|---|" + "---|---|" * len(columns),
+    ]
     for s in data["scenarios"]:
         k = s["key"]
         runs = [by_run.get((k, f, c), {}) for f, c in columns]
@@ -546,17 +623,22 @@ def write_report(data: dict, path) -> Path:
     if data.get("body_figure"):
         rel = Path(data["body_figure"])
         rel = rel.relative_to(path.parent) if rel.is_relative_to(path.parent) else rel
-        lines += ["## Body contact vs link origins", "",
-                  f"![Scenario 1: origin and body distance to each wall]({rel})", "",
-                  "With the walls on the link origins (the paper) the origins stay in front while the links' "
-                  "bodies (their collision geometry as capsules) may reach through the walls; with body contact "
-                  "the bodies stay in front.", ""]
+        lines += [
+            "## Body contact vs link origins",
+            "",
+            f"![Scenario 1: origin and body distance to each wall]({rel})",
+            "",
+            "With the walls on the link origins (the paper) the origins stay in front while the links' "
+            "bodies (their collision geometry as capsules) may reach through the walls; with body contact "
+            "the bodies stay in front.",
+            "",
+        ]
     lines += ["## Where the physics disagreed with the paper", ""]
     found = disagreements(data)
     lines += [f"- {x}" for x in found] or ["- Every claim that was exercised held with the paper's controller."]
     lines += [
         "- Wall C3 is at z = 0.2 m, not 0.1 m: link 4's origin cannot go below 0.14 m on the iiwa 7 "
-        "(docs/theory.md, \"Choices and where the physics disagrees with the paper\").",
+        '(docs/theory.md, "Choices and where the physics disagrees with the paper").',
         "- The motion spring holds at most sqrt(2 E_max Kt) = 89 N: beyond that it gives way at once and the "
         "robot is compliant (lambda about 0.05 in scenarios 2 and 3). The people in scenarios 2-4 are hands "
         "that move at 0.05-0.25 m/s (rad/s) and press with at most 20-60 N (N m), as a person "
@@ -566,9 +648,12 @@ def write_report(data: dict, path) -> Path:
 
     missed = unexercised(data)
     if missed:
-        lines += ["## Claims these runs did not exercise", "",
-                  "Neither passed nor failed (a claim that was not tested cannot pass), they say nothing about the "
-                  "paper:", ""]
+        lines += [
+            "## Claims these runs did not exercise",
+            "",
+            "Neither passed nor failed (a claim that was not tested cannot pass), they say nothing about the paper:",
+            "",
+        ]
         lines += [f"- {x}" for x in missed] + [""]
 
     lines += ["## The measured edge", ""]
@@ -620,13 +705,17 @@ def write_report(data: dict, path) -> Path:
 
 def energy_table(data: dict) -> list[str]:
     """The report's energy section: per scenario, plant and controller, the peaks of E_total and E_fields."""
-    lines = ["## Energy: what the bound counts", "",
-             "`E_total = T + lambda U` (eq. 10, what the energy scaler bounds by default) leaves out what the wall "
-             "and joint-limit fields store; `E_fields = T + lambda U + V_walls + V_jla` counts it "
-             "(`terms/field_energy.py`). Peaks over each run, J (`V_walls`, `V_jla`: their own peaks):", "",
-             "| scenario | plant | controller | E_max | peak E_total | peak E_fields (at) | peak E_fields / E_max "
-             "| peak V_walls | peak V_jla |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "## Energy: what the bound counts",
+        "",
+        "`E_total = T + lambda U` (eq. 10, what the energy scaler bounds by default) leaves out what the wall "
+        "and joint-limit fields store; `E_fields = T + lambda U + V_walls + V_jla` counts it "
+        "(`terms/field_energy.py`). Peaks over each run, J (`V_walls`, `V_jla`: their own peaks):",
+        "",
+        "| scenario | plant | controller | E_max | peak E_total | peak E_fields (at) | peak E_fields / E_max "
+        "| peak V_walls | peak V_jla |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in data["runs"]:
         e = r.get("energy")
         if not e:
@@ -634,7 +723,8 @@ def energy_table(data: dict) -> list[str]:
         lines.append(
             f"| {r['key']} | {r.get('friction', 'published')} friction | {r['controller'].replace('_', ' ')} | "
             f"{e['E_max']:g} | {e['E_total']:.3f} | {e['E_fields']:.3f} ({e['t_E_fields']:.2f} s) | "
-            f"{e['E_fields'] / e['E_max']:.3f} | {e['V_walls']:.3f} | {e['V_jla']:.3f} |")
+            f"{e['E_fields'] / e['E_max']:.3f} | {e['V_walls']:.3f} | {e['V_jla']:.3f} |"
+        )
     return lines + [""]
 
 

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+
 class _Progress:
     """A one-line progress bar on a terminal; sparse lines otherwise."""
 
@@ -41,8 +42,16 @@ class _Progress:
             self._stream.write("\n")
 
 
-def run_scenario(scenario, out_dir: Path | None = None, *, duration: float | None = None, progress: bool = True,
-                 plots: bool = True, meshcat=None, interactive: bool = False):
+def run_scenario(
+    scenario,
+    out_dir: Path | None = None,
+    *,
+    duration: float | None = None,
+    progress: bool = True,
+    plots: bool = True,
+    meshcat=None,
+    interactive: bool = False,
+):
     """Build, simulate and evaluate one scenario; write the outputs into ``out_dir``.
 
     ``meshcat``: draw the cell there (``viz``) and write ``replay.html``;
@@ -163,10 +172,8 @@ def run_scenario(scenario, out_dir: Path | None = None, *, duration: float | Non
             # A partial result never replaces a complete one: it goes beside it.
             target = out_dir / status
             run_info["outputs"] = str(target)
-            print(f"note: {out_dir} holds a completed run; this {status} one is written to {target}/",
-                  file=sys.stderr)
-        _write_outputs(built, scenario, log, claims, run_info, target, stream, plots and status == "completed",
-                       meshcat)
+            print(f"note: {out_dir} holds a completed run; this {status} one is written to {target}/", file=sys.stderr)
+        _write_outputs(built, scenario, log, claims, run_info, target, stream, plots and status == "completed", meshcat)
     if error is not None:
         raise error
     return log, claims, run_info
@@ -188,13 +195,17 @@ def late_people(scenario, end: float) -> list[str]:
     notes = []
     for i, hand in enumerate(scenario.hands):
         if hand.contact >= end:
-            notes.append(f"hands[{i}] ({hand.name}) makes contact at {float(hand.contact):g} s, not before the run "
-                         f"ends at {end:g} s: it never acts in this run")
+            notes.append(
+                f"hands[{i}] ({hand.name}) makes contact at {float(hand.contact):g} s, not before the run "
+                f"ends at {end:g} s: it never acts in this run"
+            )
     for i, push in enumerate(scenario.pushes):
         start = getattr(push, "start", None)
         if start is not None and start >= end:
-            notes.append(f"pushes[{i}] ({push.name}) starts at {float(start):g} s, not before the run ends at "
-                         f"{end:g} s: it never acts in this run")
+            notes.append(
+                f"pushes[{i}] ({push.name}) starts at {float(start):g} s, not before the run ends at "
+                f"{end:g} s: it never acts in this run"
+            )
     return notes
 
 
@@ -232,12 +243,20 @@ def _evaluate(scenario, built, log, failure, status):
         if not problems and failure is not None and status == "failed":
             problems = [failure]  # e.g. the link went silent: the log still says COMMANDING_ACTIVE
         config = built.station.config
-        claims.append(Claim(
-            name="fri_session",
-            statement=(f"the FRI session reached COMMANDING_ACTIVE and stayed in it to the end, with at most "
-                       f"{100 * config.max_lost_share:g} % of the robot's cycles lost"),
-            value=share, bound=config.max_lost_share, unit="1", passed=not problems,
-            detail="; ".join(problems) if problems else f"{100 * share:.3f} % of the cycles lost"))
+        claims.append(
+            Claim(
+                name="fri_session",
+                statement=(
+                    f"the FRI session reached COMMANDING_ACTIVE and stayed in it to the end, with at most "
+                    f"{100 * config.max_lost_share:g} % of the robot's cycles lost"
+                ),
+                value=share,
+                bound=config.max_lost_share,
+                unit="1",
+                passed=not problems,
+                detail="; ".join(problems) if problems else f"{100 * share:.3f} % of the cycles lost",
+            )
+        )
         if problems and status == "completed":
             status, failure = "failed", "; ".join(problems)
     return claims, failure, status
@@ -327,12 +346,18 @@ def write_diagram(diagram, out: Path, *, quiet: bool = False, notes: list | None
         note = None
         exe = shutil.which("dot")
         if exe is None:
-            note = (f"Graphviz 'dot' is not installed; wrote {dot_path} only "
-                    f"(install graphviz, e.g. 'apt-get install graphviz', for {out.suffix})")
+            note = (
+                f"Graphviz 'dot' is not installed; wrote {dot_path} only "
+                f"(install graphviz, e.g. 'apt-get install graphviz', for {out.suffix})"
+            )
         else:
             try:
-                done = subprocess.run([exe, f"-T{out.suffix[1:]}", str(dot_path), "-o", str(out)],
-                                      capture_output=True, text=True, timeout=120)
+                done = subprocess.run(
+                    [exe, f"-T{out.suffix[1:]}", str(dot_path), "-o", str(out)],
+                    capture_output=True,
+                    text=True,
+                    timeout=120,
+                )
             except (OSError, subprocess.TimeoutExpired) as e:
                 done, why = None, str(e)
             if done is not None and done.returncode == 0 and out.is_file():

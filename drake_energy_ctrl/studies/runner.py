@@ -120,8 +120,13 @@ def task_hash(task: Mapping) -> str:
 
 
 def _row(task: Mapping, row: Mapping, error: str | None, wall: float, worker: str) -> dict:
-    out = {"key": str(task["key"]), "error": error, "wall_time_s": float(wall), "worker": worker,
-           "task_hash": task_hash(task)}
+    out = {
+        "key": str(task["key"]),
+        "error": error,
+        "wall_time_s": float(wall),
+        "worker": worker,
+        "task_hash": task_hash(task),
+    }
     out.update(task.get("columns") or {})
     out.update({k: v for k, v in row.items() if k not in BASE_COLUMNS})
     return out
@@ -145,8 +150,16 @@ class RunSummary:
         return self.executed / self.wall_time_s if self.wall_time_s > 0 else float("nan")
 
 
-def run_tasks(function: str, tasks: Sequence[Mapping], out_dir=None, *, engine: Engine = Engine(),
-              resume: bool = False, progress: bool = True, label: str = "runs") -> RunSummary:
+def run_tasks(
+    function: str,
+    tasks: Sequence[Mapping],
+    out_dir=None,
+    *,
+    engine: Engine = Engine(),
+    resume: bool = False,
+    progress: bool = True,
+    label: str = "runs",
+) -> RunSummary:
     """Run every task with ``function`` on ``engine``; stream the rows into ``out_dir``.
 
     Args:
@@ -174,8 +187,7 @@ def run_tasks(function: str, tasks: Sequence[Mapping], out_dir=None, *, engine: 
             done = {k: r for k, r in read_journal(journal).items() if wanted.get(k) == r.get("task_hash")}
             # Rewrite it with the whole rows only: a line cut by the interruption must not swallow the next one.
             tmp = journal.with_suffix(".tmp")
-            tmp.write_text("".join(json.dumps(_plain(r)) + "\n" for r in done.values()),
-                           encoding="utf-8")
+            tmp.write_text("".join(json.dumps(_plain(r)) + "\n" for r in done.values()), encoding="utf-8")
             tmp.replace(journal)
         elif journal.exists():
             journal.unlink()
@@ -202,9 +214,15 @@ def run_tasks(function: str, tasks: Sequence[Mapping], out_dir=None, *, engine: 
         rows = [r for r in rows if r is not None]
         table = write_table(rows, out) if out is not None else None
     wall = time.perf_counter() - start
-    return RunSummary(rows=rows, executed=len(fresh), resumed=len(done),
-                      failed=sum(r["error"] is not None for r in rows), wall_time_s=wall, table=table,
-                      engine=engine.describe())
+    return RunSummary(
+        rows=rows,
+        executed=len(fresh),
+        resumed=len(done),
+        failed=sum(r["error"] is not None for r in rows),
+        wall_time_s=wall,
+        table=table,
+        engine=engine.describe(),
+    )
 
 
 def _results(function: str, tasks: Sequence[Mapping], engine: Engine) -> Iterable[dict]:
@@ -225,8 +243,14 @@ def _results(function: str, tasks: Sequence[Mapping], engine: Engine) -> Iterabl
     try:
         if engine.scheduler is None:  # its HTTP endpoint on a free port: 8787 may be another cluster's
             n = engine.workers or os.cpu_count() or 1
-            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                   dashboard_address=":0", silence_logs=logging.CRITICAL)
+            cluster = LocalCluster(
+                n_workers=n,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address=":0",
+                silence_logs=logging.CRITICAL,
+            )
         client = Client(cluster if cluster is not None else engine.scheduler)
     except BaseException:
         if cluster is not None:
@@ -236,8 +260,9 @@ def _results(function: str, tasks: Sequence[Mapping], engine: Engine) -> Iterabl
     try:
         # Keys unique per job: a shared scheduler may hold the same task keys for another job.
         job = uuid.uuid4().hex[:8]
-        futures = {client.submit(execute, function, dict(task), key=f"{task['key']}-{job}", pure=False): task
-                   for task in tasks}
+        futures = {
+            client.submit(execute, function, dict(task), key=f"{task['key']}-{job}", pure=False): task for task in tasks
+        }
         for future in as_completed(futures):
             try:
                 yield future.result()
@@ -267,8 +292,7 @@ def read_journal(path) -> dict[str, dict]:
 
 def _plain(row: Mapping) -> dict:
     """Numpy scalars as Python numbers (non-finite floats stay NaN/Infinity, which ``json`` reads back)."""
-    return {k: (v.item() if hasattr(v, "item") and not isinstance(v, (list, dict, str)) else v)
-            for k, v in row.items()}
+    return {k: (v.item() if hasattr(v, "item") and not isinstance(v, (list, dict, str)) else v) for k, v in row.items()}
 
 
 def columns_of(rows: Sequence[Mapping]) -> list[str]:
@@ -360,8 +384,7 @@ class _Progress:
         frac = self._done / self._total if self._total else 1.0
         elapsed = time.perf_counter() - self._start
         rate = (self._done - self._already) / elapsed if elapsed > 0 else 0.0
-        text = (f"{self._done}/{self._total} {self._label}, {self._failed} failed, "
-                f"{rate:.2f}/s ({elapsed:.0f} s)")
+        text = f"{self._done}/{self._total} {self._label}, {self._failed} failed, {rate:.2f}/s ({elapsed:.0f} s)"
         if self._tty:
             filled = int(round(frac * self._width))
             self._stream.write(f"\r[{'#' * filled}{'-' * (self._width - filled)}] {text}")

@@ -151,8 +151,9 @@ class SweepSpec:
             if m not in METRICS:
                 raise ConfigError(f"metrics[{i}]: unknown metric {m!r} (known: {', '.join(METRICS)})")
             if m == "min_body_distance" and not body_metric_available():
-                raise ConfigError(f"metrics[{i}]: min_body_distance needs the body-distance metric, "
-                                  "which this version does not have")
+                raise ConfigError(
+                    f"metrics[{i}]: min_body_distance needs the body-distance metric, which this version does not have"
+                )
 
 
 def load_spec(path, schema=SweepSpec):
@@ -207,19 +208,37 @@ def points(spec: SweepSpec) -> list[dict]:
     return [dict(zip([p.path for p in spec.parameters], combo)) for combo in itertools.product(*lists)]
 
 
-def make_tasks(text: str, source: str, overrides: list[dict], seeds, *, q0_noise=0.0, duration=None, metrics=None,
-               log_root: Path | None = None, prefix: str = "") -> list[dict]:
+def make_tasks(
+    text: str,
+    source: str,
+    overrides: list[dict],
+    seeds,
+    *,
+    q0_noise=0.0,
+    duration=None,
+    metrics=None,
+    log_root: Path | None = None,
+    prefix: str = "",
+) -> list[dict]:
     """One task per (point, seed), keys stable across runs of the same spec (for ``--resume``)."""
     tasks = []
     for i, point in enumerate(overrides):
         for seed in seeds:
             key = f"{prefix}p{i:04d}-s{int(seed)}"
-            tasks.append({
-                "key": key, "scenario": text, "source": source, "overrides": dict(point), "seed": int(seed),
-                "q0_noise": float(q0_noise), "duration": duration, "metrics": list(metrics or []),
-                "log_dir": str(log_root / key) if log_root is not None else None,
-                "columns": {**{k: float(v) for k, v in point.items()}, "seed": int(seed)},
-            })
+            tasks.append(
+                {
+                    "key": key,
+                    "scenario": text,
+                    "source": source,
+                    "overrides": dict(point),
+                    "seed": int(seed),
+                    "q0_noise": float(q0_noise),
+                    "duration": duration,
+                    "metrics": list(metrics or []),
+                    "log_dir": str(log_root / key) if log_root is not None else None,
+                    "columns": {**{k: float(v) for k, v in point.items()}, "seed": int(seed)},
+                }
+            )
     return tasks
 
 
@@ -248,17 +267,33 @@ def run_sweep(spec_path, out_dir, *, engine=None, resume: bool = False, progress
         raise SpecError(f"{spec_path}: {e}") from None
     out = Path(out_dir)
     metrics = spec.metrics or default_metrics()
-    tasks = make_tasks(text, source, pts, spec.seeds, q0_noise=spec.q0_noise, duration=spec.duration,
-                       metrics=metrics, log_root=out / "runs" if spec.keep_logs else None)
-    result = run_tasks(TASK, tasks, out, engine=engine or Engine(), resume=resume, progress=progress,
-                       label="runs")
+    tasks = make_tasks(
+        text,
+        source,
+        pts,
+        spec.seeds,
+        q0_noise=spec.q0_noise,
+        duration=spec.duration,
+        metrics=metrics,
+        log_root=out / "runs" if spec.keep_logs else None,
+    )
+    result = run_tasks(TASK, tasks, out, engine=engine or Engine(), resume=resume, progress=progress, label="runs")
     params = [p.path for p in spec.parameters]
     figures = plot_sweep(result.rows, params, metrics, out)
     summary = {
-        "name": spec.name, "scenario": source, "parameters": params, "metrics": metrics,
-        "tasks": len(tasks), "executed": result.executed, "resumed": result.resumed, "failed": result.failed,
-        "wall_time_s": result.wall_time_s, "rate_runs_per_s": result.rate, "engine": result.engine,
-        "table": str(result.table), "figures": [str(f) for f in figures],
+        "name": spec.name,
+        "scenario": source,
+        "parameters": params,
+        "metrics": metrics,
+        "tasks": len(tasks),
+        "executed": result.executed,
+        "resumed": result.resumed,
+        "failed": result.failed,
+        "wall_time_s": result.wall_time_s,
+        "rate_runs_per_s": result.rate,
+        "engine": result.engine,
+        "table": str(result.table),
+        "figures": [str(f) for f in figures],
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
     write_summary_md(summary, result.rows, out / "summary.md")
@@ -274,8 +309,9 @@ def pareto_front(rows: list[dict], cost: str = "tracking_error", margin: str = "
     ok = [r for r in rows if r.get("error") is None and _finite(r.get(cost)) and _finite(r.get(margin))]
     front = []
     for r in ok:
-        beaten = any(o[cost] <= r[cost] and o[margin] >= r[margin] and (o[cost] < r[cost] or o[margin] > r[margin])
-                     for o in ok)
+        beaten = any(
+            o[cost] <= r[cost] and o[margin] >= r[margin] and (o[cost] < r[cost] or o[margin] > r[margin]) for o in ok
+        )
         if not beaten:
             front.append(r)
     return sorted(front, key=lambda r: r[cost])
@@ -323,14 +359,23 @@ def plot_sweep(rows: list[dict], params: list[str], metrics: list[str], out: Pat
     if pts:
         fig = Figure(figsize=(5.5, 4.2), constrained_layout=True)
         ax = fig.subplots()
-        ax.scatter([1e3 * r[margin] for r in pts], [1e3 * r[cost] for r in pts], s=14, color="tab:gray",
-                   label="runs")
+        ax.scatter([1e3 * r[margin] for r in pts], [1e3 * r[cost] for r in pts], s=14, color="tab:gray", label="runs")
         front = pareto_front(pts, cost, margin)
-        ax.plot([1e3 * r[margin] for r in front], [1e3 * r[cost] for r in front], "o-", color="tab:blue",
-                label="Pareto front")
+        ax.plot(
+            [1e3 * r[margin] for r in front],
+            [1e3 * r[cost] for r in front],
+            "o-",
+            color="tab:blue",
+            label="Pareto front",
+        )
         for r in front:
-            ax.annotate(", ".join(f"{p.split('.')[-1]}={r[p]:g}" for p in params), (1e3 * r[margin], 1e3 * r[cost]),
-                        fontsize=6, xytext=(3, 3), textcoords="offset points")
+            ax.annotate(
+                ", ".join(f"{p.split('.')[-1]}={r[p]:g}" for p in params),
+                (1e3 * r[margin], 1e3 * r[cost]),
+                fontsize=6,
+                xytext=(3, 3),
+                textcoords="offset points",
+            )
         ax.margins(x=0.3, y=0.08)
         ax.set_xlabel("safety margin: min wall distance [mm]")
         ax.set_ylabel("tracking error (RMS) [mm]")
@@ -347,16 +392,19 @@ def _nan(x):
 
 def write_summary_md(summary: dict, rows: list[dict], path: Path) -> None:
     params, metrics = summary["parameters"], summary["metrics"]
-    lines = [f"# Sweep {summary['name']}", "",
-             f"{summary['tasks']} runs of `{summary['scenario']}` ({summary['executed']} run now, "
-             f"{summary['resumed']} resumed, {summary['failed']} failed) on {summary['engine']} in "
-             f"{summary['wall_time_s']:.1f} s.", "",
-             "| " + " | ".join(params + ["seed"] + metrics + ["safe", "error"]) + " |",
-             "|" + "---|" * (len(params) + len(metrics) + 3)]
+    lines = [
+        f"# Sweep {summary['name']}",
+        "",
+        f"{summary['tasks']} runs of `{summary['scenario']}` ({summary['executed']} run now, "
+        f"{summary['resumed']} resumed, {summary['failed']} failed) on {summary['engine']} in "
+        f"{summary['wall_time_s']:.1f} s.",
+        "",
+        "| " + " | ".join(params + ["seed"] + metrics + ["safe", "error"]) + " |",
+        "|" + "---|" * (len(params) + len(metrics) + 3),
+    ]
     for r in rows:
         cells = [f"{r.get(p):g}" if _finite(r.get(p)) else str(r.get(p)) for p in params + ["seed"]]
         cells += [f"{r.get(m):.4g}" if _finite(r.get(m)) else "-" for m in metrics]
         cells += [str(r.get("safe", "-")), (r.get("error") or "").replace("|", "/")]
         lines.append("| " + " | ".join(cells) + " |")
     path.write_text("\n".join(lines) + "\n")
-

@@ -28,6 +28,7 @@ from typing import Mapping
 import numpy as np
 
 from drake_energy_ctrl.common.validation import ConfigError
+
 # The field paths of a scenario (``walls[0].stiffness``) are the configuration's, shared with ``--set``.
 from drake_energy_ctrl.config.loading import format_path as _fmt, parse_path, set_path  # noqa: F401
 
@@ -44,7 +45,6 @@ METRICS = {
     "peak_torque": ("N m", "largest |tau_commanded| of any joint"),
     "saturation_time": ("s", "time the controller clipped its command to the effort limits"),
 }
-
 
 
 def body_metric_available() -> bool:
@@ -111,8 +111,9 @@ def run_task(task: Mapping) -> dict:
     duration = task.get("duration")
     duration = scenario.duration if duration is None else min(float(duration), scenario.duration)
     log_dir = task.get("log_dir")
-    log, _, info = run_scenario(scenario, Path(log_dir) if log_dir else None, duration=duration,
-                                progress=False, plots=False)
+    log, _, info = run_scenario(
+        scenario, Path(log_dir) if log_dir else None, duration=duration, progress=False, plots=False
+    )
     row = measure(log, log.model, task.get("metrics") or default_metrics())
     safety = [c for c in evaluate_claims(log, log.model, [s for s in safety_specs() if _applies(s, log.model)])]
     row["safe"] = all(c.passed for c in safety)

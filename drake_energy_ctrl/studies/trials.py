@@ -139,10 +139,17 @@ def _wall(rng, k: int, p_link, u, gap: float, shape: str) -> dict:
         t1, t2 = _basis(n)
         a, b = rng.uniform(0.05, 0.3, 2)
         centre = c + rng.uniform(-0.15, 0.15) * t1 + rng.uniform(-0.15, 0.15) * t2
-        corners = [centre - a * t1 - b * t2, centre + a * t1 - b * t2, centre + a * t1 + b * t2,
-                   centre - a * t1 + b * t2]
-        geometry = {"_tag": "!Rectangle", "corners": [p.tolist() for p in corners],
-                    "allowed_point": (c + 0.2 * n).tolist()}
+        corners = [
+            centre - a * t1 - b * t2,
+            centre + a * t1 - b * t2,
+            centre + a * t1 + b * t2,
+            centre - a * t1 + b * t2,
+        ]
+        geometry = {
+            "_tag": "!Rectangle",
+            "corners": [p.tolist() for p in corners],
+            "allowed_point": (c + 0.2 * n).tolist(),
+        }
     return {"name": f"W{k + 1}", "shape": geometry}
 
 
@@ -170,26 +177,60 @@ def _people(rng, duration: float) -> tuple[list[dict], list[dict]]:
     if rng.random() < 0.5:
         contact = float(rng.uniform(0.2, 0.6 * duration))
         offset = _unit(rng.normal(size=3)) * rng.uniform(0.05, 0.25)
-        hands.append({"_tag": "!CartesianHand", "name": "hand_c", "link": LINKS[int(rng.integers(3, 7))],
-                      "path": [offset.tolist()], "relative": True, "speed": float(rng.uniform(0.03, 0.25)),
-                      "max_force": float(rng.uniform(10.0, 60.0)), "contact": contact,
-                      "release": float(min(duration - 0.05, contact + rng.uniform(0.5, 3.0)))})
+        hands.append(
+            {
+                "_tag": "!CartesianHand",
+                "name": "hand_c",
+                "link": LINKS[int(rng.integers(3, 7))],
+                "path": [offset.tolist()],
+                "relative": True,
+                "speed": float(rng.uniform(0.03, 0.25)),
+                "max_force": float(rng.uniform(10.0, 60.0)),
+                "contact": contact,
+                "release": float(min(duration - 0.05, contact + rng.uniform(0.5, 3.0))),
+            }
+        )
     if rng.random() < 0.3:
         contact = float(rng.uniform(0.2, 0.6 * duration))
-        hands.append({"_tag": "!JointHand", "name": "hand_j", "joint": JOINTS[int(rng.integers(0, 7))],
-                      "path": [float(rng.choice([-1.0, 1.0]) * rng.uniform(0.2, 0.8))], "relative": True,
-                      "speed": float(rng.uniform(0.05, 0.25)), "max_force": float(rng.uniform(5.0, 20.0)),
-                      "contact": contact, "release": float(min(duration - 0.05, contact + rng.uniform(0.5, 3.0)))})
+        hands.append(
+            {
+                "_tag": "!JointHand",
+                "name": "hand_j",
+                "joint": JOINTS[int(rng.integers(0, 7))],
+                "path": [float(rng.choice([-1.0, 1.0]) * rng.uniform(0.2, 0.8))],
+                "relative": True,
+                "speed": float(rng.uniform(0.05, 0.25)),
+                "max_force": float(rng.uniform(5.0, 20.0)),
+                "contact": contact,
+                "release": float(min(duration - 0.05, contact + rng.uniform(0.5, 3.0))),
+            }
+        )
     if rng.random() < 0.3:
-        pushes.append({"_tag": "!CartesianPush", "name": "push_c", "link": LINKS[int(rng.integers(3, 7))],
-                       "force": (_unit(rng.normal(size=3)) * rng.uniform(5.0, 50.0)).tolist(),
-                       "start": float(rng.uniform(0.2, 0.6 * duration)), "ramp": float(rng.uniform(0.2, 0.5)),
-                       "hold": float(rng.uniform(0.2, 1.0)), "release": float(rng.uniform(0.2, 0.5))})
+        pushes.append(
+            {
+                "_tag": "!CartesianPush",
+                "name": "push_c",
+                "link": LINKS[int(rng.integers(3, 7))],
+                "force": (_unit(rng.normal(size=3)) * rng.uniform(5.0, 50.0)).tolist(),
+                "start": float(rng.uniform(0.2, 0.6 * duration)),
+                "ramp": float(rng.uniform(0.2, 0.5)),
+                "hold": float(rng.uniform(0.2, 1.0)),
+                "release": float(rng.uniform(0.2, 0.5)),
+            }
+        )
     if rng.random() < 0.2:
-        pushes.append({"_tag": "!JointPush", "name": "push_j", "joint": JOINTS[int(rng.integers(0, 7))],
-                       "torque": float(rng.choice([-1.0, 1.0]) * rng.uniform(2.0, 15.0)),
-                       "start": float(rng.uniform(0.2, 0.6 * duration)), "ramp": float(rng.uniform(0.2, 0.5)),
-                       "hold": float(rng.uniform(0.2, 1.0)), "release": float(rng.uniform(0.2, 0.5))})
+        pushes.append(
+            {
+                "_tag": "!JointPush",
+                "name": "push_j",
+                "joint": JOINTS[int(rng.integers(0, 7))],
+                "torque": float(rng.choice([-1.0, 1.0]) * rng.uniform(2.0, 15.0)),
+                "start": float(rng.uniform(0.2, 0.6 * duration)),
+                "ramp": float(rng.uniform(0.2, 0.5)),
+                "hold": float(rng.uniform(0.2, 1.0)),
+                "release": float(rng.uniform(0.2, 0.5)),
+            }
+        )
     return hands, pushes
 
 
@@ -294,8 +335,14 @@ def make_trial(seed: int, index: int, *, max_duration: float = 8.0, attempts: in
         walls = []
         for k in range(int(rng.integers(1, 4))):
             subject = int(rng.integers(3, 7))  # links 4..7 move the most
-            wall = _wall(rng, k, p[subject], u, float(rng.uniform(x + 0.02, x + 0.12)) + clearance,
-                         str(rng.choice(["Rectangle", "Rectangle", "Plane", "Sphere"])))
+            wall = _wall(
+                rng,
+                k,
+                p[subject],
+                u,
+                float(rng.uniform(x + 0.02, x + 0.12)) + clearance,
+                str(rng.choice(["Rectangle", "Rectangle", "Plane", "Sphere"])),
+            )
             wall["links"] = LINKS if rng.random() < 0.7 else LINKS[subject:]
             walls.append(wall)
         waypoints, t_end = _trajectory(rng, p[6], u, float(rng.uniform(0.15, 0.3)))
@@ -385,14 +432,18 @@ def run_trial(task: Mapping) -> dict:
     log, _, info = run_scenario(scenario, None, progress=False, plots=False)
     row = judge(log, log.model, scenario, envelope=scenario_envelope(scenario), beyond=beyond)
     row["people_estimate_J"] = people_work_estimate(scenario, _Model.get())
-    row.update({
-        "walls": len(scenario.walls),
-        "shapes": ",".join(type(w.shape).__name__ for w in scenario.walls),
-        "friction": scenario.robot.friction.kind,
-        "contact": getattr(scenario.wall_field, "contact", "origins"),
-        "hands": len(scenario.hands), "pushes": len(scenario.pushes),
-        "simulated_s": float(scenario.duration), "sim_wall_time_s": float(info["wall_time_s"]),
-    })
+    row.update(
+        {
+            "walls": len(scenario.walls),
+            "shapes": ",".join(type(w.shape).__name__ for w in scenario.walls),
+            "friction": scenario.robot.friction.kind,
+            "contact": getattr(scenario.wall_field, "contact", "origins"),
+            "hands": len(scenario.hands),
+            "pushes": len(scenario.pushes),
+            "simulated_s": float(scenario.duration),
+            "sim_wall_time_s": float(info["wall_time_s"]),
+        }
+    )
     if row["violations"]:
         row["scenario_yaml"] = text
     return row
@@ -406,8 +457,13 @@ def _field_potential_at_start(log, model, scenario) -> float:
     total = 0.0
     for w, wall in enumerate(model.walls):
         for p in np.flatnonzero(model.acts_on[:, w]):
-            total += wall_potential(float(d0[p, w]), wall.activation_distance, wall.stiffness,
-                                    scenario.wall_field.gamma, scenario.wall_field.d_min)
+            total += wall_potential(
+                float(d0[p, w]),
+                wall.activation_distance,
+                wall.stiffness,
+                scenario.wall_field.gamma,
+                scenario.wall_field.d_min,
+            )
     return float(total)
 
 
@@ -430,8 +486,11 @@ def judge(log, model, scenario, envelope=None, beyond: bool = False) -> dict:
     bad = []
     # ``body_distance`` is NaN by design where a wall does not act on a body (metrics.body); it is
     # computed from ``q``, which is checked here.
-    finite = all(np.all(np.isfinite(np.asarray(v, dtype=float))) for k, v in log.items()
-                 if isinstance(v, np.ndarray) and v.dtype.kind in "fiu" and k != "body_distance")
+    finite = all(
+        np.all(np.isfinite(np.asarray(v, dtype=float)))
+        for k, v in log.items()
+        if isinstance(v, np.ndarray) and v.dtype.kind in "fiu" and k != "body_distance"
+    )
     if not finite:
         bad.append("non_finite")
     d = metrics.min_wall_distance(log, model)
@@ -497,8 +556,17 @@ def judge(log, model, scenario, envelope=None, beyond: bool = False) -> dict:
     }
 
 
-def run_trials(runs: int, seed: int, out_dir, *, engine=None, resume: bool = False, progress: bool = True,
-               max_duration: float = 8.0, beyond: bool = False) -> dict:
+def run_trials(
+    runs: int,
+    seed: int,
+    out_dir,
+    *,
+    engine=None,
+    resume: bool = False,
+    progress: bool = True,
+    max_duration: float = 8.0,
+    beyond: bool = False,
+) -> dict:
     """Run ``runs`` trials of ``seed`` into ``out_dir``; failing ones as scenario files in ``failures/``.
 
     ``beyond``: the people drawn outside the envelope (module docstring); the result's ``degradation``
@@ -507,10 +575,18 @@ def run_trials(runs: int, seed: int, out_dir, *, engine=None, resume: bool = Fal
     from drake_energy_ctrl.studies.runner import Engine, run_tasks
 
     out = Path(out_dir)
-    tasks = [{"key": f"{seed}-{i:05d}", "seed": int(seed), "index": i, "max_duration": float(max_duration),
-              "beyond": bool(beyond), "columns": {"trial_seed": int(seed), "index": i}} for i in range(int(runs))]
-    result = run_tasks(TASK, tasks, out, engine=engine or Engine(), resume=resume, progress=progress,
-                       label="trials")
+    tasks = [
+        {
+            "key": f"{seed}-{i:05d}",
+            "seed": int(seed),
+            "index": i,
+            "max_duration": float(max_duration),
+            "beyond": bool(beyond),
+            "columns": {"trial_seed": int(seed), "index": i},
+        }
+        for i in range(int(runs))
+    ]
+    result = run_tasks(TASK, tasks, out, engine=engine or Engine(), resume=resume, progress=progress, label="trials")
     failures = out / "failures"
     violated = [r for r in result.rows if r.get("error") or r.get("violated")]
     for r in violated:
@@ -525,13 +601,34 @@ def run_trials(runs: int, seed: int, out_dir, *, engine=None, resume: bool = Fal
         for name in (r.get("violations") or "error").split(","):
             counts[name] = counts.get(name, 0) + 1
     degradation = sorted(
-        ({"key": r["key"], "degraded": r.get("degraded") or "", "outside_ratio": r.get("outside_ratio"),
-          "W_in": r.get("W_in"), "max_crossing_m": r.get("max_crossing_m"), "max_torque_step": r.get("max_torque_step"),
-          "min_joint_margin": r.get("min_joint_margin")}
-         for r in result.rows if r.get("degraded")), key=lambda x: -(x["outside_ratio"] or 0.0))
+        (
+            {
+                "key": r["key"],
+                "degraded": r.get("degraded") or "",
+                "outside_ratio": r.get("outside_ratio"),
+                "W_in": r.get("W_in"),
+                "max_crossing_m": r.get("max_crossing_m"),
+                "max_torque_step": r.get("max_torque_step"),
+                "min_joint_margin": r.get("min_joint_margin"),
+            }
+            for r in result.rows
+            if r.get("degraded")
+        ),
+        key=lambda x: -(x["outside_ratio"] or 0.0),
+    )
     margins = [r["envelope_margin_J"] for r in result.rows if r.get("envelope_margin_J") is not None]
-    return {"runs": len(result.rows), "violations": len(violated), "by_kind": counts, "beyond": bool(beyond),
-            "degradation": degradation, "min_envelope_margin_J": min(margins) if margins else None,
-            "executed": result.executed, "wall_time_s": result.wall_time_s, "rate_runs_per_s": result.rate,
-            "engine": result.engine, "table": str(result.table), "contact_modes": contact_modes(),
-            "rows": result.rows}
+    return {
+        "runs": len(result.rows),
+        "violations": len(violated),
+        "by_kind": counts,
+        "beyond": bool(beyond),
+        "degradation": degradation,
+        "min_envelope_margin_J": min(margins) if margins else None,
+        "executed": result.executed,
+        "wall_time_s": result.wall_time_s,
+        "rate_runs_per_s": result.rate,
+        "engine": result.engine,
+        "table": str(result.table),
+        "contact_modes": contact_modes(),
+        "rows": result.rows,
+    }

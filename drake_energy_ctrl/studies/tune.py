@@ -175,12 +175,27 @@ class _Tuner:
         metrics = sorted({self.spec.objective, "min_wall_distance", "max_E_ratio", "tracking_error"})
         tasks = []
         for k, (text, source) in enumerate(self.scenarios):
-            tasks += make_tasks(text, source, points, self.spec.seeds, q0_noise=self.spec.q0_noise,
-                                duration=self.spec.duration, metrics=metrics, prefix=f"c{k}-")
+            tasks += make_tasks(
+                text,
+                source,
+                points,
+                self.spec.seeds,
+                q0_noise=self.spec.q0_noise,
+                duration=self.spec.duration,
+                metrics=metrics,
+                prefix=f"c{k}-",
+            )
         for t in tasks:
             t["columns"]["scenario"] = Path(t["source"]).stem
-        result = run_tasks(TASK, tasks, self.out / "rounds" / f"{self.round:02d}", engine=self.engine,
-                           resume=resume, progress=self.progress, label=f"runs (round {self.round})")
+        result = run_tasks(
+            TASK,
+            tasks,
+            self.out / "rounds" / f"{self.round:02d}",
+            engine=self.engine,
+            resume=resume,
+            progress=self.progress,
+            label=f"runs (round {self.round})",
+        )
         self.executed += result.executed
         self.wall += result.wall_time_s
         for i, c in enumerate(new):
@@ -229,8 +244,10 @@ def _initial(spec: TuneSpec) -> list[tuple]:
         if size <= spec.search.samples:
             import itertools
 
-            return [tuple(p.unit(v) for p, v in zip(params, combo))
-                    for combo in itertools.product(*[sorted(p.grid) for p in params])]
+            return [
+                tuple(p.unit(v) for p, v in zip(params, combo))
+                for combo in itertools.product(*[sorted(p.grid) for p in params])
+            ]
     rng = np.random.default_rng(spec.search.seed)
     return [tuple(float(x) for x in rng.uniform(0.0, 1.0, len(params))) for _ in range(spec.search.samples)]
 
@@ -279,14 +296,19 @@ def tune(spec_path, out_dir, *, engine=None, resume: bool = False, progress: boo
     base_rows = _evaluate_base(spec, scenarios, out, tuner.engine, resume, progress)
     best = tuner.best()
     result = {
-        "name": spec.name, "objective": spec.objective,
+        "name": spec.name,
+        "objective": spec.objective,
         "parameters": [p.path for p in spec.parameters],
-        "scenarios": [s for _, s in scenarios], "seeds": spec.seeds,
-        "base_values": base, "base": base_rows,
+        "scenarios": [s for _, s in scenarios],
+        "seeds": spec.seeds,
+        "base_values": base,
+        "base": base_rows,
         "best_values": list(best) if best is not None else None,
         "best": tuner.evaluated.get(best) if best is not None else None,
         "candidates": [{"values": list(c), **v} for c, v in tuner.evaluated.items()],
-        "runs_executed": tuner.executed, "wall_time_s": tuner.wall, "engine": tuner.engine.describe(),
+        "runs_executed": tuner.executed,
+        "wall_time_s": tuner.wall,
+        "engine": tuner.engine.describe(),
         "best_files": [],
     }
     if best is not None:
@@ -295,8 +317,10 @@ def tune(spec_path, out_dir, *, engine=None, resume: bool = False, progress: boo
         point = dict(zip(result["parameters"], best))
         for text, source in scenarios:
             path = out / f"best_{Path(source).stem}.yaml"
-            header = (f"# {Path(source).name} with the values found by `drake-energy-ctrl tune` ({spec.name}):\n"
-                      + "".join(f"#   {k}: {v:g}\n" for k, v in point.items()))
+            header = (
+                f"# {Path(source).name} with the values found by `drake-energy-ctrl tune` ({spec.name}):\n"
+                + "".join(f"#   {k}: {v:g}\n" for k, v in point.items())
+            )
             path.write_text(header + apply_overrides(text, point))
             result["best_files"].append(str(path))
     (out / "tune.json").write_text(json.dumps(result, indent=2, default=_json) + "\n")
@@ -331,22 +355,41 @@ def _evaluate_base(spec, scenarios, out, engine, resume, progress) -> dict:
     metrics = sorted({spec.objective, "min_wall_distance", "max_E_ratio", "tracking_error"})
     tasks = []
     for k, (text, source) in enumerate(scenarios):
-        tasks += make_tasks(text, source, [{}], spec.seeds, q0_noise=spec.q0_noise, duration=spec.duration,
-                            metrics=metrics, prefix=f"c{k}-")
-    result = run_tasks(TASK, tasks, out / "rounds" / "base", engine=engine, resume=resume, progress=progress,
-                       label="runs (scenario files' values)")
+        tasks += make_tasks(
+            text,
+            source,
+            [{}],
+            spec.seeds,
+            q0_noise=spec.q0_noise,
+            duration=spec.duration,
+            metrics=metrics,
+            prefix=f"c{k}-",
+        )
+    result = run_tasks(
+        TASK,
+        tasks,
+        out / "rounds" / "base",
+        engine=engine,
+        resume=resume,
+        progress=progress,
+        label="runs (scenario files' values)",
+    )
     return score(result.rows, spec.objective, -1)
 
 
 def write_report(result: dict, path: Path) -> None:
     """``report.md``: the best values against the scenario files' (Table I) and their metrics."""
     best, base = result["best"], result["base"]
-    lines = [f"# Tuning {result['name']}", "",
-             f"Objective: mean `{result['objective']}` over {len(result['scenarios'])} scenario(s) x "
-             f"{len(result['seeds'])} seed(s), subject to every safety claim holding in every run "
-             f"(no constrained point behind a wall, E_total <= 1.01 E_max, no joint past its limit). "
-             f"{len(result['candidates'])} candidates, {result['runs_executed']} runs, "
-             f"{result['wall_time_s']:.0f} s on {result['engine']}.", ""]
+    lines = [
+        f"# Tuning {result['name']}",
+        "",
+        f"Objective: mean `{result['objective']}` over {len(result['scenarios'])} scenario(s) x "
+        f"{len(result['seeds'])} seed(s), subject to every safety claim holding in every run "
+        f"(no constrained point behind a wall, E_total <= 1.01 E_max, no joint past its limit). "
+        f"{len(result['candidates'])} candidates, {result['runs_executed']} runs, "
+        f"{result['wall_time_s']:.0f} s on {result['engine']}.",
+        "",
+    ]
     if best is None:
         lines += ["**No candidate was feasible**: every one broke a safety claim in some run.", ""]
     lines += ["| parameter | scenario file (Table I) | tuned |", "|---|---|---|"]
@@ -354,11 +397,20 @@ def write_report(result: dict, path: Path) -> None:
         tuned = f"{result['best_values'][k]:.4g}" if best is not None else "-"
         lines.append(f"| `{name}` | {result['base_values'][k]:.4g} | {tuned} |")
     lines += ["", "| | scenario file (Table I) | tuned |", "|---|---|---|"]
-    for key, label, fmt in (("objective", result["objective"], lambda v: f"{1e3 * v:.2f} mm"
-                             if "tracking" in result["objective"] or "distance" in result["objective"] else f"{v:.4g}"),
-                            ("min_wall_distance", "min wall distance", lambda v: f"{1e3 * v:.1f} mm"),
-                            ("max_E_ratio", "max E_total / E_max", lambda v: f"{v:.3f}"),
-                            ("feasible", "every safety claim held", str)):
+    for key, label, fmt in (
+        (
+            "objective",
+            result["objective"],
+            lambda v: (
+                f"{1e3 * v:.2f} mm"
+                if "tracking" in result["objective"] or "distance" in result["objective"]
+                else f"{v:.4g}"
+            ),
+        ),
+        ("min_wall_distance", "min wall distance", lambda v: f"{1e3 * v:.1f} mm"),
+        ("max_E_ratio", "max E_total / E_max", lambda v: f"{v:.3f}"),
+        ("feasible", "every safety claim held", str),
+    ):
         cells = []
         for r in (base, best):
             v = None if r is None else r.get(key)
@@ -366,13 +418,20 @@ def write_report(result: dict, path: Path) -> None:
         lines.append(f"| {label} | {cells[0]} | {cells[1]} |")
     if base and base["safety_failed"]:
         lines.append(f"\nWith the scenario files' values these claims failed: {', '.join(base['safety_failed'])}.")
-    lines += ["", "## Candidates (best first)", "",
-              "| " + " | ".join(f"`{p}`" for p in result["parameters"]) + " | objective | feasible | round |",
-              "|" + "---|" * (len(result["parameters"]) + 3)]
+    lines += [
+        "",
+        "## Candidates (best first)",
+        "",
+        "| " + " | ".join(f"`{p}`" for p in result["parameters"]) + " | objective | feasible | round |",
+        "|" + "---|" * (len(result["parameters"]) + 3),
+    ]
     ranked = sorted(result["candidates"], key=lambda c: (not c["feasible"], c["objective"]))
     for c in ranked:
-        lines.append("| " + " | ".join(f"{v:.4g}" for v in c["values"])
-                     + f" | {c['objective']:.5g} | {c['feasible']} | {c['round']} |")
+        lines.append(
+            "| "
+            + " | ".join(f"{v:.4g}" for v in c["values"])
+            + f" | {c['objective']:.5g} | {c['feasible']} | {c['round']} |"
+        )
     if result["best_files"]:
         lines += ["", "Best scenario files: " + ", ".join(f"`{Path(f).name}`" for f in result["best_files"])]
     path.write_text("\n".join(lines) + "\n")

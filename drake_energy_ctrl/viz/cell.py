@@ -33,8 +33,12 @@ from drake_energy_ctrl.viz.values import Gauges, closest_distance
 
 POINT_RADIUS = 0.025  # m
 #: Sphere colours by sigma level: outside every zone, then three levels of log(1 + sigma) / log(1 + sigma(d_min)).
-SIGMA_COLOURS = (Rgba(0.6, 0.6, 0.6, 1.0), Rgba(1.0, 0.9, 0.1, 1.0), Rgba(1.0, 0.55, 0.0, 1.0),
-                 Rgba(0.9, 0.05, 0.05, 1.0))
+SIGMA_COLOURS = (
+    Rgba(0.6, 0.6, 0.6, 1.0),
+    Rgba(1.0, 0.9, 0.1, 1.0),
+    Rgba(1.0, 0.55, 0.0, 1.0),
+    Rgba(0.9, 0.05, 0.05, 1.0),
+)
 SIGMA_LEVELS = (1.0 / 3.0, 2.0 / 3.0)
 TRAIL_LENGTH, TRAIL_PERIOD = 30, 0.1  # positions, s: a 3 s trail
 TRIAD_LENGTH, TRIAD_RADIUS = 0.12, 0.005  # m
@@ -68,9 +72,11 @@ def sigma_at_d_min(model) -> np.ndarray:
 
 def draw_triad(meshcat, path: str, length: float = TRIAD_LENGTH, radius: float = TRIAD_RADIUS) -> None:
     """Three cylinders along the x (red), y (green) and z (blue) axes of the frame at ``path``."""
-    axes = (("x", RotationMatrix.MakeYRotation(np.pi / 2), [length / 2, 0, 0], Rgba(0.9, 0.1, 0.1, 1)),
-            ("y", RotationMatrix.MakeXRotation(-np.pi / 2), [0, length / 2, 0], Rgba(0.1, 0.8, 0.1, 1)),
-            ("z", RotationMatrix(), [0, 0, length / 2], Rgba(0.1, 0.2, 0.9, 1)))
+    axes = (
+        ("x", RotationMatrix.MakeYRotation(np.pi / 2), [length / 2, 0, 0], Rgba(0.9, 0.1, 0.1, 1)),
+        ("y", RotationMatrix.MakeXRotation(-np.pi / 2), [0, length / 2, 0], Rgba(0.1, 0.8, 0.1, 1)),
+        ("z", RotationMatrix(), [0, 0, length / 2], Rgba(0.1, 0.2, 0.9, 1)),
+    )
     for name, R, p, rgba in axes:
         meshcat.SetObject(f"{path}/{name}", Cylinder(radius, length), rgba)
         meshcat.SetTransform(f"{path}/{name}", RigidTransform(R, p))
@@ -170,5 +176,13 @@ class CellView(LeafSystem):
             self._trail_k += 1
             self._trail_next = t + TRAIL_PERIOD
         d = closest_distance(np.asarray(ev["wall_distance"]).reshape(self._P, self._W), self._acts_on)
-        self._gauges.show({"lambda": ev["lambda"][0], "beta": ev["beta"][0], "E_total": ev["E_total"][0],
-                           "closest_wall": d, "fault": ev["fault"][0]}, t)
+        self._gauges.show(
+            {
+                "lambda": ev["lambda"][0],
+                "beta": ev["beta"][0],
+                "E_total": ev["E_total"][0],
+                "closest_wall": d,
+                "fault": ev["fault"][0],
+            },
+            t,
+        )

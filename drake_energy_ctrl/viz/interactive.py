@@ -145,10 +145,15 @@ class SetpointRamp(LeafSystem):
         self._requested = self.DeclareVectorInputPort("requested", k)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         deps = {self.discrete_state_ticket(self._state), self.time_ticket()}
-        self.DeclareVectorOutputPort("target", k, self._calc_target, prerequisites_of_calc={self.discrete_state_ticket(self._state)})
-        self.DeclareVectorOutputPort("value", k, lambda c, o: o.SetFromVector(self.value_at(c)), prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort(
-            "scale", k, lambda c, o: o.SetFromVector(self.value_at(c) / self._nominal), prerequisites_of_calc=deps)
+            "target", k, self._calc_target, prerequisites_of_calc={self.discrete_state_ticket(self._state)}
+        )
+        self.DeclareVectorOutputPort(
+            "value", k, lambda c, o: o.SetFromVector(self.value_at(c)), prerequisites_of_calc=deps
+        )
+        self.DeclareVectorOutputPort(
+            "scale", k, lambda c, o: o.SetFromVector(self.value_at(c) / self._nominal), prerequisites_of_calc=deps
+        )
 
     def _clamp(self, x) -> np.ndarray:
         x = np.asarray(x, dtype=float)
@@ -157,7 +162,7 @@ class SetpointRamp(LeafSystem):
     def _parts(self, context):
         z = context.get_discrete_state(self._state).get_value()
         k = self._k
-        return z[:k], z[k:2 * k], z[2 * k:]
+        return z[:k], z[k : 2 * k], z[2 * k :]
 
     def value_at(self, context, t: float | None = None) -> np.ndarray:
         start, target, t0 = self._parts(context)
@@ -217,12 +222,21 @@ class PoseRamp(LeafSystem):
         self.DeclareInitializationDiscreteUpdateEvent(self._update)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         deps = {self.discrete_state_ticket(self._state), self.time_ticket()}
-        self.DeclareAbstractOutputPort("X_WD", lambda: AbstractValue.Make(RigidTransform()),
-                                       lambda c, o: o.set_value(self.pose_at(c)), prerequisites_of_calc=deps)
-        self.DeclareVectorOutputPort("target", 6, lambda c, o: o.SetFromVector(_xyz_rpy(_pose_of(self._z(c)[7:14]))),
-                                     prerequisites_of_calc={self.discrete_state_ticket(self._state)})
-        self.DeclareVectorOutputPort("value", 6, lambda c, o: o.SetFromVector(_xyz_rpy(self.pose_at(c))),
-                                     prerequisites_of_calc=deps)
+        self.DeclareAbstractOutputPort(
+            "X_WD",
+            lambda: AbstractValue.Make(RigidTransform()),
+            lambda c, o: o.set_value(self.pose_at(c)),
+            prerequisites_of_calc=deps,
+        )
+        self.DeclareVectorOutputPort(
+            "target",
+            6,
+            lambda c, o: o.SetFromVector(_xyz_rpy(_pose_of(self._z(c)[7:14]))),
+            prerequisites_of_calc={self.discrete_state_ticket(self._state)},
+        )
+        self.DeclareVectorOutputPort(
+            "value", 6, lambda c, o: o.SetFromVector(_xyz_rpy(self.pose_at(c))), prerequisites_of_calc=deps
+        )
 
     def _z(self, context) -> np.ndarray:
         return context.get_discrete_state(self._state).get_value()
@@ -268,8 +282,15 @@ class InteractiveSetpoints(Diagram):
     ``target`` and ``value`` (10): the channels of ``CHANNELS`` (pose entries 0 without a pose).
     """
 
-    def __init__(self, meshcat, E_max: float, P_max: float, initial_pose: RigidTransform | None = None,
-                 ramp_time: float = RAMP_TIME, requested=None):
+    def __init__(
+        self,
+        meshcat,
+        E_max: float,
+        P_max: float,
+        initial_pose: RigidTransform | None = None,
+        ramp_time: float = RAMP_TIME,
+        requested=None,
+    ):
         super().__init__()
         from pydrake.systems.primitives import ConstantVectorSource, Multiplexer
         from pydrake.visualization import MeshcatPoseSliders
@@ -279,8 +300,12 @@ class InteractiveSetpoints(Diagram):
         if requested is None:
             requested = MeshcatSliderSource(meshcat, sliders)
         source = b.AddNamedSystem("sliders", requested)
-        ramp = b.AddNamedSystem("setpoint_ramp", SetpointRamp(
-            [s.low for s in sliders], [s.high for s in sliders], [s.nominal for s in sliders], ramp_time=ramp_time))
+        ramp = b.AddNamedSystem(
+            "setpoint_ramp",
+            SetpointRamp(
+                [s.low for s in sliders], [s.high for s in sliders], [s.nominal for s in sliders], ramp_time=ramp_time
+            ),
+        )
         b.Connect(source.get_output_port(0), ramp.GetInputPort("requested"))
         demux = b.AddNamedSystem("scales", Demultiplexer(len(sliders)))
         b.Connect(ramp.GetOutputPort("scale"), demux.get_input_port())
@@ -290,9 +315,17 @@ class InteractiveSetpoints(Diagram):
             lo = np.concatenate([[-np.pi] * 3, initial_pose.translation() - POSE_RANGE])
             hi = np.concatenate([[np.pi] * 3, initial_pose.translation() + POSE_RANGE])
             _delete_sliders(meshcat, [f"target_{a}" for a in ("roll", "pitch", "yaw", "x", "y", "z")])
-            widget = b.AddNamedSystem("pose_sliders", MeshcatPoseSliders(
-                meshcat, initial_pose=initial_pose, lower_limit=lo, upper_limit=hi, step=np.full(6, 0.005),
-                prefix="target"))
+            widget = b.AddNamedSystem(
+                "pose_sliders",
+                MeshcatPoseSliders(
+                    meshcat,
+                    initial_pose=initial_pose,
+                    lower_limit=lo,
+                    upper_limit=hi,
+                    step=np.full(6, 0.005),
+                    prefix="target",
+                ),
+            )
             pose = b.AddNamedSystem("pose_ramp", PoseRamp(initial_pose, ramp_time))
             b.Connect(widget.get_output_port(), pose.GetInputPort("requested"))
             b.ExportOutput(pose.GetOutputPort("X_WD"), "X_WD")
@@ -300,8 +333,10 @@ class InteractiveSetpoints(Diagram):
         else:
             zero = b.AddNamedSystem("no_pose", ConstantVectorSource(np.zeros(6)))
             pose_target = pose_value = zero.get_output_port()
-        for name, a, c in (("target", ramp.GetOutputPort("target"), pose_target),
-                           ("value", ramp.GetOutputPort("value"), pose_value)):
+        for name, a, c in (
+            ("target", ramp.GetOutputPort("target"), pose_target),
+            ("value", ramp.GetOutputPort("value"), pose_value),
+        ):
             mux = b.AddNamedSystem(f"{name}_mux", Multiplexer([len(sliders), 6]))
             b.Connect(a, mux.get_input_port(0))
             b.Connect(c, mux.get_input_port(1))
@@ -323,8 +358,7 @@ def add_interactive(builder, meshcat, controller, model, desired_port=None, *, r
     if desired_port is not None:
         system = desired_port.get_system()
         initial = desired_port.Eval(system.CreateDefaultContext())
-    setpoints = builder.AddSystem(InteractiveSetpoints(meshcat, model.E_max, model.P_max, initial,
-                                                       requested=requested))
+    setpoints = builder.AddSystem(InteractiveSetpoints(meshcat, model.E_max, model.P_max, initial, requested=requested))
     for name in SCALE_INPUTS:
         builder.Connect(setpoints.GetOutputPort(name), controller.GetInputPort(name))
     return setpoints, (setpoints.GetOutputPort("X_WD") if initial is not None else None)
@@ -342,6 +376,5 @@ def changes(log) -> list[dict]:
     out = []
     for i in range(1, len(t)):
         for c in np.flatnonzero(x[i] != x[i - 1]):
-            out.append({"time": float(t[i]), "channel": CHANNELS[c], "from": float(x[i - 1, c]),
-                        "to": float(x[i, c])})
+            out.append({"time": float(t[i]), "channel": CHANNELS[c], "from": float(x[i - 1, c]), "to": float(x[i, c])})
     return out

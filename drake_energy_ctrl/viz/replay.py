@@ -72,9 +72,14 @@ def overlay_data(log) -> dict:
         return [None if not np.isfinite(v) else round(float(v), 6) for v in x]
 
     return {
-        "name": model.name, "rate": OVERLAY_RATE, "E_max": model.E_max, "time": clean(t[idx]),
-        "lambda": clean(np.asarray(log["lambda"])[idx]), "beta": clean(np.asarray(log["beta"])[idx]),
-        "E_total": clean(np.asarray(log["E_total"])[idx]), "closest_wall_mm": clean(closest),
+        "name": model.name,
+        "rate": OVERLAY_RATE,
+        "E_max": model.E_max,
+        "time": clean(t[idx]),
+        "lambda": clean(np.asarray(log["lambda"])[idx]),
+        "beta": clean(np.asarray(log["beta"])[idx]),
+        "E_total": clean(np.asarray(log["E_total"])[idx]),
+        "closest_wall_mm": clean(closest),
         "fault": clean(np.asarray(log["fault"])[idx]),
     }
 
@@ -106,5 +111,5 @@ def scene_paths(html: str) -> set[str]:
     paths = set()
     for blob in _COMMAND.findall(html):
         for p in _PATH.findall(base64.b64decode(blob)):
-            paths.add(p.decode()[len("/drake/"):])
+            paths.add(p.decode()[len("/drake/") :])
     return paths

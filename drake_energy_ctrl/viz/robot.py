@@ -33,8 +33,9 @@ class RobotView:
     scene_graph: SceneGraph | None = None
 
 
-def add_visualization_plant(builder, position_output, meshcat, *, tool=None,
-                            publish_period: float | None = None) -> RobotView:
+def add_visualization_plant(
+    builder, position_output, meshcat, *, tool=None, publish_period: float | None = None
+) -> RobotView:
     """Draw the iiwa (with ``tool``, a ``config.tool.ToolConfig``, on its flange) at the joint positions on
     ``position_output`` (7, rad), with a plant that is never simulated."""
     scene_graph = builder.AddNamedSystem("viz_scene_graph", SceneGraph())
@@ -57,11 +58,13 @@ def add_robot_view(builder, station, meshcat, *, tool=None, publish_period: floa
     else its measured positions (and ``tool`` drawn on the flange)."""
     if station.HasOutputPort("query_object"):
         _free_alpha_slider(meshcat)
-        visualizer = MeshcatVisualizer.AddToBuilder(builder, station.GetOutputPort("query_object"), meshcat,
-                                                    _params(publish_period))
+        visualizer = MeshcatVisualizer.AddToBuilder(
+            builder, station.GetOutputPort("query_object"), meshcat, _params(publish_period)
+        )
         return RobotView(visualizer)
-    return add_visualization_plant(builder, station.GetOutputPort("position_measured"), meshcat, tool=tool,
-                                   publish_period=publish_period)
+    return add_visualization_plant(
+        builder, station.GetOutputPort("position_measured"), meshcat, tool=tool, publish_period=publish_period
+    )
 
 
 def _free_alpha_slider(meshcat) -> None:

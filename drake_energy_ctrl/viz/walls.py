@@ -77,7 +77,9 @@ def _draw_rectangle(meshcat, info) -> str:
     bounded = bool(np.all(np.isfinite(h)))
     size = 2.0 * h if bounded else np.array([PLANE_SIZE, PLANE_SIZE])
     X_WC = _pose(shape)
-    meshcat.SetObject(wall_path(info.name), Box(size[0], size[1], PLATE_THICKNESS), WALL_RGBA if bounded else PLANE_RGBA)
+    meshcat.SetObject(
+        wall_path(info.name), Box(size[0], size[1], PLATE_THICKNESS), WALL_RGBA if bounded else PLANE_RGBA
+    )
     meshcat.SetTransform(wall_path(info.name), X_WC)
     # The band: the slab 0 < d < x in front of the allowed face.
     meshcat.SetObject(band_path(info.name), Box(size[0], size[1], x), BAND_RGBA)
@@ -171,7 +173,9 @@ def draw_wall(meshcat, info) -> Drawn:
         try:
             how = drawer(meshcat, info)
         except AttributeError as e:  # a shape class that keeps its geometry under other names
-            _log.warning("wall %r: the %s drawer cannot read the shape (%s); drawn as surface points", info.name, kind, e)
+            _log.warning(
+                "wall %r: the %s drawer cannot read the shape (%s); drawn as surface points", info.name, kind, e
+            )
     else:
         _log.warning("wall %r: no Meshcat drawer for shape %s; drawn as surface points", info.name, kind)
     if how is None:

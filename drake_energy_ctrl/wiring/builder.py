@@ -134,8 +134,14 @@ def add_station(builder: DiagramBuilder, scenario: Scenario):
         from drake_energy_ctrl.stations.sim_station import add_simulated_iiwa_station
 
         q0 = np.asarray(scenario.q0, dtype=float)
-        station = add_simulated_iiwa_station(builder, time_step=robot.time_step, q0=q0, friction=robot.friction.law(),
-                                             tool=scenario.tool, plant_config=robot.plant_config)
+        station = add_simulated_iiwa_station(
+            builder,
+            time_step=robot.time_step,
+            q0=q0,
+            friction=robot.friction.law(),
+            tool=scenario.tool,
+            plant_config=robot.plant_config,
+        )
     elif isinstance(robot, Fri):
         from drake_energy_ctrl.stations.fri.station import add_fri_station
 
@@ -160,8 +166,10 @@ def _fri_bind_problem(error: OSError, robot) -> str:
     if error.errno == errno.EADDRNOTAVAIL:
         return f"robot.bind_host: {what} (no interface of this machine has that address; set robot.bind_host)"
     if error.errno == errno.EADDRINUSE:
-        return (f"robot.port: {what} (another process has the port; stop it, or choose another: "
-                f"--set robot.port=N, and the same port in the robot's FRIConfiguration)")
+        return (
+            f"robot.port: {what} (another process has the port; stop it, or choose another: "
+            f"--set robot.port=N, and the same port in the robot's FRIConfiguration)"
+        )
     return f"robot.port: {what}"
 
 
@@ -179,8 +187,15 @@ def add_command_hold(builder: DiagramBuilder, scenario: Scenario, controller, st
     return hold
 
 
-def add_energy_controller(builder: DiagramBuilder, scenario: Scenario, *, station=None, meshcat=None,
-                          log: bool = True, interactive: bool = False) -> EnergyControllerParts:
+def add_energy_controller(
+    builder: DiagramBuilder,
+    scenario: Scenario,
+    *,
+    station=None,
+    meshcat=None,
+    log: bool = True,
+    interactive: bool = False,
+) -> EnergyControllerParts:
     """Add the scenario's controller, desired pose, pushes, hands and loggers to ``builder``; return the parts.
 
     Args:
@@ -235,8 +250,16 @@ def add_energy_controller(builder: DiagramBuilder, scenario: Scenario, *, statio
         view = add_cell_view(builder, station, controller, meshcat, model, desired_port)
 
     parts = EnergyControllerParts(
-        scenario=scenario, station=station, controller=controller, desired=desired, pushes=pushes,
-        hands=hands, model=model, view=view, interactive=setpoints, hold=hold,
+        scenario=scenario,
+        station=station,
+        controller=controller,
+        desired=desired,
+        pushes=pushes,
+        hands=hands,
+        model=model,
+        view=view,
+        interactive=setpoints,
+        hold=hold,
     )
     if log:
         period = scenario.logging.period or control_period(scenario)
@@ -253,8 +276,10 @@ def add_people(builder: DiagramBuilder, scenario: Scenario, station):
         raise ValueError("pushes, hands: act on the simulated robot only (robot: !Sim)")
     plant = getattr(station, "plant", None)
     if plant is None:
-        raise ValueError(f"pushes, hands: need the station's MultibodyPlant as station.plant; station "
-                         f"{station.get_name()!r} has none")
+        raise ValueError(
+            f"pushes, hands: need the station's MultibodyPlant as station.plant; station "
+            f"{station.get_name()!r} has none"
+        )
     sources = []
     if scenario.pushes:
         pushes = builder.AddNamedSystem("pushes", ExternalPushes(plant, scenario.pushes))
@@ -269,20 +294,27 @@ def add_people(builder: DiagramBuilder, scenario: Scenario, station):
     else:
         source = builder.AddNamedSystem(
             "applied_forces",
-            AppliedForceAdder(len(sources), plant.num_velocities(),
-                              plant.get_applied_spatial_force_input_port().Allocate()),
+            AppliedForceAdder(
+                len(sources), plant.num_velocities(), plant.get_applied_spatial_force_input_port().Allocate()
+            ),
         )
         for i, system in enumerate(sources):
-            builder.Connect(system.GetOutputPort("applied_spatial_force"), source.GetInputPort(f"applied_spatial_force_{i}"))
-            builder.Connect(system.GetOutputPort("applied_generalized_force"),
-                            source.GetInputPort(f"applied_generalized_force_{i}"))
+            builder.Connect(
+                system.GetOutputPort("applied_spatial_force"), source.GetInputPort(f"applied_spatial_force_{i}")
+            )
+            builder.Connect(
+                system.GetOutputPort("applied_generalized_force"), source.GetInputPort(f"applied_generalized_force_{i}")
+            )
     builder.Connect(source.GetOutputPort("applied_spatial_force"), station.GetInputPort("applied_spatial_force"))
-    builder.Connect(source.GetOutputPort("applied_generalized_force"), station.GetInputPort("applied_generalized_force"))
+    builder.Connect(
+        source.GetOutputPort("applied_generalized_force"), station.GetInputPort("applied_generalized_force")
+    )
     return pushes, hands
 
 
-def build_diagram(scenario: Scenario, *, meshcat=None, log: bool = True, interactive: bool = False,
-                  station=None) -> BuiltDiagram:
+def build_diagram(
+    scenario: Scenario, *, meshcat=None, log: bool = True, interactive: bool = False, station=None
+) -> BuiltDiagram:
     """``add_energy_controller`` into a new ``DiagramBuilder``, built; ``station`` as there (None: the scenario's).
 
     ``station`` here is a function ``station(builder) -> system`` that adds the
@@ -290,8 +322,7 @@ def build_diagram(scenario: Scenario, *, meshcat=None, log: bool = True, interac
     """
     builder = DiagramBuilder()
     system = station(builder) if station is not None else None
-    parts = add_energy_controller(builder, scenario, station=system, meshcat=meshcat, log=log,
-                                  interactive=interactive)
+    parts = add_energy_controller(builder, scenario, station=system, meshcat=meshcat, log=log, interactive=interactive)
     built = BuiltDiagram(**{f: getattr(parts, f) for f in parts.__dataclass_fields__})
     built.diagram = builder.Build()
     built.diagram.set_name(f"scenario_{scenario.name}")

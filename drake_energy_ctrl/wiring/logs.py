@@ -118,8 +118,26 @@ LINK_SIGNALS = frozenset({"session_state", "connection_quality", "torque_gate", 
 #: The signal only a run with a zero-order hold on the command has (``robot: !Sim {controller_period}``).
 HOLD_SIGNALS = frozenset({"tau_held"})
 
-_SCALARS = {"T", "U", "lambda", "E_total", "beta", "P_motion", "beta_printed", "beta_max", "P_excess", "saturated", "fault", "torque_clipped",
-            "V_walls", "V_jla", "E_fields", "session_state", "connection_quality", "torque_gate"}
+_SCALARS = {
+    "T",
+    "U",
+    "lambda",
+    "E_total",
+    "beta",
+    "P_motion",
+    "beta_printed",
+    "beta_max",
+    "P_excess",
+    "saturated",
+    "fault",
+    "torque_clipped",
+    "V_walls",
+    "V_jla",
+    "E_fields",
+    "session_state",
+    "connection_quality",
+    "torque_gate",
+}
 
 
 class SignalLog:
@@ -250,9 +268,15 @@ def shape_log(model, raw: dict, time, present=None) -> RunLog:
     # A run without pushes or hands still has their signals, with no entries
     # (N x 0 x 3, N x 0), so every log has every signal of SIGNALS.
     N = len(log["time"])
-    for name, shape in (("push_force", (N, 0, 3)), ("push_torque", (N, 0)), ("hand_force", (N, 0, 3)),
-                        ("hand_torque", (N, 0)), ("hand_target", (N, 0, 3)),
-                        ("interactive_target", (N, 0)), ("interactive_value", (N, 0))):
+    for name, shape in (
+        ("push_force", (N, 0, 3)),
+        ("push_torque", (N, 0)),
+        ("hand_force", (N, 0, 3)),
+        ("hand_torque", (N, 0)),
+        ("hand_target", (N, 0, 3)),
+        ("interactive_target", (N, 0)),
+        ("interactive_value", (N, 0)),
+    ):
         if name not in log and (present is None or SIGNALS[name][0] not in present):
             log[name] = np.zeros(shape)
     log["link_names"] = np.array(model.point_names, dtype=str)
@@ -281,10 +305,14 @@ def save_log(log: RunLog, out_dir, stem: str = "log") -> tuple[Path, Path]:
     np.savez_compressed(npz, scenario_yaml=np.array(scenario_yaml), **arrays)
     path_csv = out / f"{stem}.csv"
     columns, headers = [], []
-    names = {"link_names": list(log.get("link_names", [])), "wall_names": list(log.get("wall_names", [])),
-             "push_names": list(log.get("push_names", [])), "hand_names": list(log.get("hand_names", [])),
-             "body_names": list(log.get("body_names", [])),
-             "fri_status_names": list(log.get("fri_status_names", []))}
+    names = {
+        "link_names": list(log.get("link_names", [])),
+        "wall_names": list(log.get("wall_names", [])),
+        "push_names": list(log.get("push_names", [])),
+        "hand_names": list(log.get("hand_names", [])),
+        "body_names": list(log.get("body_names", [])),
+        "fri_status_names": list(log.get("fri_status_names", [])),
+    }
     N = len(log["time"])
     for key, value in log.items():
         a = np.asarray(value)
@@ -458,7 +486,7 @@ def merge_parts(folder) -> RunLog:
 
 def _merge(model, chunks: list, present=None) -> RunLog:
     names = [k for k in (chunks[0] if chunks else {}) if k.startswith("log_")]
-    raw = {k[len("log_"):]: np.concatenate([c[k] for c in chunks]) for k in names}
+    raw = {k[len("log_") :]: np.concatenate([c[k] for c in chunks]) for k in names}
     time = np.concatenate([c["time"] for c in chunks]) if chunks else np.zeros(0)
     log = shape_log(model, raw, time, present=present)
     received = sorted({k for c in chunks for k in c if k.startswith(RECEIVED_PREFIX)})

@@ -78,8 +78,14 @@ class ToolInfo:
 def _tool_info(tool) -> ToolInfo | None:
     if tool is None:
         return None
-    return ToolInfo(tool.name, float(tool.mass), tool.tcp.name, tuple(map(float, tool.tcp.xyz)),
-                    tuple(map(float, tool.tcp.rpy)), tool)
+    return ToolInfo(
+        tool.name,
+        float(tool.mass),
+        tool.tcp.name,
+        tuple(map(float, tool.tcp.xyz)),
+        tuple(map(float, tool.tcp.rpy)),
+        tool,
+    )
 
 
 def _readonly(a, dtype=float) -> np.ndarray:
@@ -181,8 +187,16 @@ class RunModel:
         body = np.zeros(W, bool) if params.body_contact is None else np.asarray(params.body_contact, bool)
         walls = []
         for w, (shape, links) in enumerate(zip(params.walls, _wall_links(rows, acts_on, LINK_NAMES))):
-            walls.append(WallInfo(shape.name, shape, links, float(stiffness[w]), float(activation[w]),
-                                  "body" if body[w] else "origins"))
+            walls.append(
+                WallInfo(
+                    shape.name,
+                    shape,
+                    links,
+                    float(stiffness[w]),
+                    float(activation[w]),
+                    "body" if body[w] else "origins",
+                )
+            )
         return cls(
             name=scenario.name,
             description=scenario.description,
@@ -255,9 +269,9 @@ def controller_parameters(scenario, plant) -> ControllerParameters:
     body = np.array([w.contact_mode(f) == "body" for w in scenario.walls], dtype=bool)
     capsules = link_capsules(scenario.tool) if body.any() else None
     rows = field_rows(points, capsules, body)
-    acts_on = np.array(
-        [[LINK_NAMES[r.link_index] in links for _, links in shapes] for r in rows], dtype=bool
-    ).reshape(len(rows), len(shapes))
+    acts_on = np.array([[LINK_NAMES[r.link_index] in links for _, links in shapes] for r in rows], dtype=bool).reshape(
+        len(rows), len(shapes)
+    )
     stiffness = np.array([w.stiffness if w.stiffness is not None else f.stiffness for w in scenario.walls])
     activation = np.array(
         [w.activation_distance if w.activation_distance is not None else f.activation_distance for w in scenario.walls]

@@ -182,7 +182,8 @@ class BodyDistance:
             for k, (shape, X_WG, offset, half) in enumerate(_wall_geometries(wall.shape)):
                 # Straight into SceneGraph with a proximity role: anchored, no contact model.
                 gid = scene_graph.RegisterAnchoredGeometry(
-                    plant.get_source_id(), GeometryInstance(X_WG, shape, f"wall_{w}_{wall.name}_{k}"))
+                    plant.get_source_id(), GeometryInstance(X_WG, shape, f"wall_{w}_{wall.name}_{k}")
+                )
                 scene_graph.AssignRole(plant.get_source_id(), gid, ProximityProperties())
                 ids.append((gid, offset, half))
             wall_ids.append(ids)
@@ -200,8 +201,12 @@ class BodyDistance:
         link_index = {b.index() for b in bodies}
         for i in range(plant.num_bodies()):
             body = plant.get_body(BodyIndex(i))
-            if body.index() not in link_index and body.name() != "iiwa_link_0" and body.index() != 0 \
-                    and plant.GetCollisionGeometriesForBody(body):
+            if (
+                body.index() not in link_index
+                and body.name() != "iiwa_link_0"
+                and body.index() != 0
+                and plant.GetCollisionGeometriesForBody(body)
+            ):
                 bodies.append(body)
         self.body_names = tuple(b.name() for b in bodies)
         self.wall_names = tuple(w.name for w in model.walls)
@@ -324,8 +329,12 @@ def min_body_distance(
         if dip is not None:
             detail += f"; between two samples at most {1e3 * dip:.2f} mm closer"
         if not passed:
-            crossing = sorted({f"{names[rows[kk // len(cols)]]}/{wall_names[cols[kk % len(cols)]]}"
-                               for kk in np.flatnonzero((flat <= 0).any(axis=0))})
+            crossing = sorted(
+                {
+                    f"{names[rows[kk // len(cols)]]}/{wall_names[cols[kk % len(cols)]]}"
+                    for kk in np.flatnonzero((flat <= 0).any(axis=0))
+                }
+            )
             detail += f"; crossing pairs: {', '.join(crossing)}"
         return dict(value=value, passed=passed, detail=detail, data={"pair": label, "time": float(t[i])})
 

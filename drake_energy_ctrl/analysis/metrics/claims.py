@@ -116,8 +116,9 @@ def write_metrics_json(claims: Sequence[Claim], path: str | Path, *, run: Mappin
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     doc = {"run": dict(run)} if run is not None else {}
-    doc.update({"claims": [c.to_dict() for c in claims], "verdicts": verdict_counts(claims),
-                "all_passed": all_passed(claims)})
+    doc.update(
+        {"claims": [c.to_dict() for c in claims], "verdicts": verdict_counts(claims), "all_passed": all_passed(claims)}
+    )
     path.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n")
     return path
 

@@ -244,6 +244,3 @@ def _guard(head: dict, body: Callable[[], dict]) -> Claim:
     if not claim.exercised:
         claim.passed = False
     return claim
-
-
-

@@ -29,9 +29,7 @@ if TYPE_CHECKING:  # annotations only: read a run model, never build one here
     from drake_energy_ctrl.wiring.run_model import HandInfo, RunModel
 
 
-def energy_bound(
-    log: Mapping, model: RunModel, *, slack: float = 0.01, name: str = "energy_bound"
-) -> Claim:
+def energy_bound(log: Mapping, model: RunModel, *, slack: float = 0.01, name: str = "energy_bound") -> Claim:
     """E_total <= E_max at every sample, with relative slack; value is max E_total / E_max."""
     claims.EnergyBound(slack=slack).check()
     head = dict(
@@ -243,7 +241,6 @@ def freely_movable(
     spring_tol: float = 1e-6,
     name: str = "freely_movable",
 ) -> Claim:
-
     """Manual guidance: where no constraint acts, a hand moves the robot with little force (N).
 
     The samples of *free guiding* are those where a Cartesian hand (``hands``,
@@ -306,9 +303,12 @@ def freely_movable(
             detail += " -- the motion spring ACTS"
         if duration < min_duration:
             detail += f" -- not exercised (needs {min_duration:g} s of free guiding)"
-        return dict(value=value if worst is not None else math.nan, passed=passed, exercised=exercised, detail=detail,
-                    data={"duration": duration, "U_max": u_max, "tau_motion_max": tau_max})
+        return dict(
+            value=value if worst is not None else math.nan,
+            passed=passed,
+            exercised=exercised,
+            detail=detail,
+            data={"duration": duration, "U_max": u_max, "tau_motion_max": tau_max},
+        )
 
     return _guard(head, body)
-
-

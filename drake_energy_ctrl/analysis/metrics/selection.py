@@ -23,7 +23,6 @@ def select_pairs(
     links: Sequence[str] | None = None,
     walls: Sequence[str] | None = None,
 ) -> list[tuple[int, int]]:
-
     """Indices (point, wall) into ``wall_distance`` for the named points and walls.
 
     ``None`` selects all.  Pairs whose wall does not act on the point are left
@@ -38,9 +37,7 @@ def select_pairs(
     wi = [wall_names.index(n) for n in walls] if walls is not None else range(len(wall_names))
     pairs = [(l, w) for w in wi for l in li if model.acts_on[l, w]]
     if not pairs:
-        raise LogProblem(
-            f"no constrained (link, wall) pair among links {links or 'all'} and walls {walls or 'all'}"
-        )
+        raise LogProblem(f"no constrained (link, wall) pair among links {links or 'all'} and walls {walls or 'all'}")
     return pairs
 
 

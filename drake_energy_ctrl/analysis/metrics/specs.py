@@ -41,7 +41,9 @@ CLAIM_FUNCTIONS: dict[type, Callable] = {
     SimultaneousActivity: simultaneous_activity,
     FreelyMovable: freely_movable,
 }
-if {cls.kind for cls in CLAIM_SPECS} != {f.__name__ for f in CLAIM_FUNCTIONS.values()} or set(CLAIM_FUNCTIONS) != set(CLAIM_SPECS):
+if {cls.kind for cls in CLAIM_SPECS} != {f.__name__ for f in CLAIM_FUNCTIONS.values()} or set(CLAIM_FUNCTIONS) != set(
+    CLAIM_SPECS
+):
     raise ImportError("config.claims and analysis.metrics disagree on the claim kinds")
 
 

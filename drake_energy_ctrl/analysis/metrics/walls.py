@@ -72,14 +72,9 @@ def min_wall_distance(
         value = float(sel[i, k])
         label = _pair_label(model, pairs[k])
         passed = value > 0
-        per_pair = ", ".join(
-            f"{_pair_label(model, p)} {1e3 * sel[:, j].min():.1f} mm" for j, p in enumerate(pairs)
-        )
+        per_pair = ", ".join(f"{_pair_label(model, p)} {1e3 * sel[:, j].min():.1f} mm" for j, p in enumerate(pairs))
         verdict = "stays in front" if passed else "CROSSES the wall"
-        detail = (
-            f"closest: {label} at {_fmt_t(t[i])}, {1e3 * value:.2f} mm ({verdict}); "
-            f"per pair: {per_pair}"
-        )
+        detail = f"closest: {label} at {_fmt_t(t[i])}, {1e3 * value:.2f} mm ({verdict}); per pair: {per_pair}"
         if not passed:
             behind = (sel <= 0).any(axis=1)
             detail += f"; on or behind a wall during {behind.sum()} sample(s) from {_fmt_t(t[np.argmax(behind)])}"
@@ -135,8 +130,9 @@ def reversals(
     fails: the claim was not exercised.
     """
     target = "joints" if joints is not None else "walls"
-    claims.Reversals(links=links, walls=walls, joints=joints, h=h, max_per_approach=max_per_approach,
-                     still_window=still_window).check()
+    claims.Reversals(
+        links=links, walls=walls, joints=joints, h=h, max_per_approach=max_per_approach, still_window=still_window
+    ).check()
     h = float(h if h is not None else (JOINT_HYSTERESIS if joints is not None else WALL_HYSTERESIS))
     jidx = _joint_indices(joints) if joints is not None else None
     unit = "rad" if joints is not None else "m"
@@ -166,9 +162,7 @@ def reversals(
             d = _pair_signal(log, model, "wall_distance", pairs)
             x = model.activation_distances()
             for l, w in pairs:
-                records += _count_approaches(
-                    t, d[:, l, w], d[:, l, w] < x[w], h, still, _pair_label(model, (l, w))
-                )
+                records += _count_approaches(t, d[:, l, w], d[:, l, w] < x[w], h, still, _pair_label(model, (l, w)))
         total = sum(r["reversals"] for r in records)
         ignored = sum(r["ignored"] for r in records)
         data = {"approaches": records, "total": total, "ignored": ignored}
@@ -271,8 +265,9 @@ def return_to_desired(
         if hold < min_hold and passed:  # back in time, but too late in the log to see it stay: not tested
             passed = exercised = False
             detail += f"; but the log ends {hold:.2f} s later, too soon to tell it stays (need {min_hold:g} s)"
-        return dict(value=value, passed=passed, detail=detail, data={"t_release": t_r, "t_settled": t_s},
-                    exercised=exercised)
+        return dict(
+            value=value, passed=passed, detail=detail, data={"t_release": t_r, "t_settled": t_s}, exercised=exercised
+        )
 
     return _guard(head, body)
 
@@ -383,7 +378,6 @@ def sigma_rises(
     require_entry: bool = True,
     name: str = "sigma_rises",
 ) -> Claim:
-
     """Each link's sigma rises once it is inside the activation zone.
 
     For each selected (link, wall) pair: sigma > 0 whenever d < x, sigma = 0
@@ -444,9 +438,8 @@ def sigma_rises(
             missed += int(require_entry and not explicit)
         # Only pairs that never entered count against it: the run did not test the claim (on them).
         exercised = not (missed and violations == missed)
-        return dict(value=float(violations), passed=violations == 0, detail="; ".join(notes), data=data,
-                    exercised=exercised)
+        return dict(
+            value=float(violations), passed=violations == 0, detail="; ".join(notes), data=data, exercised=exercised
+        )
 
     return _guard(head, body)
-
-

@@ -31,7 +31,6 @@ Figures are drawn on ``matplotlib.figure.Figure`` objects with the Agg canvas,
 so nothing depends on a display or on pyplot's global state.
 """
 
-
 from __future__ import annotations
 
 from pathlib import Path
@@ -47,8 +46,16 @@ if TYPE_CHECKING:
     from drake_energy_ctrl.wiring.run_model import RunModel
 
 __all__ = [
-    "FIGURES", "FIGURE_FILES", "SkipFigure", "make_plots",
-    "plot_fig3", "plot_fig4", "plot_fig6", "plot_fig7", "plot_overview", "_TORQUE_TERMS",
+    "FIGURES",
+    "FIGURE_FILES",
+    "SkipFigure",
+    "make_plots",
+    "plot_fig3",
+    "plot_fig4",
+    "plot_fig6",
+    "plot_fig7",
+    "plot_overview",
+    "_TORQUE_TERMS",
 ]
 
 _PLOTTERS: dict[str, Callable] = {
@@ -78,7 +85,6 @@ def make_plots(
     dpi: int = 120,
     skipped: list | None = None,
 ) -> list[Path]:
-
     """Draw the named figures of one run into ``out_dir`` and return the files written.
 
     Args:
@@ -121,4 +127,3 @@ def make_plots(
             if skipped is not None:
                 skipped.append((name, reason))
     return written
-

@@ -41,8 +41,11 @@ def origin_and_body_distances(log, model, every: int = 10):
             if not on.any():
                 continue
             d_o[i, w] = wall.distance_and_direction(kin.p_WL[caps.link_index[on]])[0].min()
-            out = wall.capsule_distance(a, b, caps.radius, sides[w]) if hasattr(wall, "half_extents") else \
-                wall.capsule_distance(a, b, caps.radius)
+            out = (
+                wall.capsule_distance(a, b, caps.radius, sides[w])
+                if hasattr(wall, "half_extents")
+                else wall.capsule_distance(a, b, caps.radius)
+            )
             if len(out) == 4:
                 sides[w] = out[3]
             d_b[i, w] = out[0][on].min()

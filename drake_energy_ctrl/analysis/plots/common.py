@@ -154,5 +154,3 @@ def _ylim_with(
         lo, hi = mid - 0.5 * min_span, mid + 0.5 * min_span
     pad = margin * (hi - lo) if hi > lo else max(abs(hi), 1.0) * 0.05
     ax.set_ylim(lo - pad, hi + pad)
-
-

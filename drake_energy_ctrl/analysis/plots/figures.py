@@ -31,8 +31,6 @@ if TYPE_CHECKING:  # annotations only: read a run model, never build one here
     from drake_energy_ctrl.wiring.run_model import RunModel, WallInfo
 
 
-
-
 def plot_fig3(log: Mapping, model: RunModel, path: Path, *, ee_link: str | None = None, dpi: int = 120) -> Path:
     """Fig. 3: end-effector and desired position per axis, walls and activation bands."""
     _need(log, "fig3", "time", "ee_position", "ee_desired_position")
@@ -81,8 +79,14 @@ def plot_fig3(log: Mapping, model: RunModel, path: Path, *, ee_link: str | None 
                 spec = _wall_axis(w)
                 if spec is not None and spec[0] == a:
                     for k, (t0, t1) in enumerate(_intervals(log, model, links=[link], walls=[w.name])):
-                        ax.axvspan(t0, t1, color="tab:orange", alpha=0.12, lw=0,
-                                   label=f"{w.name} acts on the end effector" if k == 0 else None)
+                        ax.axvspan(
+                            t0,
+                            t1,
+                            color="tab:orange",
+                            alpha=0.12,
+                            lw=0,
+                            label=f"{w.name} acts on the end effector" if k == 0 else None,
+                        )
         _ylim_with(ax, [pe[:, a], pd[:, a]], levels, min_span=0.02)
         ax.set_ylabel(f"{_AXES[a]} (m)")
         ax.grid(alpha=0.3)
@@ -225,8 +229,9 @@ def plot_fig6(
     normal = w.shape.normal
     for k, (l, _) in enumerate(pairs):
         for name, force in _hands_on(log, model, link_names[l]):
-            axf.plot(t, -(force @ normal), color=colors[k % 10], lw=1.1, ls="--",
-                     label=f"{name}: push into {wname} (N)")
+            axf.plot(
+                t, -(force @ normal), color=colors[k % 10], lw=1.1, ls="--", label=f"{name}: push into {wname} (N)"
+            )
     _shade(axf, together, None)
     axf.set_ylabel(flabel)
     axf.set_xlabel("time (s)")
@@ -293,5 +298,3 @@ def plot_fig7(
     grid[-1, 1].set_xlabel("time (s)")
     fig.suptitle(_title(model, "joint-limit avoidance (Fig. 7)"))
     return _save(fig, path, dpi)
-
-

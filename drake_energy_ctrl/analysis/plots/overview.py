@@ -77,8 +77,16 @@ def plot_overview(log: Mapping, model: RunModel, path: Path, *, dpi: int = 120) 
             ax.plot(t, s[:, l, w], lw=1.2, label=f"{link_names[l]}/{wall_names[w]}")
         if not active:
             ax.plot(t, np.zeros_like(t), color="gray", lw=1.0)
-            ax.text(0.5, 0.75, "sigma = 0 throughout: no link enters an activation zone",
-                    transform=ax.transAxes, ha="center", va="center", fontsize=9, color="dimgray")
+            ax.text(
+                0.5,
+                0.75,
+                "sigma = 0 throughout: no link enters an activation zone",
+                transform=ax.transAxes,
+                ha="center",
+                va="center",
+                fontsize=9,
+                color="dimgray",
+            )
         ax.set_ylabel("sigma (-)")
         ax.set_title("potential scale sigma of each active (link, wall) pair", fontsize=9)
 
@@ -97,15 +105,24 @@ def plot_overview(log: Mapping, model: RunModel, path: Path, *, dpi: int = 120) 
     def torque_panel(ax):
         for key in _TORQUE_TERMS:
             if key in log:
-                ax.plot(t, np.linalg.norm(np.asarray(log[key], dtype=float), axis=1), lw=1.3 if key == "tau_commanded" else 1.0, label=key)
+                ax.plot(
+                    t,
+                    np.linalg.norm(np.asarray(log[key], dtype=float), axis=1),
+                    lw=1.3 if key == "tau_commanded" else 1.0,
+                    label=key,
+                )
         ax.set_ylabel("|tau| (N m)")
         ax.set_title("torque terms of eq. (2), Euclidean norm over the 7 joints", fontsize=9)
 
     def hands_panel(ax):
         # Cartesian hands and pushes: |force| (N); joint hands and joint pushes: |torque| (N m).
         joint_hands = {h.name for h in model.hands if h.joint}
-        for key, names_key, unit in (("hand_force", "hand_names", "N"), ("push_force", "push_names", "N"),
-                                     ("hand_torque", "hand_names", "N m"), ("push_torque", "push_names", "N m")):
+        for key, names_key, unit in (
+            ("hand_force", "hand_names", "N"),
+            ("push_force", "push_names", "N"),
+            ("hand_torque", "hand_names", "N m"),
+            ("push_torque", "push_names", "N m"),
+        ):
             if key not in log or np.asarray(log[key]).size == 0:
                 continue
             a = np.abs(np.asarray(log[key], dtype=float))
@@ -117,8 +134,9 @@ def plot_overview(log: Mapping, model: RunModel, path: Path, *, dpi: int = 120) 
                     continue  # the other kind's column (a joint hand has no Cartesian force)
                 ax.plot(t, mag[:, h], lw=1.2, ls="-" if unit == "N" else "--", label=f"{label} ({unit})")
         ax.set_ylabel("|force| (N), |torque| (N m)")
-        ax.set_title("people's hands and scripted pushes: force on a link (solid), torque on a joint (dashed)",
-                     fontsize=9)
+        ax.set_title(
+            "people's hands and scripted pushes: force on a link (solid), torque on a joint (dashed)", fontsize=9
+        )
 
     for keys, panel in (
         (("wall_distance",), walls_panel),
@@ -132,7 +150,10 @@ def plot_overview(log: Mapping, model: RunModel, path: Path, *, dpi: int = 120) 
             continue  # a run without walls: nothing is missing
         else:
             missing.extend(k for k in keys if k not in log)
-    if any(np.asarray(log.get(k, np.zeros((0, 0)))).size for k in ("hand_force", "hand_torque", "push_force", "push_torque")):
+    if any(
+        np.asarray(log.get(k, np.zeros((0, 0)))).size
+        for k in ("hand_force", "hand_torque", "push_force", "push_torque")
+    ):
         panels.append(hands_panel)
     if not panels:
         raise SkipFigure("overview: the log has none of wall_distance, sigma, joint_limit_distance, tau_commanded")
@@ -150,4 +171,3 @@ def plot_overview(log: Mapping, model: RunModel, path: Path, *, dpi: int = 120) 
         title += f" (not logged: {', '.join(missing)})"
     fig.suptitle(title)
     return _save(fig, path, dpi)
-

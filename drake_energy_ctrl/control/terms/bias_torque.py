@@ -42,8 +42,9 @@ class BiasTorque(LeafSystem):
         if self._bias.ndim != 1:
             raise ConfigError(f"controller.bias_torque: must be one torque per joint, got shape {self._bias.shape}")
         self._bias.setflags(write=False)
-        self.DeclareVectorOutputPort("torque", self._bias.shape[0], self._calc_torque,
-                                     prerequisites_of_calc={self.nothing_ticket()})
+        self.DeclareVectorOutputPort(
+            "torque", self._bias.shape[0], self._calc_torque, prerequisites_of_calc={self.nothing_ticket()}
+        )
 
     @property
     def bias(self) -> np.ndarray:

@@ -67,7 +67,9 @@ class BodyContact:
         self.body = body
         self.body_cols = np.flatnonzero(body)
         self.body_walls = WallSet([walls.walls[i] for i in self.body_cols])
-        self.reach = None if reach is None else np.array(np.broadcast_to(reach, (len(walls),)), dtype=float)[self.body_cols]
+        self.reach = (
+            None if reach is None else np.array(np.broadcast_to(reach, (len(walls),)), dtype=float)[self.body_cols]
+        )
         self.walls = walls
         first = np.zeros(R, bool)
         seen = set()
@@ -111,7 +113,8 @@ class BodyContact:
         if self.point_rows.size:
             s = None if point_side is None else point_side[:, self.point_rows]
             d[:, self.point_rows], u[:, self.point_rows], new_point_side[:, self.point_rows] = (
-                self.walls.point_distances_in_world(p_rows[self.point_rows], s))
+                self.walls.point_distances_in_world(p_rows[self.point_rows], s)
+            )
         new_body_side = body_side
         if self.body_cols.size:
             a, b = self.capsules.in_world(kin.p_WL, kin.R_WL)

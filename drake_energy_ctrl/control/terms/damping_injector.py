@@ -64,12 +64,25 @@ def damping_scale(tau_motion: np.ndarray, v: np.ndarray, B: np.ndarray, P_max: f
     return (P_spring - P_max) / P_damp, P_motion
 
 
-def bounded_damping_scale(tau_motion: np.ndarray, v: np.ndarray, B: np.ndarray, M: np.ndarray, P_max: float,
-                          period: float, kappa: float = DAMPING_KAPPA):
+def bounded_damping_scale(
+    tau_motion: np.ndarray,
+    v: np.ndarray,
+    B: np.ndarray,
+    M: np.ndarray,
+    P_max: float,
+    period: float,
+    kappa: float = DAMPING_KAPPA,
+):
     """``(beta, P_motion, beta_printed, beta_max, P_excess, B v)`` of the bounded form (module docstring), compiled."""
-    return kernel.bounded_scale(np.ascontiguousarray(tau_motion, dtype=float), np.ascontiguousarray(v, dtype=float),
-                                np.ascontiguousarray(B, dtype=float), np.ascontiguousarray(M, dtype=float),
-                                float(P_max), float(period), float(kappa))
+    return kernel.bounded_scale(
+        np.ascontiguousarray(tau_motion, dtype=float),
+        np.ascontiguousarray(v, dtype=float),
+        np.ascontiguousarray(B, dtype=float),
+        np.ascontiguousarray(M, dtype=float),
+        float(P_max),
+        float(period),
+        float(kappa),
+    )
 
 
 class DampingInjector(LeafSystem):
@@ -106,8 +119,9 @@ class DampingInjector(LeafSystem):
         kappa: the cap's margin, in (0, 1].
     """
 
-    def __init__(self, B, P_max: float, mode: str = "printed", period: float | None = None,
-                 kappa: float = DAMPING_KAPPA):
+    def __init__(
+        self, B, P_max: float, mode: str = "printed", period: float | None = None, kappa: float = DAMPING_KAPPA
+    ):
         super().__init__()
         B = np.asarray(B, dtype=float)
         n = B.shape[0] if B.ndim == 2 else 0
@@ -133,15 +147,18 @@ class DampingInjector(LeafSystem):
         # loggers, share one cache entry, so a logged step computes the scale twice instead of three times.
         self._scalars = self.DeclareCacheEntry(
             "damping_scalars",
-            ValueProducer(allocate=lambda: AbstractValue.Make((1.0, 0.0, 1.0, 0.0, 0.0)),
-                          calc=self._calc_scalars),
+            ValueProducer(allocate=lambda: AbstractValue.Make((1.0, 0.0, 1.0, 0.0, 0.0)), calc=self._calc_scalars),
             prerequisites_of_calc=inputs,
         )
         scalars = {self._scalars.ticket()}
         self.DeclareVectorOutputPort("torque", n, self._calc_torque, prerequisites_of_calc=inputs)
         for k, name in enumerate(("beta", "P_motion", "beta_printed", "beta_max", "P_excess")):
-            self.DeclareVectorOutputPort(name, 1, lambda context, output, k=k: output.SetAtIndex(
-                0, self._scalars.Eval(context)[k]), prerequisites_of_calc=scalars)
+            self.DeclareVectorOutputPort(
+                name,
+                1,
+                lambda context, output, k=k: output.SetAtIndex(0, self._scalars.Eval(context)[k]),
+                prerequisites_of_calc=scalars,
+            )
 
     @property
     def mode(self) -> str:
@@ -159,8 +176,14 @@ class DampingInjector(LeafSystem):
             return 0.0
         return self._kappa / (self._period * kernel.lambda_max(np.ascontiguousarray(M, dtype=float), self._B))
 
-    def full_scale(self, v: np.ndarray, tau_motion: np.ndarray, P_max_scale: float = 1.0,
-                   M: np.ndarray | None = None, report: bool = True):
+    def full_scale(
+        self,
+        v: np.ndarray,
+        tau_motion: np.ndarray,
+        P_max_scale: float = 1.0,
+        M: np.ndarray | None = None,
+        report: bool = True,
+    ):
         """``((beta, P_motion, beta_printed, beta_max, P_excess), B v)``; ``M`` (the mass matrix) for ``bounded``.
 
         ``report`` False: ``printed`` skips the cap it only reports (the torque path).
@@ -173,8 +196,9 @@ class DampingInjector(LeafSystem):
             return (beta, P_motion, beta, cap, 0.0), Bv
         if M is None:
             raise ValueError("the bounded damping injection needs the mass matrix M")
-        beta, P_motion, printed, cap, excess, Bv = bounded_damping_scale(tau_motion, v, self._B, M, P_max,
-                                                                         self._period, self._kappa)
+        beta, P_motion, printed, cap, excess, Bv = bounded_damping_scale(
+            tau_motion, v, self._B, M, P_max, self._period, self._kappa
+        )
         return (beta, P_motion, printed, cap, excess), Bv
 
     def scale(self, v: np.ndarray, tau_motion: np.ndarray, P_max_scale: float = 1.0, M: np.ndarray | None = None):
@@ -213,13 +237,17 @@ def damping_torque(damping: DampingInjector, kin, inputs) -> np.ndarray:
 TERM = Term(
     key="damping",
     system_name="damping_injector",
-    make=lambda params, n: DampingInjector(params.B, params.P_max, params.damping_injection,
-                                           params.controller_period),
+    make=lambda params, n: DampingInjector(params.B, params.P_max, params.damping_injection, params.controller_period),
     name="tau_damping",
     sign=-1.0,
     inputs={"tau_motion": "spring.torque"},
-    signals=(Signal("beta", "beta"), Signal("P_motion", "P_motion"), Signal("beta_printed", "beta_printed"),
-             Signal("beta_max", "beta_max"), Signal("P_excess", "P_excess")),
+    signals=(
+        Signal("beta", "beta"),
+        Signal("P_motion", "P_motion"),
+        Signal("beta_printed", "beta_printed"),
+        Signal("beta_max", "beta_max"),
+        Signal("P_excess", "P_excess"),
+    ),
     kernel=damping_torque,
     optional_inputs=("P_max_scale",),
 )

@@ -116,9 +116,7 @@ class EnergyScaler(LeafSystem):
             inputs.add(self._V.ticket())
         self._warned = False
         self._lambda_port = self.DeclareVectorOutputPort("lambda", 1, self._calc_lambda, prerequisites_of_calc=inputs)
-        self.DeclareVectorOutputPort(
-            "kinetic_energy", 1, self._calc_T, prerequisites_of_calc={self._kin.ticket()}
-        )
+        self.DeclareVectorOutputPort("kinetic_energy", 1, self._calc_T, prerequisites_of_calc={self._kin.ticket()})
         self.DeclareVectorOutputPort("E_total", 1, self._calc_E_total, prerequisites_of_calc=inputs)
 
     @property
@@ -139,8 +137,9 @@ class EnergyScaler(LeafSystem):
                 _log.warning("energy scaler: non-finite T=%r or U=%r; spring released (lambda = 0)", T, U)
                 self._warned = True
             elif V is not None and not (math.isfinite(V) and V >= 0.0):
-                _log.warning("energy scaler: field energy %r is not a finite value >= 0; spring released "
-                             "(lambda = 0)", V)
+                _log.warning(
+                    "energy scaler: field energy %r is not a finite value >= 0; spring released (lambda = 0)", V
+                )
                 self._warned = True
         return lam
 

@@ -73,8 +73,9 @@ class FieldEnergy(LeafSystem):
         limits: the controller's ``JointLimitParameters`` (omega = 0: V_jla = 0).
     """
 
-    def __init__(self, acts_on, stiffness, activation_distance, gamma: float, d_min: float,
-                 limits: JointLimitParameters):
+    def __init__(
+        self, acts_on, stiffness, activation_distance, gamma: float, d_min: float, limits: JointLimitParameters
+    ):
         super().__init__()
         self._mask = np.array(acts_on, dtype=bool)  # writable and contiguous, as the kernels take it
         if self._mask.ndim != 2:
@@ -85,9 +86,14 @@ class FieldEnergy(LeafSystem):
         self._gamma = check_positive("wall_field.gamma", gamma)
         self._d_min = check_positive("wall_field.d_min", d_min)
         self._limits = limits
-        self._jla_args = (np.ascontiguousarray(limits.q_lower), np.ascontiguousarray(limits.q_upper),
-                          1.0 / np.asarray(limits.q_activation_lower), 1.0 / np.asarray(limits.q_activation_upper),
-                          limits.omega, limits.dq_min)
+        self._jla_args = (
+            np.ascontiguousarray(limits.q_lower),
+            np.ascontiguousarray(limits.q_upper),
+            1.0 / np.asarray(limits.q_activation_lower),
+            1.0 / np.asarray(limits.q_activation_upper),
+            limits.omega,
+            limits.dq_min,
+        )
         self._any_wall = bool(np.any(self._mask))
         self._kin = self.DeclareAbstractInputPort("kinematics", AbstractValue.Make(object()))
         self._d = self.DeclareVectorInputPort("wall_distance", P * W)
@@ -103,7 +109,9 @@ class FieldEnergy(LeafSystem):
         self.DeclareVectorOutputPort("V_jla", 1, self._out(1), prerequisites_of_calc=cached)
         self.DeclareVectorOutputPort("V_fields", 1, self._calc_V_fields, prerequisites_of_calc=cached)
         self.DeclareVectorOutputPort(
-            "E_fields", 1, self._calc_E_fields,
+            "E_fields",
+            1,
+            self._calc_E_fields,
             prerequisites_of_calc=cached | {self._kin.ticket(), self._U.ticket(), self._lambda.ticket()},
         )
 
@@ -114,8 +122,9 @@ class FieldEnergy(LeafSystem):
         d = np.ascontiguousarray(np.asarray(distance, dtype=float).reshape(self._mask.shape))
         # Only the pairs inside a zone (or not finite) hold energy; the rest are exactly 0.  The sum of
         # wall_potential over them, compiled (kernels.walls.walls_potential).
-        return float(walls_potential(d, self._mask, self._x, self._l, float(self._gamma), float(self._d_min),
-                                     SERIES_TERMS))
+        return float(
+            walls_potential(d, self._mask, self._x, self._l, float(self._gamma), float(self._d_min), SERIES_TERMS)
+        )
 
     def joint_limit_energy(self, q) -> float:
         """V_jla at joint positions ``q``, J."""
@@ -151,5 +160,11 @@ def make_field_energy(params, walls) -> FieldEnergy:
     ``wall_distance`` output measures); the per-wall parameters are the
     parameters it was built from.
     """
-    return FieldEnergy(walls.acts_on, params.wall_stiffness, params.activation_distance, params.gamma,
-                       params.d_min, params.joint_limits)
+    return FieldEnergy(
+        walls.acts_on,
+        params.wall_stiffness,
+        params.activation_distance,
+        params.gamma,
+        params.d_min,
+        params.joint_limits,
+    )

@@ -56,8 +56,15 @@ from drake_energy_ctrl.common.validation import ConfigError, check_positive
 BRAKING_ONSET = 0.5
 
 
-def joint_limit_field_torque(limits: JointLimitParameters, q: np.ndarray, v: np.ndarray,
-                             zone_damping: float = 0.0, braking: float = 0.0, effort=None, M=None) -> np.ndarray:
+def joint_limit_field_torque(
+    limits: JointLimitParameters,
+    q: np.ndarray,
+    v: np.ndarray,
+    zone_damping: float = 0.0,
+    braking: float = 0.0,
+    effort=None,
+    M=None,
+) -> np.ndarray:
     """tau_JLA of eqs. (23)-(24) at (q, v), plus zone damping when ``zone_damping`` (c_joint) > 0, plus the
     speed-aware brake when ``braking`` (rho) > 0 (needs the effort limits and the mass matrix ``M``), N m."""
     tau = limits.torque(q)
@@ -71,9 +78,17 @@ def joint_limit_field_torque(limits: JointLimitParameters, q: np.ndarray, v: np.
 def braking_torque(limits: JointLimitParameters, q, v, M, effort, share: float) -> np.ndarray:
     """The speed-aware brake (module docstring) at (q, v) with mass matrix ``M``, N m (compiled)."""
     f = np.ascontiguousarray
-    return jla.braking(f(q, dtype=float), f(v, dtype=float), inverse_diagonal(f(M, dtype=float)),
-                       f(limits.q_lower), f(limits.q_upper), float(limits.dq_min), f(effort, dtype=float),
-                       float(share), BRAKING_ONSET)
+    return jla.braking(
+        f(q, dtype=float),
+        f(v, dtype=float),
+        inverse_diagonal(f(M, dtype=float)),
+        f(limits.q_lower),
+        f(limits.q_upper),
+        float(limits.dq_min),
+        f(effort, dtype=float),
+        float(share),
+        BRAKING_ONSET,
+    )
 
 
 class JointLimitField(LeafSystem):
@@ -100,8 +115,9 @@ class JointLimitField(LeafSystem):
         effort_limits: tau_max (n), N m; needed with ``braking``.
     """
 
-    def __init__(self, limits: JointLimitParameters, zone_damping: float = 0.0, braking: float = 0.0,
-                 effort_limits=None):
+    def __init__(
+        self, limits: JointLimitParameters, zone_damping: float = 0.0, braking: float = 0.0, effort_limits=None
+    ):
         super().__init__()
         self._limits = limits
         self._c = check_positive("joint_limits.zone_damping", zone_damping, strict=False)
@@ -170,11 +186,13 @@ class JointLimitField(LeafSystem):
 TERM = Term(
     key="jla",
     system_name="joint_limit_field",
-    make=lambda params, n: JointLimitField(params.joint_limits, params.joint_zone_damping, params.joint_braking,
-                                           params.effort_limits),
+    make=lambda params, n: JointLimitField(
+        params.joint_limits, params.joint_zone_damping, params.joint_braking, params.effort_limits
+    ),
     name="tau_jla",
     sign=+1.0,
     signals=(Signal("joint_limit_distance", "joint_limit_distance"),),
-    kernel=lambda jla, kin, inputs: joint_limit_field_torque(jla.limits, kin.q, kin.v, jla.zone_damping,
-                                                             jla.braking, jla.effort_limits, kin.M),
+    kernel=lambda jla, kin, inputs: joint_limit_field_torque(
+        jla.limits, kin.q, kin.v, jla.zone_damping, jla.braking, jla.effort_limits, kin.M
+    ),
 )

@@ -87,8 +87,14 @@ def spring_potential(R: np.ndarray, p: np.ndarray, Gt: np.ndarray, Gr: np.ndarra
     )
 
 
-def spring_wrench_and_potential(R: np.ndarray, p: np.ndarray, Kt: np.ndarray, Gr: np.ndarray,
-                                Gc: np.ndarray | None = None, trace_Gr: float | None = None):
+def spring_wrench_and_potential(
+    R: np.ndarray,
+    p: np.ndarray,
+    Kt: np.ndarray,
+    Gr: np.ndarray,
+    Gc: np.ndarray | None = None,
+    trace_Gr: float | None = None,
+):
     """``spring_wrench_E`` and ``spring_potential`` in closed form (compiled: ``kernels/spring.py``).
 
     The same formulas (eqs. 5, 6, 11) for a symmetric Kt (``Gt = G(Kt)``), with
@@ -170,8 +176,19 @@ class MotionSpring(LeafSystem):
         self._n = num_joints
         # Compile (or load from numba's cache) now, not in the first control tick; the argument
         # layouts are those of a tick on the chain kernel's data (X_WD.GetAsMatrix34() is Fortran-ordered).
-        spring_evaluate(np.eye(4)[:3], RigidTransform().GetAsMatrix34(), self._Kt, 1.0, self._Gr, self._Gc,
-                        self._coupled, self._trace_Gr, np.zeros((6, num_joints)), np.empty(num_joints), np.empty(6))
+        spring_evaluate(
+            np.eye(4)[:3],
+            RigidTransform().GetAsMatrix34(),
+            self._Kt,
+            1.0,
+            self._Gr,
+            self._Gc,
+            self._coupled,
+            self._trace_Gr,
+            np.zeros((6, num_joints)),
+            np.empty(num_joints),
+            np.empty(6),
+        )
         self._kin = self.DeclareAbstractInputPort("kinematics", AbstractValue.Make(object()))
         self._X_WD = self.DeclareAbstractInputPort("X_WD", AbstractValue.Make(RigidTransform()))
         self._lambda = self.DeclareVectorInputPort("lambda", 1)
@@ -193,7 +210,9 @@ class MotionSpring(LeafSystem):
         )
         self.DeclareVectorOutputPort("F_E_W", 6, self._calc_wrench, prerequisites_of_calc=scaled)
         self.DeclareVectorOutputPort(
-            "p_WD", 3, lambda context, out: out.SetFromVector(self._X_WD.Eval(context).translation()),
+            "p_WD",
+            3,
+            lambda context, out: out.SetFromVector(self._X_WD.Eval(context).translation()),
             prerequisites_of_calc={self._X_WD.ticket()},
         )
 
@@ -206,8 +225,19 @@ class MotionSpring(LeafSystem):
         """
         J_WE = kin.J_WE
         tau, F_E_W = np.empty(J_WE.shape[1]), np.empty(6)
-        U = spring_evaluate(kin.A_WE, X_WD.GetAsMatrix34(), self._Kt, float(Kt_scale), self._Gr, self._Gc,
-                            self._coupled, self._trace_Gr, J_WE, tau, F_E_W)
+        U = spring_evaluate(
+            kin.A_WE,
+            X_WD.GetAsMatrix34(),
+            self._Kt,
+            float(Kt_scale),
+            self._Gr,
+            self._Gc,
+            self._coupled,
+            self._trace_Gr,
+            J_WE,
+            tau,
+            F_E_W,
+        )
         return tau, U, F_E_W
 
     def _calc_unscaled(self, context, value):

@@ -175,9 +175,22 @@ class WallFields(LeafSystem):
             (False) at the witness point itself.
     """
 
-    def __init__(self, walls: WallSet, points, acts_on, stiffness=10.0, activation_distance=0.05,
-                 gamma=2.0, d_min=1e-3, zone_damping=0.0, num_joints=7, capsules=None, body=None, ticks=None,
-                 spread_force: bool = True):
+    def __init__(
+        self,
+        walls: WallSet,
+        points,
+        acts_on,
+        stiffness=10.0,
+        activation_distance=0.05,
+        gamma=2.0,
+        d_min=1e-3,
+        zone_damping=0.0,
+        num_joints=7,
+        capsules=None,
+        body=None,
+        ticks=None,
+        spread_force: bool = True,
+    ):
         super().__init__()
         self._ticks = ticks
         self._walls = walls
@@ -256,10 +269,11 @@ class WallFields(LeafSystem):
 
     def _zero_values(self) -> WallFieldValues:
         P, W = self._mask.shape
-        return WallFieldValues(np.zeros(self._n), np.zeros((P, W)), np.zeros((P, W)), np.zeros((P, 3)), np.zeros((P, 3)))
+        return WallFieldValues(
+            np.zeros(self._n), np.zeros((P, W)), np.zeros((P, W)), np.zeros((P, 3)), np.zeros((P, 3))
+        )
 
-    def evaluate(self, kin: KinematicsData, side=None, body_side=None,
-                 stiffness_scale: float = 1.0) -> WallFieldValues:
+    def evaluate(self, kin: KinematicsData, side=None, body_side=None, stiffness_scale: float = 1.0) -> WallFieldValues:
         """The field at one kinematic state (the cache entry's calc).
 
         ``side`` (W, P) is the side state (see the module docstring); None: every
@@ -293,9 +307,23 @@ class WallFields(LeafSystem):
         p_WP = np.ascontiguousarray(p_WP, dtype=float)
         d, u, new_side = walls.point_distances_in_world(p_WP, side)  # (W, P), (W, P, 3), (W, P)
         sig, forces, torque = np.empty((W, P)), np.empty((P, 3)), np.empty(self._n)
-        pair_field(d, u, np.ascontiguousarray(np.broadcast_to(p_WP, (W, P, 3))), self._mask_T, self._link_index,
-                   self._x, stiffness_scale * self._l, self._gamma, self._d_min, self._c,
-                   np.ascontiguousarray(kin._axes()), np.ascontiguousarray(kin.v, dtype=float), sig, forces, torque)
+        pair_field(
+            d,
+            u,
+            np.ascontiguousarray(np.broadcast_to(p_WP, (W, P, 3))),
+            self._mask_T,
+            self._link_index,
+            self._x,
+            stiffness_scale * self._l,
+            self._gamma,
+            self._d_min,
+            self._c,
+            np.ascontiguousarray(kin._axes()),
+            np.ascontiguousarray(kin.v, dtype=float),
+            sig,
+            forces,
+            torque,
+        )
         return WallFieldValues(torque, d.T, sig.T, forces, p_WP, new_side)
 
     def _evaluate_body(self, kin: KinematicsData, side, body_side, stiffness_scale: float = 1.0) -> WallFieldValues:
@@ -304,9 +332,23 @@ class WallFields(LeafSystem):
         d, u, p, p_rows, new_side, new_body_side = body.evaluate(kin, side, body_side)
         W, P = d.shape
         sig, forces, torque = np.empty((W, P)), np.empty((P, 3)), np.empty(self._n)
-        pair_field(np.ascontiguousarray(d), np.ascontiguousarray(u), np.ascontiguousarray(p), self._mask_T,
-                   body.link_index, self._x, stiffness_scale * self._l, self._gamma, self._d_min, self._c,
-                   np.ascontiguousarray(kin._axes()), np.ascontiguousarray(kin.v, dtype=float), sig, forces, torque)
+        pair_field(
+            np.ascontiguousarray(d),
+            np.ascontiguousarray(u),
+            np.ascontiguousarray(p),
+            self._mask_T,
+            body.link_index,
+            self._x,
+            stiffness_scale * self._l,
+            self._gamma,
+            self._d_min,
+            self._c,
+            np.ascontiguousarray(kin._axes()),
+            np.ascontiguousarray(kin.v, dtype=float),
+            sig,
+            forces,
+            torque,
+        )
         return WallFieldValues(torque, d.T, sig.T, forces, p_rows, new_side, p.transpose(1, 0, 2), new_body_side)
 
     def _side(self, context):
@@ -364,9 +406,20 @@ class WallFields(LeafSystem):
 def _make(params, n: int) -> WallFields:
     P, W = len(field_row_names(params.points, params.walls, params.capsules, params.body_contact)), len(params.walls)
     acts_on = np.ones((P, W), dtype=bool) if params.acts_on is None else params.acts_on
-    return WallFields(params.walls, params.points, acts_on, params.wall_stiffness, params.activation_distance,
-                      params.gamma, params.d_min, params.wall_zone_damping, n,
-                      capsules=params.capsules, body=params.body_contact, ticks=params.ticks)
+    return WallFields(
+        params.walls,
+        params.points,
+        acts_on,
+        params.wall_stiffness,
+        params.activation_distance,
+        params.gamma,
+        params.d_min,
+        params.wall_zone_damping,
+        n,
+        capsules=params.capsules,
+        body=params.body_contact,
+        ticks=params.ticks,
+    )
 
 
 TERM = Term(

@@ -39,4 +39,5 @@ def _find_installed_core() -> None:
                     __path__.append(folder)
                     return
 
+
 _find_installed_core()

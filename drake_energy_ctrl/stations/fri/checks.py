@@ -88,13 +88,13 @@ class SampleChecks:
             if not dt > 0.0:
                 return f"time stamp not later than the last one ({1e3 * dt:.3f} ms)"
             if abs(dt - diff * period) > 0.5 * period:
-                return (f"time stamp advanced {1e3 * dt:.3f} ms for a counter step of {diff} "
-                        f"({1e3 * period:.0f} ms each)")
+                return (
+                    f"time stamp advanced {1e3 * dt:.3f} ms for a counter step of {diff} ({1e3 * period:.0f} ms each)"
+                )
         if q is not None:
             jump = np.abs(q - x[_Q])
             allowed = self._speed * dt + 1e-9
             if np.any(jump > allowed):
                 j = int(np.argmax(jump - allowed))
-                return (f"joint {j + 1} moved {jump[j]:.5f} rad in {1e3 * dt:.3f} ms "
-                        f"(at most {allowed[j]:.5f} rad)")
+                return f"joint {j + 1} moved {jump[j]:.5f} rad in {1e3 * dt:.3f} ms (at most {allowed[j]:.5f} rad)"
         return None

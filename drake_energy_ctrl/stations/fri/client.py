@@ -39,10 +39,41 @@ from drake_energy_ctrl.stations.interface import (
 from drake_energy_ctrl.stations.fri.checks import SampleChecks, iiwa_limits
 from drake_energy_ctrl.stations.fri.reply import ReplySide
 from drake_energy_ctrl.stations.fri.records import (  # noqa: F401  (re-exported: the station's names)
-    _COMMANDING, _GATE, _HAVE, _IPO, _Q, _QF, _QUALITY, _SEQ, _SESSION, _STATE_SIZE, _STATUS, _STATUS0,
-    _TAU, _TAU_EXT, _TAU_SENT, _TS_NSEC, _TS_SEC, _V, CONNECTION_QUALITY, FRI_STATUS, FRI_STATUS_FIELDS,
-    IMPLAUSIBLE, LOG_SCALARS, LOG_VECTORS, SESSION_STATE, SKIPPED, STALE, TORQUE_SCALE, TORQUE_SENT, USED,
-    ReceivedLog, _J, _log, _RateLimited, seq_diff,
+    _COMMANDING,
+    _GATE,
+    _HAVE,
+    _IPO,
+    _Q,
+    _QF,
+    _QUALITY,
+    _SEQ,
+    _SESSION,
+    _STATE_SIZE,
+    _STATUS,
+    _STATUS0,
+    _TAU,
+    _TAU_EXT,
+    _TAU_SENT,
+    _TS_NSEC,
+    _TS_SEC,
+    _V,
+    CONNECTION_QUALITY,
+    FRI_STATUS,
+    FRI_STATUS_FIELDS,
+    IMPLAUSIBLE,
+    LOG_SCALARS,
+    LOG_VECTORS,
+    SESSION_STATE,
+    SKIPPED,
+    STALE,
+    TORQUE_SCALE,
+    TORQUE_SENT,
+    USED,
+    ReceivedLog,
+    _J,
+    _log,
+    _RateLimited,
+    seq_diff,
 )
 
 
@@ -104,24 +135,26 @@ class FriClient(SampleChecks, ReplySide, LeafSystem):
         self._upper = self._upper + config.joint_range_margin
         self._speed = self._speed * config.speed_limit_factor
         self._missing = collections.OrderedDict()  # counters seen missing (lost), newest last
-        self._live = None             # the state as the last event left it (reply bookkeeping included)
-        self._written = None          # what the last update wrote into the Context
+        self._live = None  # the state as the last event left it (reply bookkeeping included)
+        self._written = None  # what the last update wrote into the Context
 
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             self._sock.bind((config.resolved_bind_host(), int(config.port)))
         except OSError as error:
             self._sock.close()
-            raise OSError(error.errno, f"FRI station cannot listen on {config.resolved_bind_host()}:"
-                          f"{config.port}: {error.strerror}") from None
+            raise OSError(
+                error.errno,
+                f"FRI station cannot listen on {config.resolved_bind_host()}:{config.port}: {error.strerror}",
+            ) from None
         self._closed = False
         self._reader = DatagramReader(self._sock)
 
         # I/O bookkeeping (not in the Context; see the module docstring).
-        self._pending = None          # (MonitoringMessage, address, log slot) awaiting a reply
-        self._client_seq = 0          # client's own counter: +1 per command sent
-        self._multiplier_ref = None   # receiveMultiplier: counter of the last message answered
-        self._last_rx_wall = None     # perf_counter of the last used message
+        self._pending = None  # (MonitoringMessage, address, log slot) awaiting a reply
+        self._client_seq = 0  # client's own counter: +1 per command sent
+        self._multiplier_ref = None  # receiveMultiplier: counter of the last message answered
+        self._last_rx_wall = None  # perf_counter of the last used message
         self._last_good_input = np.zeros(_J)
 
         self._input = self.DeclareVectorInputPort(TORQUE_COMMANDED, _J)
@@ -133,17 +166,19 @@ class FriClient(SampleChecks, ReplySide, LeafSystem):
         self.DeclarePeriodicPublishEvent(self._h, 0.0, self._answer)
 
         xd = {self.xd_ticket()}
-        for name, part in ((POSITION_MEASURED, _Q), (VELOCITY_ESTIMATED, _V),
-                           (TORQUE_MEASURED, _TAU), (TORQUE_EXTERNAL, _TAU_EXT),
-                           (TORQUE_SENT, _TAU_SENT)):
+        for name, part in (
+            (POSITION_MEASURED, _Q),
+            (VELOCITY_ESTIMATED, _V),
+            (TORQUE_MEASURED, _TAU),
+            (TORQUE_EXTERNAL, _TAU_EXT),
+            (TORQUE_SENT, _TAU_SENT),
+        ):
             self.DeclareVectorOutputPort(name, _J, self._make_calc(part), prerequisites_of_calc=xd)
-        for name, index in ((SESSION_STATE, _SESSION), (CONNECTION_QUALITY, _QUALITY),
-                            (TORQUE_SCALE, _GATE)):
-            self.DeclareVectorOutputPort(name, 1, self._make_calc(slice(index, index + 1)),
-                                         prerequisites_of_calc=xd)
-        self.DeclareVectorOutputPort(FRI_STATUS, len(FRI_STATUS_FIELDS),
-                                     self._make_calc(slice(_STATUS0, _STATE_SIZE)),
-                                     prerequisites_of_calc=xd)
+        for name, index in ((SESSION_STATE, _SESSION), (CONNECTION_QUALITY, _QUALITY), (TORQUE_SCALE, _GATE)):
+            self.DeclareVectorOutputPort(name, 1, self._make_calc(slice(index, index + 1)), prerequisites_of_calc=xd)
+        self.DeclareVectorOutputPort(
+            FRI_STATUS, len(FRI_STATUS_FIELDS), self._make_calc(slice(_STATUS0, _STATE_SIZE)), prerequisites_of_calc=xd
+        )
 
     # ------------------------------------------------------------------ public
     @property
@@ -196,6 +231,7 @@ class FriClient(SampleChecks, ReplySide, LeafSystem):
     def _make_calc(self, part):
         def calc(context, output: BasicVector):
             output.SetFromVector(context.get_discrete_state(self._state_index).value()[part])
+
         return calc
 
     # ------------------------------------------------------------------ receive
@@ -229,21 +265,27 @@ class FriClient(SampleChecks, ReplySide, LeafSystem):
                 continue
             if self._host is not None and address[0] != self._host:
                 x[_STATUS["foreign"]] += 1
-                self._rate(logging.WARNING, "foreign", "FRI: dropped a datagram from %s:%d (expected %s)",
-                           address[0], address[1], self._host)
+                self._rate(
+                    logging.WARNING,
+                    "foreign",
+                    "FRI: dropped a datagram from %s:%d (expected %s)",
+                    address[0],
+                    address[1],
+                    self._host,
+                )
                 continue
             try:
                 message = self._codec.decode_monitoring(data)
                 if message.session_state is None:
                     raise FriDecodeError("no connectionInfo")
-                if (message.session_state != SessionState.IDLE
-                        and message.measured_joint_position is None):
+                if message.session_state != SessionState.IDLE and message.measured_joint_position is None:
                     raise FriDecodeError("no measuredJointPosition")
             except FriDecodeError as error:
                 x[_STATUS["malformed"]] += 1
                 self._malformed.append((now, bytes(data), str(error)))
-                self._rate(logging.WARNING, "malformed", "FRI: dropped a malformed datagram of %d bytes: %s",
-                           len(data), error)
+                self._rate(
+                    logging.WARNING, "malformed", "FRI: dropped a malformed datagram of %d bytes: %s", len(data), error
+                )
                 continue
             x[_STATUS["received"]] += 1
             have = x[_HAVE] > 0
@@ -253,9 +295,14 @@ class FriClient(SampleChecks, ReplySide, LeafSystem):
             slot = self._log.append(self._log_row(message, now, context_time, STALE))
             if diff <= 0 and self._is_restart(x, message, reference):
                 x[_STATUS["restarts"]] += 1
-                self._rate(logging.WARNING, "restart", "FRI: new robot session recognised (sequence counter "
-                           "%d -> %d, state %s)", ref_seq, message.sequence_counter,
-                           SessionState(message.session_state).name)
+                self._rate(
+                    logging.WARNING,
+                    "restart",
+                    "FRI: new robot session recognised (sequence counter %d -> %d, state %s)",
+                    ref_seq,
+                    message.sequence_counter,
+                    SessionState(message.session_state).name,
+                )
                 x[_HAVE] = 0.0
                 self._missing.clear()
                 self._multiplier_ref = None
@@ -268,53 +315,91 @@ class FriClient(SampleChecks, ReplySide, LeafSystem):
                     # It was counted lost when the newer one came: it is reordered instead.
                     x[_STATUS["lost"]] -= 1
                     x[_STATUS["reordered"]] += 1
-                    self._rate(logging.WARNING, "reordered", "FRI: ignored message %d, reordered "
-                               "(after %d)", message.sequence_counter, ref_seq)
+                    self._rate(
+                        logging.WARNING,
+                        "reordered",
+                        "FRI: ignored message %d, reordered (after %d)",
+                        message.sequence_counter,
+                        ref_seq,
+                    )
                 elif self._later(message, x, reference):
                     # Older counter, later time: no reordering, and no new session either.
                     x[_STATUS["implausible"]] += 1
                     slot[0][slot[1], _DISPOSITION] = IMPLAUSIBLE
-                    self._rate(logging.WARNING, "implausible", "FRI: dropped implausible message %d: "
-                               "sequence counter went back (last %d) without a new session",
-                               message.sequence_counter, ref_seq)
+                    self._rate(
+                        logging.WARNING,
+                        "implausible",
+                        "FRI: dropped implausible message %d: "
+                        "sequence counter went back (last %d) without a new session",
+                        message.sequence_counter,
+                        ref_seq,
+                    )
                 else:
                     x[_STATUS["stale"]] += 1
-                    self._rate(logging.WARNING, "stale", "FRI: ignored a duplicate/old message %d "
-                               "(last %d)", message.sequence_counter, ref_seq)
+                    self._rate(
+                        logging.WARNING,
+                        "stale",
+                        "FRI: ignored a duplicate/old message %d (last %d)",
+                        message.sequence_counter,
+                        ref_seq,
+                    )
                 continue
             reason = self._implausible(x, message, have)
             if reason is not None:
                 x[_STATUS["implausible"]] += 1
                 slot[0][slot[1], _DISPOSITION] = IMPLAUSIBLE
-                self._rate(logging.WARNING, "implausible", "FRI: dropped implausible message %d: %s",
-                           message.sequence_counter, reason)
+                self._rate(
+                    logging.WARNING,
+                    "implausible",
+                    "FRI: dropped implausible message %d: %s",
+                    message.sequence_counter,
+                    reason,
+                )
                 continue
             if best is not None:
                 x[_STATUS["skipped"]] += 1
                 best[2][0][best[2][1], _DISPOSITION] = SKIPPED
-                self._rate(logging.WARNING, "skipped", "FRI: message %d superseded by %d before it "
-                           "was answered (client too slow)", best[0].sequence_counter,
-                           message.sequence_counter)
+                self._rate(
+                    logging.WARNING,
+                    "skipped",
+                    "FRI: message %d superseded by %d before it was answered (client too slow)",
+                    best[0].sequence_counter,
+                    message.sequence_counter,
+                )
             if ref_seq is not None and 1 < diff < 1000:
                 x[_STATUS["lost"]] += diff - 1
                 for missing in range(ref_seq + 1, ref_seq + diff):
                     self._missing[missing & 0xFFFFFFFF] = True
                 while len(self._missing) > 256:
                     self._missing.popitem(last=False)
-                self._rate(logging.WARNING, "lost", "FRI: %d monitoring message(s) lost before %d",
-                           diff - 1, message.sequence_counter)
+                self._rate(
+                    logging.WARNING,
+                    "lost",
+                    "FRI: %d monitoring message(s) lost before %d",
+                    diff - 1,
+                    message.sequence_counter,
+                )
             slot[0][slot[1], _DISPOSITION] = USED
             best = (message, address, slot)
 
     def _log_row(self, m: MonitoringMessage, now, context_time, disposition) -> np.ndarray:
         row = np.full(len(LOG_SCALARS) + _J * len(LOG_VECTORS), np.nan)
-        row[:8] = (now, context_time, m.sequence_counter, m.reflected_sequence_counter,
-                   m.session_state, m.quality, m.time if m.time is not None else np.nan, disposition)
+        row[:8] = (
+            now,
+            context_time,
+            m.sequence_counter,
+            m.reflected_sequence_counter,
+            m.session_state,
+            m.quality,
+            m.time if m.time is not None else np.nan,
+            disposition,
+        )
         base = len(LOG_SCALARS)
-        for i, values in enumerate((m.measured_joint_position, m.measured_torque, m.external_torque,
-                                    m.ipo_joint_position, m.commanded_torque)):
+        for i, values in enumerate(
+            (m.measured_joint_position, m.measured_torque, m.external_torque, m.ipo_joint_position, m.commanded_torque)
+        ):
             if values is not None:
-                row[base + i * _J: base + (i + 1) * _J] = values
+                row[base + i * _J : base + (i + 1) * _J] = values
         return row
 
     def _use(self, x: np.ndarray, message: MonitoringMessage, now: float) -> None:
@@ -326,8 +411,13 @@ class FriClient(SampleChecks, ReplySide, LeafSystem):
         gap = seq_diff(message.sequence_counter, x[_SEQ]) if have else 1
         if self._last_rx_wall is not None and now - self._last_rx_wall > config.late_factor * self._h:
             x[_STATUS["late"]] += 1
-            self._rate(logging.WARNING, "late", "FRI: monitoring message %d arrived %.1f ms after the "
-                       "previous one", message.sequence_counter, 1e3 * (now - self._last_rx_wall))
+            self._rate(
+                logging.WARNING,
+                "late",
+                "FRI: monitoring message %d arrived %.1f ms after the previous one",
+                message.sequence_counter,
+                1e3 * (now - self._last_rx_wall),
+            )
         self._last_rx_wall = now
 
         if message.measured_joint_position is not None:
@@ -364,21 +454,20 @@ class FriClient(SampleChecks, ReplySide, LeafSystem):
 
         state, quality = SessionState(message.session_state), ConnectionQuality(message.quality)
         if state != old_state or not have:
-            level = (logging.WARNING if old_state == SessionState.COMMANDING_ACTIVE and have
-                     else logging.INFO)
-            _log.log(level, "FRI session state %s -> %s", SessionState(old_state).name if have else "(none)",
-                     state.name)
+            level = logging.WARNING if old_state == SessionState.COMMANDING_ACTIVE and have else logging.INFO
+            _log.log(
+                level, "FRI session state %s -> %s", SessionState(old_state).name if have else "(none)", state.name
+            )
         if quality != old_quality and have:
             level = logging.WARNING if quality < config.min_quality <= old_quality else logging.INFO
-            _log.log(level, "FRI connection quality %s -> %s", ConnectionQuality(old_quality).name,
-                     quality.name)
+            _log.log(level, "FRI connection quality %s -> %s", ConnectionQuality(old_quality).name, quality.name)
 
     # ------------------------------------------------------------------ events
-    _was_active = False   # a COMMANDING_ACTIVE message was answered once
-    silent_updates = 0    # updates in a row without a monitoring message
-    _outage = False       # cycles were missed; fade out before fading in again
-    _last_time = 0.0      # context time of the last update
-    _frozen = False       # gc.freeze() called at initialization (undone by close)
+    _was_active = False  # a COMMANDING_ACTIVE message was answered once
+    silent_updates = 0  # updates in a row without a monitoring message
+    _outage = False  # cycles were missed; fade out before fading in again
+    _last_time = 0.0  # context time of the last update
+    _frozen = False  # gc.freeze() called at initialization (undone by close)
 
     def _initialize(self, context, discrete_state):
         x = np.array(context.get_discrete_state(self._state_index).value(), copy=True)
@@ -391,15 +480,20 @@ class FriClient(SampleChecks, ReplySide, LeafSystem):
             self._frozen = True
         self._pending = None
         deadline = time.perf_counter() + self._config.startup_timeout
-        _log.info("FRI: waiting up to %.1f s on %s:%d for the robot to reach COMMANDING_ACTIVE",
-                  self._config.startup_timeout, *self.local_address())
+        _log.info(
+            "FRI: waiting up to %.1f s on %s:%d for the robot to reach COMMANDING_ACTIVE",
+            self._config.startup_timeout,
+            *self.local_address(),
+        )
         while True:
             remaining = deadline - time.perf_counter()
             if remaining <= 0.0 or self._closed:
-                _log.error("FRI: the robot did not reach COMMANDING_ACTIVE within %.1f s (last state %s); "
-                           "the station keeps listening, torque gate closed",
-                           self._config.startup_timeout,
-                           SessionState(int(x[_SESSION])).name if x[_HAVE] else "no message")
+                _log.error(
+                    "FRI: the robot did not reach COMMANDING_ACTIVE within %.1f s (last state %s); "
+                    "the station keeps listening, torque gate closed",
+                    self._config.startup_timeout,
+                    SessionState(int(x[_SESSION])).name if x[_HAVE] else "no message",
+                )
                 break
             received = self._receive(x, context.get_time(), min(remaining, self._config.receive_timeout))
             if received is None:
@@ -455,8 +549,12 @@ class FriClient(SampleChecks, ReplySide, LeafSystem):
                 # Nothing to answer, so nothing to fade now; the gate is held
                 # and, once messages come back, faded out and in again.
                 self._outage = True
-            self._rate(logging.WARNING, "missed", "FRI: no monitoring message within %.0f ms; holding "
-                       "the last measurement", 1e3 * self._config.receive_timeout)
+            self._rate(
+                logging.WARNING,
+                "missed",
+                "FRI: no monitoring message within %.0f ms; holding the last measurement",
+                1e3 * self._config.receive_timeout,
+            )
         else:
             self.silent_updates = 0
             self._use(x, received[0], time.perf_counter())

@@ -221,8 +221,7 @@ class CommandMessage:
 
     @property
     def has_command_data(self) -> bool:
-        return (self.joint_position is not None or self.joint_torque is not None
-                or self.wrench is not None)
+        return self.joint_position is not None or self.joint_torque is not None or self.wrench is not None
 
 
 # --------------------------------------------------------------------------- framing
@@ -245,7 +244,7 @@ def length_crc_unframe(datagram: bytes) -> bytes:
     (length,) = _U32.unpack_from(datagram, 0)
     if length != len(datagram) - 8:
         raise FriDecodeError(f"frame length field {length} != payload size {len(datagram) - 8}")
-    payload = bytes(datagram[4:4 + length])
+    payload = bytes(datagram[4 : 4 + length])
     (crc,) = _U32.unpack_from(datagram, 4 + length)
     if crc != zlib.crc32(payload) & 0xFFFFFFFF:
         raise FriDecodeError("frame CRC-32 mismatch")
@@ -368,10 +367,12 @@ class ProtobufFriCodec(FriCodec):
             pb.ClearField("robotInfo")
 
         data = pb.monitorData
-        for attribute, field in (("measured_joint_position", "measuredJointPosition"),
-                                 ("measured_torque", "measuredTorque"),
-                                 ("commanded_torque", "commandedTorque"),
-                                 ("external_torque", "externalTorque")):
+        for attribute, field in (
+            ("measured_joint_position", "measuredJointPosition"),
+            ("measured_torque", "measuredTorque"),
+            ("commanded_torque", "commandedTorque"),
+            ("external_torque", "externalTorque"),
+        ):
             values = getattr(message, attribute)
             if values is not None:
                 _set_joints(getattr(data, field), values)
@@ -408,12 +409,15 @@ class ProtobufFriCodec(FriCodec):
         if pb.header.messageIdentifier != MONITORING_MESSAGE_ID:
             raise FriDecodeError(
                 f"message identifier 0x{pb.header.messageIdentifier:x} is not the LBR "
-                f"monitoring message 0x{MONITORING_MESSAGE_ID:x}")
+                f"monitoring message 0x{MONITORING_MESSAGE_ID:x}"
+            )
         message = MonitoringMessage(
             sequence_counter=pb.header.sequenceCounter,
             reflected_sequence_counter=pb.header.reflectedSequenceCounter,
-            session_state=None, quality=None,
-            message_identifier=pb.header.messageIdentifier)
+            session_state=None,
+            quality=None,
+            message_identifier=pb.header.messageIdentifier,
+        )
         if pb.HasField("connectionInfo"):
             connection = pb.connectionInfo
             message.session_state = SessionState(connection.sessionState)
@@ -442,8 +446,7 @@ class ProtobufFriCodec(FriCodec):
             message.client_command_mode = _optional(ipo, "clientCommandMode")
             message.overlay_type = _optional(ipo, "overlayType")
             message.tracking_performance = _optional(ipo, "trackingPerformance")
-            if (message.tracking_performance is not None
-                    and not math.isfinite(message.tracking_performance)):
+            if message.tracking_performance is not None and not math.isfinite(message.tracking_performance):
                 raise FriDecodeError("trackingPerformance is not finite")
         return message
 
@@ -477,11 +480,13 @@ class ProtobufFriCodec(FriCodec):
         if pb.header.messageIdentifier != COMMAND_MESSAGE_ID:
             raise FriDecodeError(
                 f"message identifier 0x{pb.header.messageIdentifier:x} is not the LBR "
-                f"command message 0x{COMMAND_MESSAGE_ID:x}")
+                f"command message 0x{COMMAND_MESSAGE_ID:x}"
+            )
         message = CommandMessage(
             sequence_counter=pb.header.sequenceCounter,
             reflected_sequence_counter=pb.header.reflectedSequenceCounter,
-            message_identifier=pb.header.messageIdentifier)
+            message_identifier=pb.header.messageIdentifier,
+        )
         if pb.HasField("commandData"):
             data = pb.commandData
             message.joint_position = _get_joints(data, "jointPosition")

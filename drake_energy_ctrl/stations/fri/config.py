@@ -227,7 +227,8 @@ class FriConfig:
         if self.joint_position_command not in JOINT_POSITION_COMMANDS:
             raise ConfigError(
                 f"joint_position_command: must be one of {', '.join(JOINT_POSITION_COMMANDS)}, "
-                f"got {self.joint_position_command!r}")
+                f"got {self.joint_position_command!r}"
+            )
         if self.measured_torque_sign not in (1.0, -1.0):
             raise ConfigError(f"measured_torque_sign: must be +1 or -1, got {self.measured_torque_sign}")
         if not (self.position_filter_cutoff > 0.0 and math.isfinite(self.position_filter_cutoff)):
@@ -238,8 +239,9 @@ class FriConfig:
             raise ConfigError(f"speed_limit_factor: must be >= 1 and finite, got {self.speed_limit_factor}")
         if not (0.0 <= self.joint_range_margin < math.inf):
             raise ConfigError(f"joint_range_margin: must be >= 0 rad and finite, got {self.joint_range_margin}")
-        if isinstance(self.fade_out_cycles, bool) or not (isinstance(self.fade_out_cycles, int)
-                                                          and 0 <= self.fade_out_cycles <= 100000):
+        if isinstance(self.fade_out_cycles, bool) or not (
+            isinstance(self.fade_out_cycles, int) and 0 <= self.fade_out_cycles <= 100000
+        ):
             raise ConfigError(f"fade_out_cycles: must be a whole number 0 to 100000, got {self.fade_out_cycles}")
         if not 0.0 <= self.max_lost_share <= 1.0:
             raise ConfigError(f"max_lost_share: must be a share 0 to 1, got {self.max_lost_share}")
@@ -249,11 +251,13 @@ class FriConfig:
             raise ConfigError(f"max_command_age: must be > 0 s and finite, got {self.max_command_age}")
         if not (0.0 <= self.fade_time < math.inf):
             raise ConfigError(f"fade_time: must be >= 0 s and finite, got {self.fade_time}")
-        if isinstance(self.reanchor_cycles, bool) or not (isinstance(self.reanchor_cycles, int)
-                                                          and 1 <= self.reanchor_cycles <= 1000):
+        if isinstance(self.reanchor_cycles, bool) or not (
+            isinstance(self.reanchor_cycles, int) and 1 <= self.reanchor_cycles <= 1000
+        ):
             raise ConfigError(f"reanchor_cycles: must be a whole number 1 to 1000, got {self.reanchor_cycles}")
-        if isinstance(self.realtime_priority, bool) or not (isinstance(self.realtime_priority, int)
-                                                            and 0 <= self.realtime_priority <= 99):
+        if isinstance(self.realtime_priority, bool) or not (
+            isinstance(self.realtime_priority, int) and 0 <= self.realtime_priority <= 99
+        ):
             raise ConfigError(f"realtime_priority: must be 0 (off) or 1 to 99, got {self.realtime_priority}")
         if not all(isinstance(cpu, int) and cpu >= 0 for cpu in self.cpus):
             raise ConfigError(f"cpus: must be CPU numbers >= 0, got {self.cpus}")
@@ -261,8 +265,9 @@ class FriConfig:
             raise ConfigError(f"engine: must be core or python, got {self.engine!r}")
         if not (0.0 <= self.await_command <= 60.0):
             raise ConfigError(f"await_command: must be 0 to 60 s, got {self.await_command}")
-        if isinstance(self.ring_capacity, bool) or not (isinstance(self.ring_capacity, int)
-                                                        and 16 <= self.ring_capacity <= 10_000_000):
+        if isinstance(self.ring_capacity, bool) or not (
+            isinstance(self.ring_capacity, int) and 16 <= self.ring_capacity <= 10_000_000
+        ):
             raise ConfigError(f"ring_capacity: must be a whole number 16 to 10000000, got {self.ring_capacity}")
         for name in ("host", "bind_host"):
             value = getattr(self, name)

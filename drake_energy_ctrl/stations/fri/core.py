@@ -40,8 +40,14 @@ COUNTER_NAMES = tuple(_core.COUNTER_NAMES)
 #: Ring ``disposition`` values.
 USED, STALE, REORDERED, IMPLAUSIBLE, MALFORMED, FOREIGN, RESTART, REANCHORED, SKIPPED = range(9)
 
-_JOINT_FIELDS = ("measured_joint_position", "measured_torque", "commanded_joint_position", "commanded_torque",
-                 "external_torque", "ipo_joint_position")
+_JOINT_FIELDS = (
+    "measured_joint_position",
+    "measured_torque",
+    "commanded_joint_position",
+    "commanded_torque",
+    "external_torque",
+    "ipo_joint_position",
+)
 
 
 def _protocol(name: str) -> int:
@@ -62,17 +68,24 @@ def session_kwargs(config: FriConfig, limits=None) -> dict:
         limits = iiwa_limits()
     lower, upper, velocity = (np.asarray(v, dtype=float) for v in limits)
     return dict(
-        protocol=_protocol(config.protocol), send_period=float(config.send_period),
+        protocol=_protocol(config.protocol),
+        send_period=float(config.send_period),
         max_torque=[float(t) for t in config.max_torque] or [0.0] * 7,
-        max_torque_step=float(config.max_torque_step), torque_ramp_time=float(config.torque_ramp_time),
-        min_quality=int(config.min_quality), max_command_age=float(config.max_command_age),
-        fade_time=float(config.fade_time), fade_out_cycles=int(config.fade_out_cycles),
+        max_torque_step=float(config.max_torque_step),
+        torque_ramp_time=float(config.torque_ramp_time),
+        min_quality=int(config.min_quality),
+        max_command_age=float(config.max_command_age),
+        fade_time=float(config.fade_time),
+        fade_out_cycles=int(config.fade_out_cycles),
         position_from_measured=config.joint_position_command == "measured",
         position_filter_cutoff=float(config.position_filter_cutoff),
         velocity_filter_cutoff=float(config.velocity_filter_cutoff),
-        lower=(lower - config.joint_range_margin).tolist(), upper=(upper + config.joint_range_margin).tolist(),
-        speed=(velocity * config.speed_limit_factor).tolist(), reanchor_cycles=int(config.reanchor_cycles),
-        late_factor=float(config.late_factor))
+        lower=(lower - config.joint_range_margin).tolist(),
+        upper=(upper + config.joint_range_margin).tolist(),
+        speed=(velocity * config.speed_limit_factor).tolist(),
+        reanchor_cycles=int(config.reanchor_cycles),
+        late_factor=float(config.late_factor),
+    )
 
 
 def records(raw: bytes) -> dict:
@@ -87,7 +100,7 @@ def _columns(table: np.ndarray, names) -> dict:
         if name[-2] == "_" and name[-1].isdigit():
             base = name[:-2]
             if name.endswith("_0"):
-                out[base] = table[..., i:i + 7].copy()
+                out[base] = table[..., i : i + 7].copy()
         else:
             out[name] = table[..., i].copy()
     return out
@@ -107,11 +120,16 @@ class FriCore:
         config.validate()
         self.config = config
         try:
-            self._core = _core.Core(**session_kwargs(config, limits), host=config.host,
-                                    bind_host=config.resolved_bind_host(), port=int(config.port),
-                                    realtime_priority=int(config.realtime_priority), cpus=list(config.cpus),
-                                    ring_capacity=int(config.ring_capacity),
-                                    await_command=float(config.await_command))
+            self._core = _core.Core(
+                **session_kwargs(config, limits),
+                host=config.host,
+                bind_host=config.resolved_bind_host(),
+                port=int(config.port),
+                realtime_priority=int(config.realtime_priority),
+                cpus=list(config.cpus),
+                ring_capacity=int(config.ring_capacity),
+                await_command=float(config.await_command),
+            )
         except RuntimeError as error:
             raise OSError(str(error)) from None
 
@@ -162,12 +180,24 @@ class FriSession:
         config.validate()
         self._session = _core.Session(**session_kwargs(config, limits))
 
-    def handle(self, datagram: bytes, torque=None, stamp: float = 0.0, from_robot: bool = True,
-               arrival_time: float = 0.0, may_reply: bool = True):
+    def handle(
+        self,
+        datagram: bytes,
+        torque=None,
+        stamp: float = 0.0,
+        from_robot: bool = True,
+        arrival_time: float = 0.0,
+        may_reply: bool = True,
+    ):
         """(reply bytes, record dict, snapshot dict or None) for one datagram and the command in force."""
         reply, record, snapshot = self._session.handle(
-            bytes(datagram), from_robot, float(arrival_time), may_reply,
-            None if torque is None else [float(t) for t in torque], float(stamp))
+            bytes(datagram),
+            from_robot,
+            float(arrival_time),
+            may_reply,
+            None if torque is None else [float(t) for t in torque],
+            float(stamp),
+        )
         rec = {k: (v[0] if v.ndim == 1 else v[0]) for k, v in records(record).items()}
         return reply, rec, (snapshot_dict(snapshot) if snapshot is not None else None)
 
@@ -195,10 +225,16 @@ def decode_monitoring(protocol: str, datagram: bytes) -> MonitoringMessage:
 
 def encode_command(protocol: str, message: CommandMessage) -> bytes:
     """The compiled encoder for a :class:`CommandMessage`."""
+
     def values(v):
         return None if v is None else [float(x) for x in np.asarray(v, dtype=float).reshape(-1)]
 
-    return _core.encode_command(_protocol(protocol), message.sequence_counter & 0xFFFFFFFF,
-                                message.reflected_sequence_counter & 0xFFFFFFFF,
-                                values(message.joint_position), values(message.joint_torque),
-                                values(message.wrench), message.message_identifier & 0xFFFFFFFF)
+    return _core.encode_command(
+        _protocol(protocol),
+        message.sequence_counter & 0xFFFFFFFF,
+        message.reflected_sequence_counter & 0xFFFFFFFF,
+        values(message.joint_position),
+        values(message.joint_torque),
+        values(message.wrench),
+        message.message_identifier & 0xFFFFFFFF,
+    )

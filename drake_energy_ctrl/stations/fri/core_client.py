@@ -52,9 +52,32 @@ from drake_energy_ctrl.stations.fri.codec import SessionState
 from drake_energy_ctrl.stations.fri.config import FriConfig
 from drake_energy_ctrl.stations.fri.core import FriCore
 from drake_energy_ctrl.stations.fri.records import (
-    _GATE, _HAVE, _IPO, _Q, _QF, _QUALITY, _SEQ, _SESSION, _STATE_SIZE, _STATUS, _STATUS0, _TAU, _TAU_EXT,
-    _TAU_SENT, _V, CONNECTION_QUALITY, FRI_STATUS, FRI_STATUS_FIELDS, LOG_SCALARS, LOG_VECTORS, SESSION_STATE,
-    TORQUE_SCALE, TORQUE_SENT, _J, _log, _RateLimited,
+    _GATE,
+    _HAVE,
+    _IPO,
+    _Q,
+    _QF,
+    _QUALITY,
+    _SEQ,
+    _SESSION,
+    _STATE_SIZE,
+    _STATUS,
+    _STATUS0,
+    _TAU,
+    _TAU_EXT,
+    _TAU_SENT,
+    _V,
+    CONNECTION_QUALITY,
+    FRI_STATUS,
+    FRI_STATUS_FIELDS,
+    LOG_SCALARS,
+    LOG_VECTORS,
+    SESSION_STATE,
+    TORQUE_SCALE,
+    TORQUE_SENT,
+    _J,
+    _log,
+    _RateLimited,
 )
 from drake_energy_ctrl.stations.interface import (
     POSITION_MEASURED,
@@ -65,14 +88,31 @@ from drake_energy_ctrl.stations.interface import (
 )
 
 #: The core's ring dispositions to the received log's (USED 0, SKIPPED 1, STALE 2, IMPLAUSIBLE 3).
-_DISPOSITIONS = {_core_module.USED: 0, _core_module.RESTART: 0, _core_module.REANCHORED: 0,
-                 _core_module.SKIPPED: 1, _core_module.STALE: 2, _core_module.REORDERED: 2,
-                 _core_module.IMPLAUSIBLE: 3}
+_DISPOSITIONS = {
+    _core_module.USED: 0,
+    _core_module.RESTART: 0,
+    _core_module.REANCHORED: 0,
+    _core_module.SKIPPED: 1,
+    _core_module.STALE: 2,
+    _core_module.REORDERED: 2,
+    _core_module.IMPLAUSIBLE: 3,
+}
 #: fri_status entries taken from the core's counters (the rest are the diagram's own).
-_FROM_CORE = {"used": "used", "sent": "sent", "late": "late", "lost": "lost", "stale": "stale",
-              "skipped": "skipped", "malformed": "malformed", "foreign": "foreign", "bad_input": "bad_command",
-              "implausible": "implausible", "reordered": "reordered", "restarts": "restarts",
-              "overruns": "overruns"}
+_FROM_CORE = {
+    "used": "used",
+    "sent": "sent",
+    "late": "late",
+    "lost": "lost",
+    "stale": "stale",
+    "skipped": "skipped",
+    "malformed": "malformed",
+    "foreign": "foreign",
+    "bad_input": "bad_command",
+    "implausible": "implausible",
+    "reordered": "reordered",
+    "restarts": "restarts",
+    "overruns": "overruns",
+}
 
 
 class FriCoreClient(LeafSystem):
@@ -109,21 +149,21 @@ class FriCoreClient(LeafSystem):
             raise RuntimeError(str(error)) from None
         self._closed = False
         self._frozen = False
-        self._t0 = None           # robot time of the diagram's time 0
-        self._stamp = 0.0         # robot time of the measurement in the Context
-        self._seen = 0            # snapshot count last read
-        self._refused = None      # why the station does not command (send period mismatch)
+        self._t0 = None  # robot time of the diagram's time 0
+        self._stamp = 0.0  # robot time of the measurement in the Context
+        self._seen = 0  # snapshot count last read
+        self._refused = None  # why the station does not command (send period mismatch)
         self._checked_period = False
         self._was_active = False
         self.silent_updates = 0
-        self.diagram_misses = 0   # ticks that started more than one period after their robot time
+        self.diagram_misses = 0  # ticks that started more than one period after their robot time
         self.diagram_ticks = 0
-        self._tick_wall = []      # wall time of each update-to-update, s (the diagram's tick)
+        self._tick_wall = []  # wall time of each update-to-update, s (the diagram's tick)
         self._last_wall = None
-        self._log_parts = []      # drained ring records, as received-log columns
+        self._log_parts = []  # drained ring records, as received-log columns
         self._log_rows = 0
-        self._ring_seen = 0       # ring records drained so far (all kinds)
-        self._ring_covered = 0    # ring records the counters in the Context cover
+        self._ring_seen = 0  # ring records drained so far (all kinds)
+        self._ring_covered = 0  # ring records the counters in the Context cover
         self._drain_every = 64
         self._updates = 0
 
@@ -133,14 +173,19 @@ class FriCoreClient(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._update)
         self.DeclarePeriodicPublishEvent(self._h, 0.0, self._answer)
         xd = {self.xd_ticket()}
-        for name, part in ((POSITION_MEASURED, _Q), (VELOCITY_ESTIMATED, _V), (TORQUE_MEASURED, _TAU),
-                           (TORQUE_EXTERNAL, _TAU_EXT), (TORQUE_SENT, _TAU_SENT)):
+        for name, part in (
+            (POSITION_MEASURED, _Q),
+            (VELOCITY_ESTIMATED, _V),
+            (TORQUE_MEASURED, _TAU),
+            (TORQUE_EXTERNAL, _TAU_EXT),
+            (TORQUE_SENT, _TAU_SENT),
+        ):
             self.DeclareVectorOutputPort(name, _J, self._make_calc(part), prerequisites_of_calc=xd)
         for name, index in ((SESSION_STATE, _SESSION), (CONNECTION_QUALITY, _QUALITY), (TORQUE_SCALE, _GATE)):
-            self.DeclareVectorOutputPort(name, 1, self._make_calc(slice(index, index + 1)),
-                                         prerequisites_of_calc=xd)
-        self.DeclareVectorOutputPort(FRI_STATUS, len(FRI_STATUS_FIELDS),
-                                     self._make_calc(slice(_STATUS0, _STATE_SIZE)), prerequisites_of_calc=xd)
+            self.DeclareVectorOutputPort(name, 1, self._make_calc(slice(index, index + 1)), prerequisites_of_calc=xd)
+        self.DeclareVectorOutputPort(
+            FRI_STATUS, len(FRI_STATUS_FIELDS), self._make_calc(slice(_STATUS0, _STATE_SIZE)), prerequisites_of_calc=xd
+        )
 
     # ------------------------------------------------------------------ public
     @property
@@ -217,6 +262,7 @@ class FriCoreClient(LeafSystem):
     def _make_calc(self, part):
         def calc(context, output: BasicVector):
             output.SetFromVector(context.get_discrete_state(self._state_index).value()[part])
+
         return calc
 
     def _drain(self) -> None:
@@ -230,13 +276,22 @@ class FriCoreClient(LeafSystem):
         n = int(keep.sum())
         nan = np.full(n, np.nan)
         part = {
-            "wall_time": r["arrival_time"], "context_time": nan, "sequence_counter": r["sequence_counter"],
-            "reflected_sequence_counter": nan.copy(), "session_state": r["session_state"],
-            "quality": r["quality"], "robot_time": r["robot_time"],
+            "wall_time": r["arrival_time"],
+            "context_time": nan,
+            "sequence_counter": r["sequence_counter"],
+            "reflected_sequence_counter": nan.copy(),
+            "session_state": r["session_state"],
+            "quality": r["quality"],
+            "robot_time": r["robot_time"],
             "disposition": np.array([_DISPOSITIONS[int(d)] for d in r["disposition"]], dtype=float),
-            "reply_sequence_counter": r["reply_sequence_counter"], "reply_wall_time": r["reply_time"],
-            "position_measured": r["q"], "torque_measured": r["tau"], "torque_external": r["tau_ext"],
-            "ipo_position": r["ipo"], "torque_commanded_robot": np.full((n, _J), np.nan), "torque_sent": r["sent"],
+            "reply_sequence_counter": r["reply_sequence_counter"],
+            "reply_wall_time": r["reply_time"],
+            "position_measured": r["q"],
+            "torque_measured": r["tau"],
+            "torque_external": r["tau_ext"],
+            "ipo_position": r["ipo"],
+            "torque_commanded_robot": np.full((n, _J), np.nan),
+            "torque_sent": r["sent"],
             "_ring_index": index.astype(float),
         }
         self._log_parts.append(part)
@@ -263,24 +318,35 @@ class FriCoreClient(LeafSystem):
             self._checked_period = True
             robot = 1e-3 * snap["send_period_ms"]
             if abs(robot - self._h) > 1e-9:
-                self._refused = (f"the robot's send period is {1e3 * robot:g} ms, the scenario's "
-                                 f"{1e3 * self._h:g} ms: not commanding")
+                self._refused = (
+                    f"the robot's send period is {1e3 * robot:g} ms, the scenario's "
+                    f"{1e3 * self._h:g} ms: not commanding"
+                )
                 _log.error("FRI: %s", self._refused)
             multiplier = int(snap["receive_multiplier"])
             if multiplier > 1:
-                _log.info("FRI: the robot's receive multiplier is %d: a reply every %g ms", multiplier,
-                          1e3 * robot * multiplier)
+                _log.info(
+                    "FRI: the robot's receive multiplier is %d: a reply every %g ms",
+                    multiplier,
+                    1e3 * robot * multiplier,
+                )
 
     def _store_counters(self, x: np.ndarray, missed_now: int = 0) -> None:
         counters = self._core.counters()
         self._ring_covered = counters["received"]
         for field, name in _FROM_CORE.items():
             x[_STATUS[field]] = counters[name]
-        x[_STATUS["received"]] = (counters["received"] - counters["foreign"] - counters["malformed"])
+        x[_STATUS["received"]] = counters["received"] - counters["foreign"] - counters["malformed"]
         x[_STATUS["missed"]] += missed_now
         # A fault holds the torque down: no message this tick, or the gate not open while commanding.
-        x[_STATUS["fault"]] = 1.0 if (self._was_active and (self.silent_updates > 0 or x[_GATE] < 1.0
-                                                            or x[_SESSION] != SessionState.COMMANDING_ACTIVE)) else 0.0
+        x[_STATUS["fault"]] = (
+            1.0
+            if (
+                self._was_active
+                and (self.silent_updates > 0 or x[_GATE] < 1.0 or x[_SESSION] != SessionState.COMMANDING_ACTIVE)
+            )
+            else 0.0
+        )
 
     def _initialize(self, context, discrete_state):
         x = np.array(context.get_discrete_state(self._state_index).value(), copy=True)
@@ -292,14 +358,20 @@ class FriCoreClient(LeafSystem):
         except Exception as error:  # noqa: BLE001  (reported, the run goes on)
             _log.warning("FRI: first evaluation of torque_commanded failed: %s", error)
         deadline = time.monotonic() + self._config.startup_timeout
-        _log.info("FRI: waiting up to %.1f s on port %d for the robot to reach COMMANDING_ACTIVE",
-                  self._config.startup_timeout, self._core.local_port)
+        _log.info(
+            "FRI: waiting up to %.1f s on port %d for the robot to reach COMMANDING_ACTIVE",
+            self._config.startup_timeout,
+            self._core.local_port,
+        )
         while True:
             remaining = deadline - time.monotonic()
             if remaining <= 0.0 or self._closed:
-                _log.error("FRI: the robot did not reach COMMANDING_ACTIVE within %.1f s (last state %s); "
-                           "the station keeps listening, torque gate closed", self._config.startup_timeout,
-                           SessionState(int(x[_SESSION])).name if x[_HAVE] else "no message")
+                _log.error(
+                    "FRI: the robot did not reach COMMANDING_ACTIVE within %.1f s (last state %s); "
+                    "the station keeps listening, torque gate closed",
+                    self._config.startup_timeout,
+                    SessionState(int(x[_SESSION])).name if x[_HAVE] else "no message",
+                )
                 break
             self._seen = self._core.wait(self._seen, min(remaining, 0.05))
             count, snap = self._core.snapshot()
@@ -347,8 +419,10 @@ class FriCoreClient(LeafSystem):
         got = False
         while not self._closed:
             count, snap = self._core.snapshot()
-            if snap is not None and ((target is None and count != self._seen)
-                                     or (target is not None and snap["robot_time"] >= target - 0.5 * self._h)):
+            if snap is not None and (
+                (target is None and count != self._seen)
+                or (target is not None and snap["robot_time"] >= target - 0.5 * self._h)
+            ):
                 got = True
                 break
             remaining = deadline - time.monotonic()
@@ -366,8 +440,12 @@ class FriCoreClient(LeafSystem):
         else:
             missed = 1
             self.silent_updates += 1
-            self._rate(logging.WARNING, "missed", "FRI: no new monitoring message within %.0f ms; holding "
-                       "the last measurement", 1e3 * self._config.receive_timeout)
+            self._rate(
+                logging.WARNING,
+                "missed",
+                "FRI: no new monitoring message within %.0f ms; holding the last measurement",
+                1e3 * self._config.receive_timeout,
+            )
         self._store_counters(x, missed)
         self._updates += 1
         if self._updates % self._drain_every == 0:

@@ -35,7 +35,8 @@ def use_realtime(priority: int = 0, cpus: Optional[Iterable[int]] = None) -> Non
         except AttributeError:
             raise RealtimeError("SCHED_FIFO is not available on this platform") from None
         except PermissionError:
-            raise RealtimeError(f"not permitted to use SCHED_FIFO priority {priority} "
-                                "(needs root, CAP_SYS_NICE or an rtprio limit)") from None
+            raise RealtimeError(
+                f"not permitted to use SCHED_FIFO priority {priority} (needs root, CAP_SYS_NICE or an rtprio limit)"
+            ) from None
         except OSError as error:
             raise RealtimeError(f"cannot use SCHED_FIFO priority {priority}: {error}") from None

@@ -27,22 +27,22 @@ FRI_STATUS = "fri_status"
 #: Entries of the ``fri_status`` output, in order (counts since construction,
 #: except ``fault`` which is 1.0 while a fault condition closes the gate).
 FRI_STATUS_FIELDS = (
-    "received",    # monitoring messages decoded (used or not)
-    "used",        # messages whose measurement was used
-    "sent",        # command messages sent
-    "missed",      # updates without any new message within receive_timeout
-    "late",        # messages arriving more than late_factor periods after the previous
-    "lost",        # sequence-counter gaps (robot messages never seen, less the reordered ones)
-    "stale",       # duplicates and other messages not newer than the last used
-    "skipped",     # older messages superseded by a newer queued one
-    "malformed",   # datagrams rejected by the codec or incomplete
-    "foreign",     # datagrams from an address other than FriConfig.host
-    "bad_input",   # updates with a non-finite torque_commanded
-    "fault",       # 1.0 while a fault condition holds the gate closed
-    "implausible", # decoded messages dropped by the plausibility checks
-    "reordered",   # messages that arrived after a newer one (once each; not lost, not stale)
-    "restarts",    # new robot sessions recognised (counter back to a small value while monitoring)
-    "overruns",    # replies that left more than one send period after their message arrived (watchdog)
+    "received",  # monitoring messages decoded (used or not)
+    "used",  # messages whose measurement was used
+    "sent",  # command messages sent
+    "missed",  # updates without any new message within receive_timeout
+    "late",  # messages arriving more than late_factor periods after the previous
+    "lost",  # sequence-counter gaps (robot messages never seen, less the reordered ones)
+    "stale",  # duplicates and other messages not newer than the last used
+    "skipped",  # older messages superseded by a newer queued one
+    "malformed",  # datagrams rejected by the codec or incomplete
+    "foreign",  # datagrams from an address other than FriConfig.host
+    "bad_input",  # updates with a non-finite torque_commanded
+    "fault",  # 1.0 while a fault condition holds the gate closed
+    "implausible",  # decoded messages dropped by the plausibility checks
+    "reordered",  # messages that arrived after a newer one (once each; not lost, not stale)
+    "restarts",  # new robot sessions recognised (counter back to a small value while monitoring)
+    "overruns",  # replies that left more than one send period after their message arrived (watchdog)
 )
 
 # Discrete state layout.
@@ -53,8 +53,8 @@ _QUALITY = _SESSION + 1
 _GATE = _SESSION + 2
 _TS_SEC = _SESSION + 3
 _TS_NSEC = _SESSION + 4
-_HAVE = _SESSION + 5      # 1.0 once a measurement was used
-_SEQ = _SESSION + 6       # sequence counter of the last used message
+_HAVE = _SESSION + 5  # 1.0 once a measurement was used
+_SEQ = _SESSION + 6  # sequence counter of the last used message
 _STATUS0 = _SESSION + 7
 _STATUS = {name: _STATUS0 + i for i, name in enumerate(FRI_STATUS_FIELDS)}
 _STATE_SIZE = _STATUS0 + len(FRI_STATUS_FIELDS)
@@ -62,11 +62,26 @@ _STATE_SIZE = _STATUS0 + len(FRI_STATUS_FIELDS)
 _COMMANDING = (SessionState.COMMANDING_WAIT, SessionState.COMMANDING_ACTIVE)
 
 #: Columns of :meth:`FriClient.received_log` (scalars first, then 7-vectors).
-LOG_SCALARS = ("wall_time", "context_time", "sequence_counter", "reflected_sequence_counter",
-               "session_state", "quality", "robot_time", "disposition",
-               "reply_sequence_counter", "reply_wall_time")
-LOG_VECTORS = ("position_measured", "torque_measured", "torque_external", "ipo_position",
-               "torque_commanded_robot", "torque_sent")
+LOG_SCALARS = (
+    "wall_time",
+    "context_time",
+    "sequence_counter",
+    "reflected_sequence_counter",
+    "session_state",
+    "quality",
+    "robot_time",
+    "disposition",
+    "reply_sequence_counter",
+    "reply_wall_time",
+)
+LOG_VECTORS = (
+    "position_measured",
+    "torque_measured",
+    "torque_external",
+    "ipo_position",
+    "torque_commanded_robot",
+    "torque_sent",
+)
 #: ``disposition`` values of the log.
 USED, SKIPPED, STALE, IMPLAUSIBLE = 0, 1, 2, 3
 
@@ -132,15 +147,14 @@ class ReceivedLog:
         for i, chunk in enumerate(self._chunks):
             rows = self._fill if i == len(self._chunks) - 1 else self._CHUNK
             if offset + rows > start:
-                parts.append(chunk[max(0, start - offset):rows])
+                parts.append(chunk[max(0, start - offset) : rows])
             offset += rows
         data = np.concatenate(parts) if parts else np.zeros((0, self._columns))
         out = {name: data[:, i].copy() for i, name in enumerate(LOG_SCALARS)}
         base = len(LOG_SCALARS)
         for i, name in enumerate(LOG_VECTORS):
-            out[name] = data[:, base + i * _J: base + (i + 1) * _J].copy()
+            out[name] = data[:, base + i * _J : base + (i + 1) * _J].copy()
         return out
-
 
 
 def timestamp_diff(new, old_sec, old_nsec) -> float:

@@ -17,7 +17,18 @@ import numpy as np
 
 from drake_energy_ctrl.stations.fri.codec import CommandMessage, MonitoringMessage, SessionState
 from drake_energy_ctrl.stations.fri.records import (
-    _COMMANDING, _GATE, _HAVE, _Q, _QF, _STATUS, _TAU_SENT, LOG_SCALARS, LOG_VECTORS, _J, _log, seq_diff,
+    _COMMANDING,
+    _GATE,
+    _HAVE,
+    _Q,
+    _QF,
+    _STATUS,
+    _TAU_SENT,
+    LOG_SCALARS,
+    LOG_VECTORS,
+    _J,
+    _log,
+    seq_diff,
 )
 
 _REPLY_SEQ = LOG_SCALARS.index("reply_sequence_counter")
@@ -35,8 +46,11 @@ class ReplySide:
                 return x[_QF].copy()
             if message.ipo_joint_position is not None:
                 return message.ipo_joint_position
-            self._rate(logging.WARNING, "noipo", "FRI: no ipoData.jointPosition while commanding; "
-                       "sending the measured position")
+            self._rate(
+                logging.WARNING,
+                "noipo",
+                "FRI: no ipoData.jointPosition while commanding; sending the measured position",
+            )
             return x[_Q].copy()
         if message.commanded_joint_position is not None:
             return message.commanded_joint_position
@@ -53,8 +67,11 @@ class ReplySide:
         bad_input = torque_in is not None and not np.all(np.isfinite(torque_in))
         if bad_input:
             x[_STATUS["bad_input"]] += 1
-            self._rate(logging.ERROR, "badinput", "FRI: torque_commanded is not finite; using the last "
-                       "finite command and fading it out")
+            self._rate(
+                logging.ERROR,
+                "badinput",
+                "FRI: torque_commanded is not finite; using the last finite command and fading it out",
+            )
             torque_in = np.where(np.isfinite(torque_in), torque_in, self._last_good_input)
         if torque_in is None:
             torque_in = np.zeros(_J)
@@ -111,8 +128,7 @@ class ReplySide:
                 return False
             self._multiplier_ref = message.sequence_counter
 
-        command = CommandMessage(sequence_counter=self._client_seq,
-                                 reflected_sequence_counter=message.sequence_counter)
+        command = CommandMessage(sequence_counter=self._client_seq, reflected_sequence_counter=message.sequence_counter)
         if message.session_state in _COMMANDING or self._codec.mirrors_commanded_position:
             command.joint_position = self._position_command(x, message)
         command.joint_torque = sent_torque
@@ -131,11 +147,17 @@ class ReplySide:
         took = sent_at - chunk[row, 0]  # since the message arrived (wall_time)
         if took > self._h:
             x[_STATUS["overruns"]] += 1
-            self._rate(logging.WARNING, "overrun", "FRI: the reply to message %d left %.2f ms after the "
-                       "message arrived (more than the %.0f ms send period)", message.sequence_counter,
-                       1e3 * took, 1e3 * self._h)
+            self._rate(
+                logging.WARNING,
+                "overrun",
+                "FRI: the reply to message %d left %.2f ms after the "
+                "message arrived (more than the %.0f ms send period)",
+                message.sequence_counter,
+                1e3 * took,
+                1e3 * self._h,
+            )
         base = len(LOG_SCALARS) + LOG_VECTORS.index("torque_sent") * _J
-        chunk[row, base:base + _J] = x[_TAU_SENT]
+        chunk[row, base : base + _J] = x[_TAU_SENT]
         self._client_seq = (self._client_seq + 1) & 0xFFFFFFFF
         return True
 
@@ -157,8 +179,9 @@ class ReplySide:
             return 0
         x = x.copy()
         tau0 = x[_TAU_SENT].copy()
-        cycles = max(int(self._config.fade_out_cycles),
-                     math.ceil(float(np.max(np.abs(tau0))) / self._config.max_torque_step))
+        cycles = max(
+            int(self._config.fade_out_cycles), math.ceil(float(np.max(np.abs(tau0))) / self._config.max_torque_step)
+        )
         sent = 0
         for i in range(1, cycles + 1):
             pending, self._pending = self._pending, None

@@ -186,9 +186,20 @@ from drake_energy_ctrl.stations.interface import TORQUE_COMMANDED
 
 
 __all__ = [
-    "CONNECTION_QUALITY", "FRI_STATUS", "FRI_STATUS_FIELDS", "LOG_SCALARS", "LOG_VECTORS", "SESSION_STATE",
-    "TORQUE_SCALE", "TORQUE_SENT", "FriClient", "FriStation", "ReceivedLog", "add_fri_station",
-    "judge_fri_log", "lost_share",
+    "CONNECTION_QUALITY",
+    "FRI_STATUS",
+    "FRI_STATUS_FIELDS",
+    "LOG_SCALARS",
+    "LOG_VECTORS",
+    "SESSION_STATE",
+    "TORQUE_SCALE",
+    "TORQUE_SENT",
+    "FriClient",
+    "FriStation",
+    "ReceivedLog",
+    "add_fri_station",
+    "judge_fri_log",
+    "lost_share",
 ]
 
 
@@ -273,8 +284,10 @@ class FriStation(Diagram):
         if getattr(self._client, "refused", None):
             return self._client.refused
         if not self._client.was_active and state != SessionState.COMMANDING_ACTIVE:
-            return (f"the FRI session never reached COMMANDING_ACTIVE within startup_timeout "
-                    f"({self.config.startup_timeout:g} s; last state {state.name})")
+            return (
+                f"the FRI session never reached COMMANDING_ACTIVE within startup_timeout "
+                f"({self.config.startup_timeout:g} s; last state {state.name})"
+            )
         if state != SessionState.COMMANDING_ACTIVE:
             return left_commanding(state)
         silence = self._client.silent_updates * self.config.receive_timeout
@@ -333,7 +346,7 @@ def judge_fri_log(log, config: FriConfig) -> tuple[float, list]:
         last = SessionState(int(state[-1])).name if len(state) else "no sample"
         problems.append(f"the FRI session never reached COMMANDING_ACTIVE (last state {last})")
     else:
-        after = np.flatnonzero(state[active[0]:] != SessionState.COMMANDING_ACTIVE)
+        after = np.flatnonzero(state[active[0] :] != SessionState.COMMANDING_ACTIVE)
         if len(after):
             i = active[0] + after[0]
             problems.append(f"{left_commanding(SessionState(int(state[i])))} at t = {time[i]:.3f} s")
@@ -342,8 +355,9 @@ def judge_fri_log(log, config: FriConfig) -> tuple[float, list]:
         status = dict(zip(FRI_STATUS_FIELDS, np.asarray(log["fri_status"])[-1]))
         share = lost_share(status, config)
     if share > config.max_lost_share:
-        problems.append(f"{100 * share:.2f} % of the robot's cycles were lost (max_lost_share "
-                        f"{100 * config.max_lost_share:g} %)")
+        problems.append(
+            f"{100 * share:.2f} % of the robot's cycles were lost (max_lost_share {100 * config.max_lost_share:g} %)"
+        )
     return share, problems
 
 
