@@ -34,7 +34,8 @@ E_total                (N,)          T + lambda U, J
 V_walls, V_jla         (N,)          energy stored in the wall fields, the joint-limit field, J
 E_fields               (N,)          T + lambda U + V_walls + V_jla, J
 beta, P_motion         (N,)          damping scale, spring power net of damping (W)
-beta_printed, beta_max (N,)          eq. (15)'s beta, the bounded form's cap (terms/damping_injector.py)
+beta_printed           (N,)          eq. (15)'s beta as printed (terms/damping_injector.py)
+beta_max               (N,)          the bounded form's cap on beta (terms/damping_injector.py)
 P_excess               (N,)          motion power above P_max where the cap binds, W
 wall_distance          (N, P, W)     signed distance of each row (a point, or a link's body) to each wall, m
 body_distance          (N, B, W)     signed distance of each body's collision geometry to each wall, m
