@@ -6,6 +6,8 @@
 
 import ast
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -88,3 +90,10 @@ def test_a_malformed_pydrake_system_block_is_a_warning():
     messages = [m.astext() for m in tree.findall(docutils.nodes.system_message)]
     assert not list(tree.findall(docutils.nodes.table))
     assert any("pydrake_system: unknown keys ['inputs']" in m for m in messages), messages
+
+
+def test_the_cli_page_shows_the_commands_own_help():
+    # docs/user/cli.md holds each command's --help; scripts/cli_help.py rewrites it when an option changes.
+    r = subprocess.run([sys.executable, str(ROOT / "scripts" / "cli_help.py"), "--check"], capture_output=True,
+                       text=True, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
