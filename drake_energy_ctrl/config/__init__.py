@@ -2,10 +2,12 @@
 
 ``load_scenario(path)`` reads and checks a scenario file into a ``Scenario``;
 a wrong file raises ``ScenarioError`` with one line naming the file, the
-field and the value.  ``drake_energy_ctrl/config/scenario.py`` documents every
-field with its unit.
+field and the value.  ``drake_energy_ctrl/config/scenario.py`` and
+``drake_energy_ctrl/config/sections.py`` document every field with its unit.
 
-- ``scenario``: ``Scenario`` and its sections, ``load_scenario``, ``validate_scenario``;
+- ``scenario``: ``Scenario``, ``load_scenario`` (overlays, ``--set``), ``validate_scenario``;
+- ``sections``: the sections of a scenario (``ControllerConfig``, ``WallConfig``, ``JointLimitConfig``, ...);
+- ``yaml_checks``: the checks on the YAML text before it is read (alias bombs, keys written twice);
 - ``robot``: the stations a scenario's ``robot:`` names (``!Sim``, ``!Fri``, ``!Lcm``);
 - ``people``: hands and pushes (``!CartesianHand``, ``!JointHand``, ``!CartesianPush``, ``!JointPush``);
 - ``tool``: a tool on the flange (mass, inertia, ``!Box``/``!Cylinder``/``!Sphere``/``!Capsule`` shapes, TCP frame);
