@@ -66,6 +66,7 @@ TEST_MARKS = {
     ("test_body_distance", "test_a_logged_run_of_scenario_1_matches_a_direct_scene_graph_query"): ("slow",),
     ("test_constraints", "test_distance_matches_brute_force_nearest_point_of_dense_samples"): ("slow",),
     ("test_cli", "test_missing_file_and_bad_option"): ("slow",),
+    ("test_wall_braking", "test_a_link_thrown_at_a_wall_stops_before_it_with_the_brake"): ("slow",),
 }
 
 

@@ -46,6 +46,8 @@ def test_the_envelope_of_scenario1_names_its_walls_and_joints(scenario1, control
         assert i is not None
         assert 0 < w.F_drive_N < w.F_field_max_N and 1e-3 < w.d_sat_m < 0.025
         assert w.v_stop_m_s == pytest.approx(np.sqrt(2 * w.E_stop_J / w.m_eff_kg))
+        # The wall brake (share 0.5) from the zone's edge, or the field alone where it stops more.
+        assert w.E_stop_J == pytest.approx(max(w.E_field_J, 0.5 * w.F_drive_N * (0.05 - 1e-3)))
     for j in env.joints:  # the brake (share 0.5) stops more than the field alone
         assert j.E_stop_J >= j.E_field_J
         assert j.E_stop_J == pytest.approx(max(j.E_field_J, 0.5 * j.effort_Nm * 0.199))
@@ -68,6 +70,15 @@ def test_every_shipped_scenario_loads_inside_its_envelope():
         assert env.W_people_J > 1.5, name
 
 
+def test_the_paper_files_credit_the_walls_field_alone():
+    from drake_energy_ctrl.studies.reproduce import scenario_file as f
+
+    env = scenario_envelope(load_scenario(f("paper/scenario1_multi_wall.yaml")))
+    assert env.wall_braking == 0.0 and env.walls
+    for w in env.walls:
+        assert w.E_stop_J == w.E_field_J
+
+
 def _refused(s) -> str:
     with pytest.raises(ConfigError) as e:
         validate_scenario(s)
@@ -78,7 +89,7 @@ def _refused(s) -> str:
 def test_an_E_max_the_fields_cannot_stop_is_refused(scenario1, E_max):
     s = copy.deepcopy(scenario1)
     s.controller.E_max, s.controller.P_max = E_max, 50.0
-    assert _refused(s).startswith(f"controller.E_max: {E_max:g} J is more than wall 'C2' can stop (4.43 J at "
+    assert _refused(s).startswith(f"controller.E_max: {E_max:g} J is more than wall 'C2' can stop (5.67 J at "
                                   "iiwa_link_7")
 
 

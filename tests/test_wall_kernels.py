@@ -84,10 +84,44 @@ def test_capsule_ends_are_the_link_poses_applied(rng):
     np.testing.assert_allclose(b, kin.point_positions(link, b_L), atol=1e-14)
 
 
-@pytest.mark.parametrize("c_zone", [0.0, 300.0])
-def test_pair_field_equals_the_field_formulas(rng, c_zone):
+EFFORT = np.array([176.0, 176.0, 110.0, 110.0, 110.0, 40.0, 40.0])
+
+
+def _brake_reference(plant, kin, d, u, p, mask, rep, d_min, rho, v_u):
+    """The wall brake's force per pair (W, R) from the plant's own point Jacobians (terms/wall_fields.py)."""
+    from pydrake.multibody.tree import JacobianWrtVariable
+
+    W, R = d.shape
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositions(ctx, kin.q)
+    Minv = np.linalg.inv(kin.M)
+    out = np.zeros((W, R))
+    for k in range(W * R):
+        w, r = divmod(k, R)
+        if not mask[w, r] or not v_u[w, r] < 0:
+            continue
+        body = plant.GetBodyByName(LINK_NAMES[rep[k]])
+        X_WB = plant.EvalBodyPoseInWorld(ctx, body)
+        Jv = plant.CalcJacobianTranslationalVelocity(
+            ctx, JacobianWrtVariable.kV, body.body_frame(), X_WB.inverse() @ p[w, r], plant.world_frame(),
+            plant.world_frame()
+        )
+        g = Jv.T @ u[w, r]
+        moving = np.abs(g) > 0
+        F_drive = float(np.min(EFFORT[moving] / np.abs(g[moving])))
+        m_u = 1.0 / float(g @ Minv @ g)
+        s = max(d[w, r] - d_min, d_min)
+        ratio = 0.5 * m_u * v_u[w, r] ** 2 / (rho * F_drive * s)
+        z = np.clip((ratio - 0.5) / 0.5, 0.0, 1.0)
+        out[w, r] = min(F_drive, rho * F_drive * ratio * z * z * (3 - 2 * z))
+    return out
+
+
+@pytest.mark.parametrize("c_zone, brake", [(0.0, 0.0), (300.0, 0.0), (0.0, 0.5), (300.0, 0.3)])
+def test_pair_field_equals_the_field_formulas(rng, c_zone, brake):
     plant = make_controller_plant()
-    kin = RobotKinematics(plant, LINK_NAMES, "iiwa_link_7").compute(rng.uniform(-1, 1, 7), rng.normal(size=7))
+    speed = 4.0 if brake else 1.0  # fast enough for the brake to act on many pairs
+    kin = RobotKinematics(plant, LINK_NAMES, "iiwa_link_7").compute(rng.uniform(-1, 1, 7), speed * rng.normal(size=7))
     W, R = 3, 9
     x = np.array([0.05, 0.08, 0.06])
     l = np.array([10.0, 25.0, 4.0])
@@ -99,13 +133,21 @@ def test_pair_field_equals_the_field_formulas(rng, c_zone):
     p = kin.point_positions(np.tile(link, W), rng.normal(scale=0.05, size=(W * R, 3))).reshape(W, R, 3)
     mask = rng.uniform(size=(W, R)) < 0.8
     sig, forces, torque = np.empty((W, R)), np.empty((R, 3)), np.empty(7)
-    pair_field(d, u, p, mask, link, x, l, gamma, d_min, c_zone, kin._axes(), kin.v, sig, forces, torque)
+    Minv = np.linalg.inv(kin.M)
+    pair_field(
+        d, u, p, mask, link, x, l, gamma, d_min, c_zone, kin._axes(), kin.v, sig, forces, torque, brake, 0.5,
+        EFFORT, Minv
+    )
     sig_ref, mag = wall_field(d, x[:, None], 1.0 / x[:, None], l[:, None], gamma, d_min, mask)
     rep = np.tile(link, W)
+    v = kin.point_velocities(rep, p.reshape(-1, 3), joint_selection(rep, 7))
+    vu = np.vecdot(u.reshape(-1, 3), v).reshape(W, R)
     if c_zone:
-        v = kin.point_velocities(rep, p.reshape(-1, 3), joint_selection(rep, 7))
-        vu = np.vecdot(u.reshape(-1, 3), v).reshape(W, R)
         mag = mag + np.where(mask & (d < x[:, None]) & (vu < 0), -c_zone * zone_ramp(d, x[:, None]) * vu, 0.0)
+    if brake:
+        f_b = _brake_reference(plant, kin, d, u, p, mask, rep, d_min, brake, vu)
+        assert np.count_nonzero(f_b) >= 3  # the random velocities brake several pairs
+        mag = mag + f_b
     f = u * mag[:, :, None]
     np.testing.assert_allclose(sig, sig_ref, rtol=1e-13)
     np.testing.assert_allclose(forces, f.sum(axis=0), atol=1e-9)

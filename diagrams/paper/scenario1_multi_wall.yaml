@@ -40,6 +40,7 @@ wall_field:
   gamma: 2.0
   zone_damping: 0.0           # N s/m; 0 = the paper's controller
   contact: origins            # the paper: the walls act on the link-frame origins
+  braking: 0.0                # the speed-aware wall brake off: the paper's field (eqs. 16-22) alone
 
 walls:
   # A rectangle's corners counter-clockwise seen from the allowed side (normal points

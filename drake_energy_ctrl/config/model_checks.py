@@ -243,7 +243,7 @@ def scenario_envelope(s, plant=None, kin=None):
     model = joint_limits(plant)
     jl, f = s.joint_limits, s.wall_field
     braking = jl.braking if jl.enabled else 0.0
-    env = Envelope(E_max_J=float(s.controller.E_max), braking=float(braking))
+    env = Envelope(E_max_J=float(s.controller.E_max), braking=float(braking), wall_braking=float(f.braking))
     for (shape, links), wall in zip(wall_shapes(s), s.walls):
         x = wall.activation_distance if wall.activation_distance is not None else f.activation_distance
         l = wall.stiffness if wall.stiffness is not None else f.stiffness
@@ -260,6 +260,7 @@ def scenario_envelope(s, plant=None, kin=None):
                 float(f.gamma),
                 float(f.d_min),
                 LINK_NAMES,
+                braking=float(f.braking),
             )
         )
     if jl.enabled and jl.omega > 0.0:
@@ -285,8 +286,8 @@ def _check_envelope(s, plant, kin) -> None:
         if s.controller.E_max > w.E_stop_J:
             raise ConfigError(
                 f"controller.E_max: {s.controller.E_max:g} J is more than wall {w.name!r} can stop "
-                f"({w.E_stop_J:.3g} J at {w.link}, the drives saturating at {1e3 * w.d_sat_m:.1f} mm); lower E_max "
-                f"or widen the wall's activation distance"
+                f"({w.E_stop_J:.3g} J at {w.link}, the drives saturating at {1e3 * w.d_sat_m:.1f} mm); lower E_max, "
+                f"widen the wall's activation distance or raise wall_field.braking"
             )
     for j in env.joints:
         if s.controller.E_max > j.E_stop_J:

@@ -157,6 +157,10 @@ class WallFieldConfig:
     d_min: float = 0.001
     # Zone damping c_wall, N s/m (0 = off, the paper's controller).
     zone_damping: float = 0.0
+    # Speed-aware brake (terms/wall_fields.py): the share of the force the drives can push a point with
+    # along a wall's normal that it may use to stop a point approaching too fast for the field, in (0, 1);
+    # 0 = off (the paper's field).
+    braking: float = 0.5
     # Extra constrained points per link, in the link frame, m (the link
     # origin is always constrained), e.g. {iiwa_link_4: [[0, 0.1, 0]]}.
     extra_points: dict[str, list[list[float]]] = field(default_factory=dict)
@@ -175,6 +179,9 @@ class WallFieldConfig:
         if self.d_min >= self.activation_distance:
             raise ConfigError(f"d_min: must be below activation_distance {self.activation_distance}, got {self.d_min}")
         check_positive("zone_damping", self.zone_damping, strict=False)
+        check_positive("braking", self.braking, strict=False)
+        if self.braking >= 1.0:
+            raise ConfigError(f"braking: a share of the drives' force below 1, got {self.braking!r}")
         for link, points in self.extra_points.items():
             for k, p in enumerate(points):
                 check_finite(f"extra_points.{link}[{k}]", p, shape=(3,))

@@ -82,6 +82,8 @@ class ControllerParameters:
     gamma: float = 2.0
     d_min: float = 1e-3
     wall_zone_damping: float = 0.0
+    # The speed-aware wall brake's share of the drives' force along each wall's normal (terms/wall_fields.py); 0: off.
+    wall_braking: float = 0.5
     # Controller joint limits and field; omega = 0 switches the field off.  None: the model's, less 0.05 rad.
     joint_limits: JointLimitParameters | None = None
     joint_zone_damping: float = 0.0

@@ -2,8 +2,8 @@
 
 The controller's own motion carries at most E_max of energy (eqs. 10-12); people
 add their work on top.  A wall or a joint limit holds only if its field (with
-the brake of ``terms/joint_limit_field.py`` for joints) can take that kinetic
-energy out before the limit.  This module states, for one start pose ``q0``:
+the brakes of ``terms/wall_fields.py`` and ``terms/joint_limit_field.py``) can
+take that kinetic energy out before the limit.  This module states, for one start pose ``q0``:
 
 Per wall (eqs. 16-22), at each link origin the wall acts on, with ``u`` the
 wall's repelling direction there, the point's translational Jacobian ``J`` and
@@ -13,8 +13,10 @@ the effort limits ``tau_max``:
   push the point with along ``u`` (the weakest of the wall's links);
 - ``d_sat``: where the field's force ``sigma(d) l d`` (eq. 20) reaches ``F_drive``
   (``d_min`` if it never does);
-- ``E_stop = integral from d_min to x of min(sigma(d) l d, F_drive) dd``: the kinetic
-  energy the field takes out between its activation distance and ``d_min``;
+- the field alone: ``E_field = integral from d_min to x of min(sigma(d) l d, F_drive) dd``,
+  the kinetic energy the field takes out between its activation distance and ``d_min``;
+- with the brake (share rho): ``E_stop = max(E_field, rho F_drive (x - d_min))`` from the
+  zone's edge (the brake starts earlier for faster points, as the joints' does);
 - ``v_stop = sqrt(2 E_stop / m_u)``, ``m_u = 1 / (u^T J M^-1 J^T u)``: the largest
   approach speed of the point along ``u`` it stops (a kinetic energy T moves the
   point along ``u`` at most at ``sqrt(2 T / m_u)``, so a wall with
@@ -89,6 +91,7 @@ class WallEnvelope:
     v_stop_m_s: float
     m_eff_kg: float
     activation_m: float
+    E_field_J: float = 0.0  # the field alone (E_stop_J: with the brake)
 
 
 @dataclass
@@ -109,7 +112,8 @@ class Envelope:
     E_max_J: float
     walls: list[WallEnvelope] = field(default_factory=list)
     joints: list[JointEnvelope] = field(default_factory=list)
-    braking: float = 0.0
+    braking: float = 0.0  # the joint-limit brake's share
+    wall_braking: float = 0.0  # the wall brake's share
 
     @property
     def E_stop_J(self) -> float:
@@ -135,6 +139,7 @@ class Envelope:
             "W_people_J": self.W_people_J,
             "weakest": self.weakest(),
             "braking": self.braking,
+            "wall_braking": self.wall_braking,
             "walls": [asdict(w) for w in self.walls],
             "joints": [asdict(j) for j in self.joints],
         }
@@ -149,7 +154,7 @@ class Envelope:
             lines.append(
                 f"  wall {w.name}: stops {w.E_stop_J:.3g} J, {w.v_stop_m_s:.2f} m/s at {w.link} "
                 f"(drives {w.F_drive_N:.0f} N, reached at {1e3 * w.d_sat_m:.1f} mm of "
-                f"{1e3 * w.activation_m:.0f})"
+                f"{1e3 * w.activation_m:.0f}; field alone {w.E_field_J:.3g} J)"
             )
         for j in self.joints:
             lines.append(
@@ -184,7 +189,7 @@ def joint_envelope(limits, effort, M, braking: float) -> list[JointEnvelope]:
 
 
 def wall_envelope(
-    wall, link_indices, kin, effort, x: float, l: float, gamma: float, d_min: float, link_names
+    wall, link_indices, kin, effort, x: float, l: float, gamma: float, d_min: float, link_names, braking: float = 0.0
 ) -> WallEnvelope:
     """One wall's figures at the pose of ``kin`` (``KinematicsData``) over the links (0-based) it acts on."""
     idx = np.asarray(link_indices, dtype=int)
@@ -199,8 +204,9 @@ def wall_envelope(
         with np.errstate(divide="ignore"):
             F_drive = float(np.min(np.where(np.abs(Ju) > 1e-12, effort / np.abs(Ju), np.inf)))
         m = 1.0 / float(Ju @ Minv @ Ju) if float(Ju @ Minv @ Ju) > 0 else np.inf
-        E, d_sat = absorbed_energy(lambda d: wall_force(d, x, l, gamma, d_min), d_min, x, F_drive)
+        E_field, d_sat = absorbed_energy(lambda d: wall_force(d, x, l, gamma, d_min), d_min, x, F_drive)
+        E = max(E_field, braking * F_drive * (x - d_min)) if np.isfinite(F_drive) else E_field
         v = float(np.sqrt(2 * E / m)) if np.isfinite(m) else float("inf")
         if best is None or E < best.E_stop_J or (E == best.E_stop_J and v < best.v_stop_m_s):
-            best = WallEnvelope(wall.name, link_names[idx[k]], F_drive, F_field, d_sat, E, v, m, x)
+            best = WallEnvelope(wall.name, link_names[idx[k]], F_drive, F_field, d_sat, E, v, m, x, E_field)
     return best

@@ -16,8 +16,8 @@ caller owns:
 - :func:`capsules_spheres` and :func:`points_spheres`: keep-out spheres
   (``constraints/sphere.py``: the nearest axis point ``q`` to the centre ``c``,
   ``d = |q - c| - R - r``, ``u = (q - c) / |q - c|``, ``+z`` at the centre);
-- :func:`pair_field`: eqs. 19-20 (sigma and ``sigma l d``) and the optional zone
-  damping on every (wall, row) pair, the forces summed per row and mapped to
+- :func:`pair_field`: eqs. 19-20 (sigma and ``sigma l d``), the optional zone
+  damping and the speed-aware brake on every (wall, row) pair, the forces summed per row and mapped to
   joint torques through the joint axes (``kinematics.KinematicsData``:
   ``tau_j = [z_j; o_j x z_j] . sum over the rows joint j moves of [p x f; f]``).
 
@@ -293,7 +293,46 @@ def points_spheres(p_W, centers, radii, d, u):
 
 
 @njit
-def pair_field(d, u, p, mask, link, x, l, gamma, d_min, c_zone, joint_axes, v, sig, forces, torque):
+def _smoothstep(z):
+    z = min(max(z, 0.0), 1.0)
+    return z * z * (3.0 - 2.0 * z)
+
+
+@njit
+def _pair_brake(joint_axes, i, px, py, pz, ux, uy, uz, vu, s, share, onset, effort, Minv, g):
+    """The brake's force along u (N, >= 0) on a point of link i at p approaching at v_u < 0, s (m, > 0) to go."""
+    cx, cy, cz = py * uz - pz * uy, pz * ux - px * uz, px * uy - py * ux  # p x u
+    f_drive = np.inf
+    for j in range(i + 1):
+        gj = (
+            joint_axes[0, j] * cx
+            + joint_axes[1, j] * cy
+            + joint_axes[2, j] * cz
+            + joint_axes[3, j] * ux
+            + joint_axes[4, j] * uy
+            + joint_axes[5, j] * uz
+        )
+        g[j] = gj
+        if gj != 0.0:
+            f_drive = min(f_drive, effort[j] / abs(gj))
+    inv_mu = 0.0
+    for j in range(i + 1):
+        row = 0.0
+        for k in range(i + 1):
+            row += Minv[j, k] * g[k]
+        inv_mu += g[j] * row
+    if not (inv_mu > 0.0 and f_drive < np.inf):
+        return 0.0
+    budget = share * f_drive
+    r = 0.5 * vu * vu / (inv_mu * budget * s)
+    fb = budget * r * _smoothstep((r - onset) / (1.0 - onset))
+    return fb if fb < f_drive else f_drive
+
+
+@njit
+def pair_field(
+    d, u, p, mask, link, x, l, gamma, d_min, c_zone, joint_axes, v, sig, forces, torque, brake, onset, effort, Minv
+):
     """Eqs. 19-20 and zone damping on every (wall, row) pair; forces per row and the joint torques.
 
     Args:
@@ -305,12 +344,22 @@ def pair_field(d, u, p, mask, link, x, l, gamma, d_min, c_zone, joint_axes, v, s
         c_zone: zone damping, N s/m (0: off); joint_axes: (6, n) Pluecker coordinates of the joint
             axes in W (``KinematicsData.joint_axes``); v: (n,) joint velocities, rad/s.
         sig (W, R), forces (R, 3) (N, in W, summed over walls) and torque (n,) (N m) are outputs.
+        brake: the speed-aware brake's share rho of the drives' force along u (0: off); onset: the
+            fraction r at which it starts; effort: (n,) effort limits, N m; Minv: (n, n) the inverse
+            of the mass matrix (both read only with ``brake > 0``).
+
+    The brake (``terms/wall_fields.py`` says why): for a pair whose point approaches the wall
+    (``v_u = u . v_P < 0``), with ``g = J_P^T u`` (the joints' torque per newton along u),
+    ``F_drive = min_j effort_j / |g_j|``, ``m_u = 1 / (g^T M^-1 g)``, ``T_u = m_u v_u^2 / 2`` and
+    ``s = max(d - d_min, d_min)``: ``r = T_u / (rho F_drive s)`` and the force ``rho F_drive r w(r)``
+    along u, at most ``F_drive``.
     """
     W, R = d.shape
     n = joint_axes.shape[1]
     # Twist [w; v at Wo] of each link: the sum over the joints that move it.
     twist = np.zeros((n, 6))
-    if c_zone > 0.0:
+    g = np.zeros(n)
+    if c_zone > 0.0 or brake > 0.0:
         acc = np.zeros(6)
         for j in range(n):
             for c in range(6):
@@ -332,15 +381,18 @@ def pair_field(d, u, p, mask, link, x, l, gamma, d_min, c_zone, joint_axes, v, s
             ux, uy, uz = u[w, r, 0], u[w, r, 1], u[w, r, 2]
             px, py, pz = p[w, r, 0], p[w, r, 1], p[w, r, 2]
             i = link[r]
-            if c_zone > 0.0 and dw < xw:
+            if (c_zone > 0.0 and dw < xw) or brake > 0.0:
                 t = twist[i]
                 vx = t[1] * pz - t[2] * py + t[3]
                 vy = t[2] * px - t[0] * pz + t[4]
                 vz = t[0] * py - t[1] * px + t[5]
                 vu = ux * vx + uy * vy + uz * vz
-                if vu < 0.0:
+                if c_zone > 0.0 and dw < xw and vu < 0.0:
                     z = min(max(2.0 * (xw - dw) / xw, 0.0), 1.0)
                     mag += -c_zone * (z * z * (3.0 - 2.0 * z)) * vu
+                if brake > 0.0 and vu < 0.0:
+                    s_go = max(dw - d_min, d_min)  # held at d_min or more: continuous in v at and past d_min
+                    mag += _pair_brake(joint_axes, i, px, py, pz, ux, uy, uz, vu, s_go, brake, onset, effort, Minv, g)
             if mag == 0.0:
                 continue
             fx, fy, fz = ux * mag, uy * mag, uz * mag

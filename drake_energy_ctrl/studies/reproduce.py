@@ -208,9 +208,10 @@ def with_controller(scenario, controller: str):
         s.wall_field.contact = "origins"
         for wall in s.walls:
             wall.contact = None
-    if controller in PAPER_GEOMETRY:  # the paper's controllers: eq. 15 as printed, eqs. 23-24 without the brake
+    if controller in PAPER_GEOMETRY:  # the paper's controllers: eq. 15 as printed, the fields without the brakes
         s.controller.damping_injection = "printed"
         s.joint_limits.braking = 0.0
+        s.wall_field.braking = 0.0
     if controller == "zone_damping":
         s.wall_field.zone_damping = ZONE_DAMPING["wall"]
         s.joint_limits.zone_damping = ZONE_DAMPING["joint"]

@@ -303,6 +303,7 @@ def controller_parameters(scenario, plant) -> ControllerParameters:
         gamma=f.gamma,
         d_min=f.d_min,
         wall_zone_damping=f.zone_damping,
+        wall_braking=f.braking,
         joint_limits=limits,
         joint_zone_damping=jl.zone_damping if jl.enabled else 0.0,
         joint_braking=jl.braking if jl.enabled else 0.0,

@@ -34,6 +34,32 @@ an activation zone moving towards the wall, with the ramp ``w`` of
 ``constraints.potential.zone_ramp`` rising smoothly from 0 at the activation
 distance to 1 half way in (no step at the zone's edge).  It only removes energy.
 
+The speed-aware brake (not in the paper; the shipped controller's, ``wall_field.braking``
+is its share rho, 0 = off).  The field's force is bounded by the drives: along a wall's
+normal u the joints can push a point P at most with ``F_drive = min_j tau_max,j / |g_j|``,
+``g = Jv_WP^T u``, and the field takes out at most the energy of that force over its
+zone, so a link thrown at a wall fast enough goes through.  The brake starts as early as
+the point's approach speed requires, as the joint-limit brake does
+(``terms/joint_limit_field.py``).  For a pair whose point moves towards the wall,
+``v_u = u . v_P < 0``, with the point's effective mass along u ``m_u = 1 / (g^T M(q)^-1 g)``
+(what a force along u meets when the joints are otherwise free), its kinetic energy along
+u ``T_u = m_u v_u^2 / 2`` and ``s = max(d - d_min, d_min)`` left to go::
+
+    r   = T_u / (rho F_drive s)                   (what rho F_drive can absorb over s)
+    f_b = min(F_drive, rho F_drive r w(r)) u       w(r) = smoothstep((r - 1/2) / (1 - 1/2))
+
+At r = 1 the brake is ``m_u v_u^2 / (2 s)``, the deceleration that stops the point at
+d_min, and r does not grow past 1 under the brake alone, so it stays at rho F_drive and
+leaves (1 - rho) F_drive for the field.  It acts only against an approach, so it only
+removes energy; it is exactly zero while ``T_u < rho F_drive s / 2`` (every motion of the
+shipped scenarios: their links approach at centimetres per second), and its onset distance
+grows with the square of the approach speed, ``s_on = m_u v_u^2 / (rho F_drive)``, inside
+or outside the field's zone.  ``s`` is held at d_min or more so that the brake stays a
+continuous function of the velocity at and behind d_min (there it reaches the whole
+``F_drive`` for an approach above about ``sqrt(2 rho F_drive d_min / m_u)``).  It acts at
+the same point as the field (the witness point in body contact) and is computed in
+``kernels.walls.pair_field``; ``control/envelope.py`` credits it in the envelope.
+
 Body contact (``wall_field: {contact: body}``, per wall ``contact``).  The paper
 constrains link-frame origins (``origins``: its exact behaviour, the code path
 above).  With ``body`` a wall acts on each link's body, the capsules of
@@ -83,6 +109,7 @@ from drake_energy_ctrl.kernels.walls import pair_field
 from drake_energy_ctrl.robot.kinematics import KinematicsData
 from drake_energy_ctrl.control.terms.base import Signal, Term, port_scale
 from drake_energy_ctrl.control.terms.body_contact import BodyContact
+from drake_energy_ctrl.control.terms.joint_limit_field import BRAKING_ONSET
 from drake_energy_ctrl.common.validation import ConfigError, check_positive
 
 
@@ -173,6 +200,9 @@ class WallFields(LeafSystem):
         spread_force: body contact: the force of a capsule lying flat to a rectangle or plane
             acts at its spread witness point (the default; see the module docstring), or
             (False) at the witness point itself.
+        braking: the speed-aware brake's share rho of the drives' force along u, in [0, 1)
+            (0: off, the paper's field; see the module docstring).
+        effort_limits: tau_max (n), N m; needed with ``braking``.
     """
 
     def __init__(
@@ -190,6 +220,8 @@ class WallFields(LeafSystem):
         body=None,
         ticks=None,
         spread_force: bool = True,
+        braking: float = 0.0,
+        effort_limits=None,
     ):
         super().__init__()
         self._ticks = ticks
@@ -207,6 +239,19 @@ class WallFields(LeafSystem):
         self._gamma = check_positive("wall_field.gamma", gamma)
         self._d_min = check_positive("wall_field.d_min", d_min)
         self._c = check_positive("wall_field.zone_damping", zone_damping, strict=False)
+        self._rho = check_positive("wall_field.braking", braking, strict=False)
+        if self._rho >= 1.0:
+            raise ConfigError(f"wall_field.braking: a share of the drives' force below 1, got {braking!r}")
+        self._effort = np.zeros(num_joints)
+        if self._rho > 0.0:
+            if effort_limits is None:
+                raise ConfigError("wall_field.braking: the brake needs the effort limits")
+            self._effort = np.array(effort_limits, dtype=float).reshape(num_joints)
+            if np.any(~np.isfinite(self._effort)) or np.any(self._effort <= 0.0):
+                raise ConfigError(
+                    f"wall_field.braking: effort limits must be finite and > 0, got {self._effort.tolist()}"
+                )
+        self._no_minv = np.zeros((num_joints, num_joints))
         if np.any(~np.isfinite(self._l)) or np.any(self._l < 0):
             raise ConfigError(f"wall stiffness must be >= 0, got {self._l.tolist()}")
         if np.any(~np.isfinite(self._x)) or np.any(self._x <= self._d_min):
@@ -323,6 +368,7 @@ class WallFields(LeafSystem):
             sig,
             forces,
             torque,
+            *self._brake_args(kin),
         )
         return WallFieldValues(torque, d.T, sig.T, forces, p_WP, new_side)
 
@@ -348,8 +394,20 @@ class WallFields(LeafSystem):
             sig,
             forces,
             torque,
+            *self._brake_args(kin),
         )
         return WallFieldValues(torque, d.T, sig.T, forces, p_rows, new_side, p.transpose(1, 0, 2), new_body_side)
+
+    def _brake_args(self, kin: KinematicsData) -> tuple:
+        """The brake's arguments of ``kernels.walls.pair_field``: rho, its onset, the effort limits, M(q)^-1."""
+        if self._rho == 0.0:
+            return 0.0, BRAKING_ONSET, self._effort, self._no_minv
+        return self._rho, BRAKING_ONSET, self._effort, np.linalg.inv(np.asarray(kin.M, dtype=float))
+
+    @property
+    def braking(self) -> float:
+        """The brake's share rho of the drives' force along each wall's normal (0: off)."""
+        return self._rho
 
     def _side(self, context):
         if self._side_state is None:
@@ -419,6 +477,8 @@ def _make(params, n: int) -> WallFields:
         capsules=params.capsules,
         body=params.body_contact,
         ticks=params.ticks,
+        braking=params.wall_braking,
+        effort_limits=params.effort_limits if params.wall_braking > 0.0 else None,
     )
 
 
