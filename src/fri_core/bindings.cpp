@@ -153,6 +153,15 @@ nb::dict counters_of(const uint64_t* c) {
 
 NB_MODULE(_core, m) {
   nb::set_leak_warnings(false);  // cores kept alive by Drake systems at exit are not leaks
+  nb::register_exception_translator([](const std::exception_ptr& p, void*) {
+    try {
+      std::rethrow_exception(p);
+    } catch (const fri_core::SocketError& e) {
+      PyObject* args = Py_BuildValue("(is)", e.code, e.what());
+      PyErr_SetObject(PyExc_OSError, args);
+      Py_XDECREF(args);
+    }
+  });
   m.doc() = "The compiled FRI core: wire codec, checks, reply-side safety, the UDP thread.";
   m.attr("RECORD_FIELDS") = record_names();
   m.attr("SNAPSHOT_FIELDS") = snapshot_names();

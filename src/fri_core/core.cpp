@@ -49,7 +49,7 @@ Core::Core(const Config& config, const SocketConfig& socket)
   host_addr_ = parse_ipv4(socket.host, "host");
   uint32_t bind_addr = socket.bind_host.empty() ? htonl(INADDR_ANY) : parse_ipv4(socket.bind_host, "bind_host");
   fd_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
-  if (fd_ < 0) throw std::runtime_error(std::string("FRI core: socket(): ") + std::strerror(errno));
+  if (fd_ < 0) throw SocketError(errno, std::string("FRI station: socket(): ") + std::strerror(errno));
   int one = 1;
   setsockopt(fd_, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof one);
   timeval tv{0, 10000};  // wake every 10 ms to see a stop request
@@ -62,8 +62,8 @@ Core::Core(const Config& config, const SocketConfig& socket)
     int e = errno;
     ::close(fd_);
     fd_ = -1;
-    throw std::runtime_error("FRI core cannot listen on " + (socket.bind_host.empty() ? std::string("0.0.0.0")
-                             : socket.bind_host) + ":" + std::to_string(socket.port) + ": " + std::strerror(e));
+    throw SocketError(e, "FRI station cannot listen on " + (socket.bind_host.empty() ? std::string("0.0.0.0")
+                      : socket.bind_host) + ":" + std::to_string(socket.port) + ": " + std::strerror(e));
   }
   socklen_t len = sizeof local;
   getsockname(fd_, reinterpret_cast<sockaddr*>(&local), &len);

@@ -7,6 +7,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <stdexcept>
 #include <string>
 #include <thread>
 #include <vector>
@@ -14,6 +15,12 @@
 #include "session.hpp"
 
 namespace fri_core {
+
+// A socket that cannot be opened or bound: Python sees OSError(code, what()), as from the socket module.
+struct SocketError : std::runtime_error {
+  SocketError(int code, const std::string& what) : std::runtime_error(what), code(code) {}
+  int code;
+};
 
 struct SocketConfig {
   std::string host;       // the robot's IPv4 address; empty: any sender
