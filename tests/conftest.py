@@ -67,6 +67,7 @@ TEST_MARKS = {
     ("test_constraints", "test_distance_matches_brute_force_nearest_point_of_dense_samples"): ("slow",),
     ("test_cli", "test_missing_file_and_bad_option"): ("slow",),
     ("test_wall_braking", "test_a_link_thrown_at_a_wall_stops_before_it_with_the_brake"): ("slow",),
+    ("test_wall_braking", "test_a_push_far_outside_the_envelope_is_reported_so_and_the_brake_still_holds_c2"): ("slow",),
 }
 
 

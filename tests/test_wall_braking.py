@@ -138,3 +138,32 @@ def test_a_link_thrown_at_a_wall_stops_before_it_with_the_brake():
     distance, step = _throw(RHO)
     assert distance > 0.005
     assert step < 10.0
+
+
+def _scenario1_push(braking):
+    """Shipped scenario 1 (body contact, published friction) with a person pushing link 7 up, at C2, with 80 N."""
+    from drake_energy_ctrl.config import load_scenario
+    from drake_energy_ctrl.config.people import CartesianPush
+    from drake_energy_ctrl.studies.reproduce import scenario_file
+
+    s = load_scenario(scenario_file("scenario1_multi_wall.yaml"))
+    s.duration, s.figures = 3.0, []
+    s.pushes = [CartesianPush(name="up", link="iiwa_link_7", force=[0.0, 0.0, 80.0], start=1.0, ramp=0.05,
+                              hold=0.69, release=0.05)]
+    s.wall_field.braking = braking
+    return s
+
+
+def test_a_push_far_outside_the_envelope_is_reported_so_and_the_brake_still_holds_c2():
+    from drake_energy_ctrl.config.model_checks import scenario_envelope
+    from drake_energy_ctrl.studies.run import run_scenario
+    from drake_energy_ctrl.studies.trials_draw import _Model, people_work_estimate
+
+    s = _scenario1_push(0.0)
+    assert people_work_estimate(s, _Model.get()) > 50 * scenario_envelope(s).W_people_J  # far outside
+    bodies = {}
+    for braking in (0.0, RHO):
+        log, _, _ = run_scenario(_scenario1_push(braking), None, progress=False, plots=False)
+        bodies[braking] = np.asarray(log["body_distance"]).min()
+    assert bodies[0.0] < 0.0  # the field alone: link 7's body through C2
+    assert bodies[RHO] > 0.005
