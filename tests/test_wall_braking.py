@@ -68,6 +68,26 @@ def test_the_brake_opposes_a_fast_approach_only_and_stays_within_the_drives(rng,
     assert active > 50
 
 
+def test_points_the_joints_barely_move_along_the_normal_get_no_runaway_brake(rng, kinematics, effort):
+    """Link 1's and 2's origins lie on joint 1's axis: J^T u is round-off, F_drive = tau_max / |J^T u| huge.
+
+    A randomized trial (seed 0, trial 65) once had the brake command 4.6e18 N m there: the approach
+    speed came from the link twist while the lever came from J^T u, and their round-offs did not cancel.
+    """
+    acts = np.ones((7, 1), bool)
+    for _ in range(200):
+        q = Q1 + rng.normal(scale=0.3, size=7)
+        v = rng.normal(scale=2.0, size=7)
+        kin = kinematics.compute(q, v)
+        normal = rng.normal(size=3)
+        wall = PlaneWall(kin.p_WL[1] + 0.05 * normal / np.linalg.norm(normal), -normal, "P")
+        fields = WallFields(WallSet([wall]), POINTS, acts, braking=RHO, effort_limits=effort)
+        plain = WallFields(WallSet([wall]), POINTS, acts)
+        tau_b = fields.evaluate(kin).torque - plain.evaluate(kin).torque
+        assert np.all(np.isfinite(tau_b)) and float(tau_b @ v) <= 1e-9
+        assert np.all(np.abs(tau_b) <= 7 * effort)  # at most the drives' force per point, seven points
+
+
 def test_the_brake_is_continuous_in_the_velocity_behind_d_min(kinematics, effort):
     """v swept through zero with link 7 past d_min: Lipschitz, no step (s is held at d_min, module docstring).
 

@@ -298,11 +298,22 @@ def _smoothstep(z):
     return z * z * (3.0 - 2.0 * z)
 
 
+#: Below this |J^T u| (N m per N) the joints cannot move the point along u: nothing to brake.
+_BRAKE_MIN_LEVER = 1e-6
+
+
 @njit
-def _pair_brake(joint_axes, i, px, py, pz, ux, uy, uz, vu, s, share, onset, effort, Minv, g):
-    """The brake's force along u (N, >= 0) on a point of link i at p approaching at v_u < 0, s (m, > 0) to go."""
+def _pair_brake(joint_axes, i, px, py, pz, ux, uy, uz, v, s, share, onset, effort, Minv, g):
+    """The brake's force along u (N, >= 0) on a point of link i at p, s (m, > 0) to go, joint velocities v.
+
+    The approach speed is taken as ``g . v`` with the same ``g = J^T u`` as the effective mass and
+    ``F_drive``, so that ``T_u <= v^T M v / 2`` holds to round-off and the force stays bounded where
+    ``g`` is nearly zero (a point on a joint axis, a direction the joints barely move it along).
+    """
     cx, cy, cz = py * uz - pz * uy, pz * ux - px * uz, px * uy - py * ux  # p x u
     f_drive = np.inf
+    g2 = 0.0
+    vu = 0.0
     for j in range(i + 1):
         gj = (
             joint_axes[0, j] * cx
@@ -313,8 +324,12 @@ def _pair_brake(joint_axes, i, px, py, pz, ux, uy, uz, vu, s, share, onset, effo
             + joint_axes[5, j] * uz
         )
         g[j] = gj
+        g2 += gj * gj
+        vu += gj * v[j]
         if gj != 0.0:
             f_drive = min(f_drive, effort[j] / abs(gj))
+    if not (vu < 0.0 and g2 > _BRAKE_MIN_LEVER * _BRAKE_MIN_LEVER):
+        return 0.0
     inv_mu = 0.0
     for j in range(i + 1):
         row = 0.0
@@ -349,7 +364,7 @@ def pair_field(
             of the mass matrix (both read only with ``brake > 0``).
 
     The brake (``terms/wall_fields.py`` says why): for a pair whose point approaches the wall
-    (``v_u = u . v_P < 0``), with ``g = J_P^T u`` (the joints' torque per newton along u),
+    (``v_u = g . v < 0``), with ``g = J_P^T u`` (the joints' torque per newton along u),
     ``F_drive = min_j effort_j / |g_j|``, ``m_u = 1 / (g^T M^-1 g)``, ``T_u = m_u v_u^2 / 2`` and
     ``s = max(d - d_min, d_min)``: ``r = T_u / (rho F_drive s)`` and the force ``rho F_drive r w(r)``
     along u, at most ``F_drive``.
@@ -359,7 +374,7 @@ def pair_field(
     # Twist [w; v at Wo] of each link: the sum over the joints that move it.
     twist = np.zeros((n, 6))
     g = np.zeros(n)
-    if c_zone > 0.0 or brake > 0.0:
+    if c_zone > 0.0:
         acc = np.zeros(6)
         for j in range(n):
             for c in range(6):
@@ -381,18 +396,18 @@ def pair_field(
             ux, uy, uz = u[w, r, 0], u[w, r, 1], u[w, r, 2]
             px, py, pz = p[w, r, 0], p[w, r, 1], p[w, r, 2]
             i = link[r]
-            if (c_zone > 0.0 and dw < xw) or brake > 0.0:
+            if c_zone > 0.0 and dw < xw:
                 t = twist[i]
                 vx = t[1] * pz - t[2] * py + t[3]
                 vy = t[2] * px - t[0] * pz + t[4]
                 vz = t[0] * py - t[1] * px + t[5]
                 vu = ux * vx + uy * vy + uz * vz
-                if c_zone > 0.0 and dw < xw and vu < 0.0:
+                if vu < 0.0:
                     z = min(max(2.0 * (xw - dw) / xw, 0.0), 1.0)
                     mag += -c_zone * (z * z * (3.0 - 2.0 * z)) * vu
-                if brake > 0.0 and vu < 0.0:
-                    s_go = max(dw - d_min, d_min)  # held at d_min or more: continuous in v at and past d_min
-                    mag += _pair_brake(joint_axes, i, px, py, pz, ux, uy, uz, vu, s_go, brake, onset, effort, Minv, g)
+            if brake > 0.0:
+                s_go = max(dw - d_min, d_min)  # held at d_min or more: continuous in v at and past d_min
+                mag += _pair_brake(joint_axes, i, px, py, pz, ux, uy, uz, v, s_go, brake, onset, effort, Minv, g)
             if mag == 0.0:
                 continue
             fx, fy, fz = ux * mag, uy * mag, uz * mag

@@ -41,7 +41,7 @@ normal u the joints can push a point P at most with ``F_drive = min_j tau_max,j 
 zone, so a link thrown at a wall fast enough goes through.  The brake starts as early as
 the point's approach speed requires, as the joint-limit brake does
 (``terms/joint_limit_field.py``).  For a pair whose point moves towards the wall,
-``v_u = u . v_P < 0``, with the point's effective mass along u ``m_u = 1 / (g^T M(q)^-1 g)``
+``v_u = u . v_P = g . qdot < 0``, with the point's effective mass along u ``m_u = 1 / (g^T M(q)^-1 g)``
 (what a force along u meets when the joints are otherwise free), its kinetic energy along
 u ``T_u = m_u v_u^2 / 2`` and ``s = max(d - d_min, d_min)`` left to go::
 
@@ -56,7 +56,11 @@ shipped scenarios: their links approach at centimetres per second), and its onse
 grows with the square of the approach speed, ``s_on = m_u v_u^2 / (rho F_drive)``, inside
 or outside the field's zone.  ``s`` is held at d_min or more so that the brake stays a
 continuous function of the velocity at and behind d_min (there it reaches the whole
-``F_drive`` for an approach above about ``sqrt(2 rho F_drive d_min / m_u)``).  It acts at
+``F_drive`` for an approach above about ``sqrt(2 rho F_drive d_min / m_u)``).  ``v_u`` is
+computed as ``g . qdot`` with the same ``g`` as ``m_u`` and ``F_drive`` (so ``T_u`` never
+exceeds the arm's kinetic energy, also where ``g`` is round-off: a point on a joint axis),
+and a pair with ``|g|`` under 1e-6 N m/N (the joints cannot move the point along u) is not
+braked.  It acts at
 the same point as the field (the witness point in body contact) and is computed in
 ``kernels.walls.pair_field``; ``control/envelope.py`` credits it in the envelope.
 
