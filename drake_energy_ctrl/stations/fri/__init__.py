@@ -1,6 +1,8 @@
 """KUKA Fast Robot Interface (FRI) for the iiwa: the wire protocol as KUKA's client SDK speaks it, and the station.
 
-- ``codec``: FRI messages as dataclasses, and the wire codecs (``fri1``, ``fri2.5``, ``fri2.7``);
+- ``codec``: the wire codecs (``fri1``, ``fri2.5``, ``fri2.7``), where every name of the messages
+  and codecs is imported from; its parts ``messages`` (FRI messages as dataclasses, the enums),
+  ``protobuf_codec`` (the field-by-field encoding and decoding) and ``framing`` (FRI 2.7's frame);
 - ``fri_messages.proto`` / ``fri_messages_v2.proto``: this project's own schemas
   (generated ``*_pb2.py`` checked in);
 - ``config``: ``FriConfig``, the settings of a scenario's ``robot: !Fri``;

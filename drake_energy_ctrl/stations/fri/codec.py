@@ -1,10 +1,19 @@
-"""Encode and decode FRI messages to and from plain Python dataclasses.
+"""Encode and decode FRI messages to and from plain Python dataclasses, one codec per FRI generation.
 
 The wire contract is KUKA's FRI protocol as its client SDK speaks it (docs/user/fri_station.md
 lists the fields and versions).  The
 station and the robot-side simulator never touch protobuf objects: they work
-with :class:`MonitoringMessage` (robot -> client) and :class:`CommandMessage`
-(client -> robot), and a :class:`FriCodec` turns those into datagrams and back.
+with :class:`~drake_energy_ctrl.stations.fri.messages.MonitoringMessage` (robot -> client) and
+:class:`~drake_energy_ctrl.stations.fri.messages.CommandMessage`
+(client -> robot), and a :class:`~drake_energy_ctrl.stations.fri.protobuf_codec.FriCodec`
+turns those into datagrams and back.  This module is where they are imported from;
+the parts live beside it:
+
+- ``stations/fri/messages.py``: the dataclasses, enums, constants and ``FriDecodeError``;
+- ``stations/fri/protobuf_codec.py``: ``FriCodec`` and ``ProtobufFriCodec``, the field-by-field
+  encoding and decoding;
+- ``stations/fri/framing.py``: the FRI 2.7 length-and-CRC framing;
+- here: the three generations, ``CODECS`` and ``make_codec``.
 
 A codec is two layers:
 
@@ -17,7 +26,7 @@ raw protobuf, the datagram *is* the message, schema ``fri_messages.proto``.
 The 2.x generations use the v2 schema ``fri_messages_v2.proto``:
 :class:`FriV25Codec` (variant B, SDK 2.5) sends it raw, :class:`FriV27Codec`
 (variant C, SDK 2.7, which KUKA sells as "FRI 3.0") frames every message as
-``[uint32 LE length][protobuf][uint32 LE CRC-32]`` (:func:`length_crc_frame`).
+``[uint32 LE length][protobuf][uint32 LE CRC-32]`` (:func:`~drake_energy_ctrl.stations.fri.framing.length_crc_frame`).
 The three are mutually incompatible on the wire; :func:`make_codec` picks one
 by name (``FriConfig.protocol``: ``fri1``, ``fri2.5``, ``fri2.7``).
 
@@ -33,7 +42,8 @@ Regenerate after editing a schema, from the repository root::
         --python_out=drake_energy_ctrl/stations/fri drake_energy_ctrl/stations/fri/fri_messages_v2.proto
 
 Decoding is strict where the SDK is strict and where the controller would be
-fed garbage otherwise; every rejection raises :class:`FriDecodeError` (a
+fed garbage otherwise; every rejection raises
+:class:`~drake_energy_ctrl.stations.fri.messages.FriDecodeError` (a
 ``ValueError``) and nothing else:
 
 - payload larger than 1500 bytes (``FRI_MONITOR_MSG_MAX_SIZE``), empty, or not
@@ -51,452 +61,34 @@ the SDK.  IO values and transformations are skipped on decode and never sent.
 
 from __future__ import annotations
 
-import abc
-import dataclasses
-import enum
-import math
-import struct
-import zlib
-from typing import Optional
-
-import numpy as np
-from google.protobuf.message import DecodeError, EncodeError
-
 from drake_energy_ctrl.stations.fri import fri_messages_pb2 as _pb_v1
 from drake_energy_ctrl.stations.fri import fri_messages_v2_pb2 as _pb_v2
-
-#: Joint count of every LBR (``LBRState::NUMBER_OF_JOINTS``).
-NUM_JOINTS = 7
-#: ``messageIdentifier`` of an LBR monitoring message (robot -> client).
-MONITORING_MESSAGE_ID = 0x245142
-#: ``messageIdentifier`` of an LBR command message (client -> robot).
-COMMAND_MESSAGE_ID = 0x34001
-#: Largest FRI datagram either side sends or accepts, bytes (framing included).
-MAX_DATAGRAM_SIZE = 1500
-
-
-class SessionState(enum.IntEnum):
-    """``FRISessionState``: who may command what."""
-
-    IDLE = 0
-    MONITORING_WAIT = 1
-    MONITORING_READY = 2
-    COMMANDING_WAIT = 3
-    COMMANDING_ACTIVE = 4
-
-
-class ConnectionQuality(enum.IntEnum):
-    """``FRIConnectionQuality``; GOOD or better is needed to start commanding."""
-
-    POOR = 0
-    FAIR = 1
-    GOOD = 2
-    EXCELLENT = 3
-
-
-class SafetyState(enum.IntEnum):
-    NORMAL_OPERATION = 0
-    SAFETY_STOP_LEVEL_0 = 1
-    SAFETY_STOP_LEVEL_1 = 2
-    SAFETY_STOP_LEVEL_2 = 3
-
-
-class OperationMode(enum.IntEnum):
-    TEST_MODE_1 = 0
-    TEST_MODE_2 = 1
-    AUTOMATIC_MODE = 2
-
-
-class DriveState(enum.IntEnum):
-    OFF = 0
-    TRANSITIONING = 1
-    ACTIVE = 2
-
-
-class ControlMode(enum.IntEnum):
-    POSITION_CONTROLMODE = 0
-    CARTESIAN_IMPEDANCE_CONTROLMODE = 1
-    JOINT_IMPEDANCE_CONTROLMODE = 2
-    NO_CONTROLMODE = 3
-
-
-class ClientCommandMode(enum.IntEnum):
-    NO_COMMAND_MODE = 0
-    POSITION = 1
-    WRENCH = 2
-    TORQUE = 3
-
-
-class OverlayType(enum.IntEnum):
-    NO_OVERLAY = 0
-    JOINT = 1
-    CARTESIAN = 2
-
-
-class FriDecodeError(ValueError):
-    """A datagram that is not a usable FRI message of the expected kind."""
-
-
-@dataclasses.dataclass
-class MonitoringMessage:
-    """One robot -> client message (``FRIMonitoringMessage``), in SI units.
-
-    Optional fields are ``None`` when absent on the wire.  Joint arrays are
-    float arrays of shape (7,): positions in rad, torques in N m.
-    """
-
-    #: Robot's own counter (``header.sequenceCounter``).
-    sequence_counter: int = 0
-    #: The client's last command counter (``header.reflectedSequenceCounter``).
-    reflected_sequence_counter: int = 0
-    #: :class:`SessionState` value (``connectionInfo.sessionState``); ``None``
-    #: on decode when ``connectionInfo`` is absent, and then not encoded.
-    session_state: Optional[int] = SessionState.IDLE
-    #: :class:`ConnectionQuality` value (``connectionInfo.quality``); ``None``
-    #: as ``session_state``.
-    quality: Optional[int] = ConnectionQuality.POOR
-    #: ``connectionInfo.sendPeriod``, ms.
-    send_period_ms: Optional[int] = None
-    #: ``connectionInfo.receiveMultiplier``: the client answers every N-th message.
-    receive_multiplier: Optional[int] = None
-    #: ``robotInfo.numberOfJoints``.
-    number_of_joints: Optional[int] = None
-    #: :class:`SafetyState` value.
-    safety_state: Optional[int] = None
-    #: :class:`DriveState` value per joint (empty when absent).
-    drive_states: tuple = ()
-    #: :class:`OperationMode` value.
-    operation_mode: Optional[int] = None
-    #: :class:`ControlMode` value.
-    control_mode: Optional[int] = None
-    #: ``monitorData.measuredJointPosition``, rad.
-    measured_joint_position: Optional[np.ndarray] = None
-    #: ``monitorData.measuredTorque``, N m.
-    measured_torque: Optional[np.ndarray] = None
-    #: ``monitorData.commandedJointPosition`` (1.x only), rad.
-    commanded_joint_position: Optional[np.ndarray] = None
-    #: ``monitorData.commandedTorque``, N m.
-    commanded_torque: Optional[np.ndarray] = None
-    #: ``monitorData.externalTorque``, N m.
-    external_torque: Optional[np.ndarray] = None
-    #: ``monitorData.timestamp`` as (sec, nanosec) of Unix time.
-    timestamp: Optional[tuple] = None
-    #: ``ipoData.jointPosition``: the interpolator's joint positions, rad.
-    ipo_joint_position: Optional[np.ndarray] = None
-    #: :class:`ClientCommandMode` value (``ipoData.clientCommandMode``).
-    client_command_mode: Optional[int] = None
-    #: :class:`OverlayType` value (``ipoData.overlayType``).
-    overlay_type: Optional[int] = None
-    #: ``ipoData.trackingPerformance``, 0..1.
-    tracking_performance: Optional[float] = None
-    #: ``monitorData.externalForce`` (2.7 only): [F (N), tau (N m)], shape (6,).
-    external_force: Optional[np.ndarray] = None
-    #: ``header.messageIdentifier``; only a test ever changes it.
-    message_identifier: int = MONITORING_MESSAGE_ID
-
-    @property
-    def time(self) -> Optional[float]:
-        """The robot's timestamp as Unix time, s (``None`` when absent)."""
-        if self.timestamp is None:
-            return None
-        return self.timestamp[0] + 1e-9 * self.timestamp[1]
-
-
-@dataclasses.dataclass
-class CommandMessage:
-    """One client -> robot message (``FRICommandMessage``), in SI units."""
-
-    #: Client's own counter: +1 per command actually sent, from 0.
-    sequence_counter: int = 0
-    #: ``sequenceCounter`` of the monitoring message this command answers.
-    reflected_sequence_counter: int = 0
-    #: ``commandData.jointPosition``, rad, shape (7,).
-    joint_position: Optional[np.ndarray] = None
-    #: ``commandData.jointTorque``, N m, shape (7,) (superposed, torque mode).
-    joint_torque: Optional[np.ndarray] = None
-    #: ``commandData.cartesianWrenchFeedForward``: [F (N), tau (N m)], shape (6,).
-    wrench: Optional[np.ndarray] = None
-    #: ``header.messageIdentifier``; only a test ever changes it.
-    message_identifier: int = COMMAND_MESSAGE_ID
-
-    @property
-    def has_command_data(self) -> bool:
-        return self.joint_position is not None or self.joint_torque is not None or self.wrench is not None
-
-
-# --------------------------------------------------------------------------- framing
-
-_U32 = struct.Struct("<I")
-
-
-def length_crc_frame(payload: bytes) -> bytes:
-    """FRI 2.7 framing (variant C): ``[u32 LE len][payload][u32 LE CRC-32]``.
-
-    The CRC is the standard reflected CRC-32 (``zlib.crc32``) of the payload.
-    """
-    return _U32.pack(len(payload)) + payload + _U32.pack(zlib.crc32(payload) & 0xFFFFFFFF)
-
-
-def length_crc_unframe(datagram: bytes) -> bytes:
-    """Inverse of :func:`length_crc_frame`; raises :class:`FriDecodeError`."""
-    if len(datagram) < 8:
-        raise FriDecodeError(f"frame of {len(datagram)} bytes is shorter than 8")
-    (length,) = _U32.unpack_from(datagram, 0)
-    if length != len(datagram) - 8:
-        raise FriDecodeError(f"frame length field {length} != payload size {len(datagram) - 8}")
-    payload = bytes(datagram[4 : 4 + length])
-    (crc,) = _U32.unpack_from(datagram, 4 + length)
-    if crc != zlib.crc32(payload) & 0xFFFFFFFF:
-        raise FriDecodeError("frame CRC-32 mismatch")
-    return payload
-
-
-# --------------------------------------------------------------------------- codecs
-
-
-class FriCodec(abc.ABC):
-    """Converts FRI dataclasses to UDP payloads and back, for one wire generation."""
-
-    #: Short name used in configuration (``FriConfig.protocol``).
-    name: str = ""
-    #: Whether the client answers monitoring messages with the robot's
-    #: ``commandedJointPosition`` (SDK 1.x) or with a header only (SDK 2.x).
-    mirrors_commanded_position: bool = False
-
-    @abc.abstractmethod
-    def encode_monitoring(self, message: MonitoringMessage) -> bytes:
-        """Robot side: one monitoring message to one datagram."""
-
-    @abc.abstractmethod
-    def decode_monitoring(self, datagram: bytes) -> MonitoringMessage:
-        """Client side: one datagram to a monitoring message, or :class:`FriDecodeError`."""
-
-    @abc.abstractmethod
-    def encode_command(self, message: CommandMessage) -> bytes:
-        """Client side: one command message to one datagram."""
-
-    @abc.abstractmethod
-    def decode_command(self, datagram: bytes) -> CommandMessage:
-        """Robot side: one datagram to a command message, or :class:`FriDecodeError`."""
-
-
-def _set_joints(joint_values, values) -> None:
-    array = np.asarray(values, dtype=float).reshape(-1)
-    if array.shape != (NUM_JOINTS,):
-        raise ValueError(f"joint vector must have {NUM_JOINTS} values, got {array.shape}")
-    joint_values.value.extend(array.tolist())
-
-
-def _get_joints(container, field: str) -> Optional[np.ndarray]:
-    if not container.HasField(field):
-        return None
-    values = list(getattr(container, field).value)
-    if len(values) != NUM_JOINTS:
-        raise FriDecodeError(f"{field} has {len(values)} values, expected {NUM_JOINTS}")
-    if not math.isfinite(sum(values)):  # a nan or inf anywhere (or an absurd 1e308)
-        raise FriDecodeError(f"{field} has a non-finite value")
-    return np.array(values, dtype=float)
-
-
-def _optional(container, field: str):
-    return getattr(container, field) if container.HasField(field) else None
-
-
-class ProtobufFriCodec(FriCodec):
-    """A codec for the protobuf-based FRI generations.
-
-    Subclasses set :attr:`schema` (a generated ``*_pb2`` module with
-    ``FRIMonitoringMessage`` and ``FRICommandMessage``) and may override
-    :meth:`frame` / :meth:`unframe` and the ``_fill_*`` / ``_read_*`` hooks for
-    fields that differ between generations.
-    """
-
-    schema = None
-
-    # -- framing: identity for raw-protobuf generations.
-    def frame(self, payload: bytes) -> bytes:
-        return payload
-
-    def unframe(self, datagram: bytes) -> bytes:
-        return bytes(datagram)
-
-    # -- parsing helpers
-    def _parse(self, message_class, datagram: bytes):
-        if len(datagram) == 0:
-            raise FriDecodeError("empty datagram")
-        if len(datagram) > MAX_DATAGRAM_SIZE:
-            raise FriDecodeError(f"datagram of {len(datagram)} bytes exceeds {MAX_DATAGRAM_SIZE}")
-        payload = self.unframe(datagram)
-        try:
-            message = message_class.FromString(payload)
-        except DecodeError as error:
-            raise FriDecodeError(f"invalid protobuf: {error}") from None
-        if not message.IsInitialized():
-            missing = ", ".join(message.FindInitializationErrors())
-            raise FriDecodeError(f"missing required field(s): {missing}")
-        return message
-
-    def _serialize(self, message) -> bytes:
-        try:
-            payload = message.SerializeToString()
-        except EncodeError as error:  # a required field left unset
-            raise ValueError(f"cannot encode FRI message: {error}") from None
-        datagram = self.frame(payload)
-        if len(datagram) > MAX_DATAGRAM_SIZE:
-            raise ValueError(f"encoded FRI message of {len(datagram)} bytes exceeds {MAX_DATAGRAM_SIZE}")
-        return datagram
-
-    # -- monitoring
-    def encode_monitoring(self, message: MonitoringMessage) -> bytes:
-        pb = self.schema.FRIMonitoringMessage()
-        pb.header.messageIdentifier = message.message_identifier
-        pb.header.sequenceCounter = message.sequence_counter & 0xFFFFFFFF
-        pb.header.reflectedSequenceCounter = message.reflected_sequence_counter & 0xFFFFFFFF
-
-        info = pb.robotInfo
-        if message.number_of_joints is not None:
-            info.numberOfJoints = message.number_of_joints
-        if message.safety_state is not None:
-            info.safetyState = message.safety_state
-        info.driveState.extend(int(s) for s in message.drive_states)
-        if message.operation_mode is not None:
-            info.operationMode = message.operation_mode
-        if message.control_mode is not None:
-            info.controlMode = message.control_mode
-        if not info.ListFields():
-            pb.ClearField("robotInfo")
-
-        data = pb.monitorData
-        for attribute, field in (
-            ("measured_joint_position", "measuredJointPosition"),
-            ("measured_torque", "measuredTorque"),
-            ("commanded_torque", "commandedTorque"),
-            ("external_torque", "externalTorque"),
-        ):
-            values = getattr(message, attribute)
-            if values is not None:
-                _set_joints(getattr(data, field), values)
-        self._fill_monitor_data(data, message)
-        if message.timestamp is not None:
-            data.timestamp.sec = int(message.timestamp[0])
-            data.timestamp.nanosec = int(message.timestamp[1])
-        if not data.ListFields():
-            pb.ClearField("monitorData")
-
-        if message.session_state is not None or message.quality is not None:
-            pb.connectionInfo.sessionState = int(message.session_state or 0)
-            pb.connectionInfo.quality = int(message.quality or 0)
-            if message.send_period_ms is not None:
-                pb.connectionInfo.sendPeriod = message.send_period_ms
-            if message.receive_multiplier is not None:
-                pb.connectionInfo.receiveMultiplier = message.receive_multiplier
-
-        ipo = pb.ipoData
-        if message.ipo_joint_position is not None:
-            _set_joints(ipo.jointPosition, message.ipo_joint_position)
-        if message.client_command_mode is not None:
-            ipo.clientCommandMode = message.client_command_mode
-        if message.overlay_type is not None:
-            ipo.overlayType = message.overlay_type
-        if message.tracking_performance is not None:
-            ipo.trackingPerformance = message.tracking_performance
-        if not ipo.ListFields():
-            pb.ClearField("ipoData")
-        return self._serialize(pb)
-
-    def decode_monitoring(self, datagram: bytes) -> MonitoringMessage:
-        pb = self._parse(self.schema.FRIMonitoringMessage, datagram)
-        if pb.header.messageIdentifier != MONITORING_MESSAGE_ID:
-            raise FriDecodeError(
-                f"message identifier 0x{pb.header.messageIdentifier:x} is not the LBR "
-                f"monitoring message 0x{MONITORING_MESSAGE_ID:x}"
-            )
-        message = MonitoringMessage(
-            sequence_counter=pb.header.sequenceCounter,
-            reflected_sequence_counter=pb.header.reflectedSequenceCounter,
-            session_state=None,
-            quality=None,
-            message_identifier=pb.header.messageIdentifier,
-        )
-        if pb.HasField("connectionInfo"):
-            connection = pb.connectionInfo
-            message.session_state = SessionState(connection.sessionState)
-            message.quality = ConnectionQuality(connection.quality)
-            message.send_period_ms = _optional(connection, "sendPeriod")
-            message.receive_multiplier = _optional(connection, "receiveMultiplier")
-        if pb.HasField("robotInfo"):
-            info = pb.robotInfo
-            message.number_of_joints = _optional(info, "numberOfJoints")
-            message.safety_state = _optional(info, "safetyState")
-            message.drive_states = tuple(info.driveState)
-            message.operation_mode = _optional(info, "operationMode")
-            message.control_mode = _optional(info, "controlMode")
-        if pb.HasField("monitorData"):
-            data = pb.monitorData
-            message.measured_joint_position = _get_joints(data, "measuredJointPosition")
-            message.measured_torque = _get_joints(data, "measuredTorque")
-            message.commanded_torque = _get_joints(data, "commandedTorque")
-            message.external_torque = _get_joints(data, "externalTorque")
-            self._read_monitor_data(data, message)
-            if data.HasField("timestamp"):
-                message.timestamp = (data.timestamp.sec, data.timestamp.nanosec)
-        if pb.HasField("ipoData"):
-            ipo = pb.ipoData
-            message.ipo_joint_position = _get_joints(ipo, "jointPosition")
-            message.client_command_mode = _optional(ipo, "clientCommandMode")
-            message.overlay_type = _optional(ipo, "overlayType")
-            message.tracking_performance = _optional(ipo, "trackingPerformance")
-            if message.tracking_performance is not None and not math.isfinite(message.tracking_performance):
-                raise FriDecodeError("trackingPerformance is not finite")
-        return message
-
-    def _fill_monitor_data(self, data, message: MonitoringMessage) -> None:
-        """Generation-specific monitorData fields (encode)."""
-
-    def _read_monitor_data(self, data, message: MonitoringMessage) -> None:
-        """Generation-specific monitorData fields (decode)."""
-
-    # -- command
-    def encode_command(self, message: CommandMessage) -> bytes:
-        pb = self.schema.FRICommandMessage()
-        pb.header.messageIdentifier = message.message_identifier
-        pb.header.sequenceCounter = message.sequence_counter & 0xFFFFFFFF
-        pb.header.reflectedSequenceCounter = message.reflected_sequence_counter & 0xFFFFFFFF
-        if message.has_command_data:
-            data = pb.commandData
-            if message.joint_position is not None:
-                _set_joints(data.jointPosition, message.joint_position)
-            if message.wrench is not None:
-                wrench = np.asarray(message.wrench, dtype=float).reshape(-1)
-                if wrench.shape != (6,):
-                    raise ValueError(f"wrench must have 6 values, got {wrench.shape}")
-                data.cartesianWrenchFeedForward.element.extend(wrench.tolist())
-            if message.joint_torque is not None:
-                _set_joints(data.jointTorque, message.joint_torque)
-        return self._serialize(pb)
-
-    def decode_command(self, datagram: bytes) -> CommandMessage:
-        pb = self._parse(self.schema.FRICommandMessage, datagram)
-        if pb.header.messageIdentifier != COMMAND_MESSAGE_ID:
-            raise FriDecodeError(
-                f"message identifier 0x{pb.header.messageIdentifier:x} is not the LBR "
-                f"command message 0x{COMMAND_MESSAGE_ID:x}"
-            )
-        message = CommandMessage(
-            sequence_counter=pb.header.sequenceCounter,
-            reflected_sequence_counter=pb.header.reflectedSequenceCounter,
-            message_identifier=pb.header.messageIdentifier,
-        )
-        if pb.HasField("commandData"):
-            data = pb.commandData
-            message.joint_position = _get_joints(data, "jointPosition")
-            message.joint_torque = _get_joints(data, "jointTorque")
-            if data.HasField("cartesianWrenchFeedForward"):
-                wrench = np.array(data.cartesianWrenchFeedForward.element, dtype=float)
-                if wrench.shape != (6,) or not np.all(np.isfinite(wrench)):
-                    raise FriDecodeError("cartesianWrenchFeedForward must be 6 finite values")
-                message.wrench = wrench
-        return message
+from drake_energy_ctrl.stations.fri.framing import length_crc_frame, length_crc_unframe
+from drake_energy_ctrl.stations.fri.messages import (  # noqa: F401  (re-exported: the codec's names)
+    COMMAND_MESSAGE_ID,
+    MAX_DATAGRAM_SIZE,
+    MONITORING_MESSAGE_ID,
+    NUM_JOINTS,
+    ClientCommandMode,
+    CommandMessage,
+    ConnectionQuality,
+    ControlMode,
+    DriveState,
+    FriDecodeError,
+    MonitoringMessage,
+    OperationMode,
+    OverlayType,
+    SafetyState,
+    SessionState,
+)
+from drake_energy_ctrl.stations.fri.protobuf_codec import (  # noqa: F401  (re-exported: the codec's names)
+    FriCodec,
+    ProtobufFriCodec,
+    _get_joints,
+    _get_vector,
+    _set_joints,
+    _set_vector,
+)
 
 
 class FriV1Codec(ProtobufFriCodec):
@@ -515,22 +107,6 @@ class FriV1Codec(ProtobufFriCodec):
 
     def _read_monitor_data(self, data, message: MonitoringMessage) -> None:
         message.commanded_joint_position = _get_joints(data, "commandedJointPosition")
-
-
-def _set_vector(container, field: str, values, size: int) -> None:
-    array = np.asarray(values, dtype=float).reshape(-1)
-    if array.shape != (size,):
-        raise ValueError(f"{field} must have {size} values, got {array.shape}")
-    getattr(container, field).element.extend(array.tolist())
-
-
-def _get_vector(container, field: str, size: int) -> Optional[np.ndarray]:
-    if not container.HasField(field):
-        return None
-    values = list(getattr(container, field).element)
-    if len(values) != size or not math.isfinite(sum(values)):
-        raise FriDecodeError(f"{field} must be {size} finite values, got {len(values)}")
-    return np.array(values, dtype=float)
 
 
 class FriV25Codec(ProtobufFriCodec):
