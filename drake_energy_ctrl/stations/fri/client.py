@@ -2,14 +2,14 @@
 
 ``FriClient`` receives the robot's monitoring message, checks it, answers it
 with the torque command, and keeps the gate, counters and log of the session;
-``stations/fri_station.py`` wraps it as a station with the common ports and
-lists its safe reactions to every fault.
+``stations/fri/station.py`` wraps it as a station with the common ports and
+lists its safe reactions to every fault.  Its ports, state and events are
+``stations/fri/client_base.py``'s (shared with the client on the compiled core).
 """
 
 from __future__ import annotations
 
 import collections
-import gc
 import logging
 import math
 import socket
@@ -18,8 +18,6 @@ from typing import Optional
 
 import numpy as np
 
-from pydrake.systems.framework import BasicVector, LeafSystem
-
 from drake_energy_ctrl.stations.fri.codec import (
     ConnectionQuality,
     FriDecodeError,
@@ -27,15 +25,9 @@ from drake_energy_ctrl.stations.fri.codec import (
     SessionState,
     make_codec,
 )
+from drake_energy_ctrl.stations.fri.client_base import FriClientBase
 from drake_energy_ctrl.stations.fri.config import FriConfig
 from drake_energy_ctrl.stations.fri.udp import DatagramReader
-from drake_energy_ctrl.stations.interface import (
-    POSITION_MEASURED,
-    TORQUE_COMMANDED,
-    TORQUE_EXTERNAL,
-    TORQUE_MEASURED,
-    VELOCITY_ESTIMATED,
-)
 from drake_energy_ctrl.stations.fri.checks import SampleChecks, iiwa_limits
 from drake_energy_ctrl.stations.fri.reply import ReplySide
 from drake_energy_ctrl.stations.fri.records import (  # noqa: F401  (re-exported: the station's names)
@@ -80,43 +72,12 @@ from drake_energy_ctrl.stations.fri.records import (  # noqa: F401  (re-exported
 _DISPOSITION = LOG_SCALARS.index("disposition")
 
 
-class FriClient(SampleChecks, ReplySide, LeafSystem):
+class FriClient(SampleChecks, ReplySide, FriClientBase):
     """The FRI client: receives monitoring messages, answers with torque commands.
 
     See the module docstring for the timing, what is sent, the velocity filter
-    and the safe reactions.
-
-    .. pydrake_system::
-
-        name: FriClient
-        input_ports:
-        - torque_commanded
-        output_ports:
-        - position_measured
-        - velocity_estimated
-        - torque_measured
-        - torque_external
-        - session_state
-        - connection_quality
-        - torque_scale
-        - torque_sent
-        - fri_status
-
-    - ``torque_commanded`` (7): superposed joint torque (no gravity), N m.
-      Unconnected = zero.
-    - ``position_measured`` (7, rad), ``torque_measured`` (7, N m, the robot's
-      measured joint torque times ``measured_torque_sign``), ``torque_external``
-      (7, N m, the robot's external torque estimate): the last used monitoring
-      message.  (The received log keeps the wire values.)
-    - ``velocity_estimated`` (7, rad/s): filtered finite difference.
-    - ``session_state`` (1): the robot's FRISessionState value (0..4).
-    - ``connection_quality`` (1): FRIConnectionQuality value (0..3).
-    - ``torque_scale`` (1): the torque gate, 0..1.
-    - ``torque_sent`` (7, N m): jointTorque of the last command sent.
-    - ``fri_status`` (len(FRI_STATUS_FIELDS)): counters, see
-      :data:`FRI_STATUS_FIELDS`.
-
-    All outputs depend only on the discrete state (no direct feedthrough).
+    and the safe reactions; the ports (the table) are those of
+    :class:`~drake_energy_ctrl.stations.fri.client_base.FriClientBase`.
     """
 
     def __init__(self, config: FriConfig):
@@ -157,39 +118,9 @@ class FriClient(SampleChecks, ReplySide, LeafSystem):
         self._last_rx_wall = None  # perf_counter of the last used message
         self._last_good_input = np.zeros(_J)
 
-        self._input = self.DeclareVectorInputPort(TORQUE_COMMANDED, _J)
-        self._state_index = self.DeclareDiscreteState(_STATE_SIZE)
-        self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
-        self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._update)
-        # The reply: a publish event at the same instants, so it leaves as
-        # soon as the controller has run on the message (see fri_station.py).
-        self.DeclarePeriodicPublishEvent(self._h, 0.0, self._answer)
-
-        xd = {self.xd_ticket()}
-        for name, part in (
-            (POSITION_MEASURED, _Q),
-            (VELOCITY_ESTIMATED, _V),
-            (TORQUE_MEASURED, _TAU),
-            (TORQUE_EXTERNAL, _TAU_EXT),
-            (TORQUE_SENT, _TAU_SENT),
-        ):
-            self.DeclareVectorOutputPort(name, _J, self._make_calc(part), prerequisites_of_calc=xd)
-        for name, index in ((SESSION_STATE, _SESSION), (CONNECTION_QUALITY, _QUALITY), (TORQUE_SCALE, _GATE)):
-            self.DeclareVectorOutputPort(name, 1, self._make_calc(slice(index, index + 1)), prerequisites_of_calc=xd)
-        self.DeclareVectorOutputPort(
-            FRI_STATUS, len(FRI_STATUS_FIELDS), self._make_calc(slice(_STATUS0, _STATE_SIZE)), prerequisites_of_calc=xd
-        )
+        self._declare_ports()
 
     # ------------------------------------------------------------------ public
-    @property
-    def config(self) -> FriConfig:
-        return self._config
-
-    @property
-    def was_active(self) -> bool:
-        """Whether a COMMANDING_ACTIVE message was answered (the robot applied the station's torque)."""
-        return self._was_active
-
     def local_address(self):
         """(host, port) the client listens on."""
         return self._sock.getsockname()
@@ -223,16 +154,7 @@ class FriClient(SampleChecks, ReplySide, LeafSystem):
                     _log.warning("FRI: fade-out failed: %s", error)
             self._closed = True
             self._sock.close()
-            if self._frozen:
-                gc.unfreeze()
-                self._frozen = False
-
-    # ------------------------------------------------------------------ ports
-    def _make_calc(self, part):
-        def calc(context, output: BasicVector):
-            output.SetFromVector(context.get_discrete_state(self._state_index).value()[part])
-
-        return calc
+            self._unfreeze_gc()
 
     # ------------------------------------------------------------------ receive
     def _receive(self, x: np.ndarray, context_time: float, timeout: float):
@@ -463,21 +385,14 @@ class FriClient(SampleChecks, ReplySide, LeafSystem):
             _log.log(level, "FRI connection quality %s -> %s", ConnectionQuality(old_quality).name, quality.name)
 
     # ------------------------------------------------------------------ events
-    _was_active = False  # a COMMANDING_ACTIVE message was answered once
     silent_updates = 0  # updates in a row without a monitoring message
     _outage = False  # cycles were missed; fade out before fading in again
     _last_time = 0.0  # context time of the last update
-    _frozen = False  # gc.freeze() called at initialization (undone by close)
 
     def _initialize(self, context, discrete_state):
-        x = np.array(context.get_discrete_state(self._state_index).value(), copy=True)
-        # What was built before the session is long-lived: keep the cyclic
-        # garbage collector from walking it during the 1 kHz loop (a full
-        # collection of a Drake diagram's objects takes milliseconds).  No
-        # collection first: it would take as long, and the robot is waiting.
-        if not self._frozen:
-            gc.freeze()
-            self._frozen = True
+        x = self._context_state(context)
+        # What was built before the session is long-lived (see _freeze_gc).
+        self._freeze_gc()
         self._pending = None
         deadline = time.perf_counter() + self._config.startup_timeout
         _log.info(
@@ -488,12 +403,7 @@ class FriClient(SampleChecks, ReplySide, LeafSystem):
         while True:
             remaining = deadline - time.perf_counter()
             if remaining <= 0.0 or self._closed:
-                _log.error(
-                    "FRI: the robot did not reach COMMANDING_ACTIVE within %.1f s (last state %s); "
-                    "the station keeps listening, torque gate closed",
-                    self._config.startup_timeout,
-                    SessionState(int(x[_SESSION])).name if x[_HAVE] else "no message",
-                )
+                self._report_no_commanding(x)
                 break
             received = self._receive(x, context.get_time(), min(remaining, self._config.receive_timeout))
             if received is None:
@@ -507,7 +417,7 @@ class FriClient(SampleChecks, ReplySide, LeafSystem):
         self._store(x, discrete_state)
 
     def _store(self, x: np.ndarray, discrete_state) -> None:
-        discrete_state.get_mutable_vector(self._state_index).SetFromVector(x)
+        self._write_state(x, discrete_state)
         self._written = x.tobytes()
         self._live = x
 
@@ -519,7 +429,7 @@ class FriClient(SampleChecks, ReplySide, LeafSystem):
         it from there, as long as the Context still holds what the last update
         wrote (else the Context was set from outside: it wins).
         """
-        x = np.array(context.get_discrete_state(self._state_index).value(), copy=True)
+        x = self._context_state(context)
         if self._live is not None and x.tobytes() == self._written:
             return self._live.copy()
         return x

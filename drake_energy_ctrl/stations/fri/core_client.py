@@ -1,7 +1,8 @@
 """The FRI client on the compiled core: the diagram at its own pace, on the robot's clock.
 
 :class:`FriCoreClient` has the ports, the ``fri_status`` counters and the
-received log of ``client.FriClient``, but no UDP work of its own: the core
+received log of ``client.FriClient`` (the ports, state and events of
+``stations/fri/client_base.py``, which both derive from), but no UDP work of its own: the core
 (``core.FriCore``, a thread in C++) receives, checks and answers every robot
 message in the same cycle with the newest command the diagram published,
 after the reply-side safety (clamp, gate, staleness watchdog, rate limit,
@@ -38,16 +39,14 @@ one line.
 
 from __future__ import annotations
 
-import gc
 import logging
 import time
 from typing import Optional
 
 import numpy as np
 
-from pydrake.systems.framework import BasicVector, LeafSystem
-
 from drake_energy_ctrl.stations.fri import core as _core_module
+from drake_energy_ctrl.stations.fri.client_base import FriClientBase
 from drake_energy_ctrl.stations.fri.codec import SessionState
 from drake_energy_ctrl.stations.fri.config import FriConfig
 from drake_energy_ctrl.stations.fri.core import FriCore
@@ -60,42 +59,31 @@ from drake_energy_ctrl.stations.fri.records import (
     _QUALITY,
     _SEQ,
     _SESSION,
-    _STATE_SIZE,
     _STATUS,
-    _STATUS0,
     _TAU,
     _TAU_EXT,
     _TAU_SENT,
     _V,
-    CONNECTION_QUALITY,
-    FRI_STATUS,
-    FRI_STATUS_FIELDS,
+    IMPLAUSIBLE,
     LOG_SCALARS,
     LOG_VECTORS,
-    SESSION_STATE,
-    TORQUE_SCALE,
-    TORQUE_SENT,
+    SKIPPED,
+    STALE,
+    USED,
     _J,
     _log,
     _RateLimited,
 )
-from drake_energy_ctrl.stations.interface import (
-    POSITION_MEASURED,
-    TORQUE_COMMANDED,
-    TORQUE_EXTERNAL,
-    TORQUE_MEASURED,
-    VELOCITY_ESTIMATED,
-)
 
 #: The core's ring dispositions to the received log's (USED 0, SKIPPED 1, STALE 2, IMPLAUSIBLE 3).
 _DISPOSITIONS = {
-    _core_module.USED: 0,
-    _core_module.RESTART: 0,
-    _core_module.REANCHORED: 0,
-    _core_module.SKIPPED: 1,
-    _core_module.STALE: 2,
-    _core_module.REORDERED: 2,
-    _core_module.IMPLAUSIBLE: 3,
+    _core_module.USED: USED,
+    _core_module.RESTART: USED,
+    _core_module.REANCHORED: USED,
+    _core_module.SKIPPED: SKIPPED,
+    _core_module.STALE: STALE,
+    _core_module.REORDERED: STALE,
+    _core_module.IMPLAUSIBLE: IMPLAUSIBLE,
 }
 #: fri_status entries taken from the core's counters (the rest are the diagram's own).
 _FROM_CORE = {
@@ -115,24 +103,10 @@ _FROM_CORE = {
 }
 
 
-class FriCoreClient(LeafSystem):
+class FriCoreClient(FriClientBase):
     """The FRI client on the compiled core (see the module docstring); the ports of ``client.FriClient``.
 
-    .. pydrake_system::
-
-        name: FriCoreClient
-        input_ports:
-        - torque_commanded
-        output_ports:
-        - position_measured
-        - velocity_estimated
-        - torque_measured
-        - torque_external
-        - session_state
-        - connection_quality
-        - torque_scale
-        - torque_sent
-        - fri_status
+    The ports (the table) are those of :class:`~drake_energy_ctrl.stations.fri.client_base.FriClientBase`.
     """
 
     def __init__(self, config: FriConfig):
@@ -148,7 +122,6 @@ class FriCoreClient(LeafSystem):
             self._core.close()
             raise RuntimeError(str(error)) from None
         self._closed = False
-        self._frozen = False
         self._t0 = None  # robot time of the diagram's time 0
         self._stamp = 0.0  # robot time of the measurement in the Context
         self._seen = 0  # snapshot count last read
@@ -167,38 +140,12 @@ class FriCoreClient(LeafSystem):
         self._drain_every = 64
         self._updates = 0
 
-        self._input = self.DeclareVectorInputPort(TORQUE_COMMANDED, _J)
-        self._state_index = self.DeclareDiscreteState(_STATE_SIZE)
-        self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
-        self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._update)
-        self.DeclarePeriodicPublishEvent(self._h, 0.0, self._answer)
-        xd = {self.xd_ticket()}
-        for name, part in (
-            (POSITION_MEASURED, _Q),
-            (VELOCITY_ESTIMATED, _V),
-            (TORQUE_MEASURED, _TAU),
-            (TORQUE_EXTERNAL, _TAU_EXT),
-            (TORQUE_SENT, _TAU_SENT),
-        ):
-            self.DeclareVectorOutputPort(name, _J, self._make_calc(part), prerequisites_of_calc=xd)
-        for name, index in ((SESSION_STATE, _SESSION), (CONNECTION_QUALITY, _QUALITY), (TORQUE_SCALE, _GATE)):
-            self.DeclareVectorOutputPort(name, 1, self._make_calc(slice(index, index + 1)), prerequisites_of_calc=xd)
-        self.DeclareVectorOutputPort(
-            FRI_STATUS, len(FRI_STATUS_FIELDS), self._make_calc(slice(_STATUS0, _STATE_SIZE)), prerequisites_of_calc=xd
-        )
+        self._declare_ports()
 
     # ------------------------------------------------------------------ public
     @property
-    def config(self) -> FriConfig:
-        return self._config
-
-    @property
     def core(self) -> FriCore:
         return self._core
-
-    @property
-    def was_active(self) -> bool:
-        return self._was_active
 
     @property
     def refused(self) -> Optional[str]:
@@ -254,17 +201,9 @@ class FriCoreClient(LeafSystem):
         self._drain()
         self._core.close()
         self._closed = True
-        if self._frozen:
-            gc.unfreeze()
-            self._frozen = False
+        self._unfreeze_gc()
 
     # ------------------------------------------------------------------ internals
-    def _make_calc(self, part):
-        def calc(context, output: BasicVector):
-            output.SetFromVector(context.get_discrete_state(self._state_index).value()[part])
-
-        return calc
-
     def _drain(self) -> None:
         raw = self._core.drain()
         if not len(raw["disposition"]):
@@ -349,10 +288,8 @@ class FriCoreClient(LeafSystem):
         )
 
     def _initialize(self, context, discrete_state):
-        x = np.array(context.get_discrete_state(self._state_index).value(), copy=True)
-        if not self._frozen:
-            gc.freeze()
-            self._frozen = True
+        x = self._context_state(context)
+        self._freeze_gc()
         try:  # the controller's first call (caches, compilation) before the robot commands
             self._torque_input(context)
         except Exception as error:  # noqa: BLE001  (reported, the run goes on)
@@ -366,12 +303,7 @@ class FriCoreClient(LeafSystem):
         while True:
             remaining = deadline - time.monotonic()
             if remaining <= 0.0 or self._closed:
-                _log.error(
-                    "FRI: the robot did not reach COMMANDING_ACTIVE within %.1f s (last state %s); "
-                    "the station keeps listening, torque gate closed",
-                    self._config.startup_timeout,
-                    SessionState(int(x[_SESSION])).name if x[_HAVE] else "no message",
-                )
+                self._report_no_commanding(x)
                 break
             self._seen = self._core.wait(self._seen, min(remaining, 0.05))
             count, snap = self._core.snapshot()
@@ -387,7 +319,7 @@ class FriCoreClient(LeafSystem):
         if self._t0 is None and x[_HAVE]:
             self._t0 = self._stamp
         self._store_counters(x)
-        discrete_state.get_mutable_vector(self._state_index).SetFromVector(x)
+        self._write_state(x, discrete_state)
 
     def _torque_input(self, context) -> np.ndarray:
         if not self._input.HasValue(context):
@@ -402,7 +334,7 @@ class FriCoreClient(LeafSystem):
         self._core.publish(torque, self._stamp)
 
     def _update(self, context, discrete_state):
-        x = np.array(context.get_discrete_state(self._state_index).value(), copy=True)
+        x = self._context_state(context)
         now = time.perf_counter()
         if self._last_wall is not None:
             self._tick_wall.append(now - self._last_wall)
@@ -450,4 +382,4 @@ class FriCoreClient(LeafSystem):
         self._updates += 1
         if self._updates % self._drain_every == 0:
             self._drain()
-        discrete_state.get_mutable_vector(self._state_index).SetFromVector(x)
+        self._write_state(x, discrete_state)
