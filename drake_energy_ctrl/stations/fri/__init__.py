@@ -7,7 +7,7 @@
   (generated ``*_pb2.py`` checked in);
 - ``config``: ``FriConfig``, the settings of a scenario's ``robot: !Fri``;
 - ``udp``, ``realtime``: the socket and the real-time settings of the loop;
-- ``client``, ``reply``, ``records``, ``checks``: the client side of a session in Python
+- ``client``, ``receive``, ``checks``, ``reply``, ``records``: the client side of a session in Python
   (``client_base``: the ports, state and events both clients share);
 - ``_core`` (compiled from ``src/fri_core/``), ``core``: the C++ core that owns the socket and answers
   every robot message on its own thread, with the reply-side safety; ``core_client``: the LeafSystem
