@@ -8,7 +8,7 @@ verdict waits until the deadline has passed, so a reply that comes in time is
 never counted missed because the robot's own loop was late to look, and a
 message the robot sent late (its loop stalled) is judged from when it left,
 not from when it was due.  Arrival times are the kernel's receive time stamps
-where the platform has them (``fri_sim/robot.py``), so a busy robot loop does
+where the platform has them (``fri_sim/link.py``), so a busy robot loop does
 not make a reply look late either.
 
 Memory is bounded: entries older than ``keep`` messages are forgotten.

@@ -52,6 +52,10 @@ leaving, judged once that deadline has passed (``fri_sim/replies.py``), so
 neither a late look by this loop nor a late send by it is held against the
 client.  The session's long-lived objects are frozen out of the garbage
 collector's reach (``gc.freeze``) before the loop starts.
+
+The loop is here; its parts are mixins beside it: the plant (``fri_sim/arm.py``),
+the socket and the checks of the replies (``fri_sim/link.py``), the connection
+quality and the reply statistics (``fri_sim/quality.py``).
 """
 
 import collections
@@ -60,7 +64,6 @@ import gc
 import logging
 import math
 import select
-import socket
 import threading
 import time
 from typing import Optional
@@ -74,7 +77,6 @@ from drake_energy_ctrl.stations.fri.codec import (
     ConnectionQuality,
     ControlMode,
     DriveState,
-    FriDecodeError,
     MonitoringMessage,
     OperationMode,
     OverlayType,
@@ -82,16 +84,18 @@ from drake_energy_ctrl.stations.fri.codec import (
     SessionState,
     make_codec,
 )
-from drake_energy_ctrl.stations.fri.udp import DatagramReader
 from drake_energy_ctrl.fri_sim.config import MEASURED_TORQUE_SIGN, RobotSimConfig, RobotSimStats  # noqa: F401
+from drake_energy_ctrl.fri_sim.arm import SimulatedArm
 from drake_energy_ctrl.fri_sim.faults import FaultConfig, FaultInjector
-from drake_energy_ctrl.fri_sim.joint_control import COMMAND_MODES, JointPositionControl, reply_problem
+from drake_energy_ctrl.fri_sim.joint_control import COMMAND_MODES
+from drake_energy_ctrl.fri_sim.link import RobotLink
+from drake_energy_ctrl.fri_sim.quality import ReplyQuality
 from drake_energy_ctrl.fri_sim.replies import ReplyBook
 
 _log = logging.getLogger(__name__)
 
 
-class FriRobotSimulator:
+class FriRobotSimulator(SimulatedArm, RobotLink, ReplyQuality):
     """The simulated KUKA controller; see the module docstring.
 
     Create it (binds its socket), then :meth:`run` it (blocking; in a thread
@@ -100,12 +104,6 @@ class FriRobotSimulator:
     """
 
     def __init__(self, config: Optional[RobotSimConfig] = None, faults: Optional[FaultConfig] = None):
-        # Imported here so `--help` is fast and the module imports without Drake.
-        from pydrake.systems.analysis import Simulator
-        from pydrake.systems.framework import DiagramBuilder
-
-        from drake_energy_ctrl.stations.sim_station import add_simulated_iiwa_station
-
         self.config = config if config is not None else RobotSimConfig()
         c = self.config
         if not 0.001 - 1e-12 <= c.send_period <= 0.1 + 1e-12:
@@ -123,35 +121,8 @@ class FriRobotSimulator:
         if q0.shape != (NUM_JOINTS,):
             raise ValueError(f"q0 must have {NUM_JOINTS} values, got {q0.size}")
 
-        builder = DiagramBuilder()
-        self._station = add_simulated_iiwa_station(builder, time_step=self._h, q0=q0, name="robot")
-        self._diagram = builder.Build()
-        self._simulator = Simulator(self._diagram)
-        self._context = self._simulator.get_mutable_context()
-        self._station_context = self._station.GetMyMutableContextFromRoot(self._context)
-        self._plant = self._station.plant
-        self._plant_context = self._plant.GetMyMutableContextFromRoot(self._context)
-        self._torque_port = self._station.GetInputPort("torque_commanded")
-        # One fixed input value, overwritten in place each tick (no per-tick allocation).
-        self._torque_value = self._torque_port.FixValue(self._station_context, np.zeros(NUM_JOINTS))
-        self._measured_ports = [
-            self._station.GetOutputPort(name) for name in ("position_measured", "torque_measured", "torque_external")
-        ]
-        self._simulator.Initialize()
-        self._position_mode = c.client_command_mode == "position"
-        self._joint_control = (
-            JointPositionControl(self._plant, self._plant_context, self._h, c.position_bandwidth)
-            if self._position_mode
-            else None
-        )
-
-        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        self._sock.bind((c.bind_host, c.port))
-        self._sock.setblocking(False)
-        self._reader = DatagramReader(self._sock, 4096)
-        self._client = (socket.gethostbyname(c.client_host), int(c.client_port))
-        self._peer = None  # (host, port) the replies come from, once one has
+        self._build_arm(q0)  # the plant (Drake is imported here, so `--help` is fast)
+        self._open_link()
 
         self._stop = threading.Event()
         self.stats = RobotSimStats()
@@ -205,92 +176,6 @@ class FriRobotSimulator:
             np.array(self._record_state),
             np.array(self._record_torque).reshape(-1, NUM_JOINTS),
         )
-
-    # ------------------------------------------------------------------ internals
-    def _measure(self):
-        context = self._station_context
-        return tuple(port.Eval(context).copy() for port in self._measured_ports)
-
-    def _apply(self, torque) -> None:
-        """The drives' commanded torque from now on (the fixed input value, overwritten in place)."""
-        self._torque_value.GetMutableData().set_value(np.asarray(torque, dtype=float))
-
-    def _quality(self, window) -> ConnectionQuality:
-        c = self.config
-        if not window:
-            return ConnectionQuality.POOR
-        miss_share = 1.0 - sum(window) / c.quality_window  # an unfilled window counts as misses
-        if miss_share <= c.excellent_miss_share:
-            return ConnectionQuality.EXCELLENT
-        if miss_share <= c.good_miss_share:
-            return ConnectionQuality.GOOD
-        if miss_share <= c.fair_miss_share:
-            return ConnectionQuality.FAIR
-        return ConnectionQuality.POOR
-
-    _q_cmd_applied = None  # position mode: the joint position the controller follows (None: not commanding)
-
-    def _handle_datagram(self, data: bytes, arrival: float, state: SessionState):
-        """Check one reply that reached the robot; return it if valid."""
-        try:
-            command = self._codec.decode_command(data)
-        except FriDecodeError as error:
-            self.stats.invalid_replies += 1
-            _log.warning("fri-sim: invalid reply (%s)", error)
-            return None
-        if state in (SessionState.COMMANDING_WAIT, SessionState.COMMANDING_ACTIVE):
-            # The client command mode's consistency check, every time: torque
-            # mode wants position and torque, position mode position only.
-            problem = reply_problem(self.config.client_command_mode, command.joint_position, command.joint_torque)
-            if problem is None and self._position_mode and self._q_cmd_applied is not None:
-                problem = self._joint_control.axis_delta_problem(command.joint_position, self._q_cmd_applied)
-            if problem is not None:
-                self.stats.invalid_replies += 1
-                _log.warning("fri-sim: reply %d %s in %s", command.sequence_counter, problem, state.name)
-                return None
-            if self._position_mode:
-                self._q_cmd_applied = np.asarray(command.joint_position, dtype=float)
-        self._book.replied(command.reflected_sequence_counter, arrival)
-        self.stats.replies += 1
-        return command
-
-    def _drain_socket(self, session_time):
-        while True:
-            try:
-                view, addr, arrival = self._reader.read()
-            except (BlockingIOError, InterruptedError):
-                return
-            except OSError as error:  # e.g. ICMP port unreachable surfaced on Linux
-                _log.debug("fri-sim: recvfrom: %s", error)
-                continue
-            data = bytes(view)  # it may wait in the link's queue (faults)
-            if addr[0] != self._client[0] or (self.config.strict_client and addr[1] != self._client[1]):
-                self.stats.foreign_datagrams += 1
-                if self.stats.foreign_datagrams == 1:
-                    _log.warning(
-                        "fri-sim: ignoring datagrams from %s:%d, not the client %s:%d", addr[0], addr[1], *self._client
-                    )
-                continue
-            if addr[:2] != self._peer:  # say whom it commands, the first time and whenever that changes
-                self._peer = tuple(addr[:2])
-                _log.info("fri-sim: replies come from %s:%d; that peer is the client it commands", *self._peer)
-            if self.config.lockstep:
-                # Lockstep: the link's delays are robot time, and the tick
-                # waits until the reply it expects has come off the socket.
-                try:
-                    reflected = self._codec.decode_command(data).reflected_sequence_counter
-                    self._arrived_upto = max(self._arrived_upto, reflected)
-                except FriDecodeError:
-                    pass
-                self._faults.receive(data, session_time, session_time)
-            else:
-                self._faults.receive(data, arrival, session_time)
-
-    def _send_raw(self, data: bytes):
-        try:
-            self._sock.sendto(data, self._client)
-        except OSError as error:  # client not there yet: ICMP refused
-            _log.debug("fri-sim: sendto: %s", error)
 
     # ------------------------------------------------------------------ main loop
     def run(self) -> RobotSimStats:
@@ -563,19 +448,3 @@ class FriRobotSimulator:
         set_state(SessionState.IDLE, k * h)
         self._finish_stats(state)
         return stats
-
-    def _finish_stats(self, state):
-        stats = self.stats
-        stats.final_state = int(state)
-        stats.faults = dataclasses.asdict(self._faults.counts)
-        everything = np.array(self._book.latencies)
-        active = np.array([lat for lat, a in zip(self._book.latencies, self._book.active_flags) if a])
-        # Shares are of the messages sent, so unanswered ones count against them.
-        for prefix, latencies, sent in (("", everything, stats.sent), ("active_", active, stats.sent_active)):
-            if latencies.size:
-                setattr(stats, prefix + "latency_p50", float(np.percentile(latencies, 50)))
-                setattr(stats, prefix + "latency_p99", float(np.percentile(latencies, 99)))
-                setattr(stats, prefix + "latency_max", float(latencies.max()))
-                denominator = max(sent, latencies.size)
-                setattr(stats, prefix + "share_within_1ms", float(np.sum(latencies <= 1e-3)) / denominator)
-                setattr(stats, prefix + "share_within_5ms", float(np.sum(latencies <= 5e-3)) / denominator)
