@@ -1,9 +1,9 @@
 """Plausibility of received FRI samples: new robot sessions, time stamps, joint range and speed.
 
-:class:`SampleChecks` is a mixin of ``stations/fri_client.py``'s ``FriClient``
-(it reads the client's discrete state layout from ``stations/fri_records.py``
+:class:`SampleChecks` is a mixin of ``stations/fri/client.py``'s ``FriClient``
+(it reads the client's discrete state layout from ``stations/fri/records.py``
 and the joint limits set up in its constructor); the reactions to what it
-finds are listed in ``stations/fri_station.py``.
+finds are listed in ``stations/fri/station.py``.
 """
 
 from __future__ import annotations

@@ -1,8 +1,9 @@
 """The FRI client's records: port names, status counters, state layout, the receive log, rate-limited logging.
 
-Shared by ``stations/fri_client.py`` (the LeafSystem that talks to the
-robot), ``stations/fri_checks.py`` (plausibility of received samples) and
-``stations/fri_station.py`` (the station around them).
+Shared by ``stations/fri/client.py`` (the LeafSystem that talks to the
+robot) and its mixins, ``stations/fri/core_client.py`` (the client on the
+compiled core), ``stations/fri/client_base.py`` (the ports both declare) and
+``stations/fri/station.py`` (the station around them).
 """
 
 from __future__ import annotations

@@ -1,9 +1,9 @@
 """The FRI client's reply side: the torque gate, the rate-limited command, the reply datagram, the fade-out.
 
-:class:`ReplySide` is a mixin of ``stations/fri_client.py``'s ``FriClient``
-(it works on the client's discrete state layout, ``stations/fri_records.py``,
+:class:`ReplySide` is a mixin of ``stations/fri/client.py``'s ``FriClient``
+(it works on the client's discrete state layout, ``stations/fri/records.py``,
 and its socket, codec and counters); what is sent in which session state is
-listed in ``stations/fri_station.py``.
+listed in ``stations/fri/station.py``.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Reading FRI datagrams: one preallocated buffer, and the kernel's arrival time of each datagram.
 
-Both ends of the FRI link (``stations/fri_client.py`` and ``fri_sim/robot.py``)
+Both ends of the FRI link (``stations/fri/client.py`` and ``fri_sim/link.py``)
 read through :class:`DatagramReader`.  It receives into one buffer allocated
 once (``recvmsg_into``), so the 1 kHz loop does not allocate a new bytes
 object per message, and on Linux it asks the kernel for each datagram's
