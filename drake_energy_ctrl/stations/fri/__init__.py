@@ -1,11 +1,14 @@
 """KUKA Fast Robot Interface (FRI) for the iiwa: the wire protocol as KUKA's client SDK speaks it, and the station.
 
-- ``codec``: FRI messages as dataclasses, and the wire codecs (``fri1``, ``fri2.5``, ``fri2.7``);
+- ``codec``: the wire codecs (``fri1``, ``fri2.5``, ``fri2.7``), where every name of the messages
+  and codecs is imported from; its parts ``messages`` (FRI messages as dataclasses, the enums),
+  ``protobuf_codec`` (the field-by-field encoding and decoding) and ``framing`` (FRI 2.7's frame);
 - ``fri_messages.proto`` / ``fri_messages_v2.proto``: this project's own schemas
   (generated ``*_pb2.py`` checked in);
 - ``config``: ``FriConfig``, the settings of a scenario's ``robot: !Fri``;
 - ``udp``, ``realtime``: the socket and the real-time settings of the loop;
-- ``client``, ``reply``, ``records``, ``checks``: the client side of a session;
+- ``client``, ``receive``, ``checks``, ``reply``, ``records``: the client side of a session in Python
+  (``client_base``: the ports, state and events both clients share);
 - ``_core`` (compiled from ``src/fri_core/``), ``core``: the C++ core that owns the socket and answers
   every robot message on its own thread, with the reply-side safety; ``core_client``: the LeafSystem
   that exchanges snapshots with it (the station's default client);
