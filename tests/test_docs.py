@@ -97,3 +97,42 @@ def test_the_cli_page_shows_the_commands_own_help():
     r = subprocess.run([sys.executable, str(ROOT / "scripts" / "cli_help.py"), "--check"], capture_output=True,
                        text=True, timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+#: The issue's "no module over ~500 lines": the limit with its tilde.
+MAX_MODULE_LINES = 510
+
+
+def _modules() -> list[str]:
+    """Every public module of the package, dotted (``__init__`` as its package; ``_*``, ``__main__`` and the
+    protobuf modules generated from the ``.proto`` files left out)."""
+    names = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        rel = path.relative_to(ROOT).with_suffix("")
+        if rel.name == "__main__" or rel.name.endswith("_pb2") or (rel.name.startswith("_") and rel.name != "__init__"):
+            continue
+        names.append(".".join(rel.parts[:-1] if rel.name == "__init__" else rel.parts))
+    return names
+
+
+def test_every_module_is_in_the_api_reference():
+    text = "\n".join(p.read_text() for p in (ROOT / "docs" / "api").glob("*.md"))
+    documented = set(re.findall(r"^\.\. automodule:: ([\w.]+)\s*$", text, re.M))
+    missing = [m for m in _modules() if m not in documented]
+    assert not missing, f"modules without an automodule block in docs/api/: {missing}"
+    def exists(name: str) -> bool:
+        path = ROOT.joinpath(*name.split("."))
+        return path.with_suffix(".py").is_file() or (path / "__init__.py").is_file()
+
+    assert all(exists(m) for m in documented), "docs/api/ names modules that do not exist"
+
+
+def test_no_module_is_over_about_500_lines():
+    sizes = {
+        str(p.relative_to(ROOT)): len(p.read_text().splitlines())
+        for p in PACKAGE.rglob("*.py")
+        if not p.stem.endswith("_pb2")  # generated from the .proto files
+    }
+    assert len(sizes) > 100
+    over = {p: n for p, n in sizes.items() if n > MAX_MODULE_LINES}
+    assert not over, f"split these by concern (docs/dev/layers.md): {over}"
