@@ -570,10 +570,16 @@ def test_close_fades_the_torque_out(tau, cycles):
         closed_in = time.perf_counter() - t0
     robot.join()
     torques = [r.joint_torque for r in robot.replies if r is not None]
-    assert len(torques) == n + cycles and robot.replies[-1] is None, ([t[0] for t in torques], [r is None for r in robot.replies])
-    np.testing.assert_allclose(torques[n - 1], tau)
+    # The fade starts with the first reply the core sends after close(): the reply to message n, or, when
+    # the core's thread had not yet sent the reply to message n-1 (whose command the diagram published
+    # just before AdvanceTo returned) by then, already that one.  Which of the two depends on the
+    # scheduler, not on the station, so both are right; what follows from it is checked exactly.
+    full = next(k for k, t in enumerate(torques) if not np.allclose(t, tau))
+    assert full in (n - 1, n), ([t[0] for t in torques], [r is None for r in robot.replies])
+    assert len(torques) == full + cycles and robot.replies[-1] is None, ([t[0] for t in torques], [r is None for r in robot.replies])
+    assert all(r is not None for r in robot.replies[: full + cycles])  # no reply skipped before the end
     for i in range(1, cycles + 1):
-        np.testing.assert_allclose(torques[n - 1 + i], tau * (1.0 - i / cycles), rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(torques[full - 1 + i], tau * (1.0 - i / cycles), rtol=1e-12, atol=1e-12)
     assert_no_torque_jump(robot.replies, 1.0, scale=np.full(7, 2.0))
     assert closed_in < 5.0
     # The robot gone: close returns after one receive timeout.
