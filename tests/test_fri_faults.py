@@ -574,7 +574,8 @@ def test_close_fades_the_torque_out(tau, cycles):
     # the core's thread had not yet sent the reply to message n-1 (whose command the diagram published
     # just before AdvanceTo returned) by then, already that one.  Which of the two depends on the
     # scheduler, not on the station, so both are right; what follows from it is checked exactly.
-    full = next(k for k, t in enumerate(torques) if not np.allclose(t, tau))
+    reached = next(k for k, t in enumerate(torques) if np.allclose(t, tau))  # after the rate-limited ramp
+    full = next(k for k, t in enumerate(torques) if k > reached and not np.allclose(t, tau))
     assert full in (n - 1, n), ([t[0] for t in torques], [r is None for r in robot.replies])
     assert len(torques) == full + cycles and robot.replies[-1] is None, ([t[0] for t in torques], [r is None for r in robot.replies])
     assert all(r is not None for r in robot.replies[: full + cycles])  # no reply skipped before the end
