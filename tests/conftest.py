@@ -67,6 +67,11 @@ TEST_MARKS = {
     ("test_constraints", "test_distance_matches_brute_force_nearest_point_of_dense_samples"): ("slow",),
     ("test_cli", "test_missing_file_and_bad_option"): ("slow",),
     ("test_wall_braking", "test_a_link_thrown_at_a_wall_stops_before_it_with_the_brake"): ("slow",),
+    # Trials, reproduce and the examples are slow by the markers' definition (docs/dev/testing.md).
+    ("test_trials_envelope", "test_people_are_drawn_inside_the_envelope_by_default_and_outside_with_beyond"): ("slow",),
+    ("test_claim_verdicts", "test_reproduce_cut_short_says_not_exercised_and_strict_fails_it"): ("slow",),
+    ("test_claim_verdicts", "test_a_short_healthy_run_is_passed_and_not_exercised_and_strict_refuses_it"): ("slow",),
+    ("test_user_builder", "test_the_example_runs_with_its_own_station_and_with_the_shipped_one"): ("slow",),
     ("test_wall_braking", "test_a_push_far_outside_the_envelope_is_reported_so_and_the_brake_still_holds_c2"): ("slow",),
 }
 
