@@ -121,3 +121,24 @@ def test_the_cli_refuses_with_exit_2_and_one_line(tmp_path, capsys):
     assert main(["simulate", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith(f"error: {path}: controller.E_max: 12 J is more than wall")
+
+
+def test_points_the_joints_cannot_move_along_a_wall_are_not_its_weakest_link(scenario1):
+    """Link 1's and 2's origins lie on joint 1's axis: no joint moves them along C1's normal (J^T u = 0).
+
+    With a soft wall (5 N/m: the field never saturates) their figure without the drives' cap once
+    came out smallest and made the wall's F_drive inf, which no JSON file can hold.
+    """
+    import json
+
+    s = copy.deepcopy(scenario1)
+    s.wall_field.stiffness = 5.0
+    env = scenario_envelope(s)
+    assert all(np.isfinite(w.F_drive_N) and w.link not in ("iiwa_link_1", "iiwa_link_2") for w in env.walls)
+    json.dumps(env.to_dict(), allow_nan=False)
+    # A wall that acts on link 1 only: nothing reaches it from q0; its figures are None in the JSON.
+    s.walls = s.walls[:1]
+    s.walls[0].links = ["iiwa_link_1"]
+    data = scenario_envelope(s).to_dict()
+    assert data["walls"][0]["E_stop_J"] is None and data["walls"][0]["link"] == "none"
+    json.dumps(data, allow_nan=False)

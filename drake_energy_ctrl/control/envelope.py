@@ -20,7 +20,11 @@ the effort limits ``tau_max``:
 - ``v_stop = sqrt(2 E_stop / m_u)``, ``m_u = 1 / (u^T J M^-1 J^T u)``: the largest
   approach speed of the point along ``u`` it stops (a kinetic energy T moves the
   point along ``u`` at most at ``sqrt(2 T / m_u)``, so a wall with
-  ``E_stop >= T`` stops any motion of energy T).
+  ``E_stop >= T`` stops any motion of energy T);
+- a point the joints cannot move along ``u`` at q0 (``|J^T u| < 1e-6``, e.g. a link
+  origin on joint 1's axis) cannot be driven into the wall and is left out; a wall
+  none of whose points moves along ``u`` has every figure infinite (None in
+  ``to_dict``).
 
 Per joint limit (eqs. 23-24), with ``m_i = 1 / (M^-1)_ii``:
 
@@ -80,6 +84,17 @@ def absorbed_energy(force, low: float, high: float, cap: float) -> tuple[float, 
     return E, d_sat
 
 
+def _finite_or_none(value):
+    """``value`` with every non-finite float replaced by None, through dicts and lists."""
+    if isinstance(value, dict):
+        return {k: _finite_or_none(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_finite_or_none(v) for v in value]
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
+
+
 @dataclass
 class WallEnvelope:
     name: str
@@ -133,16 +148,19 @@ class Envelope:
         return min(items)[1] if items else "none"
 
     def to_dict(self) -> dict:
-        return {
-            "E_max_J": self.E_max_J,
-            "E_stop_J": self.E_stop_J,
-            "W_people_J": self.W_people_J,
-            "weakest": self.weakest(),
-            "braking": self.braking,
-            "wall_braking": self.wall_braking,
-            "walls": [asdict(w) for w in self.walls],
-            "joints": [asdict(j) for j in self.joints],
-        }
+        """The figures as JSON-ready values (a non-finite figure, e.g. a wall nothing can reach, is None)."""
+        return _finite_or_none(
+            {
+                "E_max_J": self.E_max_J,
+                "E_stop_J": self.E_stop_J,
+                "W_people_J": self.W_people_J,
+                "weakest": self.weakest(),
+                "braking": self.braking,
+                "wall_braking": self.wall_braking,
+                "walls": [asdict(w) for w in self.walls],
+                "joints": [asdict(j) for j in self.joints],
+            }
+        )
 
     def summary(self) -> list[str]:
         """Lines for a person: the envelope, then each wall and joint limit."""
@@ -204,9 +222,13 @@ def wall_envelope(
         with np.errstate(divide="ignore"):
             F_drive = float(np.min(np.where(np.abs(Ju) > 1e-12, effort / np.abs(Ju), np.inf)))
         m = 1.0 / float(Ju @ Minv @ Ju) if float(Ju @ Minv @ Ju) > 0 else np.inf
+        if not (np.linalg.norm(Ju) >= 1e-6 and np.isfinite(F_drive) and np.isfinite(m)):
+            continue  # the joints cannot move this point along u at q0 (as the brake's kernel): not at risk
         E_field, d_sat = absorbed_energy(lambda d: wall_force(d, x, l, gamma, d_min), d_min, x, F_drive)
-        E = max(E_field, braking * F_drive * (x - d_min)) if np.isfinite(F_drive) else E_field
-        v = float(np.sqrt(2 * E / m)) if np.isfinite(m) else float("inf")
+        E = max(E_field, braking * F_drive * (x - d_min))
+        v = float(np.sqrt(2 * E / m))
         if best is None or E < best.E_stop_J or (E == best.E_stop_J and v < best.v_stop_m_s):
             best = WallEnvelope(wall.name, link_names[idx[k]], F_drive, F_field, d_sat, E, v, m, x, E_field)
+    if best is None:  # no point of the wall's links moves along u: nothing can reach it from q0
+        best = WallEnvelope(wall.name, "none", np.inf, F_field, d_min, np.inf, np.inf, np.inf, x, np.inf)
     return best
