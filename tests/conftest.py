@@ -14,6 +14,7 @@ import pytest
 #: scenarios or many runs.
 MODULE_MARKS = {
     "test_fri_closed_loop": ("fri", "slow"),
+    "test_fri_sim_session": ("fri",),
     "test_fri_core_station": ("fri",),
     "test_fri_core_udp": ("fri",),
     "test_fri_faults": ("fri",),

@@ -43,7 +43,8 @@ class RobotSimConfig:
     # Time in COMMANDING_WAIT before COMMANDING_ACTIVE, s (and a valid reply
     # to the last message: see the module docstring).
     wait_duration: float = 0.02
-    # After an abort, start commanding again this long after quality is GOOD, s;
+    # After an abort, or a start of commanding refused in COMMANDING_WAIT (no valid reply in time,
+    # or the connection quality falling), start commanding again this long after quality is GOOD, s;
     # negative: never (the app's motion ended with an error).
     restart_after: float = -1.0
     # Sliding window for the connection quality, cycles.  A cycle is "on time"

@@ -45,13 +45,20 @@ class RobotLink:
     _q_cmd_applied = None  # position mode: the joint position the controller follows (None: not commanding)
 
     def _handle_datagram(self, data: bytes, arrival: float, state: SessionState):
-        """Check one reply that reached the robot; return it if valid."""
+        """Check one reply that reached the robot; return it if valid.
+
+        The reply is judged by the session state of the message it answers (its reflected sequence
+        counter), not the robot's state when it arrives: a reply to a MONITORING_READY message that
+        comes after the robot moved to COMMANDING_WAIT rightly carries no torque.  A reply to a
+        message the robot never sent (or one older than it keeps) is judged by the current ``state``.
+        """
         try:
             command = self._codec.decode_command(data)
         except FriDecodeError as error:
             self.stats.invalid_replies += 1
             _log.warning("fri-sim: invalid reply (%s)", error)
             return None
+        state = getattr(self, "_sent_states", {}).get(command.reflected_sequence_counter, state)
         if state in (SessionState.COMMANDING_WAIT, SessionState.COMMANDING_ACTIVE):
             # The client command mode's consistency check, every time: torque
             # mode wants position and torque, position mode position only.

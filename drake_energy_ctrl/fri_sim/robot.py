@@ -95,6 +95,10 @@ from drake_energy_ctrl.fri_sim.replies import ReplyBook
 _log = logging.getLogger(__name__)
 
 
+#: How many of the newest messages' session states are kept to judge late replies by (s at 1 kHz: 2 s).
+_SENT_STATES_KEPT = 2000
+
+
 class FriRobotSimulator(SimulatedArm, RobotLink, ReplyQuality):
     """The simulated KUKA controller; see the module docstring.
 
@@ -134,6 +138,7 @@ class FriRobotSimulator(SimulatedArm, RobotLink, ReplyQuality):
         self._record_q: list = []
         self._record_state: list = []
         self._record_torque: list = []
+        self._sent_states: dict = {}  # sequence counter -> session state it was sent in (see ``run``)
 
     # ------------------------------------------------------------------ API
     @property
@@ -200,6 +205,7 @@ class FriRobotSimulator(SimulatedArm, RobotLink, ReplyQuality):
         n_mult = max(1, int(c.receive_multiplier))
         delivered_max = -1  # newest monitoring message put on the wire
         self._arrived_upto = -1  # lockstep: newest message a reply (off the socket) reflects
+        self._sent_states = {}  # sequence counter -> the session state the message was sent in
 
         send_period_ms = int(round(h * 1000))
         hw = h * c.time_scale  # wall-clock time per tick, s
@@ -302,6 +308,13 @@ class FriRobotSimulator(SimulatedArm, RobotLink, ReplyQuality):
                     set_state(SessionState.MONITORING_WAIT, session_time)
             elif state == SessionState.COMMANDING_WAIT:
                 if quality < ConnectionQuality.GOOD:
+                    # The overlay does not start either: a refused start, as below (not retried
+                    # unless restart_after says so, as the app's motion ends with an error).
+                    stats.aborts += 1
+                    aborted = True
+                    _log.warning(
+                        "fri-sim: connection quality %s in COMMANDING_WAIT: back to MONITORING_WAIT", quality.name
+                    )
                     set_state(SessionState.MONITORING_WAIT, session_time)
                 elif wait_valid == 0 and session_time - state_since > c.command_timeout + c.wait_duration:
                     # No valid command (jointPosition and jointTorque) in time:
@@ -370,6 +383,8 @@ class FriRobotSimulator(SimulatedArm, RobotLink, ReplyQuality):
                 tracking_performance=(1.0 if state == SessionState.COMMANDING_ACTIVE else 0.0) if commanding else None,
             )
             datagram = self._codec.encode_monitoring(message)
+            self._sent_states[k] = state  # a reply is judged by the state of the message it answers
+            self._sent_states.pop(k - _SENT_STATES_KEPT, None)
             self._record_t.append(plant_time)
             self._record_q.append(q)
             self._record_state.append(int(state))
