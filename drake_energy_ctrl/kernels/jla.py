@@ -98,8 +98,9 @@ def _smoothstep(x):
 
 
 @njit
-def _brake(T, s, budget, onset):
-    """The braking torque's size at kinetic energy T (J) with s (rad) left to go and a torque budget (N m)."""
+def brake_size(T, s, budget, onset):
+    """A speed-aware brake's size at kinetic energy T (J) with s left to go and a budget (the joint-limit
+    brake: rad and N m; the wall brake of ``kernels/walls.py``: m and N): ``budget r w(r)``, ``r = T / (budget s)``."""
     if not T > 0.0:
         return 0.0
     if not s > 0.0:
@@ -128,11 +129,11 @@ def braking(q, v, inv_m, q_lower, q_upper, dq_min, effort, share, onset):
         budget = share * effort[i]
         if vi < 0.0:
             s = q[i] - q_lower[i] - dq_min
-            tau = _brake(T, s, budget, onset)
+            tau = brake_size(T, s, budget, onset)
             out[i] = tau if tau < effort[i] else effort[i]
         else:
             s = q_upper[i] - q[i] - dq_min
-            tau = _brake(T, s, budget, onset)
+            tau = brake_size(T, s, budget, onset)
             out[i] = -(tau if tau < effort[i] else effort[i])
         if vi != vi or inv_m[i] != inv_m[i]:
             out[i] = np.nan

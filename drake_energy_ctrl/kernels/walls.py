@@ -30,6 +30,7 @@ import math
 
 import numpy as np
 from drake_energy_ctrl.kernels.jit import njit
+from drake_energy_ctrl.kernels.jla import brake_size
 
 
 def kernel_array(a) -> np.ndarray:
@@ -292,12 +293,6 @@ def points_spheres(p_W, centers, radii, d, u):
             u[w, k, 0], u[w, k, 1], u[w, k, 2] = out[1], out[2], out[3]
 
 
-@njit
-def _smoothstep(z):
-    z = min(max(z, 0.0), 1.0)
-    return z * z * (3.0 - 2.0 * z)
-
-
 #: Below this |J^T u| (N m per N) the joints cannot move the point along u: nothing to brake.
 _BRAKE_MIN_LEVER = 1e-6
 
@@ -338,9 +333,7 @@ def _pair_brake(joint_axes, i, px, py, pz, ux, uy, uz, v, s, share, onset, effor
         inv_mu += g[j] * row
     if not (inv_mu > 0.0 and f_drive < np.inf):
         return 0.0
-    budget = share * f_drive
-    r = 0.5 * vu * vu / (inv_mu * budget * s)
-    fb = budget * r * _smoothstep((r - onset) / (1.0 - onset))
+    fb = brake_size(0.5 * vu * vu / inv_mu, s, share * f_drive, onset)
     return fb if fb < f_drive else f_drive
 
 
