@@ -29,7 +29,8 @@ _log = logging.getLogger("drake_energy_ctrl.fri_sim.robot")
 
 
 class RobotLink:
-    """The socket side of the simulator (needs ``config``, ``stats``, ``_codec``, ``_faults``, ``_book``)."""
+    """The socket side of the simulator (needs ``config``, ``stats``, ``_codec``, ``_faults``, ``_book``,
+    ``_sent_states``)."""
 
     def _open_link(self) -> None:
         """Bind the robot's socket (non-blocking) and resolve the client's address."""
@@ -58,7 +59,7 @@ class RobotLink:
             self.stats.invalid_replies += 1
             _log.warning("fri-sim: invalid reply (%s)", error)
             return None
-        state = getattr(self, "_sent_states", {}).get(command.reflected_sequence_counter, state)
+        state = self._sent_states.get(command.reflected_sequence_counter, state)
         if state in (SessionState.COMMANDING_WAIT, SessionState.COMMANDING_ACTIVE):
             # The client command mode's consistency check, every time: torque
             # mode wants position and torque, position mode position only.
