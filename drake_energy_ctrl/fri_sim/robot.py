@@ -95,7 +95,7 @@ from drake_energy_ctrl.fri_sim.replies import ReplyBook
 _log = logging.getLogger(__name__)
 
 
-#: How many of the newest messages' session states are kept to judge late replies by (s at 1 kHz: 2 s).
+#: How many of the newest messages' session states are kept to judge late replies by (2 s at 1 kHz).
 _SENT_STATES_KEPT = 2000
 
 
