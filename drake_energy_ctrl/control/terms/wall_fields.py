@@ -355,24 +355,8 @@ class WallFields(LeafSystem):
         walls = self._walls
         p_WP = np.ascontiguousarray(p_WP, dtype=float)
         d, u, new_side = walls.point_distances_in_world(p_WP, side)  # (W, P), (W, P, 3), (W, P)
-        sig, forces, torque = np.empty((W, P)), np.empty((P, 3)), np.empty(self._n)
-        pair_field(
-            d,
-            u,
-            np.ascontiguousarray(np.broadcast_to(p_WP, (W, P, 3))),
-            self._mask_T,
-            self._link_index,
-            self._x,
-            stiffness_scale * self._l,
-            self._gamma,
-            self._d_min,
-            self._c,
-            np.ascontiguousarray(kin._axes()),
-            np.ascontiguousarray(kin.v, dtype=float),
-            sig,
-            forces,
-            torque,
-            *self._brake_args(kin),
+        sig, forces, torque = self._pair_field(
+            kin, d, u, np.broadcast_to(p_WP, (W, P, 3)), self._link_index, stiffness_scale
         )
         return WallFieldValues(torque, d.T, sig.T, forces, p_WP, new_side)
 
@@ -380,14 +364,19 @@ class WallFields(LeafSystem):
         """Body contact: every (row, wall) pair on one (W, P) layout with its own application point."""
         body = self._body
         d, u, p, p_rows, new_side, new_body_side = body.evaluate(kin, side, body_side)
-        W, P = d.shape
-        sig, forces, torque = np.empty((W, P)), np.empty((P, 3)), np.empty(self._n)
+        sig, forces, torque = self._pair_field(kin, d, u, p, body.link_index, stiffness_scale)
+        return WallFieldValues(torque, d.T, sig.T, forces, p_rows, new_side, p.transpose(1, 0, 2), new_body_side)
+
+    def _pair_field(self, kin: KinematicsData, d, u, p, link, stiffness_scale: float) -> tuple:
+        """``kernels.walls.pair_field`` on (W, R) pairs: sigma (W, R), the forces (R, 3) and the torque (n,)."""
+        W, R = d.shape
+        sig, forces, torque = np.empty((W, R)), np.empty((R, 3)), np.empty(self._n)
         pair_field(
             np.ascontiguousarray(d),
             np.ascontiguousarray(u),
             np.ascontiguousarray(p),
             self._mask_T,
-            body.link_index,
+            link,
             self._x,
             stiffness_scale * self._l,
             self._gamma,
@@ -400,7 +389,7 @@ class WallFields(LeafSystem):
             torque,
             *self._brake_args(kin),
         )
-        return WallFieldValues(torque, d.T, sig.T, forces, p_rows, new_side, p.transpose(1, 0, 2), new_body_side)
+        return sig, forces, torque
 
     def _brake_args(self, kin: KinematicsData) -> tuple:
         """The brake's arguments of ``kernels.walls.pair_field``: rho, its onset, the effort limits, M(q)^-1."""
