@@ -130,3 +130,43 @@ def test_a_lossy_link_fails_the_run_and_the_log_shows_every_gap(tmp_path, fri_si
     assert len(log["fri_rx_sequence_counter"]) >= received
     assert np.sum(log["fri_rx_gap"][:received]) == status["lost"]
     assert status["lost"] <= injected  # the injector went on losing after the run (the fade-out, the end)
+
+
+_NOTHING_COMPILES_IN_THE_RUN = r"""
+import sys
+from numba.core.registry import CPUDispatcher
+from pydrake.systems.analysis import Simulator
+from drake_energy_ctrl.config import load_scenario
+from drake_energy_ctrl.studies.run import _warm_up
+from drake_energy_ctrl.wiring.builder import build_diagram
+
+def signatures():
+    return {f"{m.__name__}.{k}": len(v.signatures) for m in list(sys.modules.values())
+            if getattr(m, "__name__", "").startswith("drake_energy_ctrl")
+            for k, v in list(vars(m).items()) if isinstance(v, CPUDispatcher)}
+
+built = build_diagram(load_scenario(sys.argv[1]))
+simulator = Simulator(built.diagram)
+_warm_up(built, simulator.get_context())
+before = signatures()
+simulator.Initialize()
+simulator.AdvanceTo(0.05)
+after = signatures()
+print(sum(before.values()), sorted(k for k in after if after[k] != before.get(k, 0)))
+"""
+
+
+def test_the_warm_up_compiles_every_kernel_a_tick_calls():
+    """The warm-up before the session (run_scenario's) leaves no kernel to compile in a robot cycle.
+
+    In a fresh interpreter (no kernel compiled yet in it): after the warm-up, 50 ticks of scenario 1
+    add no signature to any compiled kernel. The loggers' field potentials (the energy accounting)
+    were compiled in the run's first ticks before, seconds each when numba's cache was cold, and the
+    robot, already commanding, waited.
+    """
+    r = subprocess.run([sys.executable, "-c", _NOTHING_COMPILES_IN_THE_RUN,
+                        str(ROOT / "diagrams" / "scenario1_multi_wall.yaml")],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    compiled, late = r.stdout.strip().splitlines()[-1].split(" ", 1)
+    assert int(compiled) > 10 and late == "[]", r.stdout

@@ -210,11 +210,16 @@ def late_people(scenario, end: float) -> list[str]:
 
 
 def _warm_up(built, root_context) -> None:
-    """Evaluate the controller once before the run starts.
+    """Evaluate, once before the run starts, everything the run computes each tick.
 
-    Its first evaluation is slower than the others (first calls into numpy
-    and Drake); against a robot that expects a reply within milliseconds of
-    COMMANDING_ACTIVE it must not be the first cycle's.
+    The first evaluation of a term is far slower than the others: first calls
+    into numpy and Drake, and the compiled kernels (``kernels/``) are compiled
+    on their first call, seconds each when numba's cache is cold.  Against a
+    robot that expects a reply within milliseconds of COMMANDING_ACTIVE none of
+    that may happen in a cycle, so the station's torque input (the controller)
+    is evaluated first and then every connected input port of every system
+    (the loggers' inputs: the energy accounting's field potentials, the
+    monitors), at the context's initial state.
     """
     port = built.station.GetInputPort("torque_commanded")
     context = built.station.GetMyContextFromRoot(root_context)
@@ -222,6 +227,12 @@ def _warm_up(built, root_context) -> None:
         port.Eval(context)
     except RuntimeError:  # nothing connected (a diagram without a controller)
         pass
+    for system in built.diagram.GetSystems():
+        sub = system.GetMyContextFromRoot(root_context)
+        for i in range(system.num_input_ports()):
+            port = system.get_input_port(i)
+            if port.HasValue(sub):
+                port.Eval(sub)
 
 
 def _evaluate(scenario, built, log, failure, status):
