@@ -158,7 +158,7 @@ def run_lockstep(script, config=None, torque=TAU, wall_limit=60.0):
     config = config or FriConfig(port=0, await_command=LOCKSTEP, receive_timeout=0.5, startup_timeout=3.0,
                                  torque_ramp_time=0.004)
     diagram, station, source = build(config, torque=torque)
-    robot = LockStepRobot(station.local_port(), script).start()
+    robot = LockStepRobot(station, script).start()
     simulator = Simulator(diagram)
     trace = []
     try:
@@ -345,7 +345,7 @@ def test_non_finite_controller_output_holds_and_fades():
     script += [(mon(11, S.COMMANDING_ACTIVE), False)]  # its reply comes after the run
     config = FriConfig(port=0, await_command=LOCKSTEP, receive_timeout=0.5, startup_timeout=3.0, torque_ramp_time=0.004)
     diagram, station, source = build(config, torque=TAU)
-    robot = LockStepRobot(station.local_port(), script).start()
+    robot = LockStepRobot(station, script).start()
     simulator = Simulator(diagram)
     try:
         simulator.Initialize()
@@ -559,7 +559,7 @@ def test_close_fades_the_torque_out(tau, cycles):
     script += [(mon(n + cycles + 1, S.COMMANDING_ACTIVE), False)]  # after the fade: no reply
     config = lockstep_config(torque_ramp_time=0.0, max_torque_step=2.0, fade_out_cycles=5)
     diagram, station, _ = build(config, torque=tau)
-    robot = LockStepRobot(station.local_port(), script, silence=0.05).start()
+    robot = LockStepRobot(station, script, silence=0.05).start()
     simulator = Simulator(diagram)
     try:
         simulator.Initialize()
@@ -585,7 +585,7 @@ def test_close_fades_the_torque_out(tau, cycles):
     assert closed_in < 5.0
     # The robot gone: close returns after one receive timeout.
     diagram, station, _ = build(lockstep_config(receive_timeout=0.05), torque=tau)
-    robot = LockStepRobot(station.local_port(), [(mon(k, S.COMMANDING_ACTIVE), True) for k in range(3)]).start()
+    robot = LockStepRobot(station, [(mon(k, S.COMMANDING_ACTIVE), True) for k in range(3)]).start()
     simulator = Simulator(diagram)
     simulator.Initialize()
     simulator.AdvanceTo(2 * H)

@@ -55,7 +55,7 @@ def _run(script, controller, config):
     builder.Connect(station.GetOutputPort("position_measured"), system.get_input_port())
     builder.Connect(system.get_output_port(), station.GetInputPort("torque_commanded"))
     diagram = builder.Build()
-    robot = LockStepRobot(station.local_port(), script).start()
+    robot = LockStepRobot(station, script).start()
     simulator = Simulator(diagram)
     try:
         simulator.Initialize()

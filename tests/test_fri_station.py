@@ -68,7 +68,11 @@ def mon(seq, state, quality=ConnectionQuality.EXCELLENT, q=Q0, t=None, **kw):
 class LockStepRobot:
     """A scripted robot: send a datagram, wait for the answer, send the next."""
 
-    def __init__(self, client_port, script, reply_timeout=2.0, silence=0.03, host="127.0.0.1", codec=CODEC):
+    def __init__(self, station, script, reply_timeout=2.0, silence=0.03, host="127.0.0.1", codec=CODEC):
+        # The station answers from Simulator.Initialize on (after the controller's first call):
+        # the script starts once it does, so no scripted message falls before that.
+        self.answering = lambda: station.answering
+        client_port = station.local_port()
         self.codec = codec
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind((host, 0))
@@ -81,6 +85,9 @@ class LockStepRobot:
         self.thread = threading.Thread(target=self._run, daemon=True)
 
     def _run(self):
+        deadline = time.monotonic() + 30.0
+        while not self.answering() and time.monotonic() < deadline:
+            time.sleep(0.001)
         for item, expect in self.script:
             if isinstance(item, float):  # a pause, s
                 time.sleep(item)
@@ -204,7 +211,7 @@ def test_replies_follow_the_state_table(closing):
         (mon(8, S.COMMANDING_ACTIVE), True),
         (mon(9, S.IDLE), False),
     ]
-    robot = LockStepRobot(station.local_port(), script).start()
+    robot = LockStepRobot(station, script).start()
     simulator = Simulator(diagram)
     simulator.Initialize()
     first = outputs(station, simulator)
@@ -264,7 +271,7 @@ def test_fri2_replies_header_only_while_monitoring(closing, protocol):
               (mon(1, S.COMMANDING_WAIT, commanded_joint_position=None), True),
               (mon(2, S.COMMANDING_ACTIVE, commanded_joint_position=None), True),
               (mon(3, S.COMMANDING_ACTIVE, commanded_joint_position=None), False)]
-    robot = LockStepRobot(station.local_port(), script, codec=codec).start()
+    robot = LockStepRobot(station, script, codec=codec).start()
     simulator = Simulator(diagram)
     simulator.Initialize()
     simulator.AdvanceTo(1 * H)
@@ -288,7 +295,7 @@ def test_receive_multiplier_and_measured_position_option(closing):
               (mon(1, S.COMMANDING_WAIT, receive_multiplier=2, q=q1), True),
               (mon(2, S.COMMANDING_ACTIVE, receive_multiplier=2, q=q1), False),
               (mon(3, S.COMMANDING_ACTIVE, receive_multiplier=2, q=q1), True)]
-    robot = LockStepRobot(station.local_port(), script).start()
+    robot = LockStepRobot(station, script).start()
     simulator = Simulator(diagram)
     simulator.Initialize()
     simulator.AdvanceTo(2 * H)
@@ -313,7 +320,7 @@ def test_velocity_filter_matches_its_formula(closing):
     script = [(mon(k, S.COMMANDING_ACTIVE, q=Q0 + rate * k * H), True) for k in range(n)]
     # One lost message (seq n: never sent), then the next: dt = 2 ms from the timestamps.
     script.append((mon(n + 1, S.COMMANDING_ACTIVE, q=Q0 + rate * (n + 1) * H), False))
-    robot = LockStepRobot(station.local_port(), script).start()
+    robot = LockStepRobot(station, script).start()
     simulator = Simulator(diagram)
     simulator.Initialize()
     v_init = outputs(station, simulator)["velocity_estimated"]

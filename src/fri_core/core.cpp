@@ -238,9 +238,6 @@ void Core::loop() {
       return;
     }
   }
-  running_.store(true);
-  start_state_.store(1);
-
   struct Slot {
     uint8_t data[2048];
     size_t size = 0;
@@ -299,6 +296,14 @@ void Core::loop() {
     }
     for (int i = 0; i < cCount; ++i) counters_[i].store(session_.counters[i], std::memory_order_relaxed);
   };
+
+  // What the robot sent between the bind and this start (the client was still
+  // doing its first-call work) is history: no cycle of this session, no loss.
+  // It is read off the socket unanswered and counted (before_start).
+  while (receive(&slots[cur], MSG_DONTWAIT)) ++session_.counters[cBeforeStart];
+  counters_[cBeforeStart].store(session_.counters[cBeforeStart], std::memory_order_relaxed);
+  running_.store(true);  // from here on every datagram is this session's
+  start_state_.store(1);
 
   while (!stop_.load(std::memory_order_relaxed)) {
     if (fade_.load(std::memory_order_relaxed) && session_.fade_out_done()) fade_done_flag_.store(true);

@@ -15,7 +15,8 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 const char* const kCounterNames[] = {
     "received", "foreign", "malformed", "used", "stale", "reordered", "lost", "implausible", "reanchors",
     "restarts", "skipped", "late", "sent", "send_errors", "overruns", "stale_cycles", "stale_events",
-    "bad_command", "fade_out", "ring_overflow"};
+    "bad_command", "fade_out", "ring_overflow", "before_start"};
+static_assert(sizeof kCounterNames / sizeof kCounterNames[0] == cMalformedBase, "a name for every counter");
 
 inline int32_t seq_diff(uint32_t a, uint32_t b) { return int32_t(a - b); }
 

@@ -41,7 +41,7 @@ enum Disposition : int {
 enum Counter : int {
   cReceived, cForeign, cMalformed, cUsed, cStale, cReordered, cLost, cImplausible, cReanchors, cRestarts,
   cSkipped, cLate, cSent, cSendErrors, cOverruns, cStaleCycles, cStaleEvents, cBadCommand, cFadeOut,
-  cRingOverflow, cMalformedBase,  // + DecodeError (per reason)
+  cRingOverflow, cBeforeStart, cMalformedBase,  // + DecodeError (per reason)
   cCount = cMalformedBase + int(DecodeError::kCount)
 };
 const char* counter_name(int i);

@@ -123,6 +123,11 @@ class FriClientBase(LeafSystem):
         return self._config
 
     @property
+    def answering(self) -> bool:
+        """Whether the client answers the robot's messages now (the core: from the initialization event on)."""
+        return True
+
+    @property
     def was_active(self) -> bool:
         """Whether a COMMANDING_ACTIVE message was answered (the robot applied the station's torque)."""
         return self._was_active

@@ -28,10 +28,14 @@ and fades it to zero if it gets older than ``max_command_age`` of robot time
 holds each COMMANDING_ACTIVE reply until the diagram's command for it came,
 so every reply carries the command computed from the message it answers.
 
-First-call work happens before COMMANDING_ACTIVE: the core answers the
-robot on its own from construction on; the initialization event evaluates
-``torque_commanded`` once (the controller's first call), then waits for
-COMMANDING_ACTIVE.  It also checks the robot's ``sendPeriod`` against
+First-call work happens before the robot can command: the core binds its
+socket at construction but answers nothing until the initialization event
+has evaluated ``torque_commanded`` once (the controller's first call: caches,
+and the compiled kernels, seconds when numba's cache is cold) and started
+the core's thread; until then the robot hears no client and stays in
+MONITORING_WAIT, as a Sunrise app waits for its client.  What the robot sent
+meanwhile is read off unanswered and counted (``before_start``), not lost.
+The initialization event then waits for COMMANDING_ACTIVE.  It also checks the robot's ``sendPeriod`` against
 ``send_period`` at the first message that carries it: on a mismatch the
 station never commands (the torque stays zero) and ``run_problem`` says so in
 one line.
@@ -115,12 +119,7 @@ class FriCoreClient(FriClientBase):
         self._config = config
         self._h = float(config.send_period)
         self._rate = _RateLimited()
-        self._core = FriCore(config)
-        try:
-            self._core.start()
-        except RuntimeError as error:
-            self._core.close()
-            raise RuntimeError(str(error)) from None
+        self._core = FriCore(config)  # bound; started by the initialization event
         self._closed = False
         self._t0 = None  # robot time of the diagram's time 0
         self._stamp = 0.0  # robot time of the measurement in the Context
@@ -146,6 +145,11 @@ class FriCoreClient(FriClientBase):
     @property
     def core(self) -> FriCore:
         return self._core
+
+    @property
+    def answering(self) -> bool:
+        """Whether the core's thread runs (it starts in the initialization event; see the module docstring)."""
+        return self._core.running
 
     @property
     def refused(self) -> Optional[str]:
@@ -290,17 +294,23 @@ class FriCoreClient(FriClientBase):
     def _initialize(self, context, discrete_state):
         x = self._context_state(context)
         self._freeze_gc()
-        try:  # the controller's first call (caches, compilation) before the robot commands
+        try:  # the controller's first call (caches, compilation) before the robot hears a client
             self._torque_input(context)
         except Exception as error:  # noqa: BLE001  (reported, the run goes on)
             _log.warning("FRI: first evaluation of torque_commanded failed: %s", error)
+        if not self._closed and not self._core.running:
+            try:
+                self._core.start()
+            except RuntimeError as error:  # SCHED_FIFO or pinning refused: one line, nothing commanded
+                self._refused = str(error)
+                _log.error("FRI: %s", self._refused)
         deadline = time.monotonic() + self._config.startup_timeout
         _log.info(
             "FRI: waiting up to %.1f s on port %d for the robot to reach COMMANDING_ACTIVE",
             self._config.startup_timeout,
             self._core.local_port,
         )
-        while True:
+        while self._refused is None:
             remaining = deadline - time.monotonic()
             if remaining <= 0.0 or self._closed:
                 self._report_no_commanding(x)

@@ -258,6 +258,12 @@ class FriStation(Diagram):
         """The UDP port the station listens on (useful with ``port: 0``)."""
         return self._client.local_address()[1]
 
+    @property
+    def answering(self) -> bool:
+        """Whether the station answers the robot yet: the compiled core from ``Simulator.Initialize`` on,
+        after the controller's first evaluation (so no first-call work falls in a robot cycle)."""
+        return self._client.answering
+
     def received_log(self, since: int = 0) -> dict:
         """See :meth:`FriClient.received_log`."""
         return self._client.received_log(since)
