@@ -1,7 +1,8 @@
 """Closed loop over real UDP on 127.0.0.1: the controller drives fri-sim through the FRI station.
 
 Scenario 1 (diagrams/scenario1_multi_wall.yaml), shortened to its first 3 s
-(the end effector rises into the activation zone of C2), runs twice:
+(the end effector rises into the activation zone of C2), runs twice (and a
+third time at time scale 1, the last test: what must hold in real time):
 
 - pure simulation (``robot: !Sim``), and
 - ``robot: !Fri``: the same diagram with the FRI station, against ``fri-sim``
@@ -34,6 +35,7 @@ the same reason; the fault tests check the strict behaviour.
 """
 
 import dataclasses
+import json
 
 import numpy as np
 import pytest
@@ -128,3 +130,58 @@ def test_scenario1_over_fri_matches_the_simulation(fri_sim, tmp_path):
     assert moved > 0.1  # the run did something
     assert joint_error < 3e-3 + shift * h * joint_speed, (joint_error, shift, status)
     assert ee_error < 1e-3 + shift * h * ee_speed, (ee_error, shift, status)
+
+
+def test_scenario1_over_fri_in_real_time_keeps_its_claims(fri_sim, tmp_path):
+    """The same 3 s at time scale 1: fri-sim keeps the robot's clock (no lockstep), the core answers
+    every message at once and the diagram runs at its own pace on the robot's clock.
+
+    What is asserted holds however busy the machine is: a loaded machine makes the diagram miss
+    ticks (the core answers with the held command meanwhile, and fades a command older than
+    max_command_age) and fri-sim's own ticks late, but the session must stay in COMMANDING_ACTIVE,
+    every claim the pure simulation passes must pass, the diagram must reach the run's end on the
+    robot's clock, and every message the core used must have been answered.  The figures (share
+    within 1 ms, latencies, misses) are ``scripts/bench_fri.py``'s, not a test's.
+    """
+    reference = load_scenario(scenario_path())
+    reference.duration = DURATION
+    reference.robot = dataclasses.replace(reference.robot, friction=NoFriction())
+    built, simulator = run(reference)
+    simulator.AdvanceTo(DURATION)
+    ref = collect_log(built, simulator.get_context())
+    ref_claims = evaluate_claims(ref, ref.model, reference.claims)
+
+    scenario = load_scenario(scenario_path())
+    scenario.duration = DURATION
+    scenario.robot = Fri(port=0, startup_timeout=30.0, receive_timeout=0.5, late_factor=10.0)
+    built = build_diagram(scenario)
+    station = built.station
+    stats = tmp_path / "stats.json"
+    try:
+        robot = fri_sim(
+            station.local_port(), "--send-period", scenario.robot.send_period,
+            "--q0", ",".join(map(str, scenario.q0)), "--active-duration", DURATION + 20.0,
+            "--time-scale", "1", "--command-timeout", "0.5", "--fair-miss-share", "1.0", stats=stats)
+        simulator = Simulator(built.diagram)
+        simulator.Initialize()
+        simulator.AdvanceTo(DURATION)
+        context = station.GetMyContextFromRoot(simulator.get_context())
+        problem = station.run_problem(simulator.get_context())
+        fri = collect_log(built, simulator.get_context())
+        status = station.status(station.GetOutputPort("fri_status").Eval(context))
+        counters = station.client.core_counters()
+    finally:
+        station.close()
+        robot.terminate()
+        robot.wait(timeout=20)
+    robot_stats = json.loads(stats.read_text())
+    assert problem is None and robot_stats["aborts"] == 0, (problem, robot_stats["aborts"])
+    assert len(fri["time"]) == len(ref["time"]) and fri["time"][-1] == pytest.approx(DURATION)
+    assert np.all(fri["session_state"] == 4)
+    fri_claims = {c.name: c for c in evaluate_claims(fri, fri.model, scenario.claims)}
+    for claim in ref_claims:
+        if claim.passed:
+            assert fri_claims[claim.name].passed, fri_claims[claim.name].to_dict()
+    # Every message the core used was answered (the reply-side counters add up).
+    assert counters["sent"] + counters["send_errors"] == counters["used"] - counters["skipped"], counters
+    assert status["malformed"] == 0 and counters["foreign"] == 0
