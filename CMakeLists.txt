@@ -1,4 +1,4 @@
-# Builds the compiled FRI core (src/fri_core/) as the Python extension
+# Builds the compiled FRI core (src/fri_core/; robot_clock.cpp is fri-sim's tick clock) as the Python extension
 # drake_energy_ctrl.stations.fri._core (nanobind), and optionally the standalone
 # fuzz driver (-DFRI_CORE_FUZZ=ON: AddressSanitizer + UBSan, no Python).
 # `pip install .` runs it through scikit-build-core (pyproject.toml).
@@ -26,7 +26,8 @@ if(FRI_CORE_PYTHON)
                   OUTPUT_STRIP_TRAILING_WHITESPACE OUTPUT_VARIABLE nanobind_ROOT)
   find_package(nanobind CONFIG REQUIRED)
   find_package(Threads REQUIRED)
-  nanobind_add_module(_core NB_STATIC src/fri_core/bindings.cpp src/fri_core/core.cpp ${FRI_CORE_SOURCES})
+  nanobind_add_module(_core NB_STATIC src/fri_core/bindings.cpp src/fri_core/core.cpp
+                     src/fri_core/robot_clock.cpp ${FRI_CORE_SOURCES})
   target_compile_options(_core PRIVATE ${FRI_CORE_WARNINGS})
   target_link_libraries(_core PRIVATE Threads::Threads)
   install(TARGETS _core LIBRARY DESTINATION ${FRI_CORE_DESTINATION})

@@ -6,12 +6,15 @@
 #include <nanobind/stl/string.h>
 #include <nanobind/stl/vector.h>
 
+#include <arpa/inet.h>
+
 #include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "core.hpp"
+#include "robot_clock.hpp"
 
 namespace nb = nanobind;
 using namespace fri_core;
@@ -294,5 +297,98 @@ NB_MODULE(_core, m) {
         uint64_t v[cCount];
         for (int i = 0; i < cCount; ++i) v[i] = c.counter(i);
         return counters_of(v);
+      });
+
+  m.def("monotonic", &monotonic_now, "CLOCK_MONOTONIC, s: the robot clock's time base (time.perf_counter's on Linux).");
+  nb::list clock_counters;
+  for (int i = 0; i < kClockCounters; ++i) clock_counters.append(clock_counter_name(i));
+  m.attr("CLOCK_COUNTER_NAMES") = clock_counters;
+
+  nb::class_<RobotClock>(m, "RobotClock", "fri-sim's socket and the thread that sends each tick at its deadline.")
+      .def("__init__",
+           [](RobotClock* self, std::string bind_host, int port, std::string client_host, int client_port,
+              bool strict_client, double period, double spin, int realtime_priority, std::vector<int> cpus,
+              size_t ring_capacity) {
+             ClockConfig c;
+             c.bind_host = bind_host;
+             c.port = port;
+             c.client_host = client_host;
+             c.client_port = client_port;
+             c.strict_client = strict_client;
+             c.period = period;
+             c.spin = spin;
+             c.realtime_priority = realtime_priority;
+             c.cpus = cpus;
+             c.ring_capacity = ring_capacity;
+             new (self) RobotClock(c);
+           },
+           nb::kw_only(), nb::arg("bind_host"), nb::arg("port"), nb::arg("client_host"), nb::arg("client_port"),
+           nb::arg("strict_client") = false, nb::arg("period"), nb::arg("spin") = 0.0,
+           nb::arg("realtime_priority") = 0, nb::arg("cpus") = std::vector<int>(),
+           nb::arg("ring_capacity") = size_t(4096))
+      .def_prop_ro("local_port", &RobotClock::local_port)
+      .def_prop_ro("running", &RobotClock::running)
+      .def_prop_ro("events", &RobotClock::events)
+      .def("start",
+           [](RobotClock& c, double t0, int64_t first) {
+             std::string error;
+             {
+               nb::gil_scoped_release release;
+               error = c.start(t0, first);
+             }
+             if (!error.empty()) throw std::runtime_error(error);
+           },
+           nb::arg("t0"), nb::arg("first") = 0, "Start the thread: tick `first` due at t0 (monotonic s).")
+      .def("stop", &RobotClock::stop, nb::call_guard<nb::gil_scoped_release>())
+      .def("close", &RobotClock::close, nb::call_guard<nb::gil_scoped_release>())
+      .def("publish",
+           [](RobotClock& c, int64_t tick, nb::bytes data) {
+             return c.publish(tick, reinterpret_cast<const uint8_t*>(data.c_str()), data.size());
+           },
+           nb::arg("tick"), nb::arg("data"),
+           "Hand the thread the bytes of tick `tick` (newer than any before); False if refused.")
+      .def("send_now",
+           [](RobotClock& c, nb::bytes data) {
+             return c.send_now(reinterpret_cast<const uint8_t*>(data.c_str()), data.size());
+           },
+           nb::arg("data"), "Send now, outside the schedule (only while the thread is stopped).")
+      .def("wait", &RobotClock::wait, nb::arg("seen"), nb::arg("until"), nb::call_guard<nb::gil_scoped_release>(),
+           "Wait until the event count (sends and replies) differs from `seen` or monotonic `until`; the count.")
+      .def("drain_replies",
+           [](RobotClock& c) {
+             static thread_local std::vector<ClockReply> out(64);
+             nb::list l;
+             while (true) {
+               size_t n = c.drain_replies(out.data(), out.size());
+               for (size_t i = 0; i < n; ++i) {
+                 char host[INET_ADDRSTRLEN] = "";
+                 in_addr a{out[i].host};
+                 inet_ntop(AF_INET, &a, host, sizeof host);
+                 l.append(nb::make_tuple(as_bytes(out[i].data, out[i].size), out[i].arrival, std::string(host),
+                                         int(out[i].port)));
+               }
+               if (n < out.size()) break;
+             }
+             return l;
+           },
+           "The replies received since the last call: (bytes, arrival (monotonic s), host, port), oldest first.")
+      .def("drain_ticks",
+           [](RobotClock& c) {
+             ClockTick out[256];
+             nb::list l;
+             while (true) {
+               size_t n = c.drain_ticks(out, 256);
+               for (size_t i = 0; i < n; ++i)
+                 l.append(nb::make_tuple(out[i].tick, out[i].scheduled, out[i].sent, out[i].next,
+                                         bool(out[i].waited), bool(out[i].ok)));
+               if (n < 256) break;
+             }
+             return l;
+           },
+           "The ticks sent since the last call: (tick, scheduled, sent, next deadline, waited, ok), monotonic s.")
+      .def("counters", [](const RobotClock& c) {
+        nb::dict d;
+        for (int i = 0; i < kClockCounters; ++i) d[clock_counter_name(i)] = c.counter(i);
+        return d;
       });
 }
