@@ -140,6 +140,7 @@ bool RobotClock::publish(int64_t tick, const uint8_t* data, size_t size) {
   }
   slot_size_.store(size, std::memory_order_relaxed);
   slot_tick_.store(tick, std::memory_order_relaxed);
+  slot_published_.store(now_ns(CLOCK_MONOTONIC), std::memory_order_relaxed);
   slot_seq_.store(s + 2, std::memory_order_seq_cst);
   published_ = tick;
   if (thread_waiting_.load(std::memory_order_seq_cst)) {  // the thread waits for these bytes: wake it
@@ -149,12 +150,13 @@ bool RobotClock::publish(int64_t tick, const uint8_t* data, size_t size) {
   return true;
 }
 
-bool RobotClock::take(int64_t at_least, int64_t* tick, size_t* size) {
+bool RobotClock::take(int64_t at_least, int64_t* tick, size_t* size, int64_t* published) {
   for (int attempt = 0; attempt < 64; ++attempt) {
     uint64_t s1 = slot_seq_.load(std::memory_order_seq_cst);
     if (s1 & 1) continue;
     int64_t t = slot_tick_.load(std::memory_order_relaxed);
     size_t n = size_t(slot_size_.load(std::memory_order_relaxed));
+    int64_t when = slot_published_.load(std::memory_order_relaxed);
     if (t < at_least || n > sizeof out_) {
       std::atomic_thread_fence(std::memory_order_acquire);
       if (slot_seq_.load(std::memory_order_relaxed) == s1) return false;
@@ -168,6 +170,7 @@ bool RobotClock::take(int64_t at_least, int64_t* tick, size_t* size) {
     if (slot_seq_.load(std::memory_order_relaxed) == s1) {
       *tick = t;
       *size = n;
+      *published = when;
       return true;
     }
   }
@@ -324,6 +327,7 @@ void RobotClock::loop() {
       timespec ts = to_timespec(std::min<int64_t>(left, 10000000));  // see a stop request every 10 ms
       if (ppoll(fds, 1, &ts, nullptr) > 0 && (fds[0].revents & (POLLIN | POLLERR))) serve_socket();
     }
+    if (stop_.load(std::memory_order_relaxed)) break;
     // 2. The absolute sleep to the deadline less the spin, then the spin.
     timespec wake = to_timespec(deadline - spin_ns_);
     while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &wake, nullptr) == EINTR) {}
@@ -331,11 +335,10 @@ void RobotClock::loop() {
     // 3. The bytes of tick k (or of a later one, when Python skipped ticks after a long stall).
     int64_t tick = 0;
     size_t size = 0;
-    bool waited = false;
-    if (!take(k, &tick, &size)) {
-      waited = true;
+    int64_t published = 0;
+    if (!take(k, &tick, &size, &published)) {
       thread_waiting_.store(true, std::memory_order_seq_cst);
-      while (!take(k, &tick, &size)) {
+      while (!take(k, &tick, &size, &published)) {
         if (stop_.load(std::memory_order_relaxed)) break;
         timespec ts = to_timespec(10000000);
         if (ppoll(fds, 2, &ts, nullptr) > 0) {
@@ -352,6 +355,8 @@ void RobotClock::loop() {
     int64_t sent = now_ns(CLOCK_MONOTONIC);  // stamped before sendto: on loopback it returns after the wake-up
     bool ok = sendto(fd_, out_, size, 0, reinterpret_cast<sockaddr*>(&to), sizeof to) == ssize_t(size);
     int64_t lag = sent - deadline;
+    // Late bytes: Python's fault, not the thread's (which may itself have woken late).
+    bool waited = published > deadline;
     // The robot keeps its own clock: a tick sent more than half a period late moves the schedule
     // with it (the next one period later, no burst), as fri_sim/robot.py's loop does.
     int64_t next = lag > period_ns_ / 2 ? sent + period_ns_ : deadline + period_ns_;

@@ -45,7 +45,7 @@ struct ClockTick {
   double scheduled = 0.0;    // its deadline, CLOCK_MONOTONIC s
   double sent = 0.0;         // when sendto was called, CLOCK_MONOTONIC s
   double next = 0.0;         // the next tick's deadline (the schedule moves after a late tick)
-  int32_t waited = 0;        // 1: the bytes were not there at the deadline
+  int32_t waited = 0;        // 1: late bytes: Python published them after the deadline
   int32_t ok = 0;            // 1: sendto took the whole datagram
 };
 
@@ -81,7 +81,8 @@ class RobotClock {
 
  private:
   void loop();
-  bool take(int64_t at_least, int64_t* tick, size_t* size);  // the published bytes, into out_
+  // The published bytes of a tick >= at_least, into out_ (and when they were published).
+  bool take(int64_t at_least, int64_t* tick, size_t* size, int64_t* published);
   void serve_socket();
   void signal_event();
   void bump(int i) { counters_[i].fetch_add(1, std::memory_order_relaxed); }
@@ -99,6 +100,7 @@ class RobotClock {
   static constexpr size_t kWords = 4096 / 8;
   std::atomic<uint64_t> slot_seq_{0};
   std::atomic<int64_t> slot_tick_{-1};
+  std::atomic<int64_t> slot_published_{0};  // when Python published them, CLOCK_MONOTONIC ns
   std::atomic<uint64_t> slot_size_{0};
   std::atomic<uint64_t> slot_words_[kWords];
   std::atomic<bool> thread_waiting_{false};
