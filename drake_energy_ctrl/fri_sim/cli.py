@@ -33,6 +33,13 @@ def _floats(text: str) -> list:
     return values
 
 
+def _cpus(text: str) -> list:
+    try:
+        return [int(cpu) for cpu in text.split(",") if cpu.strip()]
+    except ValueError:
+        raise ValueError(f"--cpus: comma-separated CPU numbers, got {text!r}") from None
+
+
 def set_realtime_priority(priority: int) -> bool:
     """Put this process under SCHED_FIFO at ``priority``; log and return False if not allowed."""
     try:
@@ -173,11 +180,32 @@ def build_parser(prog: str = "drake-energy-ctrl fri-sim") -> argparse.ArgumentPa
         help="lockstep: longest wait for a reply beyond the tick, s (default %(default)s)",
     )
     g.add_argument(
+        "--clock",
+        choices=("compiled", "python"),
+        default=d.clock,
+        help="what times the ticks: compiled (the FRI core's tick clock, a thread sending each tick at its "
+        "deadline; real-time runs without --lockstep or faults, which always use the Python loop) or "
+        "python (the Python loop) (default %(default)s)",
+    )
+    g.add_argument(
+        "--clock-lead",
+        type=float,
+        default=d.clock_lead,
+        help="compiled clock: prepare each message this long before its deadline, with the replies in by "
+        "then; a later reply's torque applies to the message after (default %(default)s s)",
+    )
+    g.add_argument(
+        "--clock-spin",
+        type=float,
+        default=d.clock_spin,
+        help="compiled clock: its thread busy-waits this long before each deadline, s (default %(default)s)",
+    )
+    g.add_argument(
         "--realtime-priority",
         type=int,
         default=0,
         help="run under SCHED_FIFO at this priority (1-99; needs root or CAP_SYS_NICE), "
-        "as drake-iiwa-driver's --sched_fifo; 0 = normal scheduling",
+        "as drake-iiwa-driver's --sched_fifo; with the compiled clock its thread only; 0 = normal scheduling",
     )
     g.add_argument(
         "--max-catch-up",
@@ -188,13 +216,13 @@ def build_parser(prog: str = "drake-energy-ctrl fri-sim") -> argparse.ArgumentPa
     g.add_argument(
         "--cpus",
         default="",
-        help="pin fri-sim to these CPUs (comma-separated numbers, os.sched_setaffinity); default: any",
+        help="pin fri-sim (with the compiled clock: its thread) to these CPUs (comma-separated numbers); default: any",
     )
     g.add_argument(
         "--spin",
         type=float,
         default=d.spin,
-        help="busy-poll this long before each tick instead of sleeping, s (default %(default)s)",
+        help="Python loop: busy-poll this long before each tick instead of sleeping, s (default %(default)s)",
     )
     g = p.add_argument_group("faults")
     g.add_argument("--seed", type=int, default=f.seed)
@@ -264,6 +292,11 @@ def configs_from_args(args) -> tuple:
         quality_window=args.quality_window,
         receive_multiplier=args.receive_multiplier,
         spin=args.spin,
+        clock=args.clock,
+        clock_lead=args.clock_lead,
+        clock_spin=args.clock_spin,
+        realtime_priority=max(0, int(getattr(args, "realtime_priority", 0))),
+        cpus=_cpus(getattr(args, "cpus", "")),
         max_catch_up=args.max_catch_up,
         time_scale=args.time_scale,
         lockstep=args.lockstep,
@@ -319,9 +352,10 @@ def main(argv=None) -> int:
     def on_signal(signum, frame):
         robot.stop()
 
-    if args.realtime_priority > 0:
+    # With the compiled clock its thread gets the priority and the CPUs (RobotSimConfig), not the process.
+    if args.realtime_priority > 0 and not robot.clocked:
         set_realtime_priority(args.realtime_priority)
-    if args.cpus:
+    if args.cpus and not robot.clocked:
         try:
             os.sched_setaffinity(0, {int(cpu) for cpu in args.cpus.split(",")})
         except (AttributeError, OSError, ValueError) as error:
@@ -343,7 +377,11 @@ def main(argv=None) -> int:
             1e3 * sim_config.send_period,
             "; replies from any other address refused" if sim_config.strict_client else "",
         )
-        stats = robot.run()
+        try:
+            stats = robot.run()
+        except RuntimeError as error:  # the compiled clock's SCHED_FIFO or pinning refused
+            print(f"fri-sim: {error}", file=sys.stderr)
+            return 2
         summary = dataclasses.asdict(stats)
         _log.info(
             "fri-sim: sent %d, replies %d, on time %d, missed %d, aborts %d, p50 %.3f ms, p99 %.3f ms",

@@ -67,9 +67,24 @@ class RobotSimConfig:
     receive_multiplier: int = 1
     # Number of IDLE messages sent when the session closes.
     idle_messages: int = 3
-    # Busy-poll the socket for this long before each tick instead of sleeping, s
+    # Python loop: busy-poll the socket for this long before each tick instead of sleeping, s
     # (precise ticks at the cost of CPU); 0 sleeps only.
     spin: float = 0.0003
+    # What times the ticks (fri_sim/clocked.py): "compiled", the compiled tick clock of the FRI
+    # core's extension (a thread sending each tick at its deadline), used in real-time runs
+    # (time_scale 1) without lockstep or faults, the Python loop elsewhere; "python": always the
+    # Python loop (fri_sim/robot.py).
+    clock: str = "compiled"
+    # Compiled clock: the next message is prepared this long before its deadline, s, with the
+    # replies that came by then (a later reply's torque applies to the message after it).
+    clock_lead: float = 0.0005
+    # Compiled clock: its thread busy-waits this long before each deadline, s (its wake-up from
+    # the absolute sleep is late by tens of us on a virtual machine).
+    clock_spin: float = 0.0001
+    # Compiled clock: SCHED_FIFO priority of its thread (0: normal scheduling) and the CPUs it is
+    # pinned to (empty: any); refused ones end the run with a one-line error.
+    realtime_priority: int = 0
+    cpus: list[int] = dataclasses.field(default_factory=list)
     # Wall-clock seconds per robot second (>= 1 slows the robot down): a tick
     # every time_scale * send_period of wall time, while the plant, the
     # timestamps and every robot-time option still advance by send_period.
@@ -110,6 +125,14 @@ class RobotSimStats:
     on_time: int = 0  # messages answered within one tick of being sent
     missed: int = 0  # messages not answered within one tick of being sent
     stalls: int = 0  # ticks this loop sent more than one period late (its own stalls)
+    clock: str = "python"  # what timed the ticks: "compiled" (fri_sim/clocked.py) or "python"
+    # Compiled clock: ticks whose bytes were not ready at their deadline (sent as soon as they were).
+    clock_late_ticks: int = 0
+    # Send time of each tick minus its scheduled time (after the schedule moved for a stall), s.
+    send_lateness_p50: float = math.nan
+    send_lateness_p99: float = math.nan
+    send_lateness_max: float = math.nan
+    cpu_s: float = math.nan  # CPU time of the process (all its threads) during the session, s
     overruns: int = 0  # ticks skipped after a stall longer than max_catch_up periods
     aborts: int = 0
     active_cycles: int = 0

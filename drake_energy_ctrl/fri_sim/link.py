@@ -93,9 +93,7 @@ class RobotLink:
                         "fri-sim: ignoring datagrams from %s:%d, not the client %s:%d", addr[0], addr[1], *self._client
                     )
                 continue
-            if addr[:2] != self._peer:  # say whom it commands, the first time and whenever that changes
-                self._peer = tuple(addr[:2])
-                _log.info("fri-sim: replies come from %s:%d; that peer is the client it commands", *self._peer)
+            self._note_peer(addr)
             if self.config.lockstep:
                 # Lockstep: the link's delays are robot time, and the tick
                 # waits until the reply it expects has come off the socket.
@@ -107,6 +105,12 @@ class RobotLink:
                 self._faults.receive(data, session_time, session_time)
             else:
                 self._faults.receive(data, arrival, session_time)
+
+    def _note_peer(self, addr) -> None:
+        """A reply came from ``addr``: say whom the robot commands, the first time and whenever that changes."""
+        if addr[:2] != self._peer:
+            self._peer = tuple(addr[:2])
+            _log.info("fri-sim: replies come from %s:%d; that peer is the client it commands", *self._peer)
 
     def _send_raw(self, data: bytes):
         try:
