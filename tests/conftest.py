@@ -21,6 +21,7 @@ MODULE_MARKS = {
     "test_fri_realtime": ("fri",),
     "test_fri_runs": ("fri", "slow"),
     "test_fri_sim_position": ("fri",),
+    "test_fri_sim_clock": ("fri",),
     "test_fri_station": ("fri",),
     "test_replay_browser": ("browser", "slow"),
     "test_runner": ("dask", "slow"),
