@@ -11,7 +11,9 @@ kernel's receive time stamp):
   (unanswered ones count against it), and over all cycles;
 - the p50 / p99 / max reply latency;
 - robot aborts, and fri-sim's own stalls (ticks it sent more than one period
-  late because its loop was held up) as a share of its ticks;
+  late because its loop was held up) as a share of its ticks, with what timed
+  them (``--clock``: fri-sim's compiled tick clock, the default, or its Python
+  loop), its send lateness (sent - scheduled, p50 / p99 / max) and its CPU time;
 
 from the client's side, the time from a message's arrival (kernel time stamp)
 to its reply leaving (p50 / p99), the station's counters, and, for the
@@ -232,7 +234,7 @@ def measure(args, scenario_path):
             "--client-port", str(station.local_port()), "--send-period", str(args.period),
             "--q0", ",".join(map(str, q0)), "--active-duration", str(10.0 * args.seconds + 60.0),
             "--spin", str(args.spin), "--stats-json", str(stats_path), "--log-level", "WARNING",
-            "--time-scale", "1", "--realtime-priority", str(args.realtime_priority),
+            "--time-scale", "1", "--realtime-priority", str(args.realtime_priority), "--clock", args.clock,
             *(["--cpus", "1"] if args.pin else []),
             # Measure, do not abort: a burst of late replies must not end the run.
             "--command-timeout", "5", "--fair-miss-share", "1.0"])
@@ -284,6 +286,12 @@ def measure(args, scenario_path):
         "fri_within_1ms": stats["active_share_within_1ms"],
         "fri_within_5ms": stats["active_share_within_5ms"],
         "fri_sim_stall_share": stats["stalls"] / max(stats["sent"], 1),
+        "fri_sim_clock": stats.get("clock", "python"),
+        "fri_sim_late_ticks": stats.get("clock_late_ticks", 0),
+        "fri_sim_send_lateness_p50_ms": 1e3 * stats.get("send_lateness_p50", math.nan),
+        "fri_sim_send_lateness_p99_ms": 1e3 * stats.get("send_lateness_p99", math.nan),
+        "fri_sim_send_lateness_max_ms": 1e3 * stats.get("send_lateness_max", math.nan),
+        "fri_sim_cpu_s": stats.get("cpu_s", math.nan),
         "station": {k: status[k] for k in ("received", "sent", "missed", "late", "lost", "skipped", "stale",
                                            "reordered", "implausible", "restarts", "overruns")},
     }
@@ -330,6 +338,9 @@ def report(f) -> None:
           f"p99 {f['client_processing_p99_ms']:.3f} ms")
     print(f"  robot aborts {f['robot_aborts']}; fri-sim stalls {f['robot_stalls']} "
           f"({100 * f['fri_sim_stall_share']:.3f} % of ticks), ticks skipped {f['robot_ticks_skipped']}")
+    print(f"  fri-sim clock {f['fri_sim_clock']}: send - scheduled p50 {f['fri_sim_send_lateness_p50_ms']:.3f} ms, "
+          f"p99 {f['fri_sim_send_lateness_p99_ms']:.3f} ms, max {f['fri_sim_send_lateness_max_ms']:.3f} ms; "
+          f"ticks whose bytes came late {f['fri_sim_late_ticks']}; CPU {f['fri_sim_cpu_s']:.1f} s")
     print(f"  station {f['station']}")
     if "diagram_ticks" in f:
         print(f"  diagram: {f['diagram_ticks']} ticks, misses {f['diagram_misses']} "
@@ -352,7 +363,10 @@ def main(argv=None) -> int:
                         help="with --scenario: skip the zero-torque run (the transport floor) after it")
     parser.add_argument("--engine", choices=("core", "python"), default="core",
                         help="the station's client: the compiled core (default) or the Python client")
-    parser.add_argument("--spin", type=float, default=0.0003, help="fri-sim busy-poll before each tick, s")
+    parser.add_argument("--spin", type=float, default=0.0003,
+                        help="fri-sim's Python loop: busy-poll before each tick, s")
+    parser.add_argument("--clock", choices=("compiled", "python"), default="compiled",
+                        help="what times fri-sim's ticks: its compiled clock (default) or its Python loop")
     parser.add_argument("--json", default="", help="also write the figures to this JSON file")
     parser.add_argument("--allow-contaminated", action="store_true",
                         help="print the figures of a contaminated run instead of failing")
