@@ -81,17 +81,19 @@ class ClockedLoop:
         except RuntimeError as error:  # an unparsable address
             raise ValueError(str(error)) from None
 
-    def _tick_records(self, s: TickState, events: int, until: float) -> tuple:
-        """Take in the ticks the thread sent (waiting for one until ``until``); (events, newest tick, next deadline)."""
+    def _tick_records(self, s: TickState, until: float) -> tuple:
+        """Take in the ticks the thread sent (waiting for one until ``until``); (newest tick, next deadline)."""
         clock = self._clock
+        seen = clock.events  # read before draining: an event after it ends the wait below
         ticks = clock.drain_ticks()
         if not ticks:
-            return clock.wait(events, until), None, None
+            clock.wait(seen, until)
+            return None, None
         for tick, scheduled, sent, _next, _waited, _ok in ticks:
             self._sent(s, tick, sent, self._sent_states.get(tick, s.state))
             self._book.on_wire(tick, sent)
             self._lateness.append(sent - scheduled)
-        return events, ticks[-1][0], ticks[-1][3]
+        return ticks[-1][0], ticks[-1][3]
 
     def _run_clocked(self):
         c, h, stats, clock = self.config, self._h, self.stats, self._clock
@@ -106,26 +108,26 @@ class ClockedLoop:
         # collector from walking it during the loop (its pauses are ms long).
         gc.freeze()
         clock.start(time.perf_counter() + h, 0)  # RuntimeError (one line): SCHED_FIFO or pinning refused
-        events = clock.events
         k, n = 0, 1  # the newest tick published, the next one
         sent_upto, next_deadline = -1, 0.0
         try:
             while not self._stop.is_set():
                 # 1. until tick k is out
                 while sent_upto < k and not self._stop.is_set():
-                    events, newest, nxt = self._tick_records(s, events, time.perf_counter() + _WAIT)
+                    newest, nxt = self._tick_records(s, time.perf_counter() + _WAIT)
                     if newest is not None:
                         sent_upto, next_deadline = newest, nxt
                 # 2. the replies, until the one to message k or the cut-off
                 cutoff = next_deadline - lead
                 while not self._stop.is_set():
+                    seen = clock.events  # read before draining: a reply after it ends the wait below
                     now = time.perf_counter()
                     for data, arrival, host, port in clock.drain_replies():
                         self._note_peer((host, port))
                         self._take_reply(s, data, arrival, now, k * h)
                     if s.newest_reply_seq >= k or now >= cutoff:
                         break
-                    events = clock.wait(events, min(cutoff, now + _WAIT))
+                    clock.wait(seen, min(cutoff, now + _WAIT))
                 # 3. message n = k + 1 (after a stall longer than max_catch_up ticks, the tick due)
                 now = time.perf_counter()
                 n = k + 1
@@ -142,7 +144,7 @@ class ClockedLoop:
                 k = n
         finally:
             clock.stop()  # tick n, if published, may be out; one not published never goes
-        self._tick_records(s, events, 0.0)
+        self._tick_records(s, 0.0)
         counters = clock.counters()
         stats.stalls = int(counters["stalls"])
         stats.clock_late_ticks = int(counters["late_bytes"])

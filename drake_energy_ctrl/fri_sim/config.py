@@ -78,9 +78,9 @@ class RobotSimConfig:
     # Compiled clock: the next message is prepared this long before its deadline, s, with the
     # replies that came by then (a later reply's torque applies to the message after it).
     clock_lead: float = 0.0005
-    # Compiled clock: its thread busy-waits this long before each deadline, s (its wake-up from
-    # the absolute sleep is late by tens of us on a virtual machine).
-    clock_spin: float = 0.0001
+    # Compiled clock: its thread busy-waits this long before each deadline, s; 0: it wakes from
+    # the absolute sleep alone (late by ~15 us, p99 ~70 us, on the 2-core development VM).
+    clock_spin: float = 0.0
     # Compiled clock: SCHED_FIFO priority of its thread (0: normal scheduling) and the CPUs it is
     # pinned to (empty: any); refused ones end the run with a one-line error.
     realtime_priority: int = 0
