@@ -81,13 +81,10 @@ class ClockedLoop:
         except RuntimeError as error:  # an unparsable address
             raise ValueError(str(error)) from None
 
-    def _tick_records(self, s: TickState, until: float) -> tuple:
-        """Take in the ticks the thread sent (waiting for one until ``until``); (newest tick, next deadline)."""
-        clock = self._clock
-        seen = clock.events  # read before draining: an event after it ends the wait below
-        ticks = clock.drain_ticks()
+    def _tick_records(self, s: TickState) -> tuple:
+        """Take in the ticks the thread sent since the last look; (newest tick, next deadline), None if none."""
+        ticks = self._clock.drain_ticks()
         if not ticks:
-            clock.wait(seen, until)
             return None, None
         for tick, scheduled, sent, _next, _waited, _ok in ticks:
             self._sent(s, tick, sent, self._sent_states.get(tick, s.state))
@@ -107,31 +104,36 @@ class ClockedLoop:
         # What the session built so far is long-lived: keep the cyclic garbage
         # collector from walking it during the loop (its pauses are ms long).
         gc.freeze()
-        clock.start(time.perf_counter() + h, 0)  # RuntimeError (one line): SCHED_FIFO or pinning refused
+        deadline = time.perf_counter() + h  # of tick k, the newest published
+        clock.start(deadline, 0)  # RuntimeError (one line): SCHED_FIFO or pinning refused
         k, n = 0, 1  # the newest tick published, the next one
-        sent_upto, next_deadline = -1, 0.0
+        sent_upto = -1
         try:
             while not self._stop.is_set():
-                # 1. until tick k is out
-                while sent_upto < k and not self._stop.is_set():
-                    newest, nxt = self._tick_records(s, time.perf_counter() + _WAIT)
-                    if newest is not None:
-                        sent_upto, next_deadline = newest, nxt
-                # 2. the replies, until the one to message k or the cut-off
-                cutoff = next_deadline - lead
+                # 1. the replies, until tick k is out and the reply to it is in, or the cut-off
+                # (clock_lead before tick k+1's deadline).  The reply to k comes after tick k's
+                # record (one thread writes both), so one wake-up per tick is enough: the reply's.
+                cutoff = deadline + h - lead
                 while not self._stop.is_set():
-                    seen = clock.events  # read before draining: a reply after it ends the wait below
+                    seen = clock.reply_events, clock.events  # read before draining: what comes after ends the wait
                     now = time.perf_counter()
+                    newest, nxt = self._tick_records(s)
+                    if newest is not None:
+                        sent_upto, cutoff = newest, nxt - lead  # the schedule moves after a late tick
                     for data, arrival, host, port in clock.drain_replies():
                         self._note_peer((host, port))
                         self._take_reply(s, data, arrival, now, k * h)
-                    if s.newest_reply_seq >= k or now >= cutoff:
+                    if sent_upto >= k and (s.newest_reply_seq >= k or now >= cutoff):
                         break
-                    clock.wait(seen, min(cutoff, now + _WAIT))
-                # 3. message n = k + 1 (after a stall longer than max_catch_up ticks, the tick due)
+                    if now < cutoff:
+                        clock.wait(seen[0], min(cutoff, now + _WAIT), sends=False)
+                    else:  # past the cut-off and tick k not out yet (the thread is late): wait for it
+                        clock.wait(seen[1], now + _WAIT)
+                deadline = cutoff + lead  # of tick k+1
+                # 2. message n = k + 1 (after a stall longer than max_catch_up ticks, the tick due)
                 now = time.perf_counter()
                 n = k + 1
-                behind = int((now - next_deadline) / h)
+                behind = int((now - deadline) / h)
                 if behind > c.max_catch_up:
                     stats.overruns += behind
                     n += behind
@@ -144,7 +146,7 @@ class ClockedLoop:
                 k = n
         finally:
             clock.stop()  # tick n, if published, may be out; one not published never goes
-        self._tick_records(s, 0.0)
+        self._tick_records(s)
         counters = clock.counters()
         stats.stalls = int(counters["stalls"])
         stats.clock_late_ticks = int(counters["late_bytes"])

@@ -329,6 +329,7 @@ NB_MODULE(_core, m) {
       .def_prop_ro("local_port", &RobotClock::local_port)
       .def_prop_ro("running", &RobotClock::running)
       .def_prop_ro("events", &RobotClock::events)
+      .def_prop_ro("reply_events", &RobotClock::reply_events)
       .def("start",
            [](RobotClock& c, double t0, int64_t first) {
              std::string error;
@@ -352,8 +353,10 @@ NB_MODULE(_core, m) {
              return c.send_now(reinterpret_cast<const uint8_t*>(data.c_str()), data.size());
            },
            nb::arg("data"), "Send now, outside the schedule (only while the thread is stopped).")
-      .def("wait", &RobotClock::wait, nb::arg("seen"), nb::arg("until"), nb::call_guard<nb::gil_scoped_release>(),
-           "Wait until the event count (sends and replies) differs from `seen` or monotonic `until`; the count.")
+      .def("wait", &RobotClock::wait, nb::arg("seen"), nb::arg("until"), nb::arg("sends") = true,
+           nb::call_guard<nb::gil_scoped_release>(),
+           "Wait until the count of events (sends and replies; sends=False: reply_events, replies only) differs "
+           "from `seen`, or monotonic `until`; the count.")
       .def("drain_replies",
            [](RobotClock& c) {
              static thread_local std::vector<ClockReply> out(64);

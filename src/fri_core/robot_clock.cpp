@@ -186,22 +186,27 @@ bool RobotClock::send_now(const uint8_t* data, size_t size) {
   return sendto(fd_, data, size, 0, reinterpret_cast<sockaddr*>(&to), sizeof to) == ssize_t(size);
 }
 
-void RobotClock::signal_event() {
-  events_.fetch_add(1, std::memory_order_release);
-  if (waiters_.load()) futex(&events_, FUTEX_WAKE_PRIVATE, INT32_MAX, nullptr);
+void RobotClock::signal_event(bool send) {
+  events_.fetch_add(1, std::memory_order_seq_cst);
+  if (!send) reply_events_.fetch_add(1, std::memory_order_seq_cst);
+  if (waiters_.load(std::memory_order_seq_cst)) futex(&events_, FUTEX_WAKE_PRIVATE, INT32_MAX, nullptr);
+  if (!send && reply_waiters_.load(std::memory_order_seq_cst))
+    futex(&reply_events_, FUTEX_WAKE_PRIVATE, INT32_MAX, nullptr);
 }
 
-uint32_t RobotClock::wait(uint32_t seen, double until) const {
+uint32_t RobotClock::wait(uint32_t seen, double until, bool sends) const {
   int64_t until_ns = std::llround(until * 1e9);
-  waiters_.fetch_add(1);
+  std::atomic<uint32_t>& word = sends ? events_ : reply_events_;
+  std::atomic<uint32_t>& waiters = sends ? waiters_ : reply_waiters_;
+  waiters.fetch_add(1, std::memory_order_seq_cst);
   uint32_t now;
-  while ((now = events_.load(std::memory_order_acquire)) == seen) {
+  while ((now = word.load(std::memory_order_seq_cst)) == seen) {
     int64_t left = until_ns - now_ns(CLOCK_MONOTONIC);
     if (left <= 0) break;
     timespec ts = to_timespec(left);
-    futex(&events_, FUTEX_WAIT_PRIVATE, seen, &ts);
+    futex(&word, FUTEX_WAIT_PRIVATE, seen, &ts);
   }
-  waiters_.fetch_sub(1);
+  waiters.fetch_sub(1);
   return now;
 }
 
@@ -278,7 +283,7 @@ void RobotClock::serve_socket() {
     reply_head_.store(head + 1, std::memory_order_release);
     any = true;
   }
-  if (any) signal_event();
+  if (any) signal_event(false);
 }
 
 void RobotClock::loop() {
@@ -378,7 +383,7 @@ void RobotClock::loop() {
     } else {
       bump(ckTickOverflow);
     }
-    signal_event();
+    signal_event(true);
     k = tick + 1;
     deadline = next;
     serve_socket();  // what came during the last stretch

@@ -71,9 +71,11 @@ class RobotClock {
   bool publish(int64_t tick, const uint8_t* data, size_t size);
   // Send now, outside the schedule (the session's closing messages, after stop()).
   bool send_now(const uint8_t* data, size_t size);
-  // Wait until the event count (a send or a reply) differs from `seen`, or CLOCK_MONOTONIC `until`.
-  uint32_t wait(uint32_t seen, double until) const;
+  // Wait until the event count (sends and replies; with sends false: replies only, so one wake-up per
+  // tick, the reply's) differs from `seen`, or CLOCK_MONOTONIC `until`; returns the count.
+  uint32_t wait(uint32_t seen, double until, bool sends = true) const;
   uint32_t events() const { return events_.load(std::memory_order_acquire); }
+  uint32_t reply_events() const { return reply_events_.load(std::memory_order_acquire); }
   size_t drain_replies(ClockReply* out, size_t max);
   size_t drain_ticks(ClockTick* out, size_t max);
   uint64_t counter(int i) const { return counters_[i].load(std::memory_order_relaxed); }
@@ -84,7 +86,7 @@ class RobotClock {
   // The published bytes of a tick >= at_least, into out_ (and when they were published).
   bool take(int64_t at_least, int64_t* tick, size_t* size, int64_t* published);
   void serve_socket();
-  void signal_event();
+  void signal_event(bool send);
   void bump(int i) { counters_[i].fetch_add(1, std::memory_order_relaxed); }
 
   ClockConfig config_;
@@ -110,6 +112,8 @@ class RobotClock {
   // events (sends and replies), a futex word Python waits on
   mutable std::atomic<uint32_t> events_{0};
   mutable std::atomic<uint32_t> waiters_{0};
+  mutable std::atomic<uint32_t> reply_events_{0};  // replies only, a futex word too
+  mutable std::atomic<uint32_t> reply_waiters_{0};
   // rings (SPSC, writer: the thread)
   std::vector<ClockReply> replies_;
   std::atomic<uint64_t> reply_head_{0}, reply_tail_{0};
