@@ -288,6 +288,7 @@ def measure(args, scenario_path):
         "fri_sim_stall_share": stats["stalls"] / max(stats["sent"], 1),
         "fri_sim_clock": stats.get("clock", "python"),
         "fri_sim_late_ticks": stats.get("clock_late_ticks", 0),
+        "fri_sim_clock_thread_stalls": stats.get("clock_thread_stalls", 0),
         "fri_sim_send_lateness_p50_ms": 1e3 * stats.get("send_lateness_p50", math.nan),
         "fri_sim_send_lateness_p99_ms": 1e3 * stats.get("send_lateness_p99", math.nan),
         "fri_sim_send_lateness_max_ms": 1e3 * stats.get("send_lateness_max", math.nan),
@@ -340,7 +341,8 @@ def report(f) -> None:
           f"({100 * f['fri_sim_stall_share']:.3f} % of ticks), ticks skipped {f['robot_ticks_skipped']}")
     print(f"  fri-sim clock {f['fri_sim_clock']}: send - scheduled p50 {f['fri_sim_send_lateness_p50_ms']:.3f} ms, "
           f"p99 {f['fri_sim_send_lateness_p99_ms']:.3f} ms, max {f['fri_sim_send_lateness_max_ms']:.3f} ms; "
-          f"ticks whose bytes came late {f['fri_sim_late_ticks']}; CPU {f['fri_sim_cpu_s']:.1f} s")
+          f"ticks whose bytes came late {f['fri_sim_late_ticks']}, stalls of the clock's thread itself "
+          f"{f['fri_sim_clock_thread_stalls']}; CPU {f['fri_sim_cpu_s']:.1f} s")
     print(f"  station {f['station']}")
     if "diagram_ticks" in f:
         print(f"  diagram: {f['diagram_ticks']} ticks, misses {f['diagram_misses']} "

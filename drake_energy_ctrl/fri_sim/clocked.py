@@ -150,6 +150,7 @@ class ClockedLoop:
         counters = clock.counters()
         stats.stalls = int(counters["stalls"])
         stats.clock_late_ticks = int(counters["late_bytes"])
+        stats.clock_thread_stalls = int(counters["thread_stalls"])
         stats.foreign_datagrams = int(counters["foreign"])
         if stats.foreign_datagrams:
             _log.warning(

@@ -128,6 +128,8 @@ class RobotSimStats:
     clock: str = "python"  # what timed the ticks: "compiled" (fri_sim/clocked.py) or "python"
     # Compiled clock: ticks whose bytes were not ready at their deadline (sent as soon as they were).
     clock_late_ticks: int = 0
+    # Compiled clock: stalls whose bytes were ready in time (its thread itself woke or sent late).
+    clock_thread_stalls: int = 0
     # Send time of each tick minus its scheduled time (after the schedule moved for a stall), s.
     send_lateness_p50: float = math.nan
     send_lateness_p99: float = math.nan

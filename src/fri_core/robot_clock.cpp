@@ -28,7 +28,7 @@ namespace fri_core {
 namespace {
 
 const char* const kCounterNames[kClockCounters] = {
-    "sent", "late_bytes", "stalls", "skipped", "replies", "foreign", "reply_overflow", "tick_overflow",
+    "sent", "late_bytes", "stalls", "thread_stalls", "skipped", "replies", "foreign", "reply_overflow", "tick_overflow",
     "send_errors"};
 
 int64_t now_ns(clockid_t clock) {
@@ -369,6 +369,7 @@ void RobotClock::loop() {
     if (!ok) bump(ckSendErrors);
     if (waited) bump(ckLateBytes);
     if (lag > period_ns_) bump(ckStalls);
+    if (lag > period_ns_ && !waited) bump(ckThreadStalls);  // the bytes were there: the thread itself was late
     if (tick > k) counters_[ckSkipped].fetch_add(uint64_t(tick - k), std::memory_order_relaxed);
     uint64_t head = tick_head_.load(std::memory_order_relaxed);
     if (head - tick_tail_.load(std::memory_order_acquire) < ticks_.size()) {

@@ -50,7 +50,7 @@ struct ClockTick {
 };
 
 enum ClockCounter {
-  ckSent, ckLateBytes, ckStalls, ckSkipped, ckReplies, ckForeign, ckReplyOverflow, ckTickOverflow, ckSendErrors,
+  ckSent, ckLateBytes, ckStalls, ckThreadStalls, ckSkipped, ckReplies, ckForeign, ckReplyOverflow, ckTickOverflow, ckSendErrors,
   kClockCounters
 };
 const char* clock_counter_name(int i);
