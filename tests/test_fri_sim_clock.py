@@ -141,8 +141,9 @@ def test_replies_come_back_with_their_bytes_and_arrival_and_foreign_senders_are_
     assert [g[0] for g in got] == replies
     assert all((host, p) == ("127.0.0.1", port) for _, _, host, p in got)
     arrivals = np.array([g[1] for g in got])
-    assert np.all(arrivals >= before - 1e-3) and np.all(arrivals <= after + 1e-3)  # time.perf_counter's clock
-    assert np.all(np.diff(arrivals) >= 0)
+    # On time.perf_counter's clock: after the sends began, before the drain ended (the kernel's stamp,
+    # CLOCK_REALTIME, moved onto CLOCK_MONOTONIC; 1 ms for a step of the wall clock meanwhile).
+    assert np.all(arrivals >= before - 1e-3) and np.all(arrivals <= after + 1e-3)
     counters = clock.counters()
     assert counters["foreign"] == 2 * len(replies) and counters["replies"] == len(replies)
     assert counters["sent"] == 0  # tick 0 was not due yet

@@ -259,13 +259,16 @@ void RobotClock::serve_socket() {
       if (errno == EAGAIN || errno == EWOULDBLOCK) break;
       continue;  // e.g. ICMP port unreachable surfaced on Linux, EINTR
     }
+    // CLOCK_REALTIME read first: were the thread held up between the two reads, the arrival
+    // comes out later than it was, never earlier, and never later than the read.
+    int64_t real = now_ns(CLOCK_REALTIME);
     int64_t mono = now_ns(CLOCK_MONOTONIC);
     int64_t queued = 0;
     for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c; c = CMSG_NXTHDR(&msg, c)) {
       if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SCM_TIMESTAMPNS) {
         timespec ts;
         std::memcpy(&ts, CMSG_DATA(c), sizeof ts);
-        queued = now_ns(CLOCK_REALTIME) - (int64_t(ts.tv_sec) * 1000000000 + ts.tv_nsec);
+        queued = real - (int64_t(ts.tv_sec) * 1000000000 + ts.tv_nsec);
         queued = std::min<int64_t>(std::max<int64_t>(queued, 0), 1000000000);
       }
     }
