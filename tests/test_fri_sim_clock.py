@@ -201,3 +201,16 @@ def test_the_closed_loop_with_the_fri_station_reaches_commanding_active_on_the_c
     assert stats["clock_late_ticks"] <= sent and stats["stalls"] <= sent
     assert np.isfinite(stats["send_lateness_p50"]) and stats["send_lateness_max"] >= stats["send_lateness_p50"]
     assert os.path.getsize(stats_path) > 0
+
+
+def test_pinning_the_clocks_thread_where_it_cannot_run_is_a_one_line_error():
+    # No CPU of the set exists: the thread refuses to start, and says why in one line.
+    clock = _core.RobotClock(bind_host="127.0.0.1", port=0, client_host="127.0.0.1", client_port=1, period=H,
+                             cpus=[100000])
+    try:
+        clock.publish(0, b"tick 0")
+        with pytest.raises(RuntimeError, match="pinning") as error:
+            clock.start(_core.monotonic() + 1.0, 0)
+        assert "\n" not in str(error.value) and not clock.running
+    finally:
+        clock.close()

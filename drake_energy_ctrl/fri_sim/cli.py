@@ -379,8 +379,8 @@ def main(argv=None) -> int:
         )
         try:
             stats = robot.run()
-        except RuntimeError as error:  # the compiled clock's SCHED_FIFO or pinning refused
-            print(f"fri-sim: {error}", file=sys.stderr)
+        except RuntimeError as error:  # the compiled clock's SCHED_FIFO or pinning refused ("fri-sim clock: ...")
+            print(str(error) if str(error).startswith("fri-sim") else f"fri-sim: {error}", file=sys.stderr)
             return 2
         summary = dataclasses.asdict(stats)
         _log.info(
