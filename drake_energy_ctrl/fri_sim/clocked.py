@@ -107,7 +107,7 @@ class ClockedLoop:
         deadline = time.perf_counter() + h  # of tick k, the newest published
         clock.start(deadline, 0)  # RuntimeError (one line): SCHED_FIFO or pinning refused
         k, n = 0, 1  # the newest tick published, the next one
-        sent_upto = -1
+        sent_upto, warned = -1, False
         try:
             while not self._stop.is_set():
                 # 1. the replies, until tick k is out and the reply to it is in, or the cut-off
@@ -129,6 +129,9 @@ class ClockedLoop:
                         clock.wait(seen[0], min(cutoff, now + _WAIT), sends=False)
                     else:  # past the cut-off and tick k not out yet (the thread is late): wait for it
                         clock.wait(seen[1], now + _WAIT)
+                if not warned and clock.foreign:  # say so the first time, as the Python loop's link does
+                    self._warn_foreign(clock.foreign_sender)
+                    warned = True
                 deadline = cutoff + lead  # of tick k+1
                 # 2. message n = k + 1 (after a stall longer than max_catch_up ticks, the tick due)
                 now = time.perf_counter()
@@ -152,10 +155,6 @@ class ClockedLoop:
         stats.clock_late_ticks = int(counters["late_bytes"])
         stats.clock_thread_stalls = int(counters["thread_stalls"])
         stats.foreign_datagrams = int(counters["foreign"])
-        if stats.foreign_datagrams:
-            _log.warning(
-                "fri-sim: ignored %d datagrams not from the client %s:%d", stats.foreign_datagrams, *self._client
-            )
         if counters["reply_overflow"] or counters["tick_overflow"]:
             _log.warning("fri-sim: the clock's rings overflowed (%s)", counters)
         self._close_session(s, max(n, s.last_sent + 1 if s.last_sent is not None else 0), clock.send_now)

@@ -89,9 +89,7 @@ class RobotLink:
             if addr[0] != self._client[0] or (self.config.strict_client and addr[1] != self._client[1]):
                 self.stats.foreign_datagrams += 1
                 if self.stats.foreign_datagrams == 1:
-                    _log.warning(
-                        "fri-sim: ignoring datagrams from %s:%d, not the client %s:%d", addr[0], addr[1], *self._client
-                    )
+                    self._warn_foreign(addr)
                 continue
             self._note_peer(addr)
             if self.config.lockstep:
@@ -105,6 +103,10 @@ class RobotLink:
                 self._faults.receive(data, session_time, session_time)
             else:
                 self._faults.receive(data, arrival, session_time)
+
+    def _warn_foreign(self, addr) -> None:
+        """Say (once a session) that datagrams from ``addr`` are ignored."""
+        _log.warning("fri-sim: ignoring datagrams from %s:%d, not the client %s:%d", addr[0], addr[1], *self._client)
 
     def _note_peer(self, addr) -> None:
         """A reply came from ``addr``: say whom the robot commands, the first time and whenever that changes."""

@@ -330,6 +330,16 @@ NB_MODULE(_core, m) {
       .def_prop_ro("running", &RobotClock::running)
       .def_prop_ro("events", &RobotClock::events)
       .def_prop_ro("reply_events", &RobotClock::reply_events)
+      .def_prop_ro("foreign", [](const RobotClock& c) { return c.counter(ckForeign); },
+                   "Datagrams dropped as not from the client.")
+      .def_prop_ro("foreign_sender",
+                   [](const RobotClock& c) {
+                     char host[INET_ADDRSTRLEN] = "";
+                     in_addr a{c.foreign_host()};
+                     inet_ntop(AF_INET, &a, host, sizeof host);
+                     return nb::make_tuple(std::string(host), int(c.foreign_port()));
+                   },
+                   "(host, port) of the first datagram dropped as foreign (once `foreign` > 0).")
       .def("start",
            [](RobotClock& c, double t0, int64_t first) {
              std::string error;

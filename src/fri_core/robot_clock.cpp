@@ -274,7 +274,11 @@ void RobotClock::serve_socket() {
     }
     if (from.sin_addr.s_addr != client_addr_ ||
         (config_.strict_client && ntohs(from.sin_port) != uint16_t(config_.client_port))) {
-      bump(ckForeign);
+      if (counters_[ckForeign].load(std::memory_order_relaxed) == 0) {
+        foreign_host_.store(from.sin_addr.s_addr, std::memory_order_relaxed);
+        foreign_port_.store(ntohs(from.sin_port), std::memory_order_relaxed);
+      }
+      counters_[ckForeign].fetch_add(1, std::memory_order_release);
       continue;
     }
     bump(ckReplies);

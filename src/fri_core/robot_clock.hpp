@@ -78,7 +78,10 @@ class RobotClock {
   uint32_t reply_events() const { return reply_events_.load(std::memory_order_acquire); }
   size_t drain_replies(ClockReply* out, size_t max);
   size_t drain_ticks(ClockTick* out, size_t max);
-  uint64_t counter(int i) const { return counters_[i].load(std::memory_order_relaxed); }
+  uint64_t counter(int i) const { return counters_[i].load(std::memory_order_acquire); }
+  // The first datagram dropped as foreign: its sender (network-order host, port); valid once counted.
+  uint32_t foreign_host() const { return foreign_host_.load(std::memory_order_relaxed); }
+  uint16_t foreign_port() const { return foreign_port_.load(std::memory_order_relaxed); }
   bool running() const { return running_.load(); }
 
  private:
@@ -120,6 +123,8 @@ class RobotClock {
   std::vector<ClockTick> ticks_;
   std::atomic<uint64_t> tick_head_{0}, tick_tail_{0};
   std::atomic<uint64_t> counters_[kClockCounters];
+  std::atomic<uint32_t> foreign_host_{0};
+  std::atomic<uint16_t> foreign_port_{0};
 };
 
 }  // namespace fri_core
