@@ -133,6 +133,7 @@ def test_replies_come_back_with_their_bytes_and_arrival_and_foreign_senders_are_
             got += clock.drain_replies()
             events = clock.wait(events, time.perf_counter() + 0.05)
         after = time.perf_counter()
+        first_foreign, other_host_address = clock.foreign_sender, other_host.getsockname()
         clock.stop()
     finally:
         clock.close()
@@ -146,6 +147,7 @@ def test_replies_come_back_with_their_bytes_and_arrival_and_foreign_senders_are_
     assert np.all(arrivals >= before - 1e-3) and np.all(arrivals <= after + 1e-3)
     counters = clock.counters()
     assert counters["foreign"] == 2 * len(replies) and counters["replies"] == len(replies)
+    assert first_foreign == other_host_address  # the first one dropped, named for the log
     assert counters["sent"] == 0  # tick 0 was not due yet
 
 
