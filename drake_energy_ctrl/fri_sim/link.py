@@ -89,13 +89,9 @@ class RobotLink:
             if addr[0] != self._client[0] or (self.config.strict_client and addr[1] != self._client[1]):
                 self.stats.foreign_datagrams += 1
                 if self.stats.foreign_datagrams == 1:
-                    _log.warning(
-                        "fri-sim: ignoring datagrams from %s:%d, not the client %s:%d", addr[0], addr[1], *self._client
-                    )
+                    self._warn_foreign(addr)
                 continue
-            if addr[:2] != self._peer:  # say whom it commands, the first time and whenever that changes
-                self._peer = tuple(addr[:2])
-                _log.info("fri-sim: replies come from %s:%d; that peer is the client it commands", *self._peer)
+            self._note_peer(addr)
             if self.config.lockstep:
                 # Lockstep: the link's delays are robot time, and the tick
                 # waits until the reply it expects has come off the socket.
@@ -107,6 +103,16 @@ class RobotLink:
                 self._faults.receive(data, session_time, session_time)
             else:
                 self._faults.receive(data, arrival, session_time)
+
+    def _warn_foreign(self, addr) -> None:
+        """Say (once a session) that datagrams from ``addr`` are ignored."""
+        _log.warning("fri-sim: ignoring datagrams from %s:%d, not the client %s:%d", addr[0], addr[1], *self._client)
+
+    def _note_peer(self, addr) -> None:
+        """A reply came from ``addr``: say whom the robot commands, the first time and whenever that changes."""
+        if addr[:2] != self._peer:
+            self._peer = tuple(addr[:2])
+            _log.info("fri-sim: replies come from %s:%d; that peer is the client it commands", *self._peer)
 
     def _send_raw(self, data: bytes):
         try:
