@@ -122,5 +122,7 @@ def test_the_robot_hears_no_client_until_the_controllers_first_call_is_done():
     assert before >= 30 and answered, (before, answered)
     # Not one message the robot sent before the first call returned was answered ...
     assert min(answered) >= before, (min(answered), before)
-    # ... they were read off unanswered, and no cycle counts as lost or skipped.
-    assert counters["before_start"] >= before and counters["lost"] == 0 and counters["skipped"] == 0, counters
+    # ... they were read off unanswered (before_start), not handled as this session's: the session
+    # begins with the first message after the start, so none of them is a cycle, lost or skipped.
+    assert counters["before_start"] >= before and counters["lost"] == 0, counters
+    assert counters["received"] == counters["used"], counters
