@@ -215,29 +215,32 @@ size_t Core::drain(Record* out, size_t max_records) {
   return n;
 }
 
-void Core::loop() {
-  if (socket_.realtime_priority > 0) {
+std::string apply_thread_policy(const char* who, int realtime_priority, const std::vector<int>& cpus) {
+  if (realtime_priority > 0) {
     sched_param p{};
-    p.sched_priority = socket_.realtime_priority;
+    p.sched_priority = realtime_priority;
     int e = pthread_setschedparam(pthread_self(), SCHED_FIFO, &p);
-    if (e != 0) {
-      start_error_ = "FRI core: SCHED_FIFO priority " + std::to_string(socket_.realtime_priority) +
-                     " refused (" + std::strerror(e) + "; needs root or CAP_SYS_NICE)";
-      start_state_.store(2);
-      return;
-    }
+    if (e != 0)
+      return std::string(who) + ": SCHED_FIFO priority " + std::to_string(realtime_priority) + " refused (" +
+             std::strerror(e) + "; needs root or CAP_SYS_NICE)";
   }
-  if (!socket_.cpus.empty()) {
+  if (!cpus.empty()) {
     cpu_set_t set;
     CPU_ZERO(&set);
-    for (int cpu : socket_.cpus) if (cpu >= 0 && cpu < CPU_SETSIZE) CPU_SET(cpu, &set);
+    for (int cpu : cpus) if (cpu >= 0 && cpu < CPU_SETSIZE) CPU_SET(cpu, &set);
     int e = pthread_setaffinity_np(pthread_self(), sizeof set, &set);
-    if (e != 0) {
-      start_error_ = std::string("FRI core: pinning to the CPUs asked refused (") + std::strerror(e) + ")";
-      start_state_.store(2);
-      return;
-    }
+    if (e != 0) return std::string(who) + ": pinning to the CPUs asked refused (" + std::strerror(e) + ")";
   }
+  return "";
+}
+
+void Core::loop() {
+  start_error_ = apply_thread_policy("FRI core", socket_.realtime_priority, socket_.cpus);
+  if (!start_error_.empty()) {
+    start_state_.store(2);
+    return;
+  }
+
   struct Slot {
     uint8_t data[2048];
     size_t size = 0;

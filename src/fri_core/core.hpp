@@ -22,6 +22,10 @@ struct SocketError : std::runtime_error {
   int code;
 };
 
+// Give the calling thread SCHED_FIFO at `realtime_priority` (0: leave it) and pin it to `cpus`
+// (empty: leave it); "" or a one-line error naming `who` (the FRI core's thread, fri-sim's clock).
+std::string apply_thread_policy(const char* who, int realtime_priority, const std::vector<int>& cpus);
+
 struct SocketConfig {
   std::string host;       // the robot's IPv4 address; empty: any sender
   std::string bind_host;  // local address

@@ -294,27 +294,10 @@ void RobotClock::serve_socket() {
 }
 
 void RobotClock::loop() {
-  if (config_.realtime_priority > 0) {
-    sched_param p{};
-    p.sched_priority = config_.realtime_priority;
-    int e = pthread_setschedparam(pthread_self(), SCHED_FIFO, &p);
-    if (e != 0) {
-      start_error_ = "fri-sim clock: SCHED_FIFO priority " + std::to_string(config_.realtime_priority) +
-                     " refused (" + std::strerror(e) + "; needs root or CAP_SYS_NICE)";
-      start_state_.store(2);
-      return;
-    }
-  }
-  if (!config_.cpus.empty()) {
-    cpu_set_t set;
-    CPU_ZERO(&set);
-    for (int cpu : config_.cpus) if (cpu >= 0 && cpu < CPU_SETSIZE) CPU_SET(cpu, &set);
-    int e = pthread_setaffinity_np(pthread_self(), sizeof set, &set);
-    if (e != 0) {
-      start_error_ = std::string("fri-sim clock: pinning to the CPUs asked refused (") + std::strerror(e) + ")";
-      start_state_.store(2);
-      return;
-    }
+  start_error_ = apply_thread_policy("fri-sim clock", config_.realtime_priority, config_.cpus);
+  if (!start_error_.empty()) {
+    start_state_.store(2);
+    return;
   }
   prctl(PR_SET_TIMERSLACK, 1UL, 0, 0, 0);  // timer wake-ups to the ns, not the default 50 us late
   running_.store(true);
