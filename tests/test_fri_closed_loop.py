@@ -64,15 +64,20 @@ def run(scenario):
     return built, simulator
 
 
-def test_scenario1_over_fri_matches_the_simulation(fri_sim, tmp_path):
-    # Pure simulation, on fri-sim's plant: the simulated station without joint friction.
+def reference_run():
+    """The pure simulation on fri-sim's plant (the simulated station without joint friction): log, claims."""
     reference = load_scenario(scenario_path())
     reference.duration = DURATION
     reference.robot = dataclasses.replace(reference.robot, friction=NoFriction())
     built, simulator = run(reference)
     simulator.AdvanceTo(DURATION)
     ref = collect_log(built, simulator.get_context())
-    ref_claims = evaluate_claims(ref, ref.model, reference.claims)
+    return ref, evaluate_claims(ref, ref.model, reference.claims)
+
+
+def test_scenario1_over_fri_matches_the_simulation(fri_sim, tmp_path):
+    # Pure simulation, on fri-sim's plant: the simulated station without joint friction.
+    ref, ref_claims = reference_run()
 
     # The same scenario with one line changed: robot: !Fri.
     scenario = load_scenario(scenario_path())
@@ -143,13 +148,7 @@ def test_scenario1_over_fri_in_real_time_keeps_its_claims(fri_sim, tmp_path):
     robot's clock, and every message the core used must have been answered.  The figures (share
     within 1 ms, latencies, misses) are ``scripts/bench_fri.py``'s, not a test's.
     """
-    reference = load_scenario(scenario_path())
-    reference.duration = DURATION
-    reference.robot = dataclasses.replace(reference.robot, friction=NoFriction())
-    built, simulator = run(reference)
-    simulator.AdvanceTo(DURATION)
-    ref = collect_log(built, simulator.get_context())
-    ref_claims = evaluate_claims(ref, ref.model, reference.claims)
+    ref, ref_claims = reference_run()
 
     scenario = load_scenario(scenario_path())
     scenario.duration = DURATION
