@@ -114,10 +114,7 @@ def test_replies_come_back_with_their_bytes_and_arrival_and_foreign_senders_are_
     other_host = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     other_port = _client()
     try:
-        try:
-            other_host.bind(("127.0.0.2", 0))
-        except OSError:
-            pytest.skip("this machine's loopback has no 127.0.0.2")
+        other_host.bind(("127.0.0.2", 0))  # another host on loopback, as the core's foreign-host tests use
         clock.publish(0, b"tick 0")
         clock.start(_core.monotonic() + 30.0, 0)  # tick 0 far ahead: the thread only serves the socket
         robot = ("127.0.0.1", clock.local_port)
