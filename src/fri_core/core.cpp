@@ -27,19 +27,43 @@ double realtime_now() {
   return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
 }
 
-uint32_t parse_ipv4(const std::string& text, const char* what) {
-  if (text.empty()) return 0;
-  in_addr addr;
-  if (inet_pton(AF_INET, text.c_str(), &addr) != 1)
-    throw std::runtime_error(std::string(what) + ": not an IPv4 address: '" + text + "'");
-  return addr.s_addr;
-}
-
 long futex(std::atomic<uint32_t>* word, int op, uint32_t value, const timespec* timeout) {
   return syscall(SYS_futex, reinterpret_cast<uint32_t*>(word), op, value, timeout, nullptr, 0);
 }
 
 }  // namespace
+
+uint32_t parse_ipv4(const std::string& text, const char* what, const std::string& who) {
+  if (text.empty()) return 0;
+  in_addr addr;
+  if (inet_pton(AF_INET, text.c_str(), &addr) != 1)
+    throw std::runtime_error(who + what + ": not an IPv4 address: '" + text + "'");
+  return addr.s_addr;
+}
+
+int bind_udp(const std::string& bind_host, int port, int extra_flags, bool reuse_address, const std::string& who,
+             const std::string& cannot_bind, int* bound_port) {
+  uint32_t bind_addr = bind_host.empty() ? htonl(INADDR_ANY) : parse_ipv4(bind_host, "bind_host", who);
+  int fd = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC | extra_flags, 0);
+  if (fd < 0) throw SocketError(errno, who + "socket(): " + std::strerror(errno));
+  int one = 1;
+  if (reuse_address) setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+  setsockopt(fd, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof one);
+  sockaddr_in local{};
+  local.sin_family = AF_INET;
+  local.sin_port = htons(uint16_t(port));
+  local.sin_addr.s_addr = bind_addr;
+  if (bind(fd, reinterpret_cast<sockaddr*>(&local), sizeof local) != 0) {
+    int e = errno;
+    ::close(fd);
+    throw SocketError(e, cannot_bind + " " + (bind_host.empty() ? std::string("0.0.0.0") : bind_host) + ":" +
+                             std::to_string(port) + ": " + std::strerror(e));
+  }
+  socklen_t len = sizeof local;
+  getsockname(fd, reinterpret_cast<sockaddr*>(&local), &len);
+  *bound_port = ntohs(local.sin_port);
+  return fd;
+}
 
 Core::Core(const Config& config, const SocketConfig& socket)
     : config_(config), socket_(socket), session_(config), ring_(std::max<size_t>(socket.ring_capacity, 16)) {
@@ -47,27 +71,9 @@ Core::Core(const Config& config, const SocketConfig& socket)
   for (auto& s : snap_) s.store(0.0);
   for (auto& c : counters_) c.store(0);
   host_addr_ = parse_ipv4(socket.host, "host");
-  uint32_t bind_addr = socket.bind_host.empty() ? htonl(INADDR_ANY) : parse_ipv4(socket.bind_host, "bind_host");
-  fd_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
-  if (fd_ < 0) throw SocketError(errno, std::string("FRI station: socket(): ") + std::strerror(errno));
-  int one = 1;
-  setsockopt(fd_, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof one);
+  fd_ = bind_udp(socket.bind_host, socket.port, 0, false, "FRI station: ", "FRI station cannot listen on", &port_);
   timeval tv{0, 10000};  // wake every 10 ms to see a stop request
   setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
-  sockaddr_in local{};
-  local.sin_family = AF_INET;
-  local.sin_port = htons(uint16_t(socket.port));
-  local.sin_addr.s_addr = bind_addr;
-  if (bind(fd_, reinterpret_cast<sockaddr*>(&local), sizeof local) != 0) {
-    int e = errno;
-    ::close(fd_);
-    fd_ = -1;
-    throw SocketError(e, "FRI station cannot listen on " + (socket.bind_host.empty() ? std::string("0.0.0.0")
-                      : socket.bind_host) + ":" + std::to_string(socket.port) + ": " + std::strerror(e));
-  }
-  socklen_t len = sizeof local;
-  getsockname(fd_, reinterpret_cast<sockaddr*>(&local), &len);
-  port_ = ntohs(local.sin_port);
 }
 
 Core::~Core() {

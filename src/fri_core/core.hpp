@@ -22,6 +22,15 @@ struct SocketError : std::runtime_error {
   int code;
 };
 
+// An IPv4 address in network order ("" -> 0); std::runtime_error "<who><what>: not an IPv4 address" otherwise.
+uint32_t parse_ipv4(const std::string& text, const char* what, const std::string& who = "");
+
+// A UDP socket (SOCK_CLOEXEC | extra_flags) with SO_TIMESTAMPNS (and SO_REUSEADDR if asked), bound to
+// bind_host ("" = any):port (0 = a free one); *bound_port is the port it got. On failure SocketError(errno),
+// worded "<who> socket(): ..." or "<cannot_bind> <host>:<port>: <strerror>".
+int bind_udp(const std::string& bind_host, int port, int extra_flags, bool reuse_address, const std::string& who,
+             const std::string& cannot_bind, int* bound_port);
+
 // Give the calling thread SCHED_FIFO at `realtime_priority` (0: leave it) and pin it to `cpus`
 // (empty: leave it); "" or a one-line error naming `who` (the FRI core's thread, fri-sim's clock).
 std::string apply_thread_policy(const char* who, int realtime_priority, const std::vector<int>& cpus);

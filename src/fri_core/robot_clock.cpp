@@ -43,13 +43,6 @@ long futex(std::atomic<uint32_t>* word, int op, uint32_t value, const timespec* 
   return syscall(SYS_futex, reinterpret_cast<uint32_t*>(word), op, value, timeout, nullptr, 0);
 }
 
-uint32_t parse_ipv4(const std::string& text, const char* what) {
-  in_addr addr;
-  if (inet_pton(AF_INET, text.c_str(), &addr) != 1)
-    throw std::runtime_error(std::string("fri-sim clock: ") + what + ": not an IPv4 address: '" + text + "'");
-  return addr.s_addr;
-}
-
 }  // namespace
 
 const char* clock_counter_name(int i) { return (i >= 0 && i < kClockCounters) ? kCounterNames[i] : "?"; }
@@ -65,27 +58,9 @@ RobotClock::RobotClock(const ClockConfig& config)
     throw std::invalid_argument("fri-sim clock: spin must be >= 0 s and shorter than the period");
   period_ns_ = std::llround(config.period * 1e9);
   spin_ns_ = std::llround(config.spin * 1e9);
-  client_addr_ = parse_ipv4(config.client_host, "client_host");
-  uint32_t bind_addr = config.bind_host.empty() ? htonl(INADDR_ANY) : parse_ipv4(config.bind_host, "bind_host");
-  fd_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
-  if (fd_ < 0) throw SocketError(errno, std::string("fri-sim clock: socket(): ") + std::strerror(errno));
-  int one = 1;
-  setsockopt(fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
-  setsockopt(fd_, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof one);
-  sockaddr_in local{};
-  local.sin_family = AF_INET;
-  local.sin_port = htons(uint16_t(config.port));
-  local.sin_addr.s_addr = bind_addr;
-  if (bind(fd_, reinterpret_cast<sockaddr*>(&local), sizeof local) != 0) {
-    int e = errno;
-    ::close(fd_);
-    fd_ = -1;
-    throw SocketError(e, "fri-sim cannot bind " + (config.bind_host.empty() ? std::string("0.0.0.0")
-                      : config.bind_host) + ":" + std::to_string(config.port) + ": " + std::strerror(e));
-  }
-  socklen_t len = sizeof local;
-  getsockname(fd_, reinterpret_cast<sockaddr*>(&local), &len);
-  port_ = ntohs(local.sin_port);
+  if (config.client_host.empty()) throw std::runtime_error("fri-sim clock: client_host: not an IPv4 address: ''");
+  client_addr_ = parse_ipv4(config.client_host, "client_host", "fri-sim clock: ");
+  fd_ = bind_udp(config.bind_host, config.port, SOCK_NONBLOCK, true, "fri-sim clock: ", "fri-sim cannot bind", &port_);
   wake_fd_ = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
   if (wake_fd_ < 0) {
     int e = errno;
